@@ -1,0 +1,81 @@
+"""GEKKO builders: the mothership (eqs. 11-12) and the N-link cable with drogue.
+
+Both emit Vars and Equations in open-equation form into an existing model, so
+the simulation (IMODE 4/7) and the trajectory optimiser (IMODE 6) are built
+from the same pieces.  Forces come from :func:`gekko_tow.cable.joint_forces`
+through :class:`gekko_tow.mathns.GekkoMath` — the numpy integrator uses the
+very same function.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import List
+
+import numpy as np
+
+from .cable import CableForces, joint_forces, joint_masses
+from .forces import CableModel
+from .mathns import GekkoMath, Vec
+from .system import TowSystem
+
+
+@dataclass(frozen=True)
+class MothershipVars:
+    position: Vec
+    air_velocity: Vec
+    acceleration: Vec
+    wind: tuple
+
+    @property
+    def inertial_velocity(self) -> Vec:
+        return tuple(v + w for v, w in zip(self.air_velocity, self.wind))
+
+
+@dataclass(frozen=True)
+class CableVars:
+    positions: List[Vec]
+    velocities: List[Vec]
+    forces: CableForces
+
+
+def _series(value, size: int) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    return np.full(size, float(arr)) if arr.ndim == 0 else arr
+
+
+def add_mothership(m, wind, position, air_velocity, acceleration) -> MothershipVars:
+    """Mothership point mass: ṗ_m = v_m + w (11), v̇_m = a_m (12).
+
+    ``position``, ``air_velocity`` are (3, T) guesses whose first column is
+    the initial state; ``acceleration`` (3, T) initialises the MVs ``a_m``.
+    MVs are returned with STATUS off: the caller decides whether they are free.
+    """
+    size = len(m.time)
+    wind = tuple(float(w) for w in wind)
+    p = tuple(m.Var(value=_series(position[i], size)) for i in range(3))
+    v = tuple(m.Var(value=_series(air_velocity[i], size)) for i in range(3))
+    a = tuple(m.MV(value=_series(acceleration[i], size)) for i in range(3))
+    for i in range(3):
+        m.Equation(p[i].dt() == v[i] + wind[i])
+        m.Equation(v[i].dt() == a[i])
+    return MothershipVars(p, v, a, wind)
+
+
+def add_cable(m, system: TowSystem, model: CableModel, wind, mothership_position: Vec,
+              mothership_velocity: Vec, positions, velocities) -> CableVars:
+    """Joints 1..N as states with ṗ_j = v_j and m_j v̇_j = F_j.
+
+    ``positions`` and ``velocities`` are (N, 3, T) guesses (first column: the
+    initial state); ``mothership_velocity`` is the inertial velocity expression.
+    """
+    size = len(m.time)
+    n = system.cable.links
+    p = [tuple(m.Var(value=_series(positions[j][i], size)) for i in range(3)) for j in range(n)]
+    v = [tuple(m.Var(value=_series(velocities[j][i], size)) for i in range(3)) for j in range(n)]
+    forces = joint_forces(GekkoMath(m), system, model, mothership_position, mothership_velocity,
+                          p, v, tuple(float(w) for w in wind))
+    for j, mass in enumerate(joint_masses(system)):
+        for i in range(3):
+            m.Equation(p[j][i].dt() == v[j][i])
+            m.Equation(mass * v[j][i].dt() == forces.joint[j][i])
+    return CableVars(p, v, forces)

@@ -1,0 +1,73 @@
+"""The N-link lumped-mass cable with the drogue at its end (paper Section II).
+
+Joint 0 is the mothership; joints 1..N are point masses, joint N carries the
+drogue.  :func:`joint_forces` assembles Newton's second law for any math
+namespace, so the GEKKO builder and the numpy integrator share it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import List, Sequence
+
+from .forces import (CableModel, LENGTH_EPS, drogue_aerodynamics, link_aerodynamics,
+                     link_tension, tension_magnitude)
+from .mathns import Vec, add, scale, smooth_norm, sub
+from .system import TowSystem
+
+
+@dataclass(frozen=True)
+class CableForces:
+    """Net force on each joint 1..N and the signed tension magnitude of each link."""
+
+    joint: List[Vec]
+    tension: list
+    length: list
+
+
+def joint_masses(system: TowSystem) -> List[float]:
+    """Mass lumped at joints 1..N: a link's mass at its lower joint, plus the drogue at N."""
+    n = system.cable.links
+    masses = [system.cable.link_mass] * n
+    masses[-1] += system.drogue.mass
+    return masses
+
+
+def joint_forces(ns, system: TowSystem, model: CableModel, mothership_position: Vec,
+                 mothership_velocity: Vec, positions: Sequence[Vec], velocities: Sequence[Vec],
+                 wind: Vec) -> CableForces:
+    """Forces of eq. (Newton, Sec. II) on joints 1..N.
+
+    ``mothership_velocity`` is inertial (ṗ_m = v_m + w); joint velocities are
+    inertial too.  Link j joins joint j-1 to joint j.
+    """
+    cable, atmosphere = system.cable, system.atmosphere
+    n = cable.links
+    p = [tuple(mothership_position)] + [tuple(x) for x in positions]
+    pdot = [tuple(mothership_velocity)] + [tuple(x) for x in velocities]
+    tensions, aero, magnitudes, lengths = [], [], [], []
+    for j in range(1, n + 1):
+        l = tuple(ns.named(c) for c in sub(p[j - 1], p[j]))
+        length = ns.named(smooth_norm(ns, l, LENGTH_EPS))
+        v_rel = sub(scale(0.5, add(pdot[j - 1], pdot[j])), wind)  # link air-relative velocity
+        magnitudes.append(tension_magnitude(ns, length, cable.link_length, cable.link_stiffness, model))
+        lengths.append(length)
+        tensions.append(link_tension(ns, l, length, cable.link_length, cable.link_stiffness, model))
+        aero.append(link_aerodynamics(ns, l, length, v_rel, atmosphere.air_density, cable.diameter,
+                                      atmosphere.speed_of_sound, model))
+    g = atmosphere.gravity
+    masses = joint_masses(system)
+    forces = []
+    for j in range(1, n + 1):
+        f = add(tensions[j - 1], (0.0, 0.0, masses[j - 1] * g))
+        if j < n:
+            f = sub(f, tensions[j])
+            f = add(f, scale(0.5, add(aero[j - 1], aero[j])))
+        else:
+            f = add(f, scale(0.5, aero[j - 1]))
+            v_drogue = sub(pdot[n], wind)
+            f = add(f, drogue_aerodynamics(ns, v_drogue, atmosphere.air_density,
+                                           system.drogue.lift_coefficient,
+                                           system.drogue.drag_coefficient,
+                                           system.drogue.wing_area))
+        forces.append(f)
+    return CableForces(joint=forces, tension=magnitudes, length=lengths)

@@ -1,0 +1,130 @@
+"""Forces on the cable and drogue (paper Section II, eqs. 2-10).
+
+Every function takes a math namespace ``ns`` (:mod:`gekko_tow.mathns`) so the
+same lines serve the numpy integrator and the GEKKO model.  Angles of attack
+never appear explicitly: ``sin α`` and ``cos α`` are written through
+``‖v × l‖`` and ``v · l`` so that no ``acos`` or unit vector is evaluated at a
+degenerate state (zero airspeed, a link parallel to the flow).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .mathns import Vec, cross, dot, scale, smooth_norm
+
+# Guards of the smooth norms: far below any physical value in this problem.
+LENGTH_EPS = 1e-6   # m
+SPEED_EPS = 1e-3    # m/s
+AREA_RATE_EPS = 1e-3  # m²/s, for ‖v × l‖
+
+LIFT_DIRECTIONS = ("crossflow", "printed")
+SLACK_MODELS = ("linear", "tension_only")
+
+
+@dataclass(frozen=True)
+class CableModel:
+    """The modelling choices the paper leaves open.
+
+    lift: ``"crossflow"`` points the link's lift along the normal force of the
+        cross-flow decomposition, ``+((v×l)×v)`` — upwards for a cable that
+        trails behind and below; ``"printed"`` is eq. 8 as printed, with the
+        opposite sign.
+    slack: ``"linear"`` is the paper's spring, which pushes when shorter than
+        ℓ0; ``"tension_only"`` is a smooth one-sided spring.
+    slack_smoothing: width of the one-sided spring's rounding, as a strain.
+    """
+
+    lift: str = "crossflow"
+    slack: str = "linear"
+    slack_smoothing: float = 1e-3
+
+    def __post_init__(self):
+        if self.lift not in LIFT_DIRECTIONS:
+            raise ValueError(f"cable model lift = {self.lift!r}: must be one of {LIFT_DIRECTIONS}")
+        if self.slack not in SLACK_MODELS:
+            raise ValueError(f"cable model slack = {self.slack!r}: must be one of {SLACK_MODELS}")
+        if not (0 < self.slack_smoothing < 0.1):
+            raise ValueError(
+                f"cable model slack_smoothing = {self.slack_smoothing!r}: must be in (0, 0.1)")
+
+    @property
+    def lift_sign(self) -> float:
+        return 1.0 if self.lift == "crossflow" else -1.0
+
+
+def link_tension(ns, l: Vec, length, rest_length: float, stiffness: float, model: CableModel) -> Vec:
+    """Force on joint j from joint j-1 through link j (eq. 1), ``l = p_{j-1} - p_j``.
+
+    ``length`` is the (smooth) stretched length ‖l‖.
+    """
+    magnitude = tension_magnitude(ns, length, rest_length, stiffness, model)
+    return scale(magnitude / length, l)
+
+
+def tension_magnitude(ns, length, rest_length: float, stiffness: float, model: CableModel):
+    """Signed tension (N): negative means the linear spring is pushing."""
+    strain = (length - rest_length) / rest_length
+    if model.slack == "tension_only":
+        strain = 0.5 * (strain + ns.sqrt(strain * strain + model.slack_smoothing ** 2))
+    return stiffness * rest_length * strain
+
+
+def friction_coefficient(ns, mach_parallel):
+    """C_f of eq. 5, both Mach branches joined by a steep smooth step at 0.4.
+
+    The branches meet at M = 0.4 (0.0210 and 0.0210), so the step only
+    removes the kink; away from |M - 0.4| > 0.02 it is exact to machine precision.
+    """
+    low = 0.038 - 0.0425 * mach_parallel
+    high = 0.013 + 0.0395 * (mach_parallel - 0.85) ** 2
+    step = 0.5 * (1 + ns.tanh((mach_parallel - 0.4) / 0.002))
+    return low + (high - low) * step
+
+
+def normal_coefficient(mach_normal):
+    """C_n of eq. 6."""
+    return 1.17 + mach_normal / 40 - mach_normal ** 2 / 4 + 5 * mach_normal ** 3 / 8
+
+
+def link_aerodynamics(ns, l: Vec, length, v: Vec, air_density: float, diameter: float,
+                      speed_of_sound: float, model: CableModel) -> Vec:
+    """Drag plus lift on one link (eqs. 2-4, 7-10).
+
+    With s = ‖v×l‖, c = v·l, V = ‖v‖, ℓ = ‖l‖:  sin α = s/(Vℓ), cos α = c/(Vℓ),
+      D = -½ρd [C_f ℓ V v + C_n s³ v / (V² ℓ²)]
+      L = ±½ρd C_n s c ((v×l)×v) / (V² ℓ²)
+    The lift is invariant to the link's orientation sign (c and (v×l)×v flip
+    together).  ``length`` is the smooth ‖l‖.
+    """
+    s = ns.named(smooth_norm(ns, cross(v, l), AREA_RATE_EPS))
+    c = dot(v, l)
+    vv = dot(v, v) + SPEED_EPS ** 2
+    ll = length * length
+    speed = ns.sqrt(vv)
+    mach_parallel = ns.sqrt(c * c + (SPEED_EPS * LENGTH_EPS) ** 2) / (length * speed_of_sound)
+    mach_normal = s / (length * speed_of_sound)
+    cf = friction_coefficient(ns, mach_parallel)
+    cn = ns.named(normal_coefficient(mach_normal))
+    q = 0.5 * air_density * diameter
+    drag_factor = ns.named(-q * (cf * length * speed + cn * s ** 3 / (vv * ll)))
+    lift_factor = ns.named(model.lift_sign * q * cn * s * c / (vv * ll))
+    lift_dir = cross(cross(v, l), v)
+    return tuple(drag_factor * v[i] + lift_factor * lift_dir[i] for i in range(3))
+
+
+def drogue_aerodynamics(ns, v: Vec, air_density: float, lift_coefficient: float,
+                        drag_coefficient: float, wing_area: float) -> Vec:
+    """Drogue lift and drag; lift along -((v×e3)×v), i.e. up for level flight.
+
+    -((v×e3)×v) = (v_n v_d, v_e v_d, -(v_n² + v_e²)), of norm ‖v‖‖v_h‖, so
+      L = ½ρ C_L S ‖v‖ (v_n v_d, v_e v_d, -‖v_h‖²) / ‖v_h‖
+    """
+    vv = dot(v, v) + SPEED_EPS ** 2
+    speed = ns.sqrt(vv)
+    hh = v[0] * v[0] + v[1] * v[1]
+    horizontal = ns.sqrt(hh + SPEED_EPS ** 2)
+    q = 0.5 * air_density * wing_area * speed
+    lift_factor = ns.named(q * lift_coefficient / horizontal)
+    drag_factor = -q * drag_coefficient
+    lift_dir = (v[0] * v[2], v[1] * v[2], -hh)
+    return tuple(drag_factor * v[i] + lift_factor * lift_dir[i] for i in range(3))

@@ -1,0 +1,83 @@
+"""Trajectory tables: column names (SI units in the names) and derived columns.
+
+Every result — forward simulation, GEKKO simulation, MPC solution, replay —
+is a DataFrame with these columns, so one set of tools reads them all.
+Axes are North-East-Down; ``_m`` metres, ``_m_s`` m/s, ``_N`` newtons.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .cable import joint_forces
+from .forces import CableModel
+from .mathns import NUMPY
+from .system import TowSystem
+
+AXES = ("n", "e", "d")
+TIME = "time_s"
+
+
+def vector_columns(prefix: str, unit: str) -> list[str]:
+    return [f"{prefix}_{axis}_{unit}" for axis in AXES]
+
+
+def position_columns(body: str) -> list[str]:
+    return vector_columns(body, "m")
+
+
+def velocity_columns(body: str) -> list[str]:
+    """Inertial (ground-referenced) velocity."""
+    return vector_columns(f"{body}_vel", "m_s")
+
+
+def joint_name(j: int) -> str:
+    return f"joint{j}"
+
+
+def tension_column(j: int) -> str:
+    return f"tension{j}_N"
+
+
+def stretch_column(j: int) -> str:
+    return f"stretch{j}_m"
+
+
+def trajectory_frame(system: TowSystem, model: CableModel, wind, times, mothership_position,
+                     mothership_velocity, positions, velocities) -> pd.DataFrame:
+    """Assemble the table from arrays.
+
+    Shapes: ``times`` (T,), mothership arrays (3, T) with *inertial* velocity,
+    joint arrays (N, 3, T).  Tension and stretch are recomputed from the
+    positions with the model's own tension law, so every producer reports
+    them the same way.
+    """
+    times = np.asarray(times, dtype=float)
+    pm = np.asarray(mothership_position, dtype=float)
+    vm = np.asarray(mothership_velocity, dtype=float)
+    pj = np.asarray(positions, dtype=float)
+    vj = np.asarray(velocities, dtype=float)
+    n = system.cable.links
+    wind = tuple(np.asarray(wind, dtype=float))
+    data = {TIME: times}
+    data.update(zip(position_columns("mothership"), pm))
+    data.update(zip(velocity_columns("mothership"), vm))
+    for j in range(1, n + 1):
+        data.update(zip(position_columns(joint_name(j)), pj[j - 1]))
+        data.update(zip(velocity_columns(joint_name(j)), vj[j - 1]))
+    forces = joint_forces(NUMPY, system, model, tuple(pm), tuple(vm),
+                          [tuple(x) for x in pj], [tuple(x) for x in vj], wind)
+    for j in range(1, n + 1):
+        data[tension_column(j)] = np.asarray(forces.tension[j - 1]) * np.ones_like(times)
+        data[stretch_column(j)] = np.asarray(forces.length[j - 1]) - system.cable.link_length
+    data.update(zip(position_columns("drogue"), pj[-1]))
+    air = vj[-1] - np.asarray(wind)[:, None]
+    data["drogue_airspeed_m_s"] = np.sqrt((air ** 2).sum(axis=0))
+    return pd.DataFrame(data)
+
+
+def joint_arrays(frame: pd.DataFrame, n: int):
+    """Inverse of :func:`trajectory_frame` for the joints: (N, 3, T) positions, velocities."""
+    pos = np.array([frame[position_columns(joint_name(j))].to_numpy().T for j in range(1, n + 1)])
+    vel = np.array([frame[velocity_columns(joint_name(j))].to_numpy().T for j in range(1, n + 1)])
+    return pos, vel

@@ -1,0 +1,76 @@
+"""A small math namespace so the physics is written once.
+
+The force functions in :mod:`gekko_tow.forces` take a namespace ``ns`` and
+3-vectors as plain tuples of scalars.  With :class:`NumpyMath` the scalars are
+floats or numpy arrays (vectorised over states or time); with
+:class:`GekkoMath` they are GEKKO variables and expressions, and
+``ns.named`` turns a sub-expression into a GEKKO Intermediate so the APM model
+stays compact.
+"""
+from __future__ import annotations
+
+from typing import Any, Tuple
+
+import numpy as np
+
+Vec = Tuple[Any, Any, Any]
+
+
+class NumpyMath:
+    """Namespace for numerical evaluation (floats or numpy arrays)."""
+
+    sqrt = staticmethod(np.sqrt)
+    tanh = staticmethod(np.tanh)
+    sin = staticmethod(np.sin)
+    cos = staticmethod(np.cos)
+
+    def named(self, expr):
+        return expr
+
+
+class GekkoMath:
+    """Namespace that emits GEKKO expressions into model ``m``."""
+
+    def __init__(self, m):
+        self.m = m
+        self.sqrt = m.sqrt
+        self.tanh = m.tanh
+        self.sin = m.sin
+        self.cos = m.cos
+
+    def named(self, expr):
+        return self.m.Intermediate(expr)
+
+
+NUMPY = NumpyMath()
+
+
+def add(a: Vec, b: Vec) -> Vec:
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+def sub(a: Vec, b: Vec) -> Vec:
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def scale(k, a: Vec) -> Vec:
+    return (k * a[0], k * a[1], k * a[2])
+
+
+def dot(a: Vec, b: Vec):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def cross(a: Vec, b: Vec) -> Vec:
+    return (a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0])
+
+
+def smooth_norm(ns, a: Vec, eps: float):
+    """‖a‖ guarded as sqrt(a·a + eps²): finite, differentiable, never zero."""
+    return ns.sqrt(dot(a, a) + eps * eps)
+
+
+def named_vec(ns, a: Vec) -> Vec:
+    return tuple(ns.named(c) for c in a)

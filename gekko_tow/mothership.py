@@ -1,0 +1,155 @@
+"""Prescribed mothership trajectories that drive a forward simulation.
+
+A trajectory gives the mothership's position and *inertial* velocity at any
+time (vectorised over an array of times), plus its acceleration.  The air-
+relative velocity of the paper's eqs. 11-12 is ``velocity - wind``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .errors import ScenarioError
+
+
+def _as_vector(name: str, value) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ScenarioError(f"{name} = {value!r}: must be three finite numbers (north, east, down)")
+    return arr
+
+
+@dataclass(frozen=True)
+class LoiterCircle:
+    """Level circle fixed to the ground, flown at constant airspeed in constant wind.
+
+    θ is measured from North; ``clockwise`` (seen from above) means θ grows.
+    With t̂ the direction of travel and u = w·t̂, holding ‖Rθ̇ t̂ - w‖ = V_a gives
+    R|θ̇| = u + sqrt(u² - ‖w‖² + V_a²) (the mothership analogue of eq. 22).
+    """
+
+    center_ne: tuple
+    radius: float
+    altitude: float
+    airspeed: float
+    wind: np.ndarray
+    clockwise: bool = True
+    theta0: float = 0.0
+    period: float = field(init=False)
+    _theta: object = field(init=False, repr=False)
+
+    def __post_init__(self):
+        wind = _as_vector("wind", self.wind)
+        object.__setattr__(self, "wind", wind)
+        if not self.radius > 0:
+            raise ScenarioError(f"loiter radius = {self.radius!r} m: must be > 0")
+        if not self.airspeed > np.linalg.norm(wind):
+            raise ScenarioError(
+                f"loiter airspeed = {self.airspeed!r} m/s cannot beat wind {tuple(wind)} "
+                f"(|w| = {np.linalg.norm(wind):.3g} m/s) on radius {self.radius} m: "
+                f"airspeed must exceed the wind speed")
+        sense = 1.0 if self.clockwise else -1.0
+        hit = lambda t, th: sense * (th[0] - self.theta0) - 2 * np.pi
+        hit.terminal = True
+        sol = solve_ivp(lambda t, th: self._rate(th)[0], (0.0, 1e6), [self.theta0],
+                        method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True, events=hit)
+        object.__setattr__(self, "period", float(sol.t_events[0][0]))
+        object.__setattr__(self, "_theta", sol.sol)
+
+    def _rate(self, theta):
+        sense = 1.0 if self.clockwise else -1.0
+        s, c = np.sin(theta), np.cos(theta)
+        u = sense * (-self.wind[0] * s + self.wind[1] * c)
+        root = np.sqrt(u * u - self.wind @ self.wind + self.airspeed ** 2)
+        du = sense * (-self.wind[0] * c - self.wind[1] * s)
+        rate = sense * (u + root) / self.radius
+        return rate, sense * du * (1 + u / root) / self.radius
+
+    def theta(self, t):
+        t = np.asarray(t, dtype=float)
+        laps, phase = np.divmod(t, self.period)
+        sense = 1.0 if self.clockwise else -1.0
+        return self._theta(phase.ravel())[0].reshape(phase.shape) + sense * 2 * np.pi * laps
+
+    def state(self, t):
+        th = self.theta(t)
+        rate, _ = self._rate(th)
+        s, c = np.sin(th), np.cos(th)
+        r = self.radius
+        position = np.array([self.center_ne[0] + r * c, self.center_ne[1] + r * s,
+                             np.full_like(th, -self.altitude)])
+        velocity = np.array([-r * rate * s, r * rate * c, np.zeros_like(th)])
+        return position, velocity
+
+    def acceleration(self, t):
+        th = self.theta(t)
+        rate, drate = self._rate(th)
+        accel = drate * rate
+        s, c = np.sin(th), np.cos(th)
+        r = self.radius
+        return np.array([-r * accel * s - r * rate ** 2 * c,
+                         r * accel * c - r * rate ** 2 * s,
+                         np.zeros_like(th)])
+
+
+@dataclass(frozen=True)
+class PiecewiseLinearAcceleration:
+    """Mothership driven by an acceleration linear between nodes (eqs. 11-12).
+
+    This is how GEKKO represents an MV with ``MV_TYPE=1``, so a trajectory
+    optimised in GEKKO replays exactly as the optimiser saw it: velocity is
+    piecewise quadratic and position piecewise cubic, integrated in closed form.
+    ``air_velocity0`` is v_m(t0), relative to the air.
+    """
+
+    times: np.ndarray
+    accelerations: np.ndarray
+    position0: np.ndarray
+    air_velocity0: np.ndarray
+    wind: np.ndarray
+
+    def __post_init__(self):
+        t = np.asarray(self.times, dtype=float)
+        a = np.asarray(self.accelerations, dtype=float)
+        if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
+            raise ScenarioError("times: must be at least two strictly increasing values")
+        if a.shape != (t.size, 3):
+            raise ScenarioError(f"accelerations: shape {a.shape} must be ({t.size}, 3)")
+        for name in ("position0", "air_velocity0", "wind"):
+            object.__setattr__(self, name, _as_vector(name, getattr(self, name)))
+        object.__setattr__(self, "times", t)
+        object.__setattr__(self, "accelerations", a)
+        h = np.diff(t)[:, None]
+        slope = np.diff(a, axis=0) / h
+        dv = a[:-1] * h + slope * h ** 2 / 2
+        v = self.air_velocity0 + np.vstack([np.zeros(3), np.cumsum(dv, axis=0)])
+        dp = (v[:-1] + self.wind) * h + a[:-1] * h ** 2 / 2 + slope * h ** 3 / 6
+        p = self.position0 + np.vstack([np.zeros(3), np.cumsum(dp, axis=0)])
+        object.__setattr__(self, "_nodes", (v, p, slope))
+
+    def _segment(self, t):
+        t = np.asarray(t, dtype=float)
+        k = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, self.times.size - 2)
+        return k, (t - self.times[k])[..., None]
+
+    def state(self, t):
+        v, p, slope = self._nodes
+        k, tau = self._segment(t)
+        a = self.accelerations[k]
+        air = v[k] + a * tau + slope[k] * tau ** 2 / 2
+        pos = p[k] + (v[k] + self.wind) * tau + a * tau ** 2 / 2 + slope[k] * tau ** 3 / 6
+        return np.moveaxis(pos, -1, 0), np.moveaxis(air + self.wind, -1, 0)
+
+    def acceleration(self, t):
+        _, _, slope = self._nodes
+        k, tau = self._segment(t)
+        return np.moveaxis(self.accelerations[k] + slope[k] * tau, -1, 0)
+
+    @classmethod
+    def sampled(cls, path, times) -> "PiecewiseLinearAcceleration":
+        """Sample another trajectory's acceleration at ``times`` (its start state kept)."""
+        times = np.asarray(times, dtype=float)
+        p0, v0 = path.state(times[0])
+        return cls(times, path.acceleration(times).T, p0, v0 - path.wind, path.wind)

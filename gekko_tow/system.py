@@ -1,0 +1,366 @@
+"""The physical description of a towed-cable system, and loading it from human-edited TOML files.
+
+Every value is checked when its dataclass is built, so a bad model file fails at load time with
+a message naming the field, instead of surfacing later as a solver that does not converge.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.resources
+import math
+import numbers
+import os
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Callable, ClassVar
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:
+    import tomli as tomllib
+
+if TYPE_CHECKING:
+    from importlib.resources.abc import Traversable
+
+__all__ = [
+    "Atmosphere", "Band", "Cable", "Drogue", "Limits", "ModelError", "ModelFileError",
+    "ModelValueError", "Mothership", "TowSystem", "available_systems", "load_system",
+    "system_from_dict",
+]
+
+
+class ModelError(ValueError):
+    """Any problem with a system description; ``path`` is the model file involved, if any."""
+
+    def __init__(self, detail: str, path: str | os.PathLike | Traversable | None = None):
+        self.detail = detail
+        self.path = path
+        super().__init__(detail if path is None else f"{path}: {detail}")
+
+    def in_file(self, path: str | os.PathLike | Traversable) -> ModelError:
+        """The same error, re-issued so that its message names the file it came from."""
+        return type(self)(self.detail, path)
+
+
+class ModelFileError(ModelError):
+    """The file cannot be read or parsed, or its sections and keys are not the expected ones."""
+
+
+class ModelValueError(ModelError):
+    """A field holds a value of the wrong type or outside its allowed range."""
+
+    def __init__(self, field: str, value: Any, problem: str, unit: str = "",
+                 path: str | os.PathLike | Traversable | None = None):
+        self.field, self.value, self.problem, self.unit = field, value, problem, unit
+        shown = f"{value!r} {unit}" if unit else repr(value)
+        super().__init__(f"{field} = {shown} {problem}", path)
+
+    def in_file(self, path: str | os.PathLike | Traversable) -> ModelValueError:
+        return ModelValueError(self.field, self.value, self.problem, self.unit, path)
+
+    def renamed(self, field: str) -> ModelValueError:
+        """The same error for a field known under another name (a Band inside ``[limits]``)."""
+        return ModelValueError(field, self.value, self.problem, self.unit, self.path)
+
+
+def _is_real(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+@dataclass(frozen=True)
+class _Real:
+    """Field rule: a finite real number (TOML ints accepted), optionally bounded below."""
+
+    unit: str
+    bound: str = ""  # "", "> 0" or ">= 0"
+
+    _TESTS: ClassVar[dict[str, Callable[[float], bool]]] = {
+        "": lambda x: True, "> 0": lambda x: x > 0, ">= 0": lambda x: x >= 0,
+    }
+
+    def check(self, name: str, value: Any) -> float:
+        if not _is_real(value):
+            raise ModelValueError(name, value, "is not a number")
+        x = float(value)
+        if not math.isfinite(x):
+            raise ModelValueError(name, x, "is out of range: must be finite", self.unit)
+        if not self._TESTS[self.bound](x):
+            raise ModelValueError(name, x, f"is out of range: must be {self.bound}", self.unit)
+        return x
+
+
+@dataclass(frozen=True)
+class _Count:
+    """Field rule: a true integer (not a bool, not 2.0) of at least ``minimum``."""
+
+    minimum: int
+
+    def check(self, name: str, value: Any) -> int:
+        if not isinstance(value, numbers.Integral) or isinstance(value, bool):
+            raise ModelValueError(name, value, "is not an integer")
+        if value < self.minimum:
+            raise ModelValueError(name, int(value), f"is out of range: must be >= {self.minimum}")
+        return int(value)
+
+
+def _rule(rule: _Real | _Count) -> Any:
+    return field(metadata={"rule": rule})
+
+
+class _Checked:
+    """Applies each field's rule at construction, storing the normalised value (ints as floats)."""
+
+    _section: ClassVar[str]
+
+    def __post_init__(self) -> None:
+        for f in fields(self):  # type: ignore[arg-type]
+            rule = f.metadata.get("rule")
+            if rule is not None:
+                value = rule.check(f"{self._section}.{f.name}", getattr(self, f.name))
+                object.__setattr__(self, f.name, value)
+
+
+@dataclass(frozen=True)
+class Atmosphere(_Checked):
+    """Constant atmosphere; the paper gives none, the shipped file documents our choice."""
+
+    _section: ClassVar[str] = "atmosphere"
+    air_density: float = _rule(_Real("kg/m^3", "> 0"))
+    gravity: float = _rule(_Real("m/s^2", "> 0"))
+    speed_of_sound: float = _rule(_Real("m/s", "> 0"))
+
+
+@dataclass(frozen=True)
+class Mothership(_Checked):
+    """The towing UAV (paper Table 1)."""
+
+    _section: ClassVar[str] = "mothership"
+    mass: float = _rule(_Real("kg", "> 0"))
+    lift_coefficient: float = _rule(_Real("", ""))
+    drag_coefficient: float = _rule(_Real("", ">= 0"))
+    wing_area: float = _rule(_Real("m^2", "> 0"))
+    wing_span: float = _rule(_Real("m", "> 0"))
+
+
+@dataclass(frozen=True)
+class Drogue(_Checked):
+    """The towed body at the cable's end (paper Table 1)."""
+
+    _section: ClassVar[str] = "drogue"
+    mass: float = _rule(_Real("kg", "> 0"))
+    lift_coefficient: float = _rule(_Real("", ""))
+    drag_coefficient: float = _rule(_Real("", ">= 0"))
+    wing_area: float = _rule(_Real("m^2", "> 0"))
+    diameter: float = _rule(_Real("m", "> 0"))
+
+
+@dataclass(frozen=True)
+class Cable(_Checked):
+    """The elastic cable, discretised into ``links`` equal lumped-mass links (paper Section II)."""
+
+    _section: ClassVar[str] = "cable"
+    mass: float = _rule(_Real("kg", "> 0"))
+    length: float = _rule(_Real("m", "> 0"))
+    youngs_modulus: float = _rule(_Real("Pa", "> 0"))
+    diameter: float = _rule(_Real("m", "> 0"))
+    links: int = _rule(_Count(1))
+
+    @property
+    def area(self) -> float:
+        """Cross-section area, m^2."""
+        return math.pi * self.diameter ** 2 / 4
+
+    @property
+    def axial_stiffness(self) -> float:
+        """E·A, N: the force that would double the cable's length."""
+        return self.youngs_modulus * self.area
+
+    @property
+    def link_length(self) -> float:
+        """Unstretched length of one link, m."""
+        return self.length / self.links
+
+    @property
+    def link_mass(self) -> float:
+        """Mass lumped at each joint, kg."""
+        return self.mass / self.links
+
+    @property
+    def link_stiffness(self) -> float:
+        """Spring constant of one link, E·A / link_length, N/m."""
+        return self.axial_stiffness / self.link_length
+
+
+@dataclass(frozen=True)
+class Band(_Checked):
+    """A closed interval [low, high] for a constrained variable."""
+
+    _section: ClassVar[str] = "band"
+    low: float = _rule(_Real(""))
+    high: float = _rule(_Real(""))
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not self.low < self.high:
+            raise ModelValueError(self._section, [self.low, self.high],
+                                  "is out of range: must have low < high")
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Operating limits of the mothership (and cable tension), paper Section IV."""
+
+    airspeed: Band
+    flight_path_angle: Band
+    heading_rate: Band
+    tension: Band
+
+    _UNITS: ClassVar[dict[str, str]] = {
+        "airspeed": "m/s", "flight_path_angle": "rad", "heading_rate": "rad/s", "tension": "N",
+    }
+
+    def __post_init__(self) -> None:
+        for name in self._UNITS:
+            band = getattr(self, name)
+            if not isinstance(band, Band):
+                raise ModelValueError(f"limits.{name}", band, "is not a Band")
+        self._require("airspeed", self.airspeed.low > 0, "low must be > 0")
+        self._require("tension", self.tension.low >= 0, "low must be >= 0")
+        fpa = self.flight_path_angle
+        self._require("flight_path_angle", -math.pi / 2 < fpa.low and fpa.high < math.pi / 2,
+                      "must lie within (-pi/2, pi/2)")
+
+    def _require(self, name: str, ok: bool, rule: str) -> None:
+        if not ok:
+            band = getattr(self, name)
+            raise ModelValueError(f"limits.{name}", [band.low, band.high],
+                                  f"is out of range: {rule}", self._UNITS[name])
+
+
+_PARTS: dict[str, type] = {
+    "mothership": Mothership, "drogue": Drogue, "cable": Cable,
+    "atmosphere": Atmosphere, "limits": Limits,
+}
+
+
+@dataclass(frozen=True)
+class TowSystem:
+    """Everything physical the models need: one mothership, cable, drogue, atmosphere and limits."""
+
+    name: str
+    mothership: Mothership
+    drogue: Drogue
+    cable: Cable
+    atmosphere: Atmosphere
+    limits: Limits
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise ModelValueError("name", self.name, "is not a non-empty string")
+        for part, cls in _PARTS.items():
+            if not isinstance(getattr(self, part), cls):
+                raise ModelValueError(part, getattr(self, part), f"is not a {cls.__name__}")
+
+    def with_links(self, n: int) -> TowSystem:
+        """The same system with the cable split into ``n`` links (validated like a loaded file)."""
+        return dataclasses.replace(self, cable=dataclasses.replace(self.cable, links=n))
+
+
+def _check_keys(where: str, given: Mapping, allowed: list[str], kind: str,
+                show: Callable[[str], str]) -> None:
+    """Reject unknown and missing keys, listing what is allowed so a typo is easy to spot."""
+    unknown = sorted(str(k) for k in given if k not in allowed)
+    missing = [k for k in allowed if k not in given]
+    for problem, names in (("unknown", unknown), ("missing", missing)):
+        if names:
+            plural = "s" if len(names) > 1 else ""
+            raise ModelFileError(f"{problem} {kind}{plural} {', '.join(map(show, names))} in "
+                                 f"{where}; allowed {kind}s: {', '.join(map(show, allowed))}")
+
+
+def _band(key: str, raw: Any) -> Band:
+    name = f"limits.{key}"
+    if not isinstance(raw, (list, tuple)) or len(raw) != 2:
+        raise ModelValueError(name, raw, "is not a [low, high] pair")
+    try:
+        return Band(*raw)
+    except ModelValueError as err:
+        raise err.renamed(name + err.field[len(Band._section):]) from None
+
+
+def system_from_dict(data: Mapping, name: str) -> TowSystem:
+    """Build a TowSystem from parsed TOML: one table per part, one key per dataclass field."""
+    if not isinstance(data, Mapping):
+        raise ModelFileError(f"a system description must be a table of sections, got {data!r}")
+    _check_keys("the file", data, list(_PARTS), "section", lambda s: f"[{s}]")
+    parts: dict[str, Any] = {}
+    for section, cls in _PARTS.items():
+        table = data[section]
+        if not isinstance(table, Mapping):
+            raise ModelFileError(f"[{section}] must be a table of keys, got {table!r}")
+        keys = [f.name for f in fields(cls)]
+        _check_keys(f"[{section}]", table, keys, "key", lambda k, s=section: f"{s}.{k}")
+        if cls is Limits:
+            parts[section] = Limits(**{k: _band(k, table[k]) for k in keys})
+        else:
+            parts[section] = cls(**{k: table[k] for k in keys})
+    return TowSystem(name=name, **parts)
+
+
+def _models_dir() -> Traversable:
+    """The shipped model files: package data once installed, else the checkout's ``models/``.
+
+    ``gekko_tow.models`` exists only through the install-time package-dir mapping, so when the
+    source tree shadows the installed package (``python -m pytest`` from the repo root puts it
+    first on sys.path) the directory beside ``gekko_tow/`` is the same data.
+    """
+    try:
+        return importlib.resources.files("gekko_tow.models")
+    except ModuleNotFoundError:
+        return Path(__file__).resolve().parent.parent / "models"
+
+
+def available_systems() -> list[str]:
+    """Names accepted by :func:`load_system` for the model files shipped with the package."""
+    folder = _models_dir()
+    if not folder.is_dir():
+        return []
+    return sorted(p.name[: -len(".toml")] for p in folder.iterdir()
+                  if p.name.endswith(".toml") and p.is_file())
+
+
+def load_system(source: str | os.PathLike) -> TowSystem:
+    """Load a system by shipped name (``'flight_test'``) or from a path to a ``.toml`` file.
+
+    A str without a directory separator or ``.toml`` suffix is a shipped name; anything else is
+    a path. The system is named after the file's stem.
+    """
+    if isinstance(source, str) and not source.endswith(".toml") and "/" not in source \
+            and os.sep not in source:
+        path = _models_dir() / f"{source}.toml"
+        if not path.is_file():
+            names = ", ".join(available_systems()) or "none"
+            raise ModelFileError(f"no shipped system named {source!r}; available: {names}", path)
+        return _load(path, source)
+    path = Path(source)
+    return _load(path, path.stem)
+
+
+def _load(path: Path | Traversable, name: str) -> TowSystem:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ModelFileError("no such model file", path) from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ModelFileError(f"cannot read model file: {err}", path) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ModelFileError(f"invalid TOML: {err}", path) from None
+    try:
+        return system_from_dict(data, name)
+    except ModelError as err:
+        raise err.in_file(path) from None

@@ -1,0 +1,74 @@
+"""The lumped-mass cable: statics with known answers, and GEKKO ≡ numpy forces."""
+import numpy as np
+import pytest
+
+from gekko_tow.builder import add_cable  # noqa: F401  (import checks the builder loads)
+from gekko_tow.cable import joint_forces, joint_masses
+from gekko_tow.forces import CableModel
+from gekko_tow.mathns import GekkoMath, NUMPY
+from gekko_tow.simulate import _accelerations, quasi_static_cable
+from gekko_tow.solver import new_model, solve
+from gekko_tow.system import load_system
+
+
+@pytest.mark.parametrize("links", [1, 2, 5])
+def test_hanging_cable_stretches_by_the_weight_below(links):
+    """No wind, no motion: joints straight below, link j stretched by W_below / (EA/ℓ0)."""
+    system = load_system("flight_test").with_links(links)
+    top = np.array([3.0, -2.0, -150.0])
+    state = quasi_static_cable(system, CableModel(), top, (0, 0, 0), (0, 0, 0))
+    masses = joint_masses(system)
+    g, k, rest = system.atmosphere.gravity, system.cable.link_stiffness, system.cable.link_length
+    depth = 0.0
+    for j in range(links):
+        depth += rest + sum(masses[j:]) * g / k
+        assert state.positions[j] == pytest.approx(top + [0, 0, depth], abs=1e-9)
+    y = np.concatenate([state.positions.ravel(), state.velocities.ravel()])
+    assert np.abs(_accelerations(system, CableModel(), (0, 0, 0), top, np.zeros(3), y)).max() < 1e-9
+
+
+def test_steady_tow_trails_behind_and_below():
+    system = load_system("flight_test")
+    state = quasi_static_cable(system, CableModel(), (0, 0, -100), (14, 0, 0), (0, 0, 0))
+    drogue = state.positions[-1]
+    assert drogue[0] < -20 and drogue[2] > -100 and abs(drogue[1]) < 1e-9
+
+
+def _random_state(rng, links):
+    positions = np.cumsum(rng.normal([-25, 5, 25], 8, size=(links, 3)), axis=0) / links * 2
+    velocities = rng.normal([12, 3, 0], 3, size=(links, 3))
+    return positions, velocities
+
+
+@pytest.mark.parametrize("lift", ["crossflow", "printed"])
+@pytest.mark.parametrize("slack", ["linear", "tension_only"])
+def test_gekko_and_numpy_accelerations_agree(lift, slack):
+    """The same force source, evaluated by numpy and by APM, at random states.
+
+    One link is deliberately slack to exercise the spring law on both sides.
+    """
+    rng = np.random.default_rng(7)
+    system = load_system("flight_test").with_links(3)
+    model = CableModel(lift=lift, slack=slack)
+    wind = (0.4, -3.0, 0.2)
+    pm, vm = np.array([0.0, 0.0, -120.0]), np.array([13.0, -2.0, 0.5])
+    for trial in range(3):
+        positions, velocities = _random_state(rng, 3)
+        positions[1] = positions[0] + 0.6 * (positions[1] - positions[0]) * (
+            system.cable.link_length / np.linalg.norm(positions[1] - positions[0]))
+        m = new_model("accel_check")
+        m.options.IMODE = 1
+        p = [tuple(m.Param(value=x) for x in row) for row in positions]
+        v = [tuple(m.Param(value=x) for x in row) for row in velocities]
+        forces = joint_forces(GekkoMath(m), system, model, tuple(m.Param(value=x) for x in pm),
+                              tuple(m.Param(value=x) for x in vm), p, v, wind)
+        acc = [[m.Var(value=0.0) for _ in range(3)] for _ in range(3)]
+        for j, mass in enumerate(joint_masses(system)):
+            for i in range(3):
+                m.Equation(mass * acc[j][i] == forces.joint[j][i])
+        m.options.OTOL = m.options.RTOL = 1e-10
+        solve(m)
+        gekko = np.array([[a.value[0] for a in row] for row in acc]).ravel()
+        y = np.concatenate([positions.ravel(), velocities.ravel()])
+        expected = _accelerations(system, model, wind, pm, vm, y)
+        assert gekko == pytest.approx(expected, rel=1e-7, abs=1e-7)
