@@ -23,18 +23,20 @@ def _as_vector(name: str, value) -> np.ndarray:
 
 @dataclass(frozen=True)
 class LoiterCircle:
-    """Level circle fixed to the ground, flown at constant airspeed in constant wind.
+    """Level circle fixed to the ground, flown at constant airspeed or ground speed.
 
     θ is measured from North; ``clockwise`` (seen from above) means θ grows.
-    With t̂ the direction of travel and u = w·t̂, holding ‖Rθ̇ t̂ - w‖ = V_a gives
-    R|θ̇| = u + sqrt(u² - ‖w‖² + V_a²) (the mothership analogue of eq. 22).
+    ``speed_reference="air"`` holds ‖Rθ̇ t̂ - w‖ = V: with u = w·t̂ along the
+    direction of travel, R|θ̇| = u + sqrt(u² - ‖w‖² + V²) (the mothership
+    analogue of eq. 22).  ``"ground"`` holds R|θ̇| = V.
     """
 
     center_ne: tuple
     radius: float
     altitude: float
-    airspeed: float
+    speed: float
     wind: np.ndarray
+    speed_reference: str = "air"
     clockwise: bool = True
     theta0: float = 0.0
     period: float = field(init=False)
@@ -45,12 +47,17 @@ class LoiterCircle:
         object.__setattr__(self, "wind", wind)
         if not self.radius > 0:
             raise ScenarioError(f"loiter radius = {self.radius!r} m: must be > 0")
-        if not self.airspeed > np.linalg.norm(wind):
+        if self.speed_reference not in ("air", "ground"):
             raise ScenarioError(
-                f"loiter airspeed = {self.airspeed!r} m/s cannot beat wind {tuple(wind)} "
+                f"loiter speed_reference = {self.speed_reference!r}: must be 'air' or 'ground'")
+        if not self.speed > 0:
+            raise ScenarioError(f"loiter speed = {self.speed!r} m/s: must be > 0")
+        if self.speed_reference == "air" and not self.speed > np.linalg.norm(wind):
+            raise ScenarioError(
+                f"loiter airspeed = {self.speed!r} m/s cannot beat wind {tuple(wind)} "
                 f"(|w| = {np.linalg.norm(wind):.3g} m/s) on radius {self.radius} m: "
                 f"airspeed must exceed the wind speed")
-        sense = 1.0 if self.clockwise else -1.0
+        sense = self._sense
         hit = lambda t, th: sense * (th[0] - self.theta0) - 2 * np.pi
         hit.terminal = True
         sol = solve_ivp(lambda t, th: self._rate(th)[0], (0.0, 1e6), [self.theta0],
@@ -58,11 +65,19 @@ class LoiterCircle:
         object.__setattr__(self, "period", float(sol.t_events[0][0]))
         object.__setattr__(self, "_theta", sol.sol)
 
+    @property
+    def _sense(self) -> float:
+        return 1.0 if self.clockwise else -1.0
+
     def _rate(self, theta):
-        sense = 1.0 if self.clockwise else -1.0
+        """θ̇ and dθ̇/dθ."""
+        sense = self._sense
+        if self.speed_reference == "ground":
+            rate = sense * self.speed / self.radius
+            return np.full_like(theta, rate), np.zeros_like(theta)
         s, c = np.sin(theta), np.cos(theta)
         u = sense * (-self.wind[0] * s + self.wind[1] * c)
-        root = np.sqrt(u * u - self.wind @ self.wind + self.airspeed ** 2)
+        root = np.sqrt(u * u - self.wind @ self.wind + self.speed ** 2)
         du = sense * (-self.wind[0] * c - self.wind[1] * s)
         rate = sense * (u + root) / self.radius
         return rate, sense * du * (1 + u / root) / self.radius
@@ -70,8 +85,7 @@ class LoiterCircle:
     def theta(self, t):
         t = np.asarray(t, dtype=float)
         laps, phase = np.divmod(t, self.period)
-        sense = 1.0 if self.clockwise else -1.0
-        return self._theta(phase.ravel())[0].reshape(phase.shape) + sense * 2 * np.pi * laps
+        return self._theta(phase.ravel())[0].reshape(phase.shape) + self._sense * 2 * np.pi * laps
 
     def state(self, t):
         th = self.theta(t)
@@ -153,3 +167,24 @@ class PiecewiseLinearAcceleration:
         times = np.asarray(times, dtype=float)
         p0, v0 = path.state(times[0])
         return cls(times, path.acceleration(times).T, p0, v0 - path.wind, path.wind)
+
+
+def flight_variables(air_velocity, acceleration, gravity: float) -> dict:
+    """The mothership's constrained variables from v_m (3, T) and a_m (3, T) (Sec. IV).
+
+    V_a = ‖v_m‖, ψ = atan2(v_e, v_n), γ_a = -asin(v_d / V_a),
+    ψ̇ = (a_e v_n - a_n v_e) / (v_n² + v_e²) (exact derivative of atan2),
+    φ = atan(V_a ψ̇ / g) (coordinated turn, eq. 16).
+    """
+    v = np.asarray(air_velocity, dtype=float)
+    a = np.asarray(acceleration, dtype=float)
+    airspeed = np.sqrt((v ** 2).sum(axis=0))
+    horizontal = v[0] ** 2 + v[1] ** 2
+    heading_rate = (a[1] * v[0] - a[0] * v[1]) / np.maximum(horizontal, 1e-12)
+    return {
+        "airspeed_m_s": airspeed,
+        "flight_path_angle_rad": -np.arcsin(np.clip(v[2] / np.maximum(airspeed, 1e-12), -1, 1)),
+        "heading_rad": np.arctan2(v[1], v[0]),
+        "heading_rate_rad_s": heading_rate,
+        "bank_angle_rad": np.arctan(airspeed * heading_rate / gravity),
+    }

@@ -1,0 +1,97 @@
+"""Steady orbits in still air: the cable at rest in a frame turning with the mothership.
+
+With no wind, a mothership on a level circle at constant speed drags the
+cable into a relative equilibrium: every joint turns about the same vertical
+axis at the same rate.  Solving for it gives the mothership circle that puts
+the drogue on a desired circle — the starting point (and the whole-horizon
+initial guess) of the trajectory optimisation.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .cable import joint_forces, joint_masses
+from .forces import CableModel
+from .mathns import NUMPY
+from .simulate import CableState
+from .system import TowSystem
+
+
+def _turning_kinematics(rate: float, positions: np.ndarray):
+    """Velocity Ω×p and acceleration Ω×(Ω×p) for Ω = (0, 0, θ̇) (NED, θ from North)."""
+    velocity = rate * np.stack([-positions[..., 1], positions[..., 0], np.zeros(positions.shape[:-1])], -1)
+    acceleration = -rate ** 2 * np.stack([positions[..., 0], positions[..., 1],
+                                          np.zeros(positions.shape[:-1])], -1)
+    return velocity, acceleration
+
+
+def turning_cable(system: TowSystem, model: CableModel, mothership_radius: float,
+                  mothership_altitude: float, rate: float, guess: np.ndarray | None = None) -> CableState:
+    """Relative equilibrium of the cable behind a mothership at (R, 0, -h) turning at θ̇."""
+    n = system.cable.links
+    pm = np.array([mothership_radius, 0.0, -mothership_altitude])
+    (vm,), _ = _turning_kinematics(rate, pm[None])
+    masses = np.repeat(joint_masses(system), 3)
+    weight = masses.sum() * system.atmosphere.gravity
+    if guess is None:
+        behind = -vm / np.linalg.norm(vm) + np.array([0.0, 0.0, 1.0])
+        guess = pm + np.outer(np.arange(1, n + 1), behind / np.linalg.norm(behind)) * system.cable.link_length
+
+    def residual(x):
+        p = x.reshape(n, 3)
+        v, a = _turning_kinematics(rate, p)
+        f = joint_forces(NUMPY, system, model, tuple(pm), tuple(vm), [tuple(r) for r in p],
+                         [tuple(r) for r in v], (0.0, 0.0, 0.0))
+        return (np.concatenate([np.array(fj) for fj in f.joint]) - masses * a.ravel()) / weight
+
+    fit = least_squares(residual, np.asarray(guess, dtype=float).ravel(), xtol=1e-15, ftol=1e-15,
+                        gtol=1e-15, x_scale=system.cable.link_length)
+    if np.max(np.abs(fit.fun)) > 1e-8:
+        raise RuntimeError(f"no turning equilibrium of the cable (residual {np.max(np.abs(fit.fun)):.2e})")
+    p = fit.x.reshape(n, 3)
+    v, _ = _turning_kinematics(rate, p)
+    return CableState(p, v)
+
+
+@dataclass(frozen=True)
+class SteadyOrbit:
+    """A still-air orbit: mothership circle, drogue circle and the cable state at θ_m = 0."""
+
+    mothership_radius: float
+    mothership_altitude: float
+    rate: float
+    drogue_radius: float
+    drogue_altitude: float
+    drogue_lag: float        # rad: how far the drogue's phase trails the mothership's
+    cable: CableState
+
+    @property
+    def mothership_airspeed(self) -> float:
+        return abs(self.rate) * self.mothership_radius
+
+
+def design_steady_orbit(system: TowSystem, model: CableModel, drogue_radius: float,
+                        drogue_altitude: float, drogue_speed: float, clockwise: bool = True) -> SteadyOrbit:
+    """The mothership circle whose still-air relative equilibrium puts the drogue on
+    a circle of ``drogue_radius`` at ``drogue_altitude``, flown at ``drogue_speed``."""
+    rate = (1.0 if clockwise else -1.0) * drogue_speed / drogue_radius
+    state = {"guess": None}
+
+    def drogue_circle(x):
+        cable = turning_cable(system, model, x[0], x[1], rate, state["guess"])
+        state["guess"], state["cable"] = cable.positions, cable
+        d = cable.positions[-1]
+        return np.array([np.hypot(d[0], d[1]) - drogue_radius, -d[2] - drogue_altitude])
+
+    fit = least_squares(drogue_circle, [drogue_radius * 1.2, drogue_altitude + 0.6 * system.cable.length],
+                        xtol=1e-12, ftol=1e-12, gtol=1e-12)
+    if np.max(np.abs(fit.fun)) > 1e-6:
+        raise RuntimeError("no steady orbit places the drogue on the requested circle")
+    cable = turning_cable(system, model, fit.x[0], fit.x[1], rate, state["guess"])
+    d = cable.positions[-1]
+    lag = -np.sign(rate) * np.arctan2(d[1], d[0])
+    return SteadyOrbit(float(fit.x[0]), float(fit.x[1]), rate, float(np.hypot(d[0], d[1])),
+                       float(-d[2]), float(lag), cable)
