@@ -8,6 +8,7 @@ from .errors import ScenarioError, SolveError, SolverTimeLimit
 from .forces import CableModel
 from .gekko_sim import simulate_gekko
 from .mothership import LoiterCircle, PiecewiseLinearAcceleration
+from .orbit import OrbitNotPeriodic, fit_circle, orbit_metrics, simulate_until_periodic
 from .simulate import CableState, quasi_static_cable, simulate
 from .system import TowSystem, available_systems, load_system
 
@@ -15,4 +16,5 @@ __all__ = [
     "CableModel", "CableState", "LoiterCircle", "PiecewiseLinearAcceleration", "ScenarioError",
     "SolveError", "SolverTimeLimit", "TowSystem", "available_systems", "load_system",
     "quasi_static_cable", "simulate", "simulate_gekko",
+    "OrbitNotPeriodic", "fit_circle", "orbit_metrics", "simulate_until_periodic",
 ]

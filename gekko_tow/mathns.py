@@ -9,6 +9,7 @@ stays compact.
 """
 from __future__ import annotations
 
+import math
 from typing import Any, Tuple
 
 import numpy as np
@@ -28,6 +29,16 @@ class NumpyMath:
         return expr
 
 
+class ScalarMath(NumpyMath):
+    """Namespace for plain Python floats: the integrator's hot path, several times
+    faster than numpy scalars."""
+
+    sqrt = staticmethod(math.sqrt)
+    tanh = staticmethod(math.tanh)
+    sin = staticmethod(math.sin)
+    cos = staticmethod(math.cos)
+
+
 class GekkoMath:
     """Namespace that emits GEKKO expressions into model ``m``."""
 
@@ -43,6 +54,7 @@ class GekkoMath:
 
 
 NUMPY = NumpyMath()
+SCALAR = ScalarMath()
 
 
 def add(a: Vec, b: Vec) -> Vec:

@@ -5,12 +5,20 @@ mothership's limits are CVs kept inside dead-bands by GEKKO's native L1 slack
 penalty (CV_TYPE=1, SPHI/SPLO, WSPHI/WSPLO, TAU, TR_INIT); the drogue's
 squared distance from the desired path is a lower-weight objective term
 (17a).  Every solution is replayed through the stiff integrator
-(:mod:`gekko_tow.replay`) before it is called a result.
+(:mod:`gekko_tow.replay`) before it is returned.
+
+Initial states.  ``"given"``: the library flies the mothership into the orbit
+in forward simulation and the optimisation starts from the state reached at
+t = 0.  ``"free"``: the optimiser chooses the state at t = 0 itself, but only
+among states it can reach by flying (within the limits, from that same kind of
+fly-in) during a lead-in before t = 0 whose tracking error is not counted —
+so the chosen state is one the real system can be in.
 """
 from __future__ import annotations
 
+import shutil
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -18,11 +26,11 @@ import pandas as pd
 from .builder import add_cable, add_mothership
 from .errors import ScenarioError, SolveError
 from .forces import CableModel
-from .frames import TIME, position_columns, trajectory_frame, vector_columns
+from .frames import TIME, joint_arrays, position_columns, trajectory_frame, vector_columns
 from .mathns import GekkoMath
 from .mothership import LoiterCircle, flight_variables
 from .paths import DesiredPath, sample
-from .replay import ReplayReport, cv_column, excursions, replay, tracking_integral
+from .replay import ReplayReport, cv_column, replay, tracking_integral
 from .simulate import CableState, simulate
 from .solver import SolveReport, new_model, solve
 from .steady import design_steady_orbit
@@ -32,13 +40,23 @@ CV_NAMES = ("airspeed", "flight_path_angle", "heading_rate")
 HEADING_RATE_EPS = 1e-2  # (m/s)²: keeps ψ̇'s denominator positive in vertical flight
 
 
+def _whole_steps(name: str, value: float, step: float, minimum: int) -> int:
+    if not (isinstance(value, (int, float)) and np.isfinite(value)):
+        raise ScenarioError(f"{name} = {value!r} s: must be a finite number")
+    steps = value / step
+    if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < minimum:
+        raise ScenarioError(f"{name} = {value!r} s is not a whole number (>= {minimum}) of "
+                            f"steps of {step!r} s")
+    return int(round(steps))
+
+
 @dataclass(frozen=True)
 class TrackingProblem:
     """One trajectory-generation problem: which drogue path, in which wind, over which horizon.
 
-    ``initial`` is ``"given"`` (the library flies the mothership into the orbit
-    in forward simulation and starts from the state it reaches) or ``"free"``
-    (the optimiser also chooses the initial mothership state).
+    ``lead_in`` (free initial state only) is how long before t = 0 the
+    optimiser may fly to reach its chosen initial state; by default the
+    desired path's period rounded up to whole steps.
     """
 
     system: TowSystem
@@ -49,27 +67,33 @@ class TrackingProblem:
     initial: str = "given"
     tension_limits: bool = False
     cable_model: CableModel = CableModel(slack="tension_only")
+    lead_in: float | None = None
 
     def __post_init__(self):
         wind = np.asarray(self.wind, dtype=float)
         if wind.shape != (3,) or not np.all(np.isfinite(wind)):
             raise ScenarioError(f"wind = {self.wind!r}: must be three finite numbers (north, east, down) m/s")
         object.__setattr__(self, "wind", tuple(float(w) for w in wind))
-        for name in ("duration", "step"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
-                raise ScenarioError(f"{name} = {value!r} s: must be a finite number > 0")
-        steps = self.duration / self.step
-        if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < 2:
-            raise ScenarioError(
-                f"duration = {self.duration!r} s is not a whole number (>= 2) of steps of "
-                f"{self.step!r} s")
+        if not (isinstance(self.step, (int, float)) and np.isfinite(self.step) and self.step > 0):
+            raise ScenarioError(f"step = {self.step!r} s: must be a finite number > 0")
+        _whole_steps("duration", self.duration, self.step, 2)
         if self.initial not in ("given", "free"):
             raise ScenarioError(f"initial = {self.initial!r}: must be 'given' or 'free'")
+        if self.lead_in is None:
+            period = getattr(self.path, "period", 10 * self.step)
+            object.__setattr__(self, "lead_in", float(self.step * np.ceil(period / self.step - 1e-9)))
+        _whole_steps("lead_in", self.lead_in, self.step, 1)
 
     @property
     def times(self) -> np.ndarray:
+        """The reported horizon [0, t1]."""
         return np.linspace(0.0, self.duration, int(round(self.duration / self.step)) + 1)
+
+    @property
+    def solve_times(self) -> np.ndarray:
+        """The optimised horizon: [0, t1], preceded by the lead-in for a free initial state."""
+        start = -self.lead_in if self.initial == "free" else 0.0
+        return np.linspace(start, self.duration, int(round((self.duration - start) / self.step)) + 1)
 
     @property
     def cv_bands(self) -> dict[str, Band]:
@@ -84,23 +108,30 @@ class TrackingProblem:
 class MPCTuning:
     """How the optimal-control problem is discretised and weighted.
 
-    nodes: collocation points per step; 4 with MV_TYPE=1 (linear a_m within a
-        step) is what survives replay — 2 (implicit Euler) damps the cable's
-        fast modes and the optimiser exploits it.
-    cv_weight: WSPHI = WSPLO for every CV, per unit of excess *relative to the
-        band's width*; large enough that the exact-penalty property holds.
+    nodes: collocation points per step; 4 with MV_TYPE=1 (a_m linear within a
+        step) survives replay — 2 (implicit Euler) damps the cable's fast
+        modes and the optimiser exploits it.
+    cv_weight: WSPHI = WSPLO of every CV, per unit of excess relative to the
+        band's width: large enough for the L1 penalty to be exact.
+    band_margin: the optimiser's bands are narrowed by this fraction of their
+        width, so that the CVs between collocation nodes stay inside the true
+        limits.
     tracking_weight: weight of ∫‖p_dr - p_dr^d‖² dt (each node weighted by
         step/(nodes-1) so the sum approximates the integral).
-    dcost: move suppression of a_m (L1, per m/s² of change per step).
+    lead_in_weight: fraction of the tracking weight applied during a free
+        initial state's lead-in; a little keeps the lead-in from wandering.
+    dcost: move suppression of a_m (GEKKO DCOST: L1 on the change per step).
     max_acceleration: hard bound on each component of a_m (m/s²).
     """
 
     nodes: int = 4
     cv_weight: float = 1e4
+    band_margin: float = 0.01
     tracking_weight: float = 1.0
+    lead_in_weight: float = 0.1
     tau: float = 1.0
     tr_init: int = 0
-    dcost: float = 0.5
+    dcost: float = 0.05
     max_acceleration: float = 8.0
     max_iter: int = 1000
     max_time: float = 600.0
@@ -113,70 +144,78 @@ class MPCTuning:
                 raise ScenarioError(f"{name} = {getattr(self, name)!r}: must be > 0")
         if not self.dcost >= 0:
             raise ScenarioError(f"dcost = {self.dcost!r}: must be >= 0")
+        if not 0 <= self.lead_in_weight <= 1:
+            raise ScenarioError(f"lead_in_weight = {self.lead_in_weight!r}: must be in [0, 1]")
+        if not 0 <= self.band_margin < 0.5:
+            raise ScenarioError(f"band_margin = {self.band_margin!r}: must be in [0, 0.5)")
         if self.tr_init not in (0, 1, 2):
             raise ScenarioError(f"tr_init = {self.tr_init!r}: must be 0, 1 or 2")
+        if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
+            raise ScenarioError(f"max_iter = {self.max_iter!r}: must be an integer >= 1")
 
 
 @dataclass(frozen=True)
 class InitialState:
-    """Mothership position, air-relative velocity and cable state at t = 0."""
+    """Mothership position, air-relative velocity and cable state at one instant."""
 
     mothership_position: np.ndarray
     mothership_air_velocity: np.ndarray
     cable: CableState
 
+    @classmethod
+    def from_frame(cls, frame: pd.DataFrame, row: int, wind, links: int) -> "InitialState":
+        pos, vel = joint_arrays(frame.iloc[[row]], links)
+        return cls(frame[position_columns("mothership")].iloc[row].to_numpy(),
+                   frame[vector_columns("mothership_vel", "m_s")].iloc[row].to_numpy() - np.asarray(wind),
+                   CableState(pos[:, :, 0], vel[:, :, 0]))
+
 
 @dataclass(frozen=True)
 class Guess:
-    """Whole-horizon initial guess on the problem's time grid (from forward simulation)."""
+    """Whole-horizon initial guess on the solve grid, from forward simulation."""
 
-    initial: InitialState
+    start: InitialState        # the fixed state at the first solve time
     frame: pd.DataFrame
     accelerations: np.ndarray  # (3, T)
 
 
 def _rotate(phi: float, vectors: np.ndarray) -> np.ndarray:
     c, s = np.cos(phi), np.sin(phi)
-    rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    return vectors @ rz.T
+    return vectors @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T
 
 
-def fly_in(problem: TrackingProblem, lead_in: float | None = None) -> Guess:
-    """Fly the mothership into the orbit in forward simulation; the state it reaches at
-    t = 0 is the *given* initial state and its continuation the guess.
+def fly_in(problem: TrackingProblem) -> Guess:
+    """Fly the mothership into the orbit in forward simulation.
 
     The mothership loiters at constant airspeed on the still-air steady orbit
-    that puts the drogue on the desired circle (phase-shifted so the drogue
-    arrives at the path's start), starting one lap earlier from the turning
-    relative equilibrium; the wind's transient decays during that lap.
+    that puts the drogue on the desired circle, phased so that the drogue
+    arrives at the path's start at t = 0.  It starts one lap before the solve
+    horizon from the turning relative equilibrium, so the wind's transient
+    has decayed when the horizon begins.  The state at the horizon's start is
+    the fixed initial state; the rest of the run is the guess.
     """
     path, system, model = problem.path, problem.system, problem.cable_model
-    radius = getattr(path, "radius", None)
-    if radius is None:
-        raise ScenarioError("fly_in needs a circular desired path (with radius, altitude, ground_speed)")
+    if not all(hasattr(path, name) for name in ("radius", "altitude", "ground_speed", "theta")):
+        raise ScenarioError("fly_in needs a circular desired path (radius, altitude, ground_speed)")
     orbit = design_steady_orbit(system, model, path.radius, path.altitude, path.ground_speed,
                                 path.clockwise)
     sense = 1.0 if path.clockwise else -1.0
-    start = float(path.theta(0.0)) + sense * orbit.drogue_lag
     loiter = LoiterCircle(path.center_ne, orbit.mothership_radius, orbit.mothership_altitude,
-                          orbit.mothership_airspeed, np.array(problem.wind), "air", path.clockwise, start)
-    if lead_in is None:
-        lead_in = problem.step * np.ceil(loiter.period / problem.step)
-    phase = float(loiter.theta(-lead_in))
+                          orbit.mothership_airspeed, np.array(problem.wind), "air", path.clockwise,
+                          float(path.theta(0.0)) + sense * orbit.drogue_lag)
+    times = problem.solve_times
+    settle = problem.step * np.ceil(loiter.period / problem.step)
+    t_start = times[0] - settle
+    phase = float(loiter.theta(t_start))
     offset = np.array([*path.center_ne, 0.0])
     cable = CableState(offset + _rotate(phase, orbit.cable.positions), _rotate(phase, orbit.cable.velocities))
-    frame = simulate(system, loiter, lead_in + problem.duration, model=model, initial=cable,
-                     output_step=problem.step, t0=-lead_in)
-    frame = frame[frame[TIME] >= -1e-9].reset_index(drop=True)
-    frame[TIME] = problem.times
-    pm = frame[position_columns("mothership")].iloc[0].to_numpy()
-    vm = frame[vector_columns("mothership_vel", "m_s")].iloc[0].to_numpy()
-    n = system.cable.links
-    joints = CableState(
-        np.array([frame[position_columns(f"joint{j}")].iloc[0].to_numpy() for j in range(1, n + 1)]),
-        np.array([frame[vector_columns(f"joint{j}_vel", "m_s")].iloc[0].to_numpy() for j in range(1, n + 1)]))
-    initial = InitialState(pm, vm - np.array(problem.wind), joints)
-    return Guess(initial, frame, loiter.acceleration(problem.times))
+    # A guess, not a verdict: 1e-6 keeps it quick; the state it reaches is physical at any tolerance.
+    frame = simulate(system, loiter, times[-1] - t_start, model=model, initial=cable,
+                     output_step=problem.step, t0=t_start, rtol=1e-6, atol=1e-6)
+    frame = frame[frame[TIME] >= times[0] - 1e-9].reset_index(drop=True)
+    frame[TIME] = times
+    start = InitialState.from_frame(frame, 0, problem.wind, system.cable.links)
+    return Guess(start, frame, loiter.acceleration(times))
 
 
 @dataclass(frozen=True)
@@ -184,16 +223,13 @@ class _Model:
     m: object
     mothership: object
     cable: object
-    desired: tuple
     cvs: dict
-    time: object
 
 
 def _build(problem: TrackingProblem, tuning: MPCTuning, guess: Guess) -> _Model:
     system, wind = problem.system, problem.wind
-    times = problem.times
+    times = problem.solve_times
     frame = guess.frame
-    n = system.cable.links
     m = new_model("tow_mpc")
     m.time = times
     opts = m.options
@@ -201,30 +237,30 @@ def _build(problem: TrackingProblem, tuning: MPCTuning, guess: Guess) -> _Model:
     opts.SOLVER, opts.MV_DCOST_SLOPE, opts.MAX_ITER = 3, 0, tuning.max_iter
     m.solver_options = ["mu_strategy adaptive"]
 
+    # A clock state (ṫ = 1) makes the desired path exact at every collocation node.
     clock = m.Var(value=times)
     m.Equation(clock.dt() == 1)
     pm = frame[position_columns("mothership")].to_numpy().T.copy()
     vm = frame[vector_columns("mothership_vel", "m_s")].to_numpy().T - np.array(wind)[:, None]
-    pm[:, 0] = guess.initial.mothership_position
-    vm[:, 0] = guess.initial.mothership_air_velocity
     ms = add_mothership(m, wind, pm, vm, guess.accelerations)
     for a in ms.acceleration:
         a.STATUS, a.DCOST = 1, tuning.dcost
         a.LOWER, a.UPPER = -tuning.max_acceleration, tuning.max_acceleration
-    if problem.initial == "free":
-        for var in (*ms.position, *ms.air_velocity):
-            m.free_initial(var)
-    positions = np.array([frame[position_columns(f"joint{j}")].to_numpy().T for j in range(1, n + 1)])
-    velocities = np.array([frame[vector_columns(f"joint{j}_vel", "m_s")].to_numpy().T for j in range(1, n + 1)])
-    positions[:, :, 0] = guess.initial.cable.positions
-    velocities[:, :, 0] = guess.initial.cable.velocities
+    positions, velocities = joint_arrays(frame, system.cable.links)
     cable = add_cable(m, system, problem.cable_model, wind, ms.position, ms.inertial_velocity,
                       positions, velocities)
 
-    desired = tuple(m.Intermediate(c) for c in problem.path.position(GekkoMath(m), clock))
+    desired = problem.path.position(GekkoMath(m), clock)
     drogue = cable.positions[-1]
-    quadrature = tuning.tracking_weight * problem.step / (tuning.nodes - 1)
-    m.Minimize(quadrature * sum((drogue[i] - desired[i]) ** 2 for i in range(3)))
+    weight = tuning.tracking_weight * problem.step / (tuning.nodes - 1)
+    error = sum((drogue[i] - desired[i]) ** 2 for i in range(3))
+    if problem.initial == "free":
+        # A Param holds the previous time point's value at internal nodes, so
+        # full weight from the t = 0 point on covers exactly (0, t1].
+        counted = m.Param(value=np.where(times >= -1e-9, 1.0, tuning.lead_in_weight))
+        m.Minimize(weight * counted * error)
+    else:
+        m.Minimize(weight * error)
 
     vn, ve, vd = ms.air_velocity
     an, ae, _ = ms.acceleration
@@ -232,34 +268,36 @@ def _build(problem: TrackingProblem, tuning: MPCTuning, guess: Guess) -> _Model:
     airspeed = m.CV(value=speed_guess, lb=1.0)
     m.Equation(airspeed ** 2 == vn ** 2 + ve ** 2 + vd ** 2)
     gamma = m.CV(value=-np.arcsin(np.clip(vm[2] / speed_guess, -1, 1)), lb=-1.4, ub=1.4)
-    m.Equation(airspeed * m.sin(gamma) == -vd)  # γ_a = -asin(v_d/V_a) without asin's domain
+    m.Equation(airspeed * m.sin(gamma) == -vd)  # γ_a = -asin(v_d/V_a), free of asin's domain
     heading_rate = m.CV(value=0.0)
     m.Equation(heading_rate * (vn ** 2 + ve ** 2 + HEADING_RATE_EPS) == ae * vn - an * ve)
     cvs = {"airspeed": airspeed, "flight_path_angle": gamma, "heading_rate": heading_rate}
     if problem.tension_limits:
-        for j in range(1, n + 1):
-            tension = m.CV(value=5.0)
+        for j in range(1, system.cable.links + 1):
+            tension = m.CV(value=frame[f"tension{j}_N"].to_numpy())
             m.Equation(tension == cable.forces.tension[j - 1])
             cvs[f"tension{j}"] = tension
     for name, cv in cvs.items():
         band = problem.cv_bands[name]
-        cv.STATUS, cv.SPHI, cv.SPLO = 1, band.high, band.low
-        weight = tuning.cv_weight / (band.high - band.low)
-        cv.WSPHI = cv.WSPLO = weight
+        width = band.high - band.low
+        cv.STATUS = 1
+        cv.SPHI, cv.SPLO = band.high - tuning.band_margin * width, band.low + tuning.band_margin * width
+        cv.WSPHI = cv.WSPLO = tuning.cv_weight / width
         cv.TAU, cv.TR_INIT = tuning.tau, tuning.tr_init
-    return _Model(m, ms, cable, desired, cvs, clock)
+    return _Model(m, ms, cable, cvs)
 
 
 @dataclass(frozen=True)
 class TrajectoryResult:
     """An optimised trajectory and everything needed to judge it.
 
-    ``frame`` holds the time points (see README for columns); ``objective`` is
-    GEKKO's OBJFCNVAL (the sum APM minimised, internal collocation nodes
-    included); ``objective_parts`` evaluates each term on the time points:
-    ``tracking`` = ∫‖p_dr - p_dr^d‖² dt (trapezoid, m²s), one penalty per CV
-    (Σ_{k≥1} W·excess, the initial node excluded as in APM) and ``moves``
-    (Σ DCOST·|Δa_m|).
+    ``frame`` covers the solved horizon (a free initial state's lead-in has
+    negative times); ``initial`` is the state at t = 0.  ``objective`` is
+    GEKKO's OBJFCNVAL — the sum APM minimised, internal collocation nodes
+    included.  ``objective_parts`` evaluates each term on the time points
+    from t = 0: ``tracking`` = ∫‖p_dr - p_dr^d‖² dt (trapezoid, m²s), one
+    penalty per CV (Σ W·excess over the true limits, initial node excluded
+    as in APM) and ``moves`` (Σ DCOST·|Δa_m|).
     """
 
     problem: TrackingProblem
@@ -271,15 +309,20 @@ class TrajectoryResult:
     presolve: SolveReport
     report: SolveReport
     wall_time_s: float
-    replay: object = None
+    replay: ReplayReport | None = None
 
     @property
     def iterations(self) -> int:
         return self.presolve.iterations + self.report.iterations
 
     @property
+    def horizon(self) -> pd.DataFrame:
+        """The rows of [0, t1]."""
+        return self.frame[self.frame[TIME] >= -1e-9]
+
+    @property
     def tracking_errors(self) -> np.ndarray:
-        f = self.frame
+        f = self.horizon
         return np.linalg.norm(f[position_columns("drogue")].to_numpy()
                               - f[position_columns("desired")].to_numpy(), axis=1)
 
@@ -291,21 +334,23 @@ def _values(var) -> np.ndarray:
 def _result_frame(problem: TrackingProblem, built: _Model) -> pd.DataFrame:
     system, wind = problem.system, np.array(problem.wind)
     ms, cable = built.mothership, built.cable
+    times = problem.solve_times
     air = np.array([_values(v) for v in ms.air_velocity])
     accel = np.array([_values(a) for a in ms.acceleration])
-    frame = trajectory_frame(system, problem.cable_model, wind, problem.times,
+    frame = trajectory_frame(system, problem.cable_model, wind, times,
                              np.array([_values(p) for p in ms.position]), air + wind[:, None],
                              np.array([[_values(x) for x in joint] for joint in cable.positions]),
                              np.array([[_values(v) for v in joint] for joint in cable.velocities]))
     extra = dict(zip(vector_columns("mothership_air_vel", "m_s"), air))
     extra.update(zip(vector_columns("mothership_acc", "m_s2"), accel))
-    extra.update(zip(position_columns("desired"), sample(problem.path, problem.times)))
+    extra.update(zip(position_columns("desired"), sample(problem.path, times)))
     extra.update(flight_variables(air, accel, system.atmosphere.gravity))
     return pd.concat([frame, pd.DataFrame(extra)], axis=1)
 
 
 def _objective_parts(problem: TrackingProblem, tuning: MPCTuning, frame: pd.DataFrame) -> dict:
-    parts = {"tracking": tracking_integral(frame)}
+    horizon = frame[frame[TIME] >= -1e-9]
+    parts = {"tracking": tracking_integral(horizon)}
     for name, band in problem.cv_bands.items():
         y = frame[cv_column(name)].to_numpy()[1:]
         weight = tuning.cv_weight / (band.high - band.low)
@@ -316,10 +361,9 @@ def _objective_parts(problem: TrackingProblem, tuning: MPCTuning, frame: pd.Data
 
 
 def _released(err: SolveError, keep_folder: bool) -> SolveError:
-    """A presolve keeps its folder for the warm start; on failure honour the caller's wish."""
+    """The presolve keeps its folder for the warm start; on failure honour the caller's wish."""
     if keep_folder:
         return err
-    import shutil
     shutil.rmtree(err.run_folder, ignore_errors=True)
     return type(err)(err.status, err.iterations, err.run_folder, False, err.objective, err.log)
 
@@ -329,9 +373,9 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
                      check_replay: bool = True) -> TrajectoryResult:
     """Optimise the mothership trajectory; raise :class:`SolveError` if IPOPT fails.
 
-    Two solves on one model: a COLDSTART=1 pass (MVs fixed at the guess: a
-    simulation that fills every collocation node, which GEKKO would otherwise
-    start at 1.0), then the optimisation warm-started from it.
+    Two solves on one model: a COLDSTART=1 pass (MVs fixed at the guess, i.e.
+    a simulation that fills every collocation node, which GEKKO would
+    otherwise start at 1.0), then the optimisation warm-started from it.
     """
     start = time.perf_counter()
     if guess is None:
@@ -348,17 +392,12 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
     m.options.COLDSTART, m.options.TIME_SHIFT = 0, 0
     report = solve(m, keep_folder=keep_folder, max_time=tuning.max_time)
     frame = _result_frame(problem, built)
-    n = problem.system.cable.links
-    initial = InitialState(
-        frame[position_columns("mothership")].iloc[0].to_numpy(),
-        frame[vector_columns("mothership_air_vel", "m_s")].iloc[0].to_numpy(),
-        CableState(np.array([frame[position_columns(f"joint{j}")].iloc[0].to_numpy() for j in range(1, n + 1)]),
-                   np.array([frame[vector_columns(f"joint{j}_vel", "m_s")].iloc[0].to_numpy()
-                             for j in range(1, n + 1)])))
+    links = problem.system.cable.links
+    zero = int(np.argmin(np.abs(frame[TIME].to_numpy())))
     replayed = None
     if check_replay:
-        replayed = replay(problem.system, problem.cable_model, problem.wind, frame, initial.cable,
-                          problem.cv_bands, lambda t: sample(problem.path, t))
-    return TrajectoryResult(problem, tuning, frame, initial, report.objective,
-                            _objective_parts(problem, tuning, frame), presolve, report,
+        replayed = replay(problem.system, problem.cable_model, problem.wind, frame,
+                          guess.start.cable, problem.cv_bands, lambda t: sample(problem.path, t))
+    return TrajectoryResult(problem, tuning, frame, InitialState.from_frame(frame, zero, problem.wind, links),
+                            report.objective, _objective_parts(problem, tuning, frame), presolve, report,
                             time.perf_counter() - start, replayed)

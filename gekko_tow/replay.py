@@ -77,4 +77,4 @@ def replay(system: TowSystem, model: CableModel, wind, optimised: pd.DataFrame,
     drift = lambda body: float(np.max(np.linalg.norm(
         replayed[position_columns(body)].to_numpy() - optimised[position_columns(body)].to_numpy(), axis=1)))
     return ReplayReport(frame, drift("drogue"), drift("mothership"), excursions(frame, bands),
-                        tracking_integral(frame))
+                        tracking_integral(frame[frame[TIME] >= -1e-9]))

@@ -19,7 +19,7 @@ from .cable import joint_forces, joint_masses
 from .errors import ScenarioError
 from .forces import CableModel
 from .frames import trajectory_frame
-from .mathns import NUMPY
+from .mathns import NUMPY, SCALAR
 from .system import TowSystem
 
 
@@ -41,9 +41,12 @@ class CableState:
 def _accelerations(system, model, wind, pm, vm, y):
     """ÿ of the joints for state(s) y of shape (6N,) or (6N, k)."""
     n = system.cable.links
+    ns = NUMPY
+    if y.ndim == 1:
+        ns, y, pm, vm = SCALAR, y.tolist(), np.asarray(pm).tolist(), np.asarray(vm).tolist()
     pos = [tuple(y[3 * i:3 * i + 3]) for i in range(n)]
     vel = [tuple(y[3 * n + 3 * i:3 * n + 3 * i + 3]) for i in range(n)]
-    forces = joint_forces(NUMPY, system, model, tuple(pm), tuple(vm), pos, vel, wind)
+    forces = joint_forces(ns, system, model, tuple(pm), tuple(vm), pos, vel, wind)
     masses = joint_masses(system)
     return np.concatenate([np.array(f) / m for f, m in zip(forces.joint, masses)])
 

@@ -1,0 +1,118 @@
+"""Figures of trajectory tables: each function takes result DataFrames and returns a Figure.
+
+Figures are built with :class:`matplotlib.figure.Figure`, not pyplot: they
+render through Agg when saved, never open a window, and are freed when no
+longer referenced, so batch studies and tests can make any number of them.
+Within a figure, colour identifies a label (a run) and line style a body.
+"""
+from __future__ import annotations
+
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+from .frames import TIME, joint_name, position_columns
+
+LINE_STYLES = ("-", "--", ":", "-.")
+COORDINATES = ("north", "east", "altitude")
+
+
+def coordinate(frame, body: str, name: str):
+    """``name`` of ``body`` in metres: north, east or altitude (= -down)."""
+    n, e, d = position_columns(body)
+    return {"north": frame[n], "east": frame[e], "altitude": -frame[d]}[name]
+
+
+def _style(frames: dict, styles: dict | None):
+    """Each label's line keywords: the caller's, else the next colour of the cycle."""
+    styles = styles or {}
+    return {label: {"color": f"C{k}", **styles.get(label, {})} for k, label in enumerate(frames)}
+
+
+def _legend(ax, label_styles: dict, body_styles: list) -> None:
+    """One entry per label (its colour) and per (body, line style, colour) of ``body_styles``."""
+    handles = [Line2D([], [], linestyle="-", label=label, **style)
+               for label, style in label_styles.items()]
+    handles += [Line2D([], [], color=color, linestyle=style, label=body)
+                for body, style, color in body_styles]
+    ax.legend(handles=handles, fontsize="small")
+
+
+def _body_styles(bodies, start: int = 0) -> list:
+    """Grey legend entries telling the bodies apart by line style, the first one ``LINE_STYLES[start]``."""
+    return [(b, LINE_STYLES[k], "grey") for k, b in enumerate(bodies, start=start)]
+
+
+def plot_time_histories(frames: dict, bodies=("drogue",), *, time_from_start: bool = False,
+                        styles: dict | None = None) -> Figure:
+    """North, east and altitude of ``bodies`` against time, one line per label (cf. Fig. 7).
+
+    ``time_from_start`` plots each frame against its own elapsed time, to
+    overlay runs that cover the same phase at different absolute times
+    (e.g. periodic laps reached after different numbers of laps).
+    ``styles`` maps a label to extra line keywords (colour, width; not the
+    line style, which marks the body).
+    """
+    fig = Figure(figsize=(8, 7), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
+    label_styles = _style(frames, styles)
+    for label, frame in frames.items():
+        t = frame[TIME] - frame[TIME].iloc[0] if time_from_start else frame[TIME]
+        for k, body in enumerate(bodies):
+            for ax, name in zip(axes, COORDINATES):
+                ax.plot(t, coordinate(frame, body, name), linestyle=LINE_STYLES[k],
+                        **label_styles[label])
+    for ax, name in zip(axes, COORDINATES):
+        ax.set_ylabel(f"{name} (m)")
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time from start (s)" if time_from_start else "time (s)")
+    _legend(axes[0], label_styles, _body_styles(bodies) if len(bodies) > 1 else [])
+    return fig
+
+
+def plot_orbits(frames: dict, bodies=("mothership", "drogue"), *, common_bodies=(),
+                styles: dict | None = None) -> Figure:
+    """Top-down (east-north) and side (east-altitude) views of the orbits (cf. Figs. 4, 8).
+
+    ``common_bodies`` follow the same path in every frame (a prescribed
+    mothership): drawn once, from the first frame, in black.  Returns the
+    figure; its axes are ``fig.axes[0]`` (top-down, equal scale) and
+    ``fig.axes[1]`` (side), for callers adding e.g. cable snapshots.
+    """
+    fig = Figure(figsize=(12, 5.5), layout="constrained")
+    top, side = fig.subplots(1, 2)
+    label_styles = _style(frames, styles)
+
+    def draw(frame, body, **style):
+        east = coordinate(frame, body, "east")
+        top.plot(east, coordinate(frame, body, "north"), **style)
+        side.plot(east, coordinate(frame, body, "altitude"), **style)
+
+    common = [(b, LINE_STYLES[k], "black") for k, b in enumerate(common_bodies)]
+    for body, linestyle, color in common:
+        draw(next(iter(frames.values())), body, linestyle=linestyle, color=color)
+    for label, frame in frames.items():
+        for k, body in enumerate(bodies, start=len(common)):
+            draw(frame, body, linestyle=LINE_STYLES[k], **label_styles[label])
+    top.set(xlabel="east (m)", ylabel="north (m)", title="top-down view", aspect="equal")
+    side.set(xlabel="east (m)", ylabel="altitude (m)", title="side view (from the south)")
+    for ax in (top, side):
+        ax.grid(True, alpha=0.3)
+    several = len(common) + len(bodies) > 1
+    _legend(top, label_styles, common + (_body_styles(bodies, len(common)) if several else []))
+    return fig
+
+
+def plot_cable_snapshots(frame, times, ax, *, horizontal: str = "east",
+                         vertical: str = "altitude", **line_keywords) -> None:
+    """Draw the cable — the polyline mothership, joint 1 … joint N — at the samples nearest ``times``.
+
+    ``horizontal`` and ``vertical`` name the coordinates (north, east, altitude).
+    """
+    bodies = ["mothership"]
+    while position_columns(joint_name(len(bodies)))[0] in frame:
+        bodies.append(joint_name(len(bodies)))
+    line_keywords = {"color": "0.4", "linewidth": 0.8, "marker": ".", **line_keywords}
+    for t in times:
+        row = frame.iloc[[int((frame[TIME] - t).abs().to_numpy().argmin())]]
+        ax.plot([coordinate(row, b, horizontal).iloc[0] for b in bodies],
+                [coordinate(row, b, vertical).iloc[0] for b in bodies], **line_keywords)
