@@ -55,6 +55,7 @@ def simulate_until_periodic(system: TowSystem, loiter: LoiterCircle, *,
     is then sampled at the same phases, and each lap ends exactly where the
     next begins (a lap started a few milliseconds off its predecessor's end
     jolts the stiff axial mode, which costs the integrator ~8x the work).
+    ``rtol`` is the integrator's relative tolerance.
 
     Returns the last lap over [t0, t0 + period) — the closing sample, which
     repeats the first, is dropped, so column means are lap averages — with

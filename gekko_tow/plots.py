@@ -28,17 +28,17 @@ def _style(frames: dict, styles: dict | None):
     return {label: {"color": f"C{k}", **styles.get(label, {})} for k, label in enumerate(frames)}
 
 
-def _legend(ax, label_styles: dict, body_styles: list) -> None:
+def _legend(target, label_styles: dict, body_styles: list, **keywords) -> None:
     """One entry per label (its colour) and per (body, line style, colour) of ``body_styles``."""
     handles = [Line2D([], [], linestyle="-", label=label, **style)
                for label, style in label_styles.items()]
     handles += [Line2D([], [], color=color, linestyle=style, label=body)
                 for body, style, color in body_styles]
-    ax.legend(handles=handles, fontsize="small")
+    target.legend(handles=handles, fontsize="small", **keywords)
 
 
 def _body_styles(bodies, start: int = 0) -> list:
-    """Grey legend entries telling the bodies apart by line style, the first one ``LINE_STYLES[start]``."""
+    """Grey legend entries telling bodies apart by line style, from ``LINE_STYLES[start]`` on."""
     return [(b, LINE_STYLES[k], "grey") for k, b in enumerate(bodies, start=start)]
 
 
@@ -98,14 +98,17 @@ def plot_orbits(frames: dict, bodies=("mothership", "drogue"), *, common_bodies=
     for ax in (top, side):
         ax.grid(True, alpha=0.3)
     several = len(common) + len(bodies) > 1
-    _legend(top, label_styles, common + (_body_styles(bodies, len(common)) if several else []))
+    # Outside the axes: the orbits fill the top-down view, and callers add markers to it.
+    _legend(fig, label_styles, common + (_body_styles(bodies, len(common)) if several else []),
+            loc="outside right upper")
     return fig
 
 
 def plot_cable_snapshots(frame, times, ax, *, horizontal: str = "east",
                          vertical: str = "altitude", **line_keywords) -> None:
-    """Draw the cable — the polyline mothership, joint 1 … joint N — at the samples nearest ``times``.
+    """Draw the cable (mothership, joint 1 … joint N) at the samples nearest ``times``.
 
+    A polyline, as the lumped-mass model knows the cable only at its joints.
     ``horizontal`` and ``vertical`` name the coordinates (north, east, altitude).
     """
     bodies = ["mothership"]
