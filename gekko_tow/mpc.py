@@ -122,10 +122,13 @@ class MPCTuning:
         initial state's lead-in; a little keeps the lead-in from wandering.
     dcost: move suppression of a_m (GEKKO DCOST: L1 on the change per step).
     max_acceleration: hard bound on each component of a_m (m/s²).
+    max_acceleration_change: hard bound on each component's change per step
+        (GEKKO DMAX, m/s² per step): with dcost it keeps the path flyable —
+        without it the optimiser zig-zags a_m from node to node.
     """
 
     nodes: int = 4
-    cv_weight: float = 1e4
+    cv_weight: float = 1e5
     band_margin: float = 0.01
     tracking_weight: float = 1.0
     lead_in_weight: float = 0.1
@@ -133,13 +136,15 @@ class MPCTuning:
     tr_init: int = 0
     dcost: float = 0.05
     max_acceleration: float = 8.0
+    max_acceleration_change: float = 2.0
     max_iter: int = 1000
     max_time: float = 600.0
 
     def __post_init__(self):
         if not (isinstance(self.nodes, int) and 3 <= self.nodes <= 6):
             raise ScenarioError(f"nodes = {self.nodes!r}: must be an integer in [3, 6]")
-        for name in ("cv_weight", "tracking_weight", "tau", "max_acceleration", "max_time"):
+        for name in ("cv_weight", "tracking_weight", "tau", "max_acceleration",
+                     "max_acceleration_change", "max_time"):
             if not getattr(self, name) > 0:
                 raise ScenarioError(f"{name} = {getattr(self, name)!r}: must be > 0")
         if not self.dcost >= 0:
@@ -244,7 +249,7 @@ def _build(problem: TrackingProblem, tuning: MPCTuning, guess: Guess) -> _Model:
     vm = frame[vector_columns("mothership_vel", "m_s")].to_numpy().T - np.array(wind)[:, None]
     ms = add_mothership(m, wind, pm, vm, guess.accelerations)
     for a in ms.acceleration:
-        a.STATUS, a.DCOST = 1, tuning.dcost
+        a.STATUS, a.DCOST, a.DMAX = 1, tuning.dcost, tuning.max_acceleration_change
         a.LOWER, a.UPPER = -tuning.max_acceleration, tuning.max_acceleration
     positions, velocities = joint_arrays(frame, system.cable.links)
     cable = add_cable(m, system, problem.cable_model, wind, ms.position, ms.inertial_velocity,

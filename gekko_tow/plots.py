@@ -10,7 +10,9 @@ from __future__ import annotations
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from .frames import TIME, joint_name, position_columns
+import numpy as np
+
+from .frames import TIME, joint_name, position_columns, vector_columns
 
 LINE_STYLES = ("-", "--", ":", "-.")
 COORDINATES = ("north", "east", "altitude")
@@ -119,3 +121,92 @@ def plot_cable_snapshots(frame, times, ax, *, horizontal: str = "east",
         row = frame.iloc[[int((frame[TIME] - t).abs().to_numpy().argmin())]]
         ax.plot([coordinate(row, b, horizontal).iloc[0] for b in bodies],
                 [coordinate(row, b, vertical).iloc[0] for b in bodies], **line_keywords)
+
+
+def _cable_polyline(frame, row: int):
+    """Mothership → joint 1 … joint N at one row: (north, east, altitude) arrays."""
+    bodies = ["mothership"] + [joint_name(j) for j in range(1, links_in(frame) + 1)]
+    points = np.array([[frame[c].iloc[row] for c in position_columns(b)] for b in bodies])
+    return points[:, 0], points[:, 1], -points[:, 2]
+
+
+def links_in(frame) -> int:
+    j = 0
+    while position_columns(joint_name(j + 1))[0] in frame:
+        j += 1
+    return j
+
+
+def plot_trajectory(frame, *, snapshots: int = 4, title: str = "") -> Figure:
+    """3-D, top-down and side views of mothership, drogue and desired drogue path, with the
+    cable drawn at ``snapshots`` instants (cf. Figs. 9, 10, 12)."""
+    fig = Figure(figsize=(14, 4.8), layout="constrained")
+    ax3 = fig.add_subplot(1, 3, 1, projection="3d")
+    top = fig.add_subplot(1, 3, 2)
+    side = fig.add_subplot(1, 3, 3)
+    bodies = {"mothership": ("C0", "-"), "drogue": ("C3", "-"), "desired": ("k", ":")}
+    for body, (color, style) in bodies.items():
+        if position_columns(body)[0] not in frame:
+            continue
+        n, e, alt = (coordinate(frame, body, c) for c in COORDINATES)
+        ax3.plot(e, n, alt, color=color, linestyle=style, label=body)
+        top.plot(e, n, color=color, linestyle=style, label=body)
+        side.plot(e, alt, color=color, linestyle=style, label=body)
+    rows = np.linspace(0, len(frame) - 1, snapshots).round().astype(int)
+    for row in rows:
+        n, e, alt = _cable_polyline(frame, row)
+        ax3.plot(e, n, alt, color="grey", lw=0.8, marker=".", ms=3)
+        top.plot(e, n, color="grey", lw=0.8, marker=".", ms=3)
+        side.plot(e, alt, color="grey", lw=0.8, marker=".", ms=3)
+    ax3.set_xlabel("east (m)"); ax3.set_ylabel("north (m)"); ax3.set_zlabel("altitude (m)")
+    top.set_xlabel("east (m)"); top.set_ylabel("north (m)"); top.set_aspect("equal", "datalim")
+    top.set_title("top-down"); side.set_xlabel("east (m)"); side.set_ylabel("altitude (m)")
+    side.set_title("side (looking north)")
+    top.legend(fontsize="small")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+LIMIT_LABELS = {"airspeed": ("airspeed_m_s", "V_a (m/s)"),
+                "flight_path_angle": ("flight_path_angle_rad", "γ_a (rad)"),
+                "heading_rate": ("heading_rate_rad_s", "dψ/dt (rad/s)")}
+
+
+def plot_limits(frame, bands: dict, *, replay=None, title: str = "") -> Figure:
+    """Each constrained variable against time with its band (cf. Figs. 11, 13, 15, 17, 19 …).
+
+    ``bands`` maps a CV name (``airspeed``, ``flight_path_angle``,
+    ``heading_rate``, ``tension1`` …) to an object with ``low`` and ``high``;
+    ``replay`` (a replay frame on a fine grid) is overlaid when given.
+    """
+    fig = Figure(figsize=(8, 2.2 * len(bands)), layout="constrained")
+    axes = fig.subplots(len(bands), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, (name, band) in zip(axes, bands.items()):
+        column, label = LIMIT_LABELS.get(name, (f"{name}_N", f"{name} (N)"))
+        if replay is not None:
+            ax.plot(replay[TIME], replay[column], color="C1", lw=0.8, label="replay")
+        ax.plot(frame[TIME], frame[column], "C0.-", ms=3, label="optimised (time points)")
+        for limit in (band.low, band.high):
+            ax.axhline(limit, color="k", ls="--", lw=0.8)
+        ax.set_ylabel(label)
+    axes[0].legend(fontsize="small")
+    axes[-1].set_xlabel("time (s)")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_acceleration(frame, *, title: str = "") -> Figure:
+    """The mothership's commanded acceleration a_m, linear between time points as GEKKO's
+    MV_TYPE=1 applies it: a smooth, flyable input shows no node-to-node zig-zag."""
+    fig = Figure(figsize=(8, 3.2), layout="constrained")
+    ax = fig.subplots()
+    for column, axis in zip(vector_columns("mothership_acc", "m_s2"), "NED"):
+        ax.plot(frame[TIME], frame[column], ".-", ms=3, label=f"a_{axis}")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("a_m (m/s²)")
+    ax.legend(fontsize="small")
+    if title:
+        ax.set_title(title)
+    return fig

@@ -112,9 +112,11 @@ def simulate(system: TowSystem, mothership, duration: float, *, model: CableMode
             pm, vm = pm[:, None], vm[:, None]
         return np.concatenate([y[3 * n:], _accelerations(system, model, wind, pm, vm, y)])
 
-    steps = int(round(duration / output_step))
-    times = t0 + np.linspace(0.0, steps * output_step, steps + 1)
-    times[-1] = min(times[-1], t0 + duration)
+    steps = int(np.floor(duration / output_step + 1e-9))
+    times = t0 + output_step * np.arange(steps + 1)
+    if t0 + duration - times[-1] > 1e-9 * max(1.0, duration):
+        times = np.append(times, t0 + duration)  # the run ends exactly at t0 + duration
+    times[-1] = t0 + duration
     start = time.perf_counter()
     sol = solve_ivp(rhs, (t0, t0 + duration), initial.as_vector(), method="Radau",
                     t_eval=times, rtol=rtol, atol=atol, vectorized=True)

@@ -310,7 +310,7 @@ def system_from_dict(data: Mapping, name: str) -> TowSystem:
     return TowSystem(name=name, **parts)
 
 
-def _models_dir() -> Traversable:
+def models_dir() -> Traversable:
     """The shipped model files: package data once installed, else the checkout's ``models/``.
 
     ``gekko_tow.models`` exists only through the install-time package-dir mapping, so when the
@@ -325,7 +325,7 @@ def _models_dir() -> Traversable:
 
 def available_systems() -> list[str]:
     """Names accepted by :func:`load_system` for the model files shipped with the package."""
-    folder = _models_dir()
+    folder = models_dir()
     if not folder.is_dir():
         return []
     return sorted(p.name[: -len(".toml")] for p in folder.iterdir()
@@ -340,7 +340,7 @@ def load_system(source: str | os.PathLike) -> TowSystem:
     """
     if isinstance(source, str) and not source.endswith(".toml") and "/" not in source \
             and os.sep not in source:
-        path = _models_dir() / f"{source}.toml"
+        path = models_dir() / f"{source}.toml"
         if not path.is_file():
             names = ", ".join(available_systems()) or "none"
             raise ModelFileError(f"no shipped system named {source!r}; available: {names}", path)

@@ -1,0 +1,55 @@
+"""Writing study outputs: Markdown tables and all-or-nothing output directories."""
+from __future__ import annotations
+
+import contextlib
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Iterator, Mapping
+
+import numpy as np
+import pandas as pd
+
+
+def _cell(value, digits: int) -> str:
+    if isinstance(value, (float, np.floating)):
+        if not np.isfinite(value):
+            return str(value)
+        magnitude = abs(value)
+        if magnitude != 0 and (magnitude >= 1e5 or magnitude < 10 ** -digits):
+            return f"{value:.{digits}g}"
+        return f"{value:.{digits}f}"
+    if isinstance(value, tuple):
+        return "(" + ", ".join(_cell(v, 1) for v in value) + ")"
+    return str(value)
+
+
+def markdown_table(table: pd.DataFrame, headers: Mapping[str, str] | None = None,
+                   digits: int = 2) -> str:
+    """A GitHub Markdown table; ``headers`` renames columns (and, if given, selects them)."""
+    headers = dict(headers) if headers else {c: c for c in table.columns}
+    lines = ["| " + " | ".join(headers.values()) + " |", "|" + "---|" * len(headers)]
+    for _, row in table.iterrows():
+        lines.append("| " + " | ".join(_cell(row[c], digits) for c in headers) + " |")
+    return "\n".join(lines)
+
+
+@contextlib.contextmanager
+def staged_output(out_dir) -> Iterator[Path]:
+    """Yield a scratch directory beside ``out_dir``; move its files in only on success.
+
+    An error or Ctrl-C inside the block leaves ``out_dir`` as it was.
+    """
+    out_dir = Path(out_dir)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}-", dir=out_dir.parent))
+    try:
+        yield scratch
+        out_dir.mkdir(exist_ok=True)
+        for path in scratch.iterdir():
+            target = out_dir / path.name
+            if target.is_dir():
+                shutil.rmtree(target)
+            path.replace(target)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)

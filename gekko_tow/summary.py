@@ -1,0 +1,65 @@
+"""One row per solved case, and the paper's reported numbers beside it."""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pandas as pd
+
+from .frames import tension_column
+from .mpc import TrajectoryResult
+from .replay import excursions
+from .system import models_dir
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:
+    import tomli as tomllib
+
+
+def summarize(result: TrajectoryResult) -> dict:
+    """Solve figures, Φ and its parts, limit excursions and replay verdict of one case.
+
+    Excursions are the largest distance outside the true limits, as a
+    percentage of the band's width, on the time points (``opt``) and on the
+    replay's 0.1 s grid (``replay``).
+    """
+    problem = result.problem
+    bands = problem.cv_bands
+    row = {
+        "wind_n_m_s": problem.wind[0], "wind_e_m_s": problem.wind[1], "wind_d_m_s": problem.wind[2],
+        "initial": problem.initial,
+        **{f"p_m0_{a}_m": v for a, v in zip("ned", result.initial.mothership_position)},
+        **{f"v_m0_{a}_m_s": v for a, v in zip("ned", result.initial.mothership_air_velocity)},
+        "wall_time_s": result.wall_time_s,
+        "solve_time_s": result.presolve.wall_time_s + result.report.wall_time_s,
+        "iterations": result.iterations,
+        "objective": result.objective,
+        "tracking_m2s": result.objective_parts["tracking"],
+        "tracking_rms_m": float(np.sqrt(np.mean(result.tracking_errors ** 2))),
+        "tracking_max_m": float(result.tracking_errors.max()),
+        "moves_penalty": result.objective_parts["moves"],
+    }
+    for source, frame in (("opt", result.frame), ("replay", result.replay.frame if result.replay else None)):
+        if frame is None:
+            continue
+        for name, excess in excursions(frame, bands).items():
+            band = bands[name]
+            row[f"{name}_excursion_{source}_pct"] = 100 * excess / (band.high - band.low)
+    for j in range(1, problem.system.cable.links + 1):
+        source = result.replay.frame if result.replay else result.frame
+        row[f"tension{j}_min_N"] = float(source[tension_column(j)].min())
+        row[f"tension{j}_max_N"] = float(source[tension_column(j)].max())
+    if result.replay:
+        row["replay_drift_m"] = result.replay.drift_m
+        row["replay_tracking_m2s"] = result.replay.tracking_integral
+    return row
+
+
+def paper_results(table: str) -> pd.DataFrame:
+    """The paper's Table 2, 3 or 4 (``"table2"`` …) from ``models/paper/results.toml``."""
+    text = (models_dir() / "paper" / "results.toml").read_text(encoding="utf-8")
+    rows = tomllib.loads(text)[table]
+    return pd.DataFrame([{
+        "wind_e_m_s": r["wind"][1], "paper_p_m0_m": tuple(r["p_m0"]), "paper_v_m0_m_s": tuple(r["v_m0"]),
+        "paper_solve_time_s": r["solve_time"], "paper_objective": r["objective"]} for r in rows])

@@ -1,0 +1,150 @@
+"""Section V.A: the constant-ground-speed drogue orbit (Table 2, Figs. 9-13).
+
+The drogue is to fly a clockwise circle of radius 100 m at 100 m altitude and
+12 m/s ground speed (eqs. 18-20) for 70 s, in winds of 0, 5 and 10 m/s from
+the west.  Each wind is solved with the library's given initial state (the
+mothership flown into the orbit in forward simulation) and with a free one
+(chosen by the optimiser after a lead-in), replayed through the integrator,
+and compared with the paper's Table 2.
+
+    python studies/sec5a_constant_ground_speed.py [--out results/sec5a] [--winds 0,5,10]
+        [--initial given,free] [--jobs 2]
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+import pandas as pd
+
+import gekko_tow as gt
+import gekko_tow.plots  # noqa: F401  (matplotlib is loaded only by studies that plot)
+
+PATH = gt.ConstantGroundSpeedCircle(radius=100.0, ground_speed=12.0, altitude=100.0)
+DURATION = 70.0
+WINDS = (0.0, 5.0, 10.0)
+MODES = ("given", "free")
+REPLAY_TOLERANCE = 0.5   # m
+EXCURSION_TOLERANCE = 1.0  # % of a band's width
+HEADERS = {
+    "case": "case", "status": "status", "p_m0": "p_m^0 (m)", "v_m0": "v_m^0 (m/s)",
+    "wall_time_s": "wall (s)", "iterations": "IPOPT it.", "objective": "Φ (OBJFCNVAL)",
+    "tracking_m2s": "∫‖e‖²dt (m²s)", "tracking_rms_m": "RMS err (m)", "tracking_max_m": "max err (m)",
+    "worst_excursion_opt_pct": "worst CV excursion, nodes (%)",
+    "worst_excursion_replay_pct": "worst CV excursion, replay (%)",
+    "replay_drift_m": "replay drift (m)", "paper_solve_time_s": "paper time (s)",
+    "paper_objective": "paper Φ",
+}
+
+
+def case_name(wind_e: float, mode: str) -> str:
+    return f"{mode}_wind{wind_e:g}"
+
+
+def cases(winds=WINDS, modes=MODES) -> list:
+    system = gt.load_system("flight_test")
+    return [gt.Case(case_name(w, mode), gt.TrackingProblem(system, PATH, (0.0, w, 0.0), DURATION,
+                                                           initial=mode))
+            for mode in modes for w in winds]
+
+
+def comparison(table: pd.DataFrame) -> pd.DataFrame:
+    paper = gt.paper_results("table2")
+    ok = table[table["status"] == "ok"].copy()
+    ok["p_m0"] = [tuple(round(v) for v in row) for row in ok[["p_m0_n_m", "p_m0_e_m", "p_m0_d_m"]].to_numpy()]
+    ok["v_m0"] = [tuple(round(v, 1) for v in row)
+                  for row in ok[["v_m0_n_m_s", "v_m0_e_m_s", "v_m0_d_m_s"]].to_numpy()]
+    for source in ("opt", "replay"):
+        cols = [c for c in ok.columns if c.endswith(f"_excursion_{source}_pct")]
+        ok[f"worst_excursion_{source}_pct"] = ok[cols].max(axis=1)
+    merged = pd.concat([ok, table[table["status"] != "ok"]]).merge(paper, on="wind_e_m_s", how="left")
+    return merged
+
+
+def claims(table: pd.DataFrame, outcomes) -> list:
+    """The paper's Section V.A claims, each checked against our numbers."""
+    lines = []
+    ok = table[table["status"] == "ok"]
+
+    def claim(text: str, holds: bool, evidence: str) -> None:
+        lines.append(f"- {'✅ holds' if holds else '❌ does not hold'}: {text} — {evidence}")
+
+    for row in ok.itertuples():
+        claim(f"{row.case}: every CV within its limits (≤ {EXCURSION_TOLERANCE:g} % of the band) at "
+              f"every node and in the replay",
+              row.worst_excursion_opt_pct <= EXCURSION_TOLERANCE
+              and row.worst_excursion_replay_pct <= EXCURSION_TOLERANCE,
+              f"worst {row.worst_excursion_opt_pct:.2f} % at nodes, {row.worst_excursion_replay_pct:.2f} % in replay")
+        claim(f"{row.case}: replay reproduces the drogue path within {REPLAY_TOLERANCE} m",
+              row.replay_drift_m <= REPLAY_TOLERANCE, f"drift {row.replay_drift_m:.3f} m")
+    for mode in MODES:
+        rows = ok[ok["initial"] == mode].set_index("wind_e_m_s")
+        calm = [w for w in (0.0, 5.0) if w in rows.index]
+        if calm:
+            values = ", ".join(f"{rows.loc[w, 'tracking_m2s']:.3g} at {w:g} m/s" for w in calm)
+            claim(f"{mode}: Φ_tracking < 0.5 for wind ≤ 5 m/s (paper: 0.1, 0.2)",
+                  all(rows.loc[w, "tracking_m2s"] < 0.5 for w in calm), values)
+        if 10.0 in rows.index and 5.0 in rows.index:
+            ratio = rows.loc[10.0, "tracking_m2s"] / max(rows.loc[5.0, "tracking_m2s"], 1e-12)
+            claim(f"{mode}: at 10 m/s the limits stop the drogue being placed (Φ far larger: paper 7965)",
+                  ratio > 10, f"Φ_tracking {rows.loc[10.0, 'tracking_m2s']:.4g} = {ratio:.3g} × the 5 m/s value")
+    for o in outcomes:
+        if not o.ok or o.case.problem.wind[1] != 5.0:
+            continue
+        orbit = gt.orbit_metrics(o.result.horizon, "mothership")
+        drogue = gt.orbit_metrics(o.result.horizon, "drogue")
+        shift = orbit["center_e_m"] - drogue["center_e_m"]
+        claim(f"{o.case.name}: mothership orbit shifted west of the drogue's",
+              shift < 0, f"mothership centre {shift:+.1f} m east of the drogue's")
+        claim(f"{o.case.name}: mothership orbit inclined, altitude amplitude ≈ 40 m (paper)",
+              orbit["altitude_amplitude_m"] > 5,
+              f"mothership altitude amplitude {orbit['altitude_amplitude_m']:.1f} m")
+    return lines
+
+
+def figures(outcomes, folder) -> None:
+    for o in outcomes:
+        if not o.ok:
+            continue
+        r = o.result
+        title = f"V.A constant ground speed, {o.case.name}"
+        gt.plots.plot_trajectory(r.frame, title=title).savefig(folder / f"sec5a_{o.case.name}_views.png", dpi=110)
+        gt.plots.plot_limits(r.frame, r.problem.cv_bands, replay=r.replay.frame if r.replay else None,
+                             title=title).savefig(folder / f"sec5a_{o.case.name}_limits.png", dpi=110)
+        gt.plots.plot_acceleration(r.frame, title=title).savefig(folder / f"sec5a_{o.case.name}_accel.png", dpi=110)
+
+
+def run(out_dir="results/sec5a", winds=WINDS, modes=MODES, jobs: int = 1):
+    """Solve, verify and write every case; returns (comparison table, outcomes)."""
+    outcomes = gt.run_cases(cases(winds, modes), jobs=jobs)
+    table = comparison(gt.outcome_table(outcomes))
+    with gt.staged_output(out_dir) as scratch:
+        gt.write_trajectories(outcomes, scratch, "sec5a")
+        table.to_csv(scratch / "sec5a_table.csv", index=False)
+        text = ["# Section V.A: constant-ground-speed orbit (cf. Table 2)", "",
+                gt.markdown_table(table, {k: v for k, v in HEADERS.items() if k in table.columns}), "",
+                "## The paper's claims", "", *claims(table, outcomes), ""]
+        (scratch / "sec5a_table.md").write_text("\n".join(text), encoding="utf-8")
+        figures(outcomes, scratch)
+    return table, outcomes
+
+
+def _floats(text: str) -> tuple:
+    return tuple(float(v) for v in text.split(","))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="results/sec5a")
+    parser.add_argument("--winds", type=_floats, default=WINDS, help="east wind speeds, e.g. 0,5,10")
+    parser.add_argument("--initial", default=",".join(MODES), help="given,free")
+    parser.add_argument("--jobs", type=int, default=1)
+    args = parser.parse_args(argv)
+    table, outcomes = run(args.out, args.winds, tuple(args.initial.split(",")), args.jobs)
+    print(gt.markdown_table(table, {k: v for k, v in HEADERS.items() if k in table.columns}))
+    return 0 if all(o.ok for o in outcomes) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
