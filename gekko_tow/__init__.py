@@ -14,9 +14,9 @@ from .mothership import LoiterCircle, PiecewiseLinearAcceleration, flight_variab
 from .mpc import InitialState, MPCTuning, TrackingProblem, TrajectoryResult, fly_in, solve_trajectory
 from .orbit import OrbitNotPeriodic, fit_circle, orbit_metrics, simulate_until_periodic
 from .paths import ConstantGroundSpeedCircle, DesiredPath, sample
-from .replay import ReplayReport, replay
+from .verification import ReplayReport, replay
 from .report import markdown_table, staged_output
-from .simulate import CableState, quasi_static_cable, simulate
+from .simulation import CableState, quasi_static_cable, simulate
 from .steady import SteadyOrbit, design_steady_orbit
 from .study import Case, Outcome, outcome_table, run_cases, write_trajectories
 from .summary import paper_results, summarize

@@ -14,7 +14,7 @@ from .errors import ScenarioError
 from .forces import CableModel
 from .frames import trajectory_frame
 from .mothership import PiecewiseLinearAcceleration
-from .simulate import CableState, quasi_static_cable
+from .simulation import CableState, quasi_static_cable
 from .solver import new_model, solve
 from .system import TowSystem
 

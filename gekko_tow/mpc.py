@@ -30,8 +30,8 @@ from .frames import TIME, joint_arrays, position_columns, trajectory_frame, vect
 from .mathns import GekkoMath
 from .mothership import LoiterCircle, flight_variables
 from .paths import DesiredPath, sample
-from .replay import ReplayReport, cv_column, replay, tracking_integral
-from .simulate import CableState, simulate
+from .verification import ReplayReport, cv_column, replay, tracking_integral
+from .simulation import CableState, simulate
 from .solver import SolveReport, new_model, solve
 from .steady import design_steady_orbit
 from .system import Band, TowSystem

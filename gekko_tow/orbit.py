@@ -17,7 +17,7 @@ from .errors import ScenarioError
 from .forces import CableModel
 from .frames import joint_name, position_columns, tension_column, velocity_columns
 from .mothership import LoiterCircle
-from .simulate import simulate
+from .simulation import simulate
 from .system import TowSystem
 
 log = logging.getLogger(__name__)

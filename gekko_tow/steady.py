@@ -16,7 +16,7 @@ from scipy.optimize import least_squares
 from .cable import joint_forces, joint_masses
 from .forces import CableModel
 from .mathns import NUMPY
-from .simulate import CableState
+from .simulation import CableState
 from .system import TowSystem
 
 

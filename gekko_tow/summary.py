@@ -8,7 +8,7 @@ import pandas as pd
 
 from .frames import tension_column
 from .mpc import TrajectoryResult
-from .replay import excursions
+from .verification import excursions
 from .system import models_dir
 
 if sys.version_info >= (3, 11):

@@ -7,7 +7,7 @@ from gekko_tow.forces import CableModel
 from gekko_tow.frames import position_columns
 from gekko_tow.gekko_sim import simulate_gekko
 from gekko_tow.mothership import LoiterCircle, PiecewiseLinearAcceleration
-from gekko_tow.simulate import simulate
+from gekko_tow.simulation import simulate
 from gekko_tow.system import load_system
 
 MODEL = CableModel(slack="tension_only")  # APM cannot start the pushing spring from its guess

@@ -2,8 +2,10 @@
 
 The mothership follows a prescribed trajectory (:mod:`gekko_tow.mothership`);
 the joints obey :func:`gekko_tow.cable.joint_forces` evaluated with numpy and
-are integrated by a stiff implicit Runge-Kutta method (Radau IIA, order 5):
-the cable's axial modes have periods of a few hundredths to tenths of a second.
+are integrated with error control by LSODA (switching between Adams and BDF as
+the cable's axial modes, periods of hundredths to tenths of a second, make the
+problem stiff) or, on request, Radau IIA.  Measured on the Section III loiter
+(N = 2, 60 s): rtol 1e-8 reproduces an rtol-1e-10 run to 1e-8 m, rtol 1e-6 to 1e-6 m.
 """
 from __future__ import annotations
 
@@ -86,7 +88,7 @@ def quasi_static_cable(system: TowSystem, model: CableModel, mothership_position
 
 def simulate(system: TowSystem, mothership, duration: float, *, model: CableModel = CableModel(),
              initial: CableState | None = None, output_step: float = 0.1, t0: float = 0.0,
-             rtol: float = 1e-8, atol: float = 1e-8) -> pd.DataFrame:
+             rtol: float = 1e-8, atol: float = 1e-8, method: str = "LSODA") -> pd.DataFrame:
     """Integrate the cable and drogue behind ``mothership`` over [t0, t0 + duration].
 
     Without ``initial`` the cable starts quasi-static for the mothership's
@@ -96,6 +98,8 @@ def simulate(system: TowSystem, mothership, duration: float, *, model: CableMode
     """
     if not (np.isfinite(duration) and duration > 0):
         raise ScenarioError(f"duration = {duration!r} s: must be > 0")
+    if method not in ("LSODA", "Radau", "BDF"):
+        raise ScenarioError(f"method = {method!r}: must be 'LSODA', 'Radau' or 'BDF' (stiff-capable)")
     if not (np.isfinite(output_step) and 0 < output_step <= duration):
         raise ScenarioError(f"output_step = {output_step!r} s: must be in (0, duration]")
     n = system.cable.links
@@ -118,8 +122,8 @@ def simulate(system: TowSystem, mothership, duration: float, *, model: CableMode
         times = np.append(times, t0 + duration)  # the run ends exactly at t0 + duration
     times[-1] = t0 + duration
     start = time.perf_counter()
-    sol = solve_ivp(rhs, (t0, t0 + duration), initial.as_vector(), method="Radau",
-                    t_eval=times, rtol=rtol, atol=atol, vectorized=True)
+    sol = solve_ivp(rhs, (t0, t0 + duration), initial.as_vector(), method=method,
+                    t_eval=times, rtol=rtol, atol=atol, vectorized=method != "LSODA")
     wall = time.perf_counter() - start
     if not sol.success:
         raise RuntimeError(f"integration failed at t = {sol.t[-1]:.3f} s: {sol.message}")

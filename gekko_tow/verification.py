@@ -15,7 +15,7 @@ import pandas as pd
 from .forces import CableModel
 from .frames import TIME, position_columns, tension_column, vector_columns
 from .mothership import PiecewiseLinearAcceleration, flight_variables
-from .simulate import CableState, simulate
+from .simulation import CableState, simulate
 from .system import Band, TowSystem
 
 CV_COLUMNS = {"airspeed": "airspeed_m_s", "flight_path_angle": "flight_path_angle_rad",
