@@ -189,15 +189,18 @@ def _rotate(phi: float, vectors: np.ndarray) -> np.ndarray:
     return vectors @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T
 
 
-def fly_in(problem: TrackingProblem) -> Guess:
+def fly_in(problem: TrackingProblem, corrections: int = 2) -> Guess:
     """Fly the mothership into the orbit in forward simulation.
 
     The mothership loiters at constant airspeed on the still-air steady orbit
     that puts the drogue on the desired circle, phased so that the drogue
     arrives at the path's start at t = 0.  It starts one lap before the solve
     horizon from the turning relative equilibrium, so the wind's transient
-    has decayed when the horizon begins.  The state at the horizon's start is
-    the fixed initial state; the rest of the run is the guess.
+    has decayed when the horizon begins.  Wind carries the drogue off the
+    path, so the loiter's centre and altitude are then shifted by the miss at
+    t = 0 and the flight repeated (``corrections`` times at most).  The state
+    at the horizon's start is the fixed initial state; the rest of the run is
+    the guess.
     """
     path, system, model = problem.path, problem.system, problem.cable_model
     if not all(hasattr(path, name) for name in ("radius", "altitude", "ground_speed", "theta")):
@@ -205,19 +208,31 @@ def fly_in(problem: TrackingProblem) -> Guess:
     orbit = design_steady_orbit(system, model, path.radius, path.altitude, path.ground_speed,
                                 path.clockwise)
     sense = 1.0 if path.clockwise else -1.0
-    loiter = LoiterCircle(path.center_ne, orbit.mothership_radius, orbit.mothership_altitude,
-                          orbit.mothership_airspeed, np.array(problem.wind), "air", path.clockwise,
-                          float(path.theta(0.0)) + sense * orbit.drogue_lag)
     times = problem.solve_times
-    settle = problem.step * np.ceil(loiter.period / problem.step)
-    t_start = times[0] - settle
-    phase = float(loiter.theta(t_start))
-    offset = np.array([*path.center_ne, 0.0])
-    cable = CableState(offset + _rotate(phase, orbit.cable.positions), _rotate(phase, orbit.cable.velocities))
-    # A guess, not a verdict: 1e-6 keeps it quick; the state it reaches is physical at any tolerance.
-    frame = simulate(system, loiter, times[-1] - t_start, model=model, initial=cable,
-                     output_step=problem.step, t0=t_start, rtol=1e-6, atol=1e-6)
-    frame = frame[frame[TIME] >= times[0] - 1e-9].reset_index(drop=True)
+    zero = int(np.argmin(np.abs(times)))
+    target = sample(path, [0.0])[:, 0]
+    center, altitude = np.array(path.center_ne, dtype=float), orbit.mothership_altitude
+    best = None
+    for _ in range(corrections + 1):
+        loiter = LoiterCircle(tuple(center), orbit.mothership_radius, altitude,
+                              orbit.mothership_airspeed, np.array(problem.wind), "air", path.clockwise,
+                              float(path.theta(0.0)) + sense * orbit.drogue_lag)
+        settle = problem.step * np.ceil(loiter.period / problem.step)
+        t_start = times[0] - settle
+        phase = float(loiter.theta(t_start))
+        cable = CableState(np.array([*center, 0.0]) + _rotate(phase, orbit.cable.positions),
+                           _rotate(phase, orbit.cable.velocities))
+        # A guess, not a verdict: 1e-6 keeps it quick; the state it reaches is physical at any tolerance.
+        frame = simulate(system, loiter, times[-1] - t_start, model=model, initial=cable,
+                         output_step=problem.step, t0=t_start, rtol=1e-6, atol=1e-6)
+        frame = frame[frame[TIME] >= times[0] - 1e-9].reset_index(drop=True)
+        miss = frame[position_columns("drogue")].iloc[zero].to_numpy() - target
+        if best is None or np.linalg.norm(miss) < best[0]:
+            best = (np.linalg.norm(miss), frame, loiter)
+        if best[0] < 1.0:
+            break
+        center, altitude = center - miss[:2], altitude + miss[2]
+    _, frame, loiter = best
     frame[TIME] = times
     start = InitialState.from_frame(frame, 0, problem.wind, system.cable.links)
     return Guess(start, frame, loiter.acceleration(times))

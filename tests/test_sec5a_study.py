@@ -1,0 +1,73 @@
+"""Section V.A on the real solver: the claims our model reproduces, replay included.
+
+The paper's claims that our model does NOT reproduce (Φ < 0.5 at 5 m/s) are
+recorded in the README with the measured numbers instead of asserted here.
+"""
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import gekko_tow as gt
+from gekko_tow.verification import cv_column
+
+STUDY = Path(__file__).resolve().parent.parent / "studies" / "sec5a_constant_ground_speed.py"
+
+
+def _study():
+    spec = importlib.util.spec_from_file_location("sec5a_study", STUDY)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def solved():
+    study = _study()
+    outcomes = gt.run_cases(study.cases(winds=(0.0, 5.0, 10.0), modes=("free",))
+                            + study.cases(winds=(0.0,), modes=("given",)))
+    return {o.case.name: o for o in outcomes}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["free_wind0", "free_wind5", "free_wind10", "given_wind0"])
+def test_solves_stay_within_limits_and_replay(solved, name):
+    outcome = solved[name]
+    assert outcome.ok, outcome.error
+    row = gt.summarize(outcome.result)
+    for key, value in row.items():
+        if "_excursion_" in key:
+            assert value <= 1.0, f"{key} = {value:.3f} % of the band"
+    assert row["replay_drift_m"] <= 0.5
+    # The drogue path GEKKO reports is the one the integrator reproduces: tracking agrees too.
+    assert row["replay_tracking_m2s"] == pytest.approx(row["tracking_m2s"], rel=0.05, abs=0.2)
+
+
+@pytest.mark.slow
+def test_still_air_orbit_is_tracked_closely(solved):
+    for name in ("free_wind0", "given_wind0"):
+        row = gt.summarize(solved[name].result)
+        assert row["tracking_m2s"] < 0.5 and row["tracking_max_m"] < 0.5
+
+
+@pytest.mark.slow
+def test_strong_wind_binds_the_limits(solved):
+    """10 m/s: the limits stop the drogue being placed; the CVs reach but do not exceed them."""
+    calm, strong = (gt.summarize(solved[n].result) for n in ("free_wind5", "free_wind10"))
+    assert strong["tracking_m2s"] > 10 * calm["tracking_m2s"]
+    frame = solved["free_wind10"].result.frame
+    limits = solved["free_wind10"].result.problem.cv_bands
+    reached = [name for name, band in limits.items()
+               if np.max(frame[cv_column(name)]) >= band.high - 0.03 * (band.high - band.low)
+               or np.min(frame[cv_column(name)]) <= band.low + 0.03 * (band.high - band.low)]
+    assert len(reached) >= 2, reached
+
+
+@pytest.mark.slow
+def test_windy_mothership_orbit_is_shifted_west_and_inclined(solved):
+    result = solved["free_wind5"].result
+    mothership = gt.orbit_metrics(result.horizon, "mothership")
+    drogue = gt.orbit_metrics(result.horizon, "drogue")
+    assert mothership["center_e_m"] < drogue["center_e_m"] - 5
+    assert mothership["altitude_amplitude_m"] > 5
