@@ -189,7 +189,7 @@ def _rotate(phi: float, vectors: np.ndarray) -> np.ndarray:
     return vectors @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T
 
 
-def fly_in(problem: TrackingProblem, corrections: int = 2) -> Guess:
+def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
     """Fly the mothership into the orbit in forward simulation.
 
     The mothership loiters at constant airspeed on the still-air steady orbit
@@ -213,6 +213,8 @@ def fly_in(problem: TrackingProblem, corrections: int = 2) -> Guess:
     target = sample(path, [0.0])[:, 0]
     center, altitude = np.array(path.center_ne, dtype=float), orbit.mothership_altitude
     best = None
+    if corrections is None:
+        corrections = 2 if problem.initial == "given" else 0
     for _ in range(corrections + 1):
         loiter = LoiterCircle(tuple(center), orbit.mothership_radius, altitude,
                               orbit.mothership_airspeed, np.array(problem.wind), "air", path.clockwise,
