@@ -6,13 +6,18 @@ Param would hold the previous time point's value at internal nodes).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
+from scipy.integrate import quad, solve_ivp
 
 from .errors import ScenarioError
 from .mathns import NUMPY, Vec
+
+THETA_TOLERANCE = 1e-7  # rad: the Fourier series of θ(t) matches the integrated eq. 22 this closely,
+SPEED_TOLERANCE = 1e-6  # m/s: and r·θ̇ of the series matches eq. 22 this closely
+SWITCH_WIDTH = 1e-3     # s: width δ of the tanh switch that joins the pieces of a transition path
 
 
 class DesiredPath(Protocol):
@@ -24,6 +29,21 @@ class DesiredPath(Protocol):
 def _positive(name: str, value: float, unit: str) -> None:
     if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
         raise ScenarioError(f"{name} = {value!r} {unit}: must be a finite number > 0")
+
+
+def _finite(name: str, value: float, unit: str) -> None:
+    if not (isinstance(value, (int, float)) and np.isfinite(value)):
+        raise ScenarioError(f"{name} = {value!r} {unit}: must be a finite number")
+
+
+def _pair(name: str, value) -> tuple:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.array([np.nan])
+    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
+        raise ScenarioError(f"{name} = {value!r}: must be two finite numbers (north, east) m")
+    return tuple(float(x) for x in arr)
 
 
 @dataclass(frozen=True)
@@ -67,6 +87,269 @@ class ConstantGroundSpeedCircle:
         theta = self.theta(np.asarray(t, dtype=float))
         v = self.radius * self.rate
         return np.array([-v * np.sin(theta), v * np.cos(theta), np.zeros_like(theta)])
+
+
+@dataclass(frozen=True)
+class ConstantAirspeedCircle:
+    """Eqs. 21-23: the circle of eqs. 18-19 flown at drogue airspeed v_a in a constant wind.
+
+    θ̇(θ) of eq. 22 has no elementary inverse, yet ``position`` must be written
+    with sin/cos only, so θ(t) is stored as a Fourier series fitted to eq. 22
+    integrated over one period T_p (eq. 23):
+    θ(t) = θ0 + σ Ω t + a_0 + Σ_k (a_k cos kΩt + b_k sin kΩt), Ω = 2π / T_p, σ = ±1
+    (clockwise: +1).  The series keeps the fewest terms (``terms``) that match
+    the integration to ``THETA_TOLERANCE`` in θ and ``SPEED_TOLERANCE`` in r θ̇
+    everywhere, so the airspeed GEKKO sees in ``position`` is v_a too.  For
+    r = 100 m, v_a = 12 m/s: 14 terms in a 5 m/s wind, 49 in 10 m/s (θ alone
+    would need 12 and 41); terms grow like 1/(1 - ‖w‖/v_a).
+    """
+
+    radius: float
+    airspeed: float
+    altitude: float
+    wind: tuple
+    center_ne: tuple = (0.0, 0.0)
+    theta0: float = 0.0
+    clockwise: bool = True
+    period: float = field(init=False)
+    _series: tuple = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        _positive("path radius", self.radius, "m")
+        _positive("path airspeed", self.airspeed, "m/s")
+        _finite("path altitude", self.altitude, "m")
+        _finite("path theta0", self.theta0, "rad")
+        wind = np.asarray(self.wind, dtype=float)
+        if wind.shape != (3,) or not np.all(np.isfinite(wind)):
+            raise ScenarioError(f"path wind = {self.wind!r}: must be three finite numbers (north, east, down) m/s")
+        object.__setattr__(self, "wind", tuple(float(w) for w in wind))
+        object.__setattr__(self, "center_ne", _pair("path center_ne", self.center_ne))
+        speed = float(np.linalg.norm(wind))
+        if not speed < self.airspeed:
+            # With ‖w‖ >= v_a the root of eq. 22 turns negative (or θ̇ reaches 0) where the
+            # path runs across or against the wind.
+            raise ScenarioError(
+                f"path wind = {self.wind} m/s (|w| = {speed:.4g} m/s, w_d included) cannot be "
+                f"overcome at drogue airspeed {self.airspeed} m/s on the radius-{self.radius} m "
+                f"circle: eq. 22 needs |w| < airspeed")
+        period = quad(lambda th: 1.0 / abs(self._rate(th)), 0.0, 2 * np.pi, epsabs=0.0, epsrel=1e-13,
+                      limit=500)[0]  # eq. 23
+        object.__setattr__(self, "period", float(period))
+        object.__setattr__(self, "_series", self._fit_series())
+
+    @property
+    def _sense(self) -> float:
+        return 1.0 if self.clockwise else -1.0
+
+    def _rate(self, theta):
+        """θ̇(θ), eq. 22; with σ = -1 the same root for travel direction σ(-sin θ, cos θ)."""
+        wn, we, wd = self.wind
+        u = self._sense * (we * np.cos(theta) - wn * np.sin(theta))  # wind along the travel direction
+        return self._sense * (u + np.sqrt(u * u - (wn ** 2 + we ** 2 + wd ** 2 - self.airspeed ** 2))) / self.radius
+
+    def _fit_series(self) -> tuple:
+        """(a_0, a_k, b_k) from FFT of eq. 22 integrated by DOP853, enough samples to resolve it."""
+        omega = 2 * np.pi / self.period
+        samples = 256
+        while True:
+            t = np.arange(2 * samples) * self.period / (2 * samples)
+            sol = solve_ivp(lambda _, th: self._rate(th), (0.0, self.period), [self.theta0],
+                            method="DOP853", rtol=1e-12, atol=1e-12, t_eval=t)
+            residual = sol.y[0] - self.theta0 - self._sense * omega * t
+            c = np.fft.rfft(residual[::2]) / samples  # fitted to every other point: the rest judge it
+            a, b = 2 * c.real[1:samples // 2], -2 * c.imag[1:samples // 2]
+            # Resolved when the upper half of the spectrum is down at the integration's noise:
+            # the harmonics beyond it, which alias into the kept ones, are smaller still.
+            if np.hypot(a, b)[samples // 4:].max() < 1e-4 * THETA_TOLERANCE:
+                break
+            if samples >= 2 ** 16:
+                raise ScenarioError(
+                    f"path wind = {self.wind} m/s is too close to the drogue airspeed "
+                    f"{self.airspeed} m/s on the radius-{self.radius} m circle: θ(t) needs more "
+                    f"than {samples // 4} Fourier terms")
+            samples *= 2
+        phases = omega * t
+        series = np.full_like(t, c.real[0])
+        rate_error = self._sense * omega - self._rate(sol.y[0])  # d/dt of series - residual
+        for terms in range(len(a) + 1):
+            if (np.max(np.abs(series - residual)) <= THETA_TOLERANCE
+                    and self.radius * np.max(np.abs(rate_error)) <= SPEED_TOLERANCE):
+                return float(c.real[0]), a[:terms], b[:terms]
+            k = terms + 1
+            series += a[terms] * np.cos(k * phases) + b[terms] * np.sin(k * phases)
+            rate_error += k * omega * (b[terms] * np.cos(k * phases) - a[terms] * np.sin(k * phases))
+        raise AssertionError("unreachable: the resolved spectrum's tail is below the tolerance")
+
+    @property
+    def terms(self) -> int:
+        """Number of harmonics kept in θ(t)."""
+        return len(self._series[1])
+
+    def _theta(self, ns, t):
+        a0, a, b = self._series
+        omega = 2 * np.pi / self.period
+        theta = self.theta0 + a0 + self._sense * omega * t
+        for k, (ak, bk) in enumerate(zip(a, b), start=1):
+            theta = theta + float(ak) * ns.cos(k * omega * t) + float(bk) * ns.sin(k * omega * t)
+        return theta
+
+    def theta(self, t):
+        return self._theta(NUMPY, np.asarray(t, dtype=float))
+
+    def position(self, ns, t) -> Vec:
+        theta = ns.named(self._theta(ns, t))
+        return (self.center_ne[0] + self.radius * ns.cos(theta),  # eq. 18
+                self.center_ne[1] + self.radius * ns.sin(theta),  # eq. 19
+                -self.altitude + 0 * t)
+
+    def velocity(self, t) -> np.ndarray:
+        """ṗ = r θ̇(θ) (-sin θ, cos θ) with θ̇ of eq. 22 at the series' θ, so ‖ṗ - w‖ = v_a
+        exactly (eq. 21); it differs from d/dt ``position`` by at most SPEED_TOLERANCE."""
+        theta = self.theta(t)
+        v = self.radius * self._rate(theta)
+        return np.array([-v * np.sin(theta), v * np.cos(theta), np.zeros_like(theta)])
+
+
+def _switch(ns, t, t_switch):
+    """s(t) = ½(1 + tanh((t - t_switch)/δ)): 0 before the switch, 1 after, to rounding beyond ~20δ."""
+    return 0.5 * (1 + ns.tanh((t - t_switch) / SWITCH_WIDTH))
+
+
+def _switch_rate(t, t_switch):
+    return (1 - np.tanh((t - t_switch) / SWITCH_WIDTH) ** 2) / (2 * SWITCH_WIDTH)
+
+
+@dataclass(frozen=True)
+class _Joined:
+    """A level straight line and a clockwise circle that touch at ``t_switch`` in position
+    and velocity, flown at ground speed v_g, joined as p = p_1 + s (p_2 - p_1).
+
+    Both pieces are smooth functions of all t, so the join is exact to rounding
+    away from the switch and within ~v_g² δ² / r of either piece at it.
+    """
+
+    radius: float
+    ground_speed: float
+    altitude: float
+    t_switch: float
+    center_ne: tuple
+    joint_theta: float          # θ where the pieces touch
+    line_first: bool
+
+    def theta(self, t):
+        """Circle phase, from North, clockwise: θ(t_switch) = joint_theta."""
+        return self.joint_theta + self.ground_speed * (t - self.t_switch) / self.radius
+
+    def _pieces(self, ns, t):
+        r, v, th = self.radius, self.ground_speed, self.theta(t)
+        cn, ce = self.center_ne
+        sj, cj = np.sin(self.joint_theta), np.cos(self.joint_theta)
+        line = (cn + r * cj - v * sj * (t - self.t_switch), ce + r * sj + v * cj * (t - self.t_switch))
+        circle = (cn + r * ns.cos(th), ce + r * ns.sin(th))
+        return (line, circle) if self.line_first else (circle, line)
+
+    def position(self, ns, t) -> Vec:
+        first, second = self._pieces(ns, t)
+        s = ns.named(_switch(ns, t, self.t_switch))
+        return (first[0] + s * (second[0] - first[0]), first[1] + s * (second[1] - first[1]),
+                -self.altitude + 0 * t)
+
+    def velocity(self, t) -> np.ndarray:
+        """Exact derivative of ``position``: v_1 + s (v_2 - v_1) + ṡ (p_2 - p_1)."""
+        t = np.asarray(t, dtype=float)
+        v, th, sj, cj = self.ground_speed, self.theta(t), np.sin(self.joint_theta), np.cos(self.joint_theta)
+        line, circle = np.array([-v * sj, v * cj]), np.array([-v * np.sin(th), v * np.cos(th)])
+        line = np.broadcast_to(line.reshape((2,) + (1,) * t.ndim), circle.shape)
+        (v1, v2) = (line, circle) if self.line_first else (circle, line)
+        p1, p2 = (np.array(p) for p in self._pieces(NUMPY, t))
+        s = _switch(NUMPY, t, self.t_switch)
+        horizontal = v1 + s * (v2 - v1) + _switch_rate(t, self.t_switch) * (p2 - p1)
+        return np.concatenate([horizontal, np.zeros((1,) + t.shape)])
+
+
+def _check_transition(path) -> None:
+    _positive("path radius", path.radius, "m")
+    _positive("path ground_speed", path.ground_speed, "m/s")
+    _finite("path altitude", path.altitude, "m")
+
+
+@dataclass(frozen=True)
+class StraightToOrbit:
+    """Section V.C "tow-in": straight and level due south at v_g until t_a, then the
+    clockwise circle of ``radius`` entered at its east point.
+
+    As printed (start (0, r)): p_n = -v_g t, p_e = r for t <= t_a; then the circle
+    centred at (-v_g t_a, 0) with θ(t) = π/2 + v_g (t - t_a)/r — the reading that
+    joins the pieces in position and velocity (the printed θ = v_g t/r jumps).
+    ``start_ne`` (default (0, radius)) moves the whole manoeuvre.
+    """
+
+    radius: float = 100.0
+    ground_speed: float = 12.0
+    altitude: float = 100.0
+    t_a: float = 20.0
+    start_ne: tuple | None = None
+    _joined: _Joined = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        _check_transition(self)
+        _positive("path t_a", self.t_a, "s")
+        start = _pair("path start_ne", (0.0, self.radius) if self.start_ne is None else self.start_ne)
+        object.__setattr__(self, "start_ne", start)
+        center = (start[0] - self.ground_speed * self.t_a, start[1] - self.radius)
+        object.__setattr__(self, "_joined", _Joined(self.radius, self.ground_speed, self.altitude,
+                                                    self.t_a, center, np.pi / 2, True))
+
+    @property
+    def center_ne(self) -> tuple:
+        return self._joined.center_ne
+
+    def theta(self, t):
+        """Phase on the circle (meaningful after t_a)."""
+        return self._joined.theta(t)
+
+    def position(self, ns, t) -> Vec:
+        return self._joined.position(ns, t)
+
+    def velocity(self, t) -> np.ndarray:
+        return self._joined.velocity(t)
+
+
+@dataclass(frozen=True)
+class OrbitToStraight:
+    """"Tow-out", the reverse of :class:`StraightToOrbit` (mentioned in Section V.C, not shown):
+    the clockwise circle at v_g until t_b, then straight and level along the tangent.
+
+    θ(t) = exit_theta + v_g (t - t_b)/r.  The defaults mirror the paper's tow-in
+    over its 80 s horizon: 60 s on the r = 100 m circle about the origin, leaving
+    at the east point (exit_theta = π/2, heading due south), then 20 s straight.
+    """
+
+    radius: float = 100.0
+    ground_speed: float = 12.0
+    altitude: float = 100.0
+    t_b: float = 60.0
+    center_ne: tuple = (0.0, 0.0)
+    exit_theta: float = np.pi / 2
+    _joined: _Joined = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        _check_transition(self)
+        _positive("path t_b", self.t_b, "s")
+        _finite("path exit_theta", self.exit_theta, "rad")
+        object.__setattr__(self, "center_ne", _pair("path center_ne", self.center_ne))
+        object.__setattr__(self, "_joined", _Joined(self.radius, self.ground_speed, self.altitude,
+                                                    self.t_b, self.center_ne, self.exit_theta, False))
+
+    def theta(self, t):
+        """Phase on the circle (meaningful before t_b)."""
+        return self._joined.theta(t)
+
+    def position(self, ns, t) -> Vec:
+        return self._joined.position(ns, t)
+
+    def velocity(self, t) -> np.ndarray:
+        return self._joined.velocity(t)
 
 
 def sample(path: DesiredPath, t) -> np.ndarray:
