@@ -1,0 +1,67 @@
+"""Initial state and whole-horizon guess for non-circular paths: steady tow and fly_along."""
+import numpy as np
+import pytest
+
+from gekko_tow.cable import joint_forces
+from gekko_tow.forces import CableModel
+from gekko_tow.frames import TIME, position_columns, stretch_column, velocity_columns
+from gekko_tow.guess import fly_along, steady_tow
+from gekko_tow.mathns import NUMPY
+from gekko_tow.mpc import TrackingProblem
+from gekko_tow.paths import OrbitToStraight, StraightToOrbit, sample
+from gekko_tow.system import load_system
+
+SYSTEM = load_system("flight_test")
+MODEL = CableModel(slack="tension_only")
+
+
+@pytest.mark.parametrize("velocity, wind", [((-12.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+                                            ((-12.0, 0.0, 0.0), (0.0, 5.0, 0.0)),
+                                            ((6.0, 9.0, 0.0), (1.0, -3.0, 0.0))])
+def test_steady_tow_puts_the_drogue_on_target_in_equilibrium(velocity, wind):
+    target = np.array([-30.0, 100.0, -100.0])
+    state = steady_tow(SYSTEM, MODEL, target, velocity, wind)
+    assert np.abs(state.cable.positions[-1] - target).max() < 1e-9
+    assert state.mothership_air_velocity == pytest.approx(np.array(velocity) - np.array(wind))
+    assert np.all(state.cable.velocities == np.array(velocity))
+    assert state.mothership_position[2] < target[2] - 30.0  # the mothership flies well above
+    forces = joint_forces(NUMPY, SYSTEM, MODEL, tuple(state.mothership_position), tuple(velocity),
+                          [tuple(p) for p in state.cable.positions],
+                          [tuple(v) for v in state.cable.velocities], tuple(wind))
+    weight = (SYSTEM.cable.mass + SYSTEM.drogue.mass) * SYSTEM.atmosphere.gravity
+    assert np.abs(np.array(forces.joint)).max() < 1e-9 * weight  # unaccelerated: forces balance
+
+
+def _check_guess(problem, max_error):
+    guess = fly_along(problem)
+    times = problem.solve_times
+    frame = guess.frame
+    assert len(frame) == len(times) and guess.accelerations.shape == (3, len(times))
+    assert np.all(frame[TIME].to_numpy() == times)
+    drogue = frame[position_columns("drogue")].to_numpy()
+    assert np.abs(drogue[0] - sample(problem.path, times[0])).max() < 1e-9
+    assert np.abs(guess.start.cable.positions[-1] - drogue[0]).max() < 1e-9
+    assert frame[position_columns("mothership")].to_numpy()[0] == pytest.approx(guess.start.mothership_position)
+    assert frame[velocity_columns("mothership")].to_numpy()[0] == pytest.approx(
+        problem.path.velocity(times[0]))  # steady tow: the mothership flies the drogue's velocity
+    for j in range(1, SYSTEM.cable.links + 1):  # a taut, physical cable all along
+        assert np.abs(frame[stretch_column(j)].to_numpy()).max() < 0.05 * SYSTEM.cable.link_length
+    error = np.linalg.norm(drogue - sample(problem.path, times).T, axis=1)
+    assert error.max() < max_error
+    return guess
+
+
+def test_fly_along_tow_in_without_wind():
+    # Measured: the drogue stays within 14.2 m of the path; the offset that leads it straight
+    # is too wide on the circle, where the steady orbit has the mothership nearer the drogue's.
+    guess = _check_guess(TrackingProblem(SYSTEM, StraightToOrbit(), (0.0, 0.0, 0.0), 80.0,
+                                         cable_model=MODEL), 16.0)
+    assert np.abs(guess.accelerations).max() < 3.0  # smooth: the heading's kink is not flown
+
+
+def test_fly_along_tow_out_in_wind_with_a_lead_in():
+    # Measured 23.7 m (the system leaves a straight tow while the drogue is already turning).
+    problem = TrackingProblem(SYSTEM, OrbitToStraight(), (0.0, 5.0, 0.0), 80.0, cable_model=MODEL,
+                              initial="free", lead_in=10.0)
+    guess = _check_guess(problem, 30.0)
+    assert guess.frame[TIME].iloc[0] == -10.0
