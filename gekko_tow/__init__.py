@@ -11,19 +11,24 @@ from .errors import ScenarioError, SolveError, SolverTimeLimit
 from .forces import CableModel
 from .gekko_sim import simulate_gekko
 from .mothership import LoiterCircle, PiecewiseLinearAcceleration, flight_variables
-from .mpc import InitialState, MPCTuning, TrackingProblem, TrajectoryResult, fly_in, solve_trajectory
+from .guess import Guess, InitialState, fly_along, fly_in, initial_guess, steady_tow
+from .mpc import MPCTuning, TrackingProblem, TrajectoryResult, solve_trajectory
 from .orbit import OrbitNotPeriodic, fit_circle, orbit_metrics, simulate_until_periodic
-from .paths import ConstantGroundSpeedCircle, DesiredPath, sample
+from .paths import (ConstantAirspeedCircle, ConstantGroundSpeedCircle, DesiredPath, OrbitToStraight,
+                    StraightToOrbit, sample)
 from .verification import ReplayReport, replay
 from .report import markdown_table, staged_output
 from .simulation import CableState, quasi_static_cable, simulate
 from .steady import SteadyOrbit, design_steady_orbit
-from .study import Case, Outcome, outcome_table, run_cases, write_trajectories
+from .study import (Case, Outcome, case_figures, claim, comparison_table, honesty_claims, outcome_table,
+                    run_cases, write_trajectories)
 from .summary import paper_results, summarize
 from .system import TowSystem, available_systems, load_system
 
 __all__ = [
-    "CableModel", "CableState", "Case", "ConstantGroundSpeedCircle", "DesiredPath", "InitialState",
+    "CableModel", "CableState", "Case", "ConstantAirspeedCircle", "ConstantGroundSpeedCircle",
+    "DesiredPath", "Guess", "InitialState", "OrbitToStraight", "StraightToOrbit", "case_figures",
+    "claim", "comparison_table", "fly_along", "honesty_claims", "initial_guess", "steady_tow",
     "LoiterCircle", "MPCTuning", "OrbitNotPeriodic", "Outcome", "PiecewiseLinearAcceleration",
     "ReplayReport", "ScenarioError", "SolveError", "SolverTimeLimit", "SteadyOrbit", "TowSystem",
     "TrackingProblem", "TrajectoryResult", "available_systems", "design_steady_orbit", "fit_circle",

@@ -1,24 +1,33 @@
-"""Initial state and whole-horizon guess for any desired path, from forward simulation.
+"""Initial state and whole-horizon guess of a trajectory optimisation, from forward simulation.
 
-:func:`gekko_tow.mpc.fly_in` needs a circle (it starts from a steady orbit);
-these work for any path with a velocity, such as the Section V.C transitions:
-the system starts in steady straight tow with the drogue on the path, and the
-mothership then leads the desired drogue path by that steady tow's offset.
+Cold starts on this problem take hundreds of IPOPT iterations or fail, so the
+optimiser starts from a physically consistent flight: :func:`fly_in` for
+circular orbits (from the still-air steady orbit), :func:`fly_along` for any
+other path with a velocity, such as the Section V.C transitions (from steady
+straight tow, the mothership leading the desired drogue path by that tow's
+offset).  :func:`initial_guess` picks the one that fits the path.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
 import numpy as np
+import pandas as pd
 from scipy.interpolate import CubicSpline
 from scipy.ndimage import gaussian_filter1d
 
 from .errors import ScenarioError
 from .forces import CableModel
-from .frames import TIME
-from .mothership import PiecewiseLinearAcceleration
-from .mpc import Guess, InitialState, TrackingProblem
-from .paths import sample
+from .frames import TIME, joint_arrays, position_columns, vector_columns
+from .mothership import LoiterCircle, PiecewiseLinearAcceleration
+from .paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, sample
 from .simulation import CableState, quasi_static_cable, simulate
+from .steady import design_steady_orbit
 from .system import TowSystem
+
+if TYPE_CHECKING:
+    from .mpc import TrackingProblem
 
 
 def _vector(name: str, value) -> np.ndarray:
@@ -26,6 +35,87 @@ def _vector(name: str, value) -> np.ndarray:
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise ScenarioError(f"{name} = {value!r}: must be three finite numbers (north, east, down)")
     return arr
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """Mothership position, air-relative velocity and cable state at one instant."""
+
+    mothership_position: np.ndarray
+    mothership_air_velocity: np.ndarray
+    cable: CableState
+
+    @classmethod
+    def from_frame(cls, frame: pd.DataFrame, row: int, wind, links: int) -> "InitialState":
+        pos, vel = joint_arrays(frame.iloc[[row]], links)
+        return cls(frame[position_columns("mothership")].iloc[row].to_numpy(),
+                   frame[vector_columns("mothership_vel", "m_s")].iloc[row].to_numpy() - np.asarray(wind),
+                   CableState(pos[:, :, 0], vel[:, :, 0]))
+
+
+@dataclass(frozen=True)
+class Guess:
+    """Whole-horizon initial guess on the solve grid, from forward simulation."""
+
+    start: InitialState        # the fixed state at the first solve time
+    frame: pd.DataFrame
+    accelerations: np.ndarray  # (3, T)
+
+
+def _rotate(phi: float, vectors: np.ndarray) -> np.ndarray:
+    c, s = np.cos(phi), np.sin(phi)
+    return vectors @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T
+
+
+def fly_in(problem: "TrackingProblem", corrections: int | None = None) -> Guess:
+    """Fly the mothership into the orbit in forward simulation.
+
+    The mothership loiters at constant airspeed on the still-air steady orbit
+    that puts the drogue on the desired circle, phased so that the drogue
+    arrives at the path's start at t = 0.  It starts one lap before the solve
+    horizon from the turning relative equilibrium, so the wind's transient
+    has decayed when the horizon begins.  Wind carries the drogue off the
+    path, so the loiter's centre and altitude are then shifted by the miss at
+    t = 0 and the flight repeated (``corrections`` times at most).  The state
+    at the horizon's start is the fixed initial state; the rest of the run is
+    the guess.
+    """
+    path, system, model = problem.path, problem.system, problem.cable_model
+    if not isinstance(path, CIRCLES):
+        raise ScenarioError(f"fly_in needs a circular desired path, not {type(path).__name__}")
+    speed = path.ground_speed if isinstance(path, ConstantGroundSpeedCircle) else path.airspeed
+    orbit = design_steady_orbit(system, model, path.radius, path.altitude, speed, path.clockwise)
+    sense = 1.0 if path.clockwise else -1.0
+    times = problem.solve_times
+    zero = int(np.argmin(np.abs(times)))
+    target = sample(path, [0.0])[:, 0]
+    center, altitude = np.array(path.center_ne, dtype=float), orbit.mothership_altitude
+    best = None
+    if corrections is None:
+        corrections = 2 if problem.initial == "given" else 0
+    for _ in range(corrections + 1):
+        loiter = LoiterCircle(tuple(center), orbit.mothership_radius, altitude,
+                              orbit.mothership_airspeed, np.array(problem.wind), "air", path.clockwise,
+                              float(path.theta(0.0)) + sense * orbit.drogue_lag)
+        settle = problem.step * np.ceil(loiter.period / problem.step)
+        t_start = times[0] - settle
+        phase = float(loiter.theta(t_start))
+        cable = CableState(np.array([*center, 0.0]) + _rotate(phase, orbit.cable.positions),
+                           _rotate(phase, orbit.cable.velocities))
+        # A guess, not a verdict: 1e-6 keeps it quick; the state it reaches is physical at any tolerance.
+        frame = simulate(system, loiter, times[-1] - t_start, model=model, initial=cable,
+                         output_step=problem.step, t0=t_start, rtol=1e-6, atol=1e-6)
+        frame = frame[frame[TIME] >= times[0] - 1e-9].reset_index(drop=True)
+        miss = frame[position_columns("drogue")].iloc[zero].to_numpy() - target
+        if best is None or np.linalg.norm(miss) < best[0]:
+            best = (np.linalg.norm(miss), frame, loiter)
+        if best[0] < 1.0:
+            break
+        center, altitude = center - miss[:2], altitude + miss[2]
+    _, frame, loiter = best
+    frame[TIME] = times
+    start = InitialState.from_frame(frame, 0, problem.wind, system.cable.links)
+    return Guess(start, frame, loiter.acceleration(times))
 
 
 def steady_tow(system: TowSystem, model: CableModel, drogue_position, drogue_ground_velocity,
@@ -46,19 +136,13 @@ def steady_tow(system: TowSystem, model: CableModel, drogue_position, drogue_gro
     return InitialState(target + shift, velocity - wind, CableState(cable.positions + shift, cable.velocities))
 
 
-def _rotate_horizontal(angle: float, vector: np.ndarray) -> np.ndarray:
-    """``vector`` (3,) turned by ``angle`` about the down axis (clockwise seen from above)."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([c * vector[0] - s * vector[1], s * vector[0] + c * vector[1], vector[2]])
-
-
 def _ramp(x):
     """0 → 1 on x ∈ [0, 1] with zero slope and curvature at both ends."""
     x = np.clip(x, 0.0, 1.0)
     return x ** 3 * (10 - 15 * x + 6 * x ** 2)
 
 
-def fly_along(problem: TrackingProblem) -> Guess:
+def fly_along(problem: "TrackingProblem") -> Guess:
     """Fly the mothership ahead of the desired drogue path in forward simulation.
 
     The system starts in :func:`steady_tow` on the path's start at the first
@@ -101,14 +185,14 @@ def fly_along(problem: TrackingProblem) -> Guess:
     seen = []  # the offset in the frame turned with the smoothed heading
     for t, drogue in zip(coarse, sample(path, coarse).T):
         tow = steady_tow(system, model, drogue, path.velocity(t), wind)
-        seen.append(_rotate_horizontal(-np.interp(t, fine, turn), tow.mothership_position - drogue))
+        seen.append(_rotate(-np.interp(t, fine, turn), tow.mothership_position - drogue))
     seen = gaussian_filter1d(np.array(seen), lead / 2 / (coarse[1] - coarse[0]), axis=0, mode="nearest")
 
     fade = _ramp((times - t0) / (2 * lead))
     nodes = sample(path, times)
     for k, t in enumerate(times):
         local = np.array([np.interp(t, coarse, c) for c in seen.T])
-        nodes[:, k] += _rotate_horizontal(fade[k] * np.interp(t, fine, turn),
+        nodes[:, k] += _rotate(fade[k] * np.interp(t, fine, turn),
                                           offset0 + fade[k] * (local - offset0))
     ground0 = start.mothership_air_velocity + wind
     spline = CubicSpline(times, nodes, axis=1, bc_type=((1, ground0), "not-a-knot"))
@@ -119,3 +203,11 @@ def fly_along(problem: TrackingProblem) -> Guess:
                      output_step=problem.step, t0=t0, rtol=1e-6, atol=1e-6)
     frame[TIME] = times
     return Guess(start, frame, mothership.accelerations.T)
+
+
+CIRCLES = (ConstantGroundSpeedCircle, ConstantAirspeedCircle)
+
+
+def initial_guess(problem: "TrackingProblem") -> Guess:
+    """:func:`fly_in` for a circular orbit, :func:`fly_along` for any other path."""
+    return fly_in(problem) if isinstance(problem.path, CIRCLES) else fly_along(problem)

@@ -28,12 +28,11 @@ from .errors import ScenarioError, SolveError
 from .forces import CableModel
 from .frames import TIME, joint_arrays, position_columns, trajectory_frame, vector_columns
 from .mathns import GekkoMath
-from .mothership import LoiterCircle, flight_variables
+from .guess import Guess, InitialState, initial_guess
+from .mothership import flight_variables
 from .paths import DesiredPath, sample
 from .verification import ReplayReport, cv_column, replay, tracking_integral
-from .simulation import CableState, simulate
 from .solver import SolveReport, new_model, solve
-from .steady import design_steady_orbit
 from .system import Band, TowSystem
 
 CV_NAMES = ("airspeed", "flight_path_angle", "heading_rate")
@@ -157,87 +156,6 @@ class MPCTuning:
             raise ScenarioError(f"tr_init = {self.tr_init!r}: must be 0, 1 or 2")
         if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
             raise ScenarioError(f"max_iter = {self.max_iter!r}: must be an integer >= 1")
-
-
-@dataclass(frozen=True)
-class InitialState:
-    """Mothership position, air-relative velocity and cable state at one instant."""
-
-    mothership_position: np.ndarray
-    mothership_air_velocity: np.ndarray
-    cable: CableState
-
-    @classmethod
-    def from_frame(cls, frame: pd.DataFrame, row: int, wind, links: int) -> "InitialState":
-        pos, vel = joint_arrays(frame.iloc[[row]], links)
-        return cls(frame[position_columns("mothership")].iloc[row].to_numpy(),
-                   frame[vector_columns("mothership_vel", "m_s")].iloc[row].to_numpy() - np.asarray(wind),
-                   CableState(pos[:, :, 0], vel[:, :, 0]))
-
-
-@dataclass(frozen=True)
-class Guess:
-    """Whole-horizon initial guess on the solve grid, from forward simulation."""
-
-    start: InitialState        # the fixed state at the first solve time
-    frame: pd.DataFrame
-    accelerations: np.ndarray  # (3, T)
-
-
-def _rotate(phi: float, vectors: np.ndarray) -> np.ndarray:
-    c, s = np.cos(phi), np.sin(phi)
-    return vectors @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T
-
-
-def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
-    """Fly the mothership into the orbit in forward simulation.
-
-    The mothership loiters at constant airspeed on the still-air steady orbit
-    that puts the drogue on the desired circle, phased so that the drogue
-    arrives at the path's start at t = 0.  It starts one lap before the solve
-    horizon from the turning relative equilibrium, so the wind's transient
-    has decayed when the horizon begins.  Wind carries the drogue off the
-    path, so the loiter's centre and altitude are then shifted by the miss at
-    t = 0 and the flight repeated (``corrections`` times at most).  The state
-    at the horizon's start is the fixed initial state; the rest of the run is
-    the guess.
-    """
-    path, system, model = problem.path, problem.system, problem.cable_model
-    if not all(hasattr(path, name) for name in ("radius", "altitude", "ground_speed", "theta")):
-        raise ScenarioError("fly_in needs a circular desired path (radius, altitude, ground_speed)")
-    orbit = design_steady_orbit(system, model, path.radius, path.altitude, path.ground_speed,
-                                path.clockwise)
-    sense = 1.0 if path.clockwise else -1.0
-    times = problem.solve_times
-    zero = int(np.argmin(np.abs(times)))
-    target = sample(path, [0.0])[:, 0]
-    center, altitude = np.array(path.center_ne, dtype=float), orbit.mothership_altitude
-    best = None
-    if corrections is None:
-        corrections = 2 if problem.initial == "given" else 0
-    for _ in range(corrections + 1):
-        loiter = LoiterCircle(tuple(center), orbit.mothership_radius, altitude,
-                              orbit.mothership_airspeed, np.array(problem.wind), "air", path.clockwise,
-                              float(path.theta(0.0)) + sense * orbit.drogue_lag)
-        settle = problem.step * np.ceil(loiter.period / problem.step)
-        t_start = times[0] - settle
-        phase = float(loiter.theta(t_start))
-        cable = CableState(np.array([*center, 0.0]) + _rotate(phase, orbit.cable.positions),
-                           _rotate(phase, orbit.cable.velocities))
-        # A guess, not a verdict: 1e-6 keeps it quick; the state it reaches is physical at any tolerance.
-        frame = simulate(system, loiter, times[-1] - t_start, model=model, initial=cable,
-                         output_step=problem.step, t0=t_start, rtol=1e-6, atol=1e-6)
-        frame = frame[frame[TIME] >= times[0] - 1e-9].reset_index(drop=True)
-        miss = frame[position_columns("drogue")].iloc[zero].to_numpy() - target
-        if best is None or np.linalg.norm(miss) < best[0]:
-            best = (np.linalg.norm(miss), frame, loiter)
-        if best[0] < 1.0:
-            break
-        center, altitude = center - miss[:2], altitude + miss[2]
-    _, frame, loiter = best
-    frame[TIME] = times
-    start = InitialState.from_frame(frame, 0, problem.wind, system.cable.links)
-    return Guess(start, frame, loiter.acceleration(times))
 
 
 @dataclass(frozen=True)
@@ -401,7 +319,7 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
     """
     start = time.perf_counter()
     if guess is None:
-        guess = fly_in(problem)
+        guess = initial_guess(problem)
     built = _build(problem, tuning, guess)
     m = built.m
     m.options.COLDSTART = 1

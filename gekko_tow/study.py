@@ -16,7 +16,7 @@ import pandas as pd
 
 from .errors import SolveError
 from .mpc import MPCTuning, TrackingProblem, TrajectoryResult, solve_trajectory
-from .summary import summarize
+from .summary import paper_results, summarize
 
 
 @dataclass(frozen=True)
@@ -78,13 +78,89 @@ def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]
 
 
 def outcome_table(outcomes: list[Outcome]) -> pd.DataFrame:
-    """One summary row per case; failed cases keep their name and status."""
+    """One summary row per case; failed cases keep their name, wind, mode and status."""
     rows = []
     for o in outcomes:
         row = {"case": o.case.name, "status": "ok" if o.ok else "failed"}
-        row.update(summarize(o.result) if o.ok else {"error": o.error})
+        if o.ok:
+            row.update(summarize(o.result))
+        else:
+            wind = o.case.problem.wind
+            row.update(wind_n_m_s=wind[0], wind_e_m_s=wind[1], wind_d_m_s=wind[2],
+                       initial=o.case.problem.initial, error=o.error)
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+REPLAY_TOLERANCE = 0.5     # m: a solution whose replay drifts further is not honest
+EXCURSION_TOLERANCE = 1.0  # % of a band's width
+TABLE_HEADERS = {
+    "case": "case", "status": "status", "p_m0": "p_m^0 (m)", "v_m0": "v_m^0 (m/s)",
+    "wall_time_s": "wall (s)", "iterations": "IPOPT it.", "objective": "Φ (OBJFCNVAL)",
+    "tracking_m2s": "∫‖e‖²dt (m²s)", "tracking_rms_m": "RMS err (m)", "tracking_max_m": "max err (m)",
+    "worst_excursion_opt_pct": "worst CV excursion, nodes (%)",
+    "worst_excursion_replay_pct": "worst CV excursion, replay (%)",
+    "replay_drift_m": "replay drift (m)", "paper_p_m0_m": "paper p_m^0 (m)",
+    "paper_solve_time_s": "paper time (s)", "paper_objective": "paper Φ",
+}
+
+
+def comparison_table(outcomes: list[Outcome], paper_table: str) -> pd.DataFrame:
+    """Our rows (rounded p_m^0, v_m^0, worst excursions) beside the paper's, matched by wind."""
+    table = outcome_table(outcomes)
+    if "p_m0_n_m" in table:
+        def rounded(columns, digits):
+            return [tuple(round(float(v), digits) for v in row) if ok == "ok" else None
+                    for row, ok in zip(table[columns].to_numpy(), table["status"])]
+        table["p_m0"] = rounded(["p_m0_n_m", "p_m0_e_m", "p_m0_d_m"], 0)
+        table["v_m0"] = rounded(["v_m0_n_m_s", "v_m0_e_m_s", "v_m0_d_m_s"], 1)
+        for source in ("opt", "replay"):
+            cols = [c for c in table.columns if c.endswith(f"_excursion_{source}_pct")]
+            table[f"worst_excursion_{source}_pct"] = table[cols].max(axis=1)
+    return table.merge(paper_results(paper_table), on="wind_e_m_s", how="left")
+
+
+def claim(text: str, holds: bool, evidence: str) -> str:
+    """One Markdown line: a claim of the paper, whether our numbers bear it out, and the numbers."""
+    return f"- {'✅ holds' if holds else '❌ does not hold'}: {text} — {evidence}"
+
+
+def honesty_claims(table: pd.DataFrame) -> list[str]:
+    """Per solved case: every CV within its limits at the nodes and in the replay; replay drift."""
+    lines = []
+    for row in table[table["status"] == "ok"].itertuples():
+        lines.append(claim(
+            f"{row.case}: every CV within its limits (≤ {EXCURSION_TOLERANCE:g} % of the band) at every "
+            f"node and in the replay",
+            row.worst_excursion_opt_pct <= EXCURSION_TOLERANCE
+            and row.worst_excursion_replay_pct <= EXCURSION_TOLERANCE,
+            f"worst {row.worst_excursion_opt_pct:.2f} % at nodes, {row.worst_excursion_replay_pct:.2f} % in replay"))
+        lines.append(claim(f"{row.case}: replay reproduces the drogue path within {REPLAY_TOLERANCE} m",
+                           row.replay_drift_m <= REPLAY_TOLERANCE, f"drift {row.replay_drift_m:.3f} m"))
+    return lines
+
+
+def case_figures(outcomes: list[Outcome], folder: Path, prefix: str, title: str) -> list[str]:
+    """Views, constrained variables and a_m of every solved case; returns the file names."""
+    from . import plots  # matplotlib only when figures are wanted
+
+    names = []
+    for o in outcomes:
+        if not o.ok:
+            continue
+        r = o.result
+        label = f"{title}, {o.case.name}"
+        figures = {
+            "views": plots.plot_trajectory(r.frame, title=label),
+            "limits": plots.plot_limits(r.frame, r.problem.cv_bands,
+                                        replay=r.replay.frame if r.replay else None, title=label),
+            "accel": plots.plot_acceleration(r.frame, title=label),
+        }
+        for kind, figure in figures.items():
+            name = f"{prefix}_{o.case.name}_{kind}.png"
+            figure.savefig(folder / name, dpi=110)
+            names.append(name)
+    return names
 
 
 def write_trajectories(outcomes: list[Outcome], folder: Path, prefix: str) -> None:
