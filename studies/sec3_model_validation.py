@@ -26,6 +26,9 @@ import pandas as pd
 
 import gekko_tow as gt
 import gekko_tow.plots  # noqa: F401  (gt.plots: matplotlib is loaded only by studies that plot)
+from gekko_tow.studyresult import StudyResult
+
+TITLE = "Section III: model validation against the flight test"
 
 CENTER_NE = (0.0, 0.0)
 LOITER = dict(center_ne=CENTER_NE, radius=100.0, altitude=125.0, speed=14.0,
@@ -242,12 +245,13 @@ def figures(frames: dict, table: pd.DataFrame, out: Path) -> None:
     fig.savefig(out / "sec3_orbits.png", dpi=120)
 
 
-def run(out_dir, links=(1, 2, 5), quick: bool = False) -> pd.DataFrame:
+def run(out_dir, *, quick: bool = False, jobs: int = 1, links=(1, 2, 5)) -> StudyResult:
     """Simulate every (lift, N), write the tables, trajectories and figures into ``out_dir``.
 
     Everything is written to a temporary directory beside ``out_dir`` and
     moved in only once complete, so an error or interrupt leaves no
-    half-written results.
+    half-written results.  ``jobs`` is part of the study protocol; these
+    simulations run one after another.
     """
     out_dir = Path(out_dir)
     settings = QUICK if quick else FULL
@@ -265,15 +269,17 @@ def run(out_dir, links=(1, 2, 5), quick: bool = False) -> pd.DataFrame:
         print(f"all simulations: {time.perf_counter() - start:.1f} s wall time", flush=True)
         table = pd.DataFrame(rows, columns=list(COLUMNS))
         table.to_csv(scratch / "sec3_validation.csv", index=False)
-        (scratch / "sec3_validation.md").write_text(report(table, settings, quick),
-                                                     encoding="utf-8")
+        text = report(table, settings, quick)
+        (scratch / "sec3_validation.md").write_text(text, encoding="utf-8")
         figures(frames, table, scratch)
+        names = sorted(p.name for p in scratch.glob("*.png"))
         out_dir.mkdir(exist_ok=True)
         for path in scratch.iterdir():
             path.replace(out_dir / path.name)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
-    return table
+    shown = "".join(f"![{name}]({name})\n\n" for name in names)
+    return StudyResult("sec3", table, f"{text}\n## Figures\n\n{shown}", names)
 
 
 def _links(text: str) -> tuple:
@@ -295,12 +301,12 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="  %(message)s")
     try:
-        table = run(args.out, args.links, args.quick)
+        result = run(args.out, quick=args.quick, links=args.links)
     except gt.OrbitNotPeriodic as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
     print(f"wrote {args.out}/sec3_validation.md:")
-    print("\n".join(markdown_table(table)))
+    print("\n".join(markdown_table(result.table)))
     return 0
 
 

@@ -8,7 +8,7 @@ mothership flown into the orbit in forward simulation) and with a free one
 and compared with the paper's Table 2.
 
     python studies/sec5a_constant_ground_speed.py [--out results/sec5a] [--winds 0,5,10]
-        [--initial given,free] [--jobs 2]
+        [--initial given,free] [--jobs 2] [--quick]
 """
 from __future__ import annotations
 
@@ -20,11 +20,15 @@ import pandas as pd
 
 import gekko_tow as gt
 import gekko_tow.plots  # noqa: F401  (matplotlib is loaded only by studies that plot)
+from gekko_tow.studyresult import StudyResult
+
+TITLE = "Section V.A: constant-ground-speed orbit (Table 2)"
 
 PATH = gt.ConstantGroundSpeedCircle(radius=100.0, ground_speed=12.0, altitude=100.0)
 DURATION = 70.0
 WINDS = (0.0, 5.0, 10.0)
 MODES = ("given", "free")
+QUICK_WINDS, QUICK_MODES = (0.0,), ("free",)  # --quick: one case, calm, optimiser-chosen start
 REPLAY_TOLERANCE = 0.5   # m
 EXCURSION_TOLERANCE = 1.0  # % of a band's width
 HEADERS = {
@@ -115,8 +119,12 @@ def figures(outcomes, folder) -> None:
         gt.plots.plot_acceleration(r.frame, title=title).savefig(folder / f"sec5a_{o.case.name}_accel.png", dpi=110)
 
 
-def run(out_dir="results/sec5a", winds=WINDS, modes=MODES, jobs: int = 1):
-    """Solve, verify and write every case; returns (comparison table, outcomes)."""
+def run(out_dir="results/sec5a", *, quick: bool = False, jobs: int = 1, winds=None,
+        modes=None) -> StudyResult:
+    """Solve, verify and write every case (by default all winds and modes; ``quick``: the
+    calm free case only)."""
+    winds = winds if winds is not None else QUICK_WINDS if quick else WINDS
+    modes = modes if modes is not None else QUICK_MODES if quick else MODES
     outcomes = gt.run_cases(cases(winds, modes), jobs=jobs)
     table = comparison(gt.outcome_table(outcomes))
     with gt.staged_output(out_dir) as scratch:
@@ -127,7 +135,11 @@ def run(out_dir="results/sec5a", winds=WINDS, modes=MODES, jobs: int = 1):
                 "## The paper's claims", "", *claims(table, outcomes), ""]
         (scratch / "sec5a_table.md").write_text("\n".join(text), encoding="utf-8")
         figures(outcomes, scratch)
-    return table, outcomes
+        names = sorted(p.name for p in scratch.glob("*.png"))
+    shown = [f"![{name}]({name})\n" for name in names]
+    failures = [f"{o.case.name}: {o.error}" for o in outcomes if not o.ok]
+    return StudyResult("sec5a", table, "\n".join([*text, "## Figures", "", *shown]), names,
+                       not failures, failures)
 
 
 def _floats(text: str) -> tuple:
@@ -137,13 +149,16 @@ def _floats(text: str) -> tuple:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="results/sec5a")
-    parser.add_argument("--winds", type=_floats, default=WINDS, help="east wind speeds, e.g. 0,5,10")
-    parser.add_argument("--initial", default=",".join(MODES), help="given,free")
+    parser.add_argument("--winds", type=_floats, help="east wind speeds, e.g. 0,5,10")
+    parser.add_argument("--initial", help="given,free")
     parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--quick", action="store_true", help="the calm free case only")
     args = parser.parse_args(argv)
-    table, outcomes = run(args.out, args.winds, tuple(args.initial.split(",")), args.jobs)
+    modes = tuple(args.initial.split(",")) if args.initial else None
+    result = run(args.out, quick=args.quick, jobs=args.jobs, winds=args.winds, modes=modes)
+    table = result.table
     print(gt.markdown_table(table, {k: v for k, v in HEADERS.items() if k in table.columns}))
-    return 0 if all(o.ok for o in outcomes) else 1
+    return 0 if result.ok else 1
 
 
 if __name__ == "__main__":
