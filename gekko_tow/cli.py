@@ -1,0 +1,354 @@
+"""The ``gekko-tow`` command: reproduce the paper, solve a scenario, simulate a loiter.
+
+Exit codes: 0 success; 1 a solve, replay check or study failed; 2 bad usage or input (one line
+on stderr, no traceback unless ``--verbose``); 130 interrupted.  Every command writes into a
+scratch directory beside its output directory and moves the files in only when complete, so a
+failure or Ctrl-C never leaves half-written results.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import datetime
+import importlib
+import importlib.metadata
+import importlib.util
+import logging
+import pkgutil
+import re
+import shutil
+import sys
+import time
+import traceback
+from pathlib import Path
+from types import ModuleType
+from typing import Iterator
+
+import pandas as pd
+
+from .errors import ScenarioError, SolveError
+from .mpc import solve_trajectory
+from .orbit import OrbitNotPeriodic, orbit_metrics
+from .report import markdown_table, staged_output
+from .scenario import SimulationScenario, TrackingScenario, available_scenarios, load_scenario
+from .studyresult import StudyResult
+from .summary import summarize
+from .system import ModelError
+
+DRIFT_LIMIT_M = 0.5  # replay drift beyond which an optimised trajectory is not trusted
+PAPER = ("Sun, Hedengren & Beard, \"Optimal Trajectory Generation using Model Predictive Control "
+         "for Aerially Towed Cable Systems\"")
+
+
+class _InputError(Exception):
+    """A command-line input the parser cannot check by itself (e.g. an unknown study name)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """Reports a usage error in one line, with a pointer to --help, and exit code 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    return value
+
+
+def _parser() -> _Parser:
+    parser = _Parser(prog="gekko-tow", description=f"Reproduce {PAPER}, solve trajectory-"
+                     "generation scenarios and simulate towed-cable flights.",
+                     epilog="Run 'gekko-tow COMMAND --help' for a command's options.")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    verbose = _Parser(add_help=False)
+    verbose.add_argument("--verbose", action="store_true", help="show tracebacks of errors")
+    shipped = ", ".join(available_scenarios()) or "none"
+
+    reproduce = commands.add_parser(
+        "reproduce", parents=[verbose], help="run the paper's studies and write report.md",
+        description="Run the paper's studies; write each one's outputs into a subfolder of DIR "
+                    "and report.md, which sets our tables and figures beside the paper's and says "
+                    "which of its claims hold.  Exit code 0 only if every case succeeded.")
+    reproduce.add_argument("--out", metavar="DIR", default="results",
+                           help="output directory (default: %(default)s)")
+    reproduce.add_argument("--only", metavar="LIST",
+                           help="comma-separated studies, e.g. sec3,sec5a (default: all available)")
+    reproduce.add_argument("--jobs", metavar="N", type=_positive_int, default=1,
+                           help="solver processes at a time (default: %(default)s)")
+    reproduce.add_argument("--quick", action="store_true",
+                           help="fewer cases and looser tolerances: a smoke test, not for conclusions")
+    reproduce.set_defaults(run=_reproduce)
+
+    solve = commands.add_parser(
+        "solve", parents=[verbose], help="solve one trajectory-generation scenario",
+        description="Optimise the mothership trajectory of a scenario, replay it through the "
+                    "integrator and write the trajectory, the replay, a summary and figures.  "
+                    f"Exit code 1 if the solve fails or the replay drifts more than "
+                    f"{DRIFT_LIMIT_M:g} m.",
+        epilog=f"Shipped scenarios (give the name instead of a path): {shipped}")
+    solve.add_argument("scenario", metavar="SCENARIO", help="a .toml path or a shipped scenario name")
+    solve.add_argument("--out", metavar="DIR", help="output directory (default: results/<scenario>)")
+    solve.add_argument("--keep-folder", action="store_true",
+                       help="keep GEKKO's run folder (model and solver files) for inspection")
+    solve.set_defaults(run=_solve)
+
+    simulate = commands.add_parser(
+        "simulate", parents=[verbose], help="simulate one prescribed-mothership scenario",
+        description="Simulate the cable and drogue behind a prescribed mothership and write the "
+                    "trajectory, the orbit metrics and figures.",
+        epilog=f"Shipped scenarios (give the name instead of a path): {shipped}")
+    simulate.add_argument("scenario", metavar="SCENARIO", help="a .toml path or a shipped scenario name")
+    simulate.add_argument("--out", metavar="DIR", help="output directory (default: results/<scenario>)")
+    simulate.set_defaults(run=_simulate)
+    return parser
+
+
+@contextlib.contextmanager
+def _progress_log() -> Iterator[None]:
+    """Show the library's progress messages (e.g. each simulated lap) on stdout meanwhile."""
+    logger = logging.getLogger("gekko_tow")
+    handler = logging.StreamHandler(sys.stdout)
+    handler.setFormatter(logging.Formatter("  %(message)s"))
+    level = logger.level
+    logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)
+        logger.setLevel(level)
+
+
+def _studies_package() -> ModuleType:
+    """gekko_tow.studies: installed by the package-dir mapping, else the checkout's ``studies/``."""
+    try:
+        return importlib.import_module("gekko_tow.studies")
+    except ModuleNotFoundError as err:
+        if err.name != "gekko_tow.studies":
+            raise
+    folder = Path(__file__).resolve().parent.parent / "studies"
+    spec = importlib.util.spec_from_file_location("gekko_tow.studies", folder / "__init__.py",
+                                                  submodule_search_locations=[str(folder)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def available_studies() -> dict[str, str]:
+    """Study name (``sec3``, ``sec5a`` …) → module, for every ``sec*_*`` module shipped."""
+    package = _studies_package()
+    found = {}
+    for info in pkgutil.iter_modules(package.__path__):
+        match = re.fullmatch(r"(sec\d+[a-z]?)_\w+", info.name)
+        if match:
+            found[match.group(1)] = f"{package.__name__}.{info.name}"
+    return dict(sorted(found.items()))
+
+
+def _chosen(only: str | None, studies: dict[str, str]) -> list[str]:
+    if only is None:
+        return list(studies)
+    names = [n.strip() for n in only.split(",") if n.strip()]
+    unknown = [n for n in names if n not in studies]
+    available = ", ".join(studies) or "none"
+    if unknown:
+        plural = "ies" if len(unknown) > 1 else "y"
+        raise _InputError(f"--only {only!r}: unknown stud{plural} {', '.join(unknown)}; "
+                          f"available: {available}")
+    if not names:
+        raise _InputError(f"--only {only!r} names no study; available: {available}")
+    return [n for n in studies if n in names]
+
+
+def _section(name: str, title: str, result: StudyResult) -> str:
+    """The study's Markdown one heading level down, its figure links re-rooted at its folder."""
+    if not result.markdown:
+        return f"## {title}\n\n❌ The study did not complete: {'; '.join(result.failures)}\n"
+    text = re.sub(r"^#", "##", result.markdown, flags=re.MULTILINE)
+    for figure in result.figures:
+        text = text.replace(f"]({figure})", f"]({name}/{figure})")
+    return text
+
+
+def _version() -> str:
+    try:
+        return importlib.metadata.version("gekko_tow")
+    except importlib.metadata.PackageNotFoundError:
+        return "(not installed)"
+
+
+def _report(entries: list, args) -> str:
+    rows = [{"study": name, "title": title, "result": "✅ passed" if r.ok else "❌ failed",
+             "wall time (s)": elapsed, "outputs": f"[{name}/]({name}/)"}
+            for name, title, r, elapsed in entries]
+    lines = [f"# Reproducing {PAPER}", "",
+             f"Written by `gekko-tow {' '.join(args.argv)}` on "
+             f"{datetime.datetime.now():%Y-%m-%d %H:%M} (gekko_tow {_version()}).  Each study's "
+             f"section below sets our numbers beside the paper's and checks its claims.", ""]
+    if args.quick:
+        lines += ["**Quick run** (`--quick`): fewer cases and looser tolerances, to check that "
+                  "everything runs — not for conclusions.", ""]
+    lines += [markdown_table(pd.DataFrame(rows), digits=0), ""]
+    failures = [f"- {name}: {line}" for name, _, r, _ in entries for line in r.failures]
+    if failures:
+        lines += ["Failures:", "", *failures, ""]
+    lines += [_section(name, title, r) for name, title, r, _ in entries]
+    return "\n".join(lines)
+
+
+def _reproduce(args) -> int:
+    studies = available_studies()
+    names = _chosen(args.only, studies)
+    modules = {name: importlib.import_module(studies[name]) for name in names}
+    out = Path(args.out)
+    entries = []
+    with staged_output(out) as scratch, _progress_log():
+        for name, module in modules.items():
+            print(f"== {name}: {module.TITLE}", flush=True)
+            start = time.perf_counter()
+            try:
+                result = module.run(scratch / name, quick=args.quick, jobs=args.jobs)
+            except Exception as err:  # a crashed study is reported; the others still run
+                if args.verbose:
+                    traceback.print_exc()
+                shutil.rmtree(scratch / name, ignore_errors=True)  # whatever it left half-written
+                result = StudyResult(name, pd.DataFrame(), "", [], False,
+                                     [f"{type(err).__name__}: {err}"])
+            elapsed = time.perf_counter() - start
+            print(f"== {name}: {'passed' if result.ok else 'FAILED'} in {elapsed:.1f} s", flush=True)
+            for line in result.failures:
+                print(f"   {line}", flush=True)
+            entries.append((name, module.TITLE, result, elapsed))
+        (scratch / "report.md").write_text(_report(entries, args), encoding="utf-8")
+    passed = sum(r.ok for _, _, r, _ in entries)
+    print(f"{passed} of {len(entries)} studies passed; wrote {out / 'report.md'}")
+    return 0 if passed == len(entries) else 1
+
+
+def _scenario(args, kind: type):
+    scenario = load_scenario(args.scenario)
+    if not isinstance(scenario, kind):
+        what, other = (("a simulation scenario (it has [mothership])", "simulate")
+                       if kind is TrackingScenario else
+                       ("a trajectory-generation scenario (it has [path])", "solve"))
+        raise _InputError(f"{args.scenario} is {what}; run it with gekko-tow {other}")
+    return scenario, Path(args.out) if args.out else Path("results") / scenario.name
+
+
+def _save(fig, path: Path) -> str:
+    fig.savefig(path, dpi=110)
+    return path.name
+
+
+def _solve(args) -> int:
+    from . import plots
+
+    scenario, out = _scenario(args, TrackingScenario)
+    problem = scenario.problem
+    print(f"solving {scenario.name} ({scenario.title}): {problem.duration:g} s in steps of "
+          f"{problem.step:g} s, {problem.initial} initial state, wind {problem.wind} m/s", flush=True)
+    result = solve_trajectory(problem, scenario.tuning, keep_folder=args.keep_folder)
+    row = {"scenario": scenario.name, **summarize(result)}
+    worst = {source: max([v for k, v in row.items() if k.endswith(f"_excursion_{source}_pct")],
+                         default=0.0) for source in ("opt", "replay")}
+    name = scenario.name
+    with staged_output(out) as scratch:
+        result.frame.to_csv(scratch / f"{name}_trajectory.csv", index=False)
+        result.replay.frame.to_csv(scratch / f"{name}_replay.csv", index=False)
+        pd.DataFrame([row]).to_csv(scratch / f"{name}_summary.csv", index=False)
+        figures = [
+            _save(plots.plot_trajectory(result.frame, title=scenario.title), scratch / f"{name}_views.png"),
+            _save(plots.plot_limits(result.frame, problem.cv_bands, replay=result.replay.frame,
+                                    title=scenario.title), scratch / f"{name}_limits.png"),
+            _save(plots.plot_acceleration(result.frame, title=scenario.title), scratch / f"{name}_accel.png"),
+        ]
+        table = pd.DataFrame({"quantity": list(row), "value": list(row.values())})
+        text = [f"# {scenario.title}", "", f"Scenario `{name}`, solved by `gekko-tow solve`.", "",
+                markdown_table(table, digits=4), "", *(f"![{f}]({f})\n" for f in figures)]
+        (scratch / f"{name}_summary.md").write_text("\n".join(text), encoding="utf-8")
+    print(f"solved in {result.wall_time_s:.1f} s wall time, {result.iterations} IPOPT iterations, "
+          f"objective {result.objective:.6g} (tracking {row['tracking_m2s']:.4g} m²s)")
+    print(f"replay drift {result.replay.drift_m:.3f} m; worst CV excursion {worst['opt']:.2f} % of "
+          f"its band at the time points, {worst['replay']:.2f} % in the replay")
+    if args.keep_folder:
+        print(f"GEKKO run folder kept: {result.report.run_folder}")
+    print(f"wrote {out}/")
+    if not result.replay.passed(DRIFT_LIMIT_M):
+        print(f"gekko-tow solve: replay drift {result.replay.drift_m:.3f} m > {DRIFT_LIMIT_M:g} m: "
+              f"the integrator does not reproduce the optimised drogue path", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _simulate(args) -> int:
+    from . import plots
+
+    scenario, out = _scenario(args, SimulationScenario)
+    span = "until the drogue orbit is periodic" if scenario.duration is None else \
+        f"for {scenario.duration:g} s"
+    print(f"simulating {scenario.name} ({scenario.title}) {span}", flush=True)
+    with _progress_log():
+        frame = scenario.run()
+    periodic = {k: frame.attrs[k] for k in ("laps", "lap_difference_m") if k in frame.attrs}
+    rows = [{"body": body, **orbit_metrics(frame, body), **periodic} for body in ("mothership", "drogue")]
+    metrics = pd.DataFrame(rows)
+    name = scenario.name
+    with staged_output(out) as scratch:
+        frame.to_csv(scratch / f"{name}_trajectory.csv", index=False)
+        metrics.to_csv(scratch / f"{name}_orbit.csv", index=False)
+        labelled = {name: frame}
+        figures = [
+            _save(plots.plot_orbits(labelled), scratch / f"{name}_orbits.png"),
+            _save(plots.plot_time_histories(labelled, ("mothership", "drogue")),
+                  scratch / f"{name}_time_histories.png"),
+        ]
+        transposed = metrics.set_index("body").T.reset_index(names="quantity")
+        text = [f"# {scenario.title}", "", f"Scenario `{name}`, simulated by `gekko-tow simulate` "
+                f"{span}.", "", markdown_table(transposed), "", *(f"![{f}]({f})\n" for f in figures)]
+        (scratch / f"{name}_orbit.md").write_text("\n".join(text), encoding="utf-8")
+    d = rows[1]
+    laps = f"; periodic after {periodic['laps']} laps" if periodic else ""
+    print(f"drogue orbit: radius {d['radius_m']:.1f} m, centre ({d['center_n_m']:.1f}, "
+          f"{d['center_e_m']:.1f}) m N/E, mean altitude {d['mean_altitude_m']:.1f} m, altitude "
+          f"amplitude {d['altitude_amplitude_m']:.1f} m{laps}")
+    print(f"wrote {out}/")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run one command; returns the exit code (see the module docstring)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as stop:  # --help (0) or a usage error (2), already printed
+        return int(stop.code or 0)
+    args.argv = argv
+    try:
+        return args.run(args)
+    except KeyboardInterrupt:
+        print(f"gekko-tow {args.command}: interrupted; the output directory was left as it was",
+              file=sys.stderr)
+        return 130
+    except (ScenarioError, ModelError, _InputError) as err:
+        return _failed(args, err, 2)
+    except (SolveError, OrbitNotPeriodic, OSError) as err:
+        return _failed(args, err, 1)
+
+
+def _failed(args, err: Exception, code: int) -> int:
+    if args.verbose:
+        traceback.print_exception(err)
+    message = " ".join(str(err).split("\n"))
+    print(f"gekko-tow {args.command}: error: {message}", file=sys.stderr)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
