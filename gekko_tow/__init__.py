@@ -20,8 +20,10 @@ from .verification import ReplayReport, replay
 from .report import markdown_table, staged_output
 from .simulation import CableState, quasi_static_cable, simulate
 from .steady import SteadyOrbit, design_steady_orbit
+from .scenario import SimulationScenario, TrackingScenario, load_scenario
 from .study import (Case, Outcome, case_figures, claim, comparison_table, honesty_claims, outcome_table,
-                    run_cases, write_trajectories)
+                    run_cases, write_study, write_trajectories)
+from .studyresult import StudyResult
 from .summary import paper_results, summarize
 from .system import TowSystem, available_systems, load_system
 
@@ -35,5 +37,6 @@ __all__ = [
     "flight_variables", "fly_in", "load_system", "markdown_table", "orbit_metrics", "outcome_table",
     "paper_results", "quasi_static_cable", "replay", "run_cases", "sample", "simulate",
     "simulate_gekko", "simulate_until_periodic", "solve_trajectory", "staged_output", "summarize",
-    "write_trajectories",
+    "write_trajectories", "write_study", "StudyResult", "load_scenario", "TrackingScenario",
+    "SimulationScenario",
 ]

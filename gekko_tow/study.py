@@ -16,6 +16,8 @@ import pandas as pd
 
 from .errors import SolveError
 from .mpc import MPCTuning, TrackingProblem, TrajectoryResult, solve_trajectory
+from .report import markdown_table, staged_output
+from .studyresult import StudyResult
 from .summary import paper_results, summarize
 
 
@@ -170,3 +172,21 @@ def write_trajectories(outcomes: list[Outcome], folder: Path, prefix: str) -> No
             o.result.frame.to_csv(folder / f"{prefix}_{o.case.name}.csv", index=False)
             if o.result.replay is not None:
                 o.result.replay.frame.to_csv(folder / f"{prefix}_{o.case.name}_replay.csv", index=False)
+
+
+def write_study(name: str, title: str, outcomes: list[Outcome], table: pd.DataFrame,
+                headers: dict, claims: list[str], out_dir, figure_title: str,
+                notes: tuple[str, ...] = ()) -> StudyResult:
+    """Write a trajectory study's table (CSV, Markdown with its claims), trajectories and figures
+    into ``out_dir`` all at once, and return what ``gekko-tow reproduce`` assembles."""
+    headers = {k: v for k, v in headers.items() if k in table.columns}
+    with staged_output(out_dir) as scratch:
+        write_trajectories(outcomes, scratch, name)
+        table.to_csv(scratch / f"{name}_table.csv", index=False)
+        names = case_figures(outcomes, scratch, name, figure_title)
+        text = "\n".join([f"# {title}", "", markdown_table(table, headers), "", *notes,
+                          "## The paper's claims", "", *claims, "",
+                          "## Figures", "", *[f"![{n}]({n})" for n in names], ""])
+        (scratch / f"{name}_table.md").write_text(text, encoding="utf-8")
+    failures = [f"{o.case.name}: {o.error}" for o in outcomes if not o.ok]
+    return StudyResult(name, table, text, names, not failures, failures)

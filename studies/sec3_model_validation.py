@@ -184,7 +184,7 @@ def report(table: pd.DataFrame, settings: dict, quick: bool) -> str:
         f"lap period {loiter.period:.2f} s. Each case is simulated lap by lap from the "
         f"quasi-static cable until the drogue path repeats the previous lap's within "
         f"{settings['tolerance']:g} m at every sample (output step ≈ "
-        f"{settings['output_step']:g} s, Radau rtol {settings['rtol']:g})"
+        f"{settings['output_step']:g} s, LSODA rtol {settings['rtol']:g})"
         + (" — **quick run, not for conclusions**." if quick else "."),
         "",
         "The paper forced its simulated mothership along the measured flight trajectory (not "

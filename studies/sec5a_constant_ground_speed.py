@@ -15,11 +15,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-import numpy as np
 import pandas as pd
 
 import gekko_tow as gt
-import gekko_tow.plots  # noqa: F401  (matplotlib is loaded only by studies that plot)
 from gekko_tow.studyresult import StudyResult
 
 TITLE = "Section V.A: constant-ground-speed orbit (Table 2)"
@@ -29,17 +27,6 @@ DURATION = 70.0
 WINDS = (0.0, 5.0, 10.0)
 MODES = ("given", "free")
 QUICK_WINDS, QUICK_MODES = (0.0,), ("free",)  # --quick: one case, calm, optimiser-chosen start
-REPLAY_TOLERANCE = 0.5   # m
-EXCURSION_TOLERANCE = 1.0  # % of a band's width
-HEADERS = {
-    "case": "case", "status": "status", "p_m0": "p_m^0 (m)", "v_m0": "v_m^0 (m/s)",
-    "wall_time_s": "wall (s)", "iterations": "IPOPT it.", "objective": "Φ (OBJFCNVAL)",
-    "tracking_m2s": "∫‖e‖²dt (m²s)", "tracking_rms_m": "RMS err (m)", "tracking_max_m": "max err (m)",
-    "worst_excursion_opt_pct": "worst CV excursion, nodes (%)",
-    "worst_excursion_replay_pct": "worst CV excursion, replay (%)",
-    "replay_drift_m": "replay drift (m)", "paper_solve_time_s": "paper time (s)",
-    "paper_objective": "paper Φ",
-}
 
 
 def case_name(wind_e: float, mode: str) -> str:
@@ -53,35 +40,14 @@ def cases(winds=WINDS, modes=MODES) -> list:
             for mode in modes for w in winds]
 
 
-def comparison(table: pd.DataFrame) -> pd.DataFrame:
-    paper = gt.paper_results("table2")
-    ok = table[table["status"] == "ok"].copy()
-    ok["p_m0"] = [tuple(round(v) for v in row) for row in ok[["p_m0_n_m", "p_m0_e_m", "p_m0_d_m"]].to_numpy()]
-    ok["v_m0"] = [tuple(round(v, 1) for v in row)
-                  for row in ok[["v_m0_n_m_s", "v_m0_e_m_s", "v_m0_d_m_s"]].to_numpy()]
-    for source in ("opt", "replay"):
-        cols = [c for c in ok.columns if c.endswith(f"_excursion_{source}_pct")]
-        ok[f"worst_excursion_{source}_pct"] = ok[cols].max(axis=1)
-    merged = pd.concat([ok, table[table["status"] != "ok"]]).merge(paper, on="wind_e_m_s", how="left")
-    return merged
-
-
 def claims(table: pd.DataFrame, outcomes) -> list:
     """The paper's Section V.A claims, each checked against our numbers."""
-    lines = []
+    lines = gt.honesty_claims(table)
     ok = table[table["status"] == "ok"]
 
     def claim(text: str, holds: bool, evidence: str) -> None:
-        lines.append(f"- {'✅ holds' if holds else '❌ does not hold'}: {text} — {evidence}")
+        lines.append(gt.claim(text, holds, evidence))
 
-    for row in ok.itertuples():
-        claim(f"{row.case}: every CV within its limits (≤ {EXCURSION_TOLERANCE:g} % of the band) at "
-              f"every node and in the replay",
-              row.worst_excursion_opt_pct <= EXCURSION_TOLERANCE
-              and row.worst_excursion_replay_pct <= EXCURSION_TOLERANCE,
-              f"worst {row.worst_excursion_opt_pct:.2f} % at nodes, {row.worst_excursion_replay_pct:.2f} % in replay")
-        claim(f"{row.case}: replay reproduces the drogue path within {REPLAY_TOLERANCE} m",
-              row.replay_drift_m <= REPLAY_TOLERANCE, f"drift {row.replay_drift_m:.3f} m")
     for mode in MODES:
         rows = ok[ok["initial"] == mode].set_index("wind_e_m_s")
         calm = [w for w in (0.0, 5.0) if w in rows.index]
@@ -107,18 +73,6 @@ def claims(table: pd.DataFrame, outcomes) -> list:
     return lines
 
 
-def figures(outcomes, folder) -> None:
-    for o in outcomes:
-        if not o.ok:
-            continue
-        r = o.result
-        title = f"V.A constant ground speed, {o.case.name}"
-        gt.plots.plot_trajectory(r.frame, title=title).savefig(folder / f"sec5a_{o.case.name}_views.png", dpi=110)
-        gt.plots.plot_limits(r.frame, r.problem.cv_bands, replay=r.replay.frame if r.replay else None,
-                             title=title).savefig(folder / f"sec5a_{o.case.name}_limits.png", dpi=110)
-        gt.plots.plot_acceleration(r.frame, title=title).savefig(folder / f"sec5a_{o.case.name}_accel.png", dpi=110)
-
-
 def run(out_dir="results/sec5a", *, quick: bool = False, jobs: int = 1, winds=None,
         modes=None) -> StudyResult:
     """Solve, verify and write every case (by default all winds and modes; ``quick``: the
@@ -126,20 +80,9 @@ def run(out_dir="results/sec5a", *, quick: bool = False, jobs: int = 1, winds=No
     winds = winds if winds is not None else QUICK_WINDS if quick else WINDS
     modes = modes if modes is not None else QUICK_MODES if quick else MODES
     outcomes = gt.run_cases(cases(winds, modes), jobs=jobs)
-    table = comparison(gt.outcome_table(outcomes))
-    with gt.staged_output(out_dir) as scratch:
-        gt.write_trajectories(outcomes, scratch, "sec5a")
-        table.to_csv(scratch / "sec5a_table.csv", index=False)
-        text = ["# Section V.A: constant-ground-speed orbit (cf. Table 2)", "",
-                gt.markdown_table(table, {k: v for k, v in HEADERS.items() if k in table.columns}), "",
-                "## The paper's claims", "", *claims(table, outcomes), ""]
-        (scratch / "sec5a_table.md").write_text("\n".join(text), encoding="utf-8")
-        figures(outcomes, scratch)
-        names = sorted(p.name for p in scratch.glob("*.png"))
-    shown = [f"![{name}]({name})\n" for name in names]
-    failures = [f"{o.case.name}: {o.error}" for o in outcomes if not o.ok]
-    return StudyResult("sec5a", table, "\n".join([*text, "## Figures", "", *shown]), names,
-                       not failures, failures)
+    table = gt.comparison_table(outcomes, "table2")
+    return gt.write_study("sec5a", TITLE, outcomes, table, gt.study.TABLE_HEADERS,
+                          claims(table, outcomes), out_dir, "V.A constant ground speed")
 
 
 def _floats(text: str) -> tuple:
@@ -156,8 +99,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     modes = tuple(args.initial.split(",")) if args.initial else None
     result = run(args.out, quick=args.quick, jobs=args.jobs, winds=args.winds, modes=modes)
-    table = result.table
-    print(gt.markdown_table(table, {k: v for k, v in HEADERS.items() if k in table.columns}))
+    print(result.markdown)
     return 0 if result.ok else 1
 
 
