@@ -233,3 +233,15 @@ def test_unknown_names_and_missing_files(tmp_path):
         load_scenario("nope")
     with pytest.raises(ScenarioError, match="no such scenario file"):
         load_scenario(tmp_path / "missing.toml")
+
+
+def test_sec5b_and_sec5c_scenarios_are_the_studys_cases():
+    airspeed = {c.name: c for c in _study("sec5b_constant_airspeed").cases()}
+    for wind in (5, 10):
+        for mode in ("given", "free"):
+            scenario = load_scenario(f"sec5b_wind{wind}_{mode}")
+            assert repr(scenario.problem) == repr(airspeed[f"{mode}_wind{wind}"].problem)
+    transition = {c.name: c for c in _study("sec5c_transition").cases()}
+    for name in ("towin_wind0", "towin_wind5", "towin_wind10", "towout_wind0"):
+        scenario = load_scenario(f"sec5c_{name}")
+        assert repr(scenario.problem) == repr(transition[name].problem), name
