@@ -58,10 +58,10 @@ def _reached(frame, bands) -> list[str]:
 def claims(table, outcomes) -> list[str]:
     lines = gt.honesty_claims(table)
     # Eq. 23 periods (the paper: 60.51 s and 135.8 s).
-    for w, expected in ((5.0, 60.51), (10.0, 135.8)):
+    for w, expected, decimals in ((5.0, 60.51, 2), (10.0, 135.8, 1)):
         period = gt.ConstantAirspeedCircle(RADIUS, AIRSPEED, ALTITUDE, (0.0, w, 0.0)).period
-        lines.append(gt.claim(f"orbital period at {w:g} m/s is {expected} s (eq. 23)",
-                              abs(period - expected) < 0.01, f"{period:.3f} s"))
+        lines.append(gt.claim(f"orbital period at {w:g} m/s is {expected} s (eq. 23, to the printed digits)",
+                              round(period, decimals) == expected, f"{period:.3f} s"))
     for o in outcomes:
         if not o.ok:
             continue
