@@ -20,7 +20,7 @@ from scipy.ndimage import gaussian_filter1d
 from .errors import ScenarioError
 from .forces import CableModel
 from .frames import TIME, joint_arrays, position_columns, vector_columns
-from .mothership import LoiterCircle, PiecewiseLinearAcceleration
+from .mothership import LoiterCircle, PiecewiseLinearAcceleration, as_vector
 from .paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, sample
 from .simulation import CableState, quasi_static_cable, simulate
 from .steady import design_steady_orbit
@@ -28,13 +28,6 @@ from .system import TowSystem
 
 if TYPE_CHECKING:
     from .mpc import TrackingProblem
-
-
-def _vector(name: str, value) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ScenarioError(f"{name} = {value!r}: must be three finite numbers (north, east, down)")
-    return arr
 
 
 @dataclass(frozen=True)
@@ -128,9 +121,9 @@ def steady_tow(system: TowSystem, model: CableModel, drogue_position, drogue_gro
     cable is solved behind a mothership at the target and the whole system is
     then shifted to put the drogue exactly on it.
     """
-    target = _vector("drogue_position", drogue_position)
-    velocity = _vector("drogue_ground_velocity", drogue_ground_velocity)
-    wind = _vector("wind", wind)
+    target = as_vector("drogue_position", drogue_position)
+    velocity = as_vector("drogue_ground_velocity", drogue_ground_velocity)
+    wind = as_vector("wind", wind)
     cable = quasi_static_cable(system, model, target, velocity, wind)
     shift = target - cable.positions[-1]
     return InitialState(target + shift, velocity - wind, CableState(cable.positions + shift, cable.velocities))

@@ -14,7 +14,8 @@ from scipy.integrate import solve_ivp
 from .errors import ScenarioError
 
 
-def _as_vector(name: str, value) -> np.ndarray:
+def as_vector(name: str, value) -> np.ndarray:
+    """``value`` as a finite 3-vector (north, east, down), or a ScenarioError naming ``name``."""
     arr = np.asarray(value, dtype=float)
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise ScenarioError(f"{name} = {value!r}: must be three finite numbers (north, east, down)")
@@ -43,7 +44,7 @@ class LoiterCircle:
     _theta: object = field(init=False, repr=False)
 
     def __post_init__(self):
-        wind = _as_vector("wind", self.wind)
+        wind = as_vector("wind", self.wind)
         object.__setattr__(self, "wind", wind)
         if not self.radius > 0:
             raise ScenarioError(f"loiter radius = {self.radius!r} m: must be > 0")
@@ -132,7 +133,7 @@ class PiecewiseLinearAcceleration:
         if a.shape != (t.size, 3):
             raise ScenarioError(f"accelerations: shape {a.shape} must be ({t.size}, 3)")
         for name in ("position0", "air_velocity0", "wind"):
-            object.__setattr__(self, name, _as_vector(name, getattr(self, name)))
+            object.__setattr__(self, name, as_vector(name, getattr(self, name)))
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "accelerations", a)
         h = np.diff(t)[:, None]

@@ -273,8 +273,22 @@ def _check_transition(path) -> None:
     _finite("path altitude", path.altitude, "m")
 
 
+class _JoinedPath:
+    """A transition path: a straight piece and a circle joined by :class:`_Joined`."""
+
+    def theta(self, t):
+        """Phase on the circle (meaningful while on it)."""
+        return self._joined.theta(t)
+
+    def position(self, ns, t) -> Vec:
+        return self._joined.position(ns, t)
+
+    def velocity(self, t) -> np.ndarray:
+        return self._joined.velocity(t)
+
+
 @dataclass(frozen=True)
-class StraightToOrbit:
+class StraightToOrbit(_JoinedPath):
     """Section V.C "tow-in": straight and level due south at v_g until t_a, then the
     clockwise circle of ``radius`` entered at its east point.
 
@@ -304,19 +318,10 @@ class StraightToOrbit:
     def center_ne(self) -> tuple:
         return self._joined.center_ne
 
-    def theta(self, t):
-        """Phase on the circle (meaningful after t_a)."""
-        return self._joined.theta(t)
-
-    def position(self, ns, t) -> Vec:
-        return self._joined.position(ns, t)
-
-    def velocity(self, t) -> np.ndarray:
-        return self._joined.velocity(t)
 
 
 @dataclass(frozen=True)
-class OrbitToStraight:
+class OrbitToStraight(_JoinedPath):
     """"Tow-out", the reverse of :class:`StraightToOrbit` (mentioned in Section V.C, not shown):
     the clockwise circle at v_g until t_b, then straight and level along the tangent.
 
@@ -341,15 +346,6 @@ class OrbitToStraight:
         object.__setattr__(self, "_joined", _Joined(self.radius, self.ground_speed, self.altitude,
                                                     self.t_b, self.center_ne, self.exit_theta, False))
 
-    def theta(self, t):
-        """Phase on the circle (meaningful before t_b)."""
-        return self._joined.theta(t)
-
-    def position(self, ns, t) -> Vec:
-        return self._joined.position(ns, t)
-
-    def velocity(self, t) -> np.ndarray:
-        return self._joined.velocity(t)
 
 
 def sample(path: DesiredPath, t) -> np.ndarray:
