@@ -1,0 +1,44 @@
+"""Section V.C on the real solver: tow-in with tension CVs, the claims our model reproduces."""
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+import gekko_tow as gt
+from gekko_tow.frames import tension_column
+
+STUDY = Path(__file__).resolve().parent.parent / "studies" / "sec5c_transition.py"
+
+
+@pytest.fixture(scope="module")
+def study():
+    spec = importlib.util.spec_from_file_location("sec5c_study", STUDY)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def solved(study):
+    return {o.case.problem.wind[1]: o for o in gt.run_cases(study.cases(tow_out=False))}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("wind", [0.0, 5.0, 10.0])
+def test_tow_in_within_limits_tensions_and_replay(solved, wind):
+    outcome = solved[wind]
+    assert outcome.ok, outcome.error
+    row = gt.summarize(outcome.result)
+    assert max(v for k, v in row.items() if "_excursion_" in k) <= 1.0  # tensions included
+    assert row["replay_drift_m"] <= 0.5
+    replay = outcome.result.replay.frame
+    for j in (1, 2):
+        assert 0.0 <= replay[tension_column(j)].min() and replay[tension_column(j)].max() <= 10.0
+
+
+@pytest.mark.slow
+def test_tension_swing_grows_with_wind_and_strong_wind_needs_full_airspeed(study, solved):
+    swing = [study.transition_metrics(solved[w].result)["tension1_oscillation_N"] for w in (0.0, 5.0, 10.0)]
+    assert swing[0] < swing[1] < swing[2]
+    top = solved[10.0].result.horizon["airspeed_m_s"].max()
+    assert top >= 19.7  # the band's top less its 1 % margin, reached
