@@ -139,19 +139,26 @@ def links_in(frame) -> int:
 
 def plot_trajectory(frame, *, snapshots: int = 4, title: str = "") -> Figure:
     """3-D, top-down and side views of mothership, drogue and desired drogue path, with the
-    cable drawn at ``snapshots`` instants (cf. Figs. 9, 10, 12)."""
+    cable drawn at ``snapshots`` instants of [0, t1] (cf. Figs. 9, 10, 12); a lead-in
+    before t = 0 is drawn faint."""
     fig = Figure(figsize=(14, 4.8), layout="constrained")
     ax3 = fig.add_subplot(1, 3, 1, projection="3d")
     top = fig.add_subplot(1, 3, 2)
     side = fig.add_subplot(1, 3, 3)
     bodies = {"mothership": ("C0", "-"), "drogue": ("C3", "-"), "desired": ("k", ":")}
+    # A free initial state's lead-in (t < 0) is drawn faint: the horizon is what was asked for.
+    lead_in = frame[frame[TIME] <= 0]
+    frame = frame[frame[TIME] >= 0]
     for body, (color, style) in bodies.items():
         if position_columns(body)[0] not in frame:
             continue
-        n, e, alt = (coordinate(frame, body, c) for c in COORDINATES)
-        ax3.plot(e, n, alt, color=color, linestyle=style, label=body)
-        top.plot(e, n, color=color, linestyle=style, label=body)
-        side.plot(e, alt, color=color, linestyle=style, label=body)
+        for part, keywords in ((lead_in, dict(alpha=0.3, lw=0.8)), (frame, dict(label=body))):
+            if len(part) < 2:
+                continue
+            n, e, alt = (coordinate(part, body, c) for c in COORDINATES)
+            ax3.plot(e, n, alt, color=color, linestyle=style, **keywords)
+            top.plot(e, n, color=color, linestyle=style, **keywords)
+            side.plot(e, alt, color=color, linestyle=style, **keywords)
     rows = np.linspace(0, len(frame) - 1, snapshots).round().astype(int)
     for row in rows:
         n, e, alt = _cable_polyline(frame, row)
