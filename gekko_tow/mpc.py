@@ -36,7 +36,6 @@ from .solver import SolveReport, new_model, solve
 from .system import Band, TowSystem
 
 CV_NAMES = ("airspeed", "flight_path_angle", "heading_rate")
-MAX_DEFAULT_LEAD_IN = 60.0  # s: a lap of the slow 10 m/s constant-airspeed orbit would double the horizon
 HEADING_RATE_EPS = 1e-2  # (m/s)²: keeps ψ̇'s denominator positive in vertical flight
 
 
@@ -56,7 +55,9 @@ class TrackingProblem:
 
     ``lead_in`` (free initial state only) is how long before t = 0 the
     optimiser may fly to reach its chosen initial state; by default the
-    desired path's period, at most a minute, rounded up to whole steps.
+    desired path's period rounded up to whole steps (a minute instead of the
+    136 s period left the 10 m/s constant-airspeed orbit 38 m RMS off its path,
+    against 1.3 m).
     """
 
     system: TowSystem
@@ -80,7 +81,7 @@ class TrackingProblem:
         if self.initial not in ("given", "free"):
             raise ScenarioError(f"initial = {self.initial!r}: must be 'given' or 'free'")
         if self.lead_in is None:
-            lead = min(getattr(self.path, "period", 10 * self.step), MAX_DEFAULT_LEAD_IN)
+            lead = getattr(self.path, "period", 10 * self.step)
             object.__setattr__(self, "lead_in", float(self.step * np.ceil(lead / self.step - 1e-9)))
         _whole_steps("lead_in", self.lead_in, self.step, 1)
 

@@ -26,6 +26,7 @@ def test_within_limits_and_replayed(solved, name):
     row = gt.summarize(outcome.result)
     assert max(v for k, v in row.items() if "_excursion_" in k) <= 1.0
     assert row["replay_drift_m"] <= 0.5
+    assert row["tracking_rms_m"] < 5.0  # measured 0.02 m (5 m/s) and 1.3 m (10 m/s)
 
 
 @pytest.mark.slow
