@@ -152,6 +152,11 @@ def available_studies() -> dict[str, str]:
     return dict(sorted(found.items()))
 
 
+def load_study(name: str) -> ModuleType:
+    """The study module ``name`` (``sec3``, ``sec5a`` …), as ``reproduce`` runs it."""
+    return importlib.import_module(available_studies()[name])
+
+
 def _chosen(only: str | None, studies: dict[str, str]) -> list[str]:
     if only is None:
         return list(studies)
@@ -206,7 +211,7 @@ def _report(entries: list, args) -> str:
 def _reproduce(args) -> int:
     studies = available_studies()
     names = _chosen(args.only, studies)
-    modules = {name: importlib.import_module(studies[name]) for name in names}
+    modules = {name: load_study(name) for name in names}
     out = Path(args.out)
     entries = []
     with staged_output(out) as scratch, _progress_log():

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from .forces import CableModel
-from .frames import TIME, position_columns, tension_column, vector_columns
+from .frames import TIME, position_columns, vector_columns
 from .mothership import PiecewiseLinearAcceleration, flight_variables
 from .simulation import CableState, simulate
 from .system import Band, TowSystem

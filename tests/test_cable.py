@@ -2,10 +2,9 @@
 import numpy as np
 import pytest
 
-from gekko_tow.builder import add_cable  # noqa: F401  (import checks the builder loads)
 from gekko_tow.cable import joint_forces, joint_masses
 from gekko_tow.forces import CableModel
-from gekko_tow.mathns import GekkoMath, NUMPY
+from gekko_tow.mathns import GekkoMath
 from gekko_tow.simulation import _accelerations, quasi_static_cable
 from gekko_tow.solver import new_model, solve
 from gekko_tow.system import load_system

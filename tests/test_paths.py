@@ -4,7 +4,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from gekko_tow.errors import ScenarioError
-from gekko_tow.mathns import NUMPY, GekkoMath
+from gekko_tow.mathns import GekkoMath
 from gekko_tow.paths import (SWITCH_WIDTH, ConstantAirspeedCircle, OrbitToStraight,
                              StraightToOrbit, sample)
 

@@ -1,11 +1,10 @@
 """Scenario files: the shipped ones load and match the studies; a malformed one names its field."""
-import importlib.util
 import re
 import shutil
-from pathlib import Path
 
 import pytest
 
+from gekko_tow.cli import load_study
 from gekko_tow.errors import ScenarioError
 from gekko_tow.frames import TIME
 from gekko_tow.paths import ConstantAirspeedCircle, StraightToOrbit
@@ -13,7 +12,6 @@ from gekko_tow.scenario import (SimulationScenario, TrackingScenario, available_
                                 load_scenario)
 from gekko_tow.system import models_dir
 
-ROOT = Path(__file__).resolve().parent.parent
 
 SHORT = """\
 title = "short calm orbit"
@@ -58,10 +56,7 @@ rtol = 1e-6
 
 
 def _study(name):
-    spec = importlib.util.spec_from_file_location(f"{name}_for_scenarios", ROOT / "studies" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_study(name.split("_")[0])
 
 
 def write(tmp_path, text, name="scenario.toml"):

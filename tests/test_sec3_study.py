@@ -1,22 +1,14 @@
 """The Section III validation study: claim checks computed from the table, and an end-to-end run."""
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
 import pytest
 
+from gekko_tow.cli import load_study
 from gekko_tow.frames import position_columns
-
-STUDY_FILE = Path(__file__).resolve().parent.parent / "studies" / "sec3_model_validation.py"
-
 
 @pytest.fixture(scope="module")
 def study():
-    spec = importlib.util.spec_from_file_location("sec3_model_validation", STUDY_FILE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_study("sec3")
 
 
 def table(radii, amplitudes, east, lift="crossflow", links=(1, 2, 5)):

@@ -3,28 +3,16 @@
 The paper's claims that our model does NOT reproduce (Φ < 0.5 at 5 m/s) are
 recorded in the README with the measured numbers instead of asserted here.
 """
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 import gekko_tow as gt
+from gekko_tow.cli import load_study
 from gekko_tow.verification import cv_column
-
-STUDY = Path(__file__).resolve().parent.parent / "studies" / "sec5a_constant_ground_speed.py"
-
-
-def _study():
-    spec = importlib.util.spec_from_file_location("sec5a_study", STUDY)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
 
 @pytest.fixture(scope="module")
 def solved():
-    study = _study()
+    study = load_study("sec5a")
     outcomes = gt.run_cases(study.cases(winds=(0.0, 5.0, 10.0), modes=("free",))
                             + study.cases(winds=(0.0,), modes=("given",)))
     return {o.case.name: o for o in outcomes}

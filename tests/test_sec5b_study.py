@@ -1,20 +1,13 @@
 """Section V.B on the real solver (free initial state): the claims our model reproduces."""
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 import gekko_tow as gt
-
-STUDY = Path(__file__).resolve().parent.parent / "studies" / "sec5b_constant_airspeed.py"
-
+from gekko_tow.cli import load_study
 
 @pytest.fixture(scope="module")
 def solved():
-    spec = importlib.util.spec_from_file_location("sec5b_study", STUDY)
-    study = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(study)
+    study = load_study("sec5b")
     return {o.case.name: o for o in gt.run_cases(study.cases(winds=(5.0, 10.0), modes=("free",)))}
 
 

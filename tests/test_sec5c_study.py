@@ -1,21 +1,13 @@
 """Section V.C on the real solver: tow-in with tension CVs, the claims our model reproduces."""
-import importlib.util
-from pathlib import Path
-
 import pytest
 
 import gekko_tow as gt
+from gekko_tow.cli import load_study
 from gekko_tow.frames import tension_column
-
-STUDY = Path(__file__).resolve().parent.parent / "studies" / "sec5c_transition.py"
-
 
 @pytest.fixture(scope="module")
 def study():
-    spec = importlib.util.spec_from_file_location("sec5c_study", STUDY)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_study("sec5c")
 
 
 @pytest.fixture(scope="module")
