@@ -14,9 +14,7 @@ from __future__ import annotations
 
 import argparse
 import logging
-import shutil
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -162,16 +160,6 @@ def lift_effect(table: pd.DataFrame) -> list[str]:
     return lines
 
 
-def markdown_table(table: pd.DataFrame) -> list[str]:
-    def cell(v):
-        return f"{v:.2f}" if isinstance(v, float) else str(v)
-    lines = ["| " + " | ".join(COLUMNS[c] for c in table.columns) + " |",
-             "|" + "---|" * len(table.columns)]
-    lines += ["| " + " | ".join(cell(v) for v in row) + " |"
-              for row in table.itertuples(index=False)]
-    return lines
-
-
 def report(table: pd.DataFrame, settings: dict, quick: bool) -> str:
     loiter = gt.LoiterCircle(**LOITER)
     wind = ", ".join(f"{w:g}" for w in LOITER["wind"])
@@ -195,7 +183,7 @@ def report(table: pd.DataFrame, settings: dict, quick: bool) -> str:
         "centre (negative east = west). Amplitude is half of (max − min) altitude over the lap. "
         "T1 is the tension of link 1, at the mothership. Wall time covers all laps of the case.",
         "",
-        *markdown_table(table),
+        gt.markdown_table(table, COLUMNS),
         "",
         "## Flight test (Section III.B; the data are not published)",
         "",
@@ -253,11 +241,8 @@ def run(out_dir, *, quick: bool = False, jobs: int = 1, links=(1, 2, 5)) -> Stud
     half-written results.  ``jobs`` is part of the study protocol; these
     simulations run one after another.
     """
-    out_dir = Path(out_dir)
     settings = QUICK if quick else FULL
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    scratch = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}-", dir=out_dir.parent))
-    try:
+    with gt.staged_output(out_dir) as scratch:
         frames, rows = {}, []
         start = time.perf_counter()
         for lift in LIFTS:
@@ -273,11 +258,6 @@ def run(out_dir, *, quick: bool = False, jobs: int = 1, links=(1, 2, 5)) -> Stud
         (scratch / "sec3_validation.md").write_text(text, encoding="utf-8")
         figures(frames, table, scratch)
         names = sorted(p.name for p in scratch.glob("*.png"))
-        out_dir.mkdir(exist_ok=True)
-        for path in scratch.iterdir():
-            path.replace(out_dir / path.name)
-    finally:
-        shutil.rmtree(scratch, ignore_errors=True)
     shown = "".join(f"![{name}]({name})\n\n" for name in names)
     return StudyResult("sec3", table, f"{text}\n## Figures\n\n{shown}", names)
 
@@ -306,7 +286,7 @@ def main(argv=None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 1
     print(f"wrote {args.out}/sec3_validation.md:")
-    print("\n".join(markdown_table(result.table)))
+    print(gt.markdown_table(result.table, COLUMNS))
     return 0
 
 
