@@ -15,7 +15,7 @@ from .forces import CableModel
 from .frames import trajectory_frame
 from .mothership import PiecewiseLinearAcceleration
 from .simulation import CableState, quasi_static_cable
-from .solver import new_model, solve
+from .solver import guarded_model, solve
 from .system import TowSystem
 
 
@@ -43,18 +43,18 @@ def simulate_gekko(system: TowSystem, mothership: PiecewiseLinearAcceleration, *
     guess_pos[:, :, 0] = initial.positions
     guess_vel[:, :, 0] = initial.velocities
 
-    m = new_model("tow_sim")
-    m.time = times - times[0]
-    ms = add_mothership(m, wind, pm, vm - wind[:, None], mothership.accelerations.T)
-    for a in ms.acceleration:
-        a.STATUS = 0
-    cable = add_cable(m, system, model, wind, ms.position, ms.inertial_velocity,
-                      guess_pos, guess_vel)
-    m.options.IMODE = imode
-    m.options.NODES = nodes
-    m.options.MV_TYPE = 1
-    m.options.RTOL = m.options.OTOL = 1e-8  # tighter than APM's 1e-6: this is a reference run
-    report = solve(m, keep_folder=keep_folder)
+    with guarded_model("tow_sim", keep_folder) as m:
+        m.time = times - times[0]
+        ms = add_mothership(m, wind, pm, vm - wind[:, None], mothership.accelerations.T)
+        for a in ms.acceleration:
+            a.STATUS = 0
+        cable = add_cable(m, system, model, wind, ms.position, ms.inertial_velocity,
+                          guess_pos, guess_vel)
+        m.options.IMODE = imode
+        m.options.NODES = nodes
+        m.options.MV_TYPE = 1
+        m.options.RTOL = m.options.OTOL = 1e-8  # tighter than APM's 1e-6: this is a reference run
+        report = solve(m, keep_folder=keep_folder)
     value = lambda var: np.array(list(var.value), dtype=float)
     frame = trajectory_frame(
         system, model, wind, times,

@@ -32,7 +32,7 @@ from .guess import Guess, InitialState, initial_guess
 from .mothership import flight_variables
 from .paths import DesiredPath, sample
 from .verification import ReplayReport, cv_column, replay, tracking_integral
-from .solver import SolveReport, new_model, solve
+from .solver import SolveReport, guarded_model, solve
 from .system import Band, TowSystem
 
 CV_NAMES = ("airspeed", "flight_path_angle", "heading_rate")
@@ -168,11 +168,10 @@ class _Model:
     cvs: dict
 
 
-def _build(problem: TrackingProblem, tuning: MPCTuning, guess: Guess) -> _Model:
+def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess) -> _Model:
     system, wind = problem.system, problem.wind
     times = problem.solve_times
     frame = guess.frame
-    m = new_model("tow_mpc")
     m.time = times
     opts = m.options
     opts.IMODE, opts.NODES, opts.MV_TYPE, opts.CV_TYPE = 6, tuning.nodes, 1, 1
@@ -322,17 +321,17 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
     start = time.perf_counter()
     if guess is None:
         guess = initial_guess(problem)
-    built = _build(problem, tuning, guess)
-    m = built.m
-    m.options.COLDSTART = 1
-    try:
-        presolve = solve(m, keep_folder=True, max_time=tuning.max_time)
-    except SolveError as err:
-        raise _released(err, keep_folder) from None
-    for a, values in zip(built.mothership.acceleration, guess.accelerations):
-        a.value = values  # after a solve u[0] would otherwise silently become 1.0
-    m.options.COLDSTART, m.options.TIME_SHIFT = 0, 0
-    report = solve(m, keep_folder=keep_folder, max_time=tuning.max_time)
+    with guarded_model("tow_mpc", keep_folder) as m:
+        built = _build(m, problem, tuning, guess)
+        m.options.COLDSTART = 1
+        try:
+            presolve = solve(m, keep_folder=True, max_time=tuning.max_time)
+        except SolveError as err:
+            raise _released(err, keep_folder) from None
+        for a, values in zip(built.mothership.acceleration, guess.accelerations):
+            a.value = values  # after a solve u[0] would otherwise silently become 1.0
+        m.options.COLDSTART, m.options.TIME_SHIFT = 0, 0
+        report = solve(m, keep_folder=keep_folder, max_time=tuning.max_time)
     frame = _result_frame(problem, built)
     links = problem.system.cable.links
     zero = int(np.argmin(np.abs(frame[TIME].to_numpy())))

@@ -43,6 +43,23 @@ def new_model(name: str) -> GEKKO:
     return GEKKO(remote=False, name=safe)
 
 
+@contextlib.contextmanager
+def guarded_model(name: str, keep_folder: bool = False) -> Iterator[GEKKO]:
+    """A :func:`new_model` whose run folder goes if anything fails before, between or after
+    its solves (a bad guess, Ctrl-C during a kept presolve), unless the caller keeps it.
+
+    GEKKO creates the folder when the model is constructed, so a model that is never
+    solved would otherwise leave it behind.
+    """
+    m = new_model(name)
+    try:
+        yield m
+    except BaseException:
+        if not keep_folder:
+            shutil.rmtree(m._path, ignore_errors=True)
+        raise
+
+
 @dataclass(frozen=True)
 class SolveReport:
     """Outcome of a successful solve; run_folder is None once the folder has been removed."""

@@ -81,3 +81,25 @@ def test_iteration_starved_solve_raises_typed_error_and_cleans_up(run_root):
     assert err.iterations is not None and err.iterations >= 3
     assert err.run_folder.startswith(str(run_root)) and not os.path.exists(err.run_folder)
     assert list(run_root.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_interrupted_or_broken_builds_leave_no_run_folder(run_root, monkeypatch):
+    """A GEKKO model creates its folder when constructed: Ctrl-C during the kept presolve, or a
+    guess that cannot be loaded, must still leave nothing behind."""
+    import gekko_tow.mpc as mpc
+
+    problem = TrackingProblem(SYSTEM, CIRCLE, (0.0, 0.0, 0.0), 12.0)
+    guess = mpc.initial_guess(problem)
+
+    def interrupted(m, **kwargs):
+        raise KeyboardInterrupt
+    with monkeypatch.context() as patch:
+        patch.setattr(mpc, "solve", interrupted)
+        with pytest.raises(KeyboardInterrupt):
+            solve_trajectory(problem, guess=guess)
+    assert list(run_root.iterdir()) == []
+    broken = mpc.Guess(guess.start, guess.frame, guess.accelerations[:, :3])
+    with pytest.raises(Exception):
+        solve_trajectory(problem, guess=broken)
+    assert list(run_root.iterdir()) == []
