@@ -30,7 +30,7 @@ from .mpc import MPCTuning, TrackingProblem
 from .orbit import simulate_until_periodic
 from .paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, OrbitToStraight, StraightToOrbit
 from .simulation import simulate
-from .system import Band, ModelError, TowSystem, load_system, models_dir
+from .system import Band, ModelError, TowSystem, check_keys, load_system, models_dir
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -161,18 +161,8 @@ def _keys(section: str, table: Any, required: Sequence[str], optional: Sequence[
     if not isinstance(table, Mapping):
         raise ScenarioError(f"{where} must be a table of keys, got {table!r}")
 
-    def show(keys):
-        return ", ".join(f"{section}.{k}" if section else f"[{k}]" if k in _SECTIONS else str(k)
-                         for k in keys)
-
-    allowed = [*required, *optional]
-    unknown = sorted(str(k) for k in table if k not in allowed)
-    missing = [k for k in required if k not in table]
-    for problem, names in (("unknown", unknown), ("missing", missing)):
-        if names:
-            plural = "s" if len(names) > 1 else ""
-            raise ScenarioError(f"{problem} key{plural} {show(names)} in {where}; "
-                                f"allowed keys: {show(allowed) or 'none'}")
+    check_keys(where, table, required, optional, error=ScenarioError,
+               show=lambda k: f"{section}.{k}" if section else f"[{k}]" if k in _SECTIONS else str(k))
     return table
 
 

@@ -12,7 +12,7 @@ import math
 import numbers
 import os
 import sys
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, ClassVar
@@ -269,16 +269,18 @@ class TowSystem:
         return dataclasses.replace(self, cable=dataclasses.replace(self.cable, links=n))
 
 
-def _check_keys(where: str, given: Mapping, allowed: list[str], kind: str,
-                show: Callable[[str], str]) -> None:
+def check_keys(where: str, given: Mapping, required: Sequence[str], optional: Sequence[str] = (), *,
+               kind: str = "key", show: Callable[[str], str] = str,
+               error: Callable[[str], Exception] = ModelFileError) -> None:
     """Reject unknown and missing keys, listing what is allowed so a typo is easy to spot."""
+    allowed = [*required, *optional]
     unknown = sorted(str(k) for k in given if k not in allowed)
-    missing = [k for k in allowed if k not in given]
+    missing = [k for k in required if k not in given]
     for problem, names in (("unknown", unknown), ("missing", missing)):
         if names:
             plural = "s" if len(names) > 1 else ""
-            raise ModelFileError(f"{problem} {kind}{plural} {', '.join(map(show, names))} in "
-                                 f"{where}; allowed {kind}s: {', '.join(map(show, allowed))}")
+            raise error(f"{problem} {kind}{plural} {', '.join(map(show, names))} in "
+                        f"{where}; allowed {kind}s: {', '.join(map(show, allowed)) or 'none'}")
 
 
 def _band(key: str, raw: Any) -> Band:
@@ -295,14 +297,14 @@ def system_from_dict(data: Mapping, name: str) -> TowSystem:
     """Build a TowSystem from parsed TOML: one table per part, one key per dataclass field."""
     if not isinstance(data, Mapping):
         raise ModelFileError(f"a system description must be a table of sections, got {data!r}")
-    _check_keys("the file", data, list(_PARTS), "section", lambda s: f"[{s}]")
+    check_keys("the file", data, list(_PARTS), kind="section", show=lambda s: f"[{s}]")
     parts: dict[str, Any] = {}
     for section, cls in _PARTS.items():
         table = data[section]
         if not isinstance(table, Mapping):
             raise ModelFileError(f"[{section}] must be a table of keys, got {table!r}")
         keys = [f.name for f in fields(cls)]
-        _check_keys(f"[{section}]", table, keys, "key", lambda k, s=section: f"{s}.{k}")
+        check_keys(f"[{section}]", table, keys, show=lambda k, s=section: f"{s}.{k}")
         if cls is Limits:
             parts[section] = Limits(**{k: _band(k, table[k]) for k in keys})
         else:
