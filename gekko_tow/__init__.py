@@ -5,38 +5,79 @@ system (Sun, Hedengren & Beard, Section II), simulates it, and computes the
 mothership path that puts the drogue on a desired path (Section IV), checking
 every solution by replaying it through an independent integrator.
 
-Plots live in :mod:`gekko_tow.plots` (imported on demand: it loads matplotlib).
+The wings, each importing only those listed before it: :mod:`gekko_tow.model`
+(physics), :mod:`gekko_tow.simulation` (integration, equilibria, replay),
+:mod:`gekko_tow.optimisation` (GEKKO), :mod:`gekko_tow.reporting` (tables,
+figures) and :mod:`gekko_tow.interface` (scenario files, command line).
+Everything a user needs is re-exported here; ``gekko_tow.plots`` is loaded on
+first use, since it imports matplotlib.
 """
-from .errors import ScenarioError, SolveError, SolverTimeLimit
-from .forces import CableModel
-from .gekko_sim import simulate_gekko
-from .mothership import LoiterCircle, PiecewiseLinearAcceleration, flight_variables
-from .guess import Guess, InitialState, fly_along, fly_in, initial_guess, steady_tow
-from .mpc import MPCTuning, TrackingProblem, TrajectoryResult, solve_trajectory
-from .orbit import OrbitNotPeriodic, fit_circle, orbit_metrics, simulate_until_periodic
-from .paths import (ConstantAirspeedCircle, ConstantGroundSpeedCircle, DesiredPath, OrbitToStraight,
-                    StraightToOrbit, sample)
-from .verification import ReplayReport, replay
-from .report import markdown_table, staged_output
-from .simulation import CableState, quasi_static_cable, simulate
-from .steady import SteadyOrbit, design_steady_orbit
-from .scenario import SimulationScenario, TrackingScenario, load_scenario
-from .study import (Case, Outcome, case_figures, claim, comparison_table, honesty_claims, outcome_table,
-                    run_cases, write_study, write_trajectories)
-from .studyresult import StudyResult
-from .summary import paper_results, summarize
-from .system import TowSystem, available_systems, load_system
+import importlib
+
+from .errors import (
+    GekkoTowError,
+    ModelError,
+    ModelFileError,
+    ModelValueError,
+    ScenarioError,
+    SimulationError,
+    SolveError,
+    SolverTimeLimit,
+)
+from .interface.scenario import SimulationScenario, TrackingScenario, load_scenario
+from .model.forces import CableModel
+from .model.mothership import LoiterCircle, PiecewiseLinearAcceleration, flight_variables
+from .model.paths import (
+    ConstantAirspeedCircle,
+    ConstantGroundSpeedCircle,
+    DesiredPath,
+    OrbitToStraight,
+    StraightToOrbit,
+    sample,
+)
+from .model.state import CableState, InitialState
+from .model.system import TowSystem, available_systems, load_system
+from .optimisation.gekko_sim import simulate_gekko
+from .optimisation.guess import Guess, fly_along, fly_in, initial_guess
+from .optimisation.problem import MPCTuning, TrackingProblem
+from .optimisation.trajectory import TrajectoryResult, solve_trajectory
+from .reporting.markdown import markdown_table, staged_output
+from .reporting.study import (
+    Case,
+    Outcome,
+    StudyResult,
+    case_figures,
+    claim,
+    comparison_table,
+    honesty_claims,
+    outcome_table,
+    run_cases,
+    write_study,
+    write_trajectories,
+)
+from .reporting.summary import paper_results, summarize
+from .simulation.equilibrium import SteadyOrbit, design_steady_orbit, quasi_static_cable, steady_tow
+from .simulation.integrator import simulate
+from .simulation.orbit import OrbitNotPeriodic, fit_circle, orbit_metrics, simulate_until_periodic
+from .simulation.replay import ReplayReport, replay
 
 __all__ = [
     "CableModel", "CableState", "Case", "ConstantAirspeedCircle", "ConstantGroundSpeedCircle",
-    "DesiredPath", "Guess", "InitialState", "OrbitToStraight", "StraightToOrbit", "case_figures",
-    "claim", "comparison_table", "fly_along", "honesty_claims", "initial_guess", "steady_tow",
-    "LoiterCircle", "MPCTuning", "OrbitNotPeriodic", "Outcome", "PiecewiseLinearAcceleration",
-    "ReplayReport", "ScenarioError", "SolveError", "SolverTimeLimit", "SteadyOrbit", "TowSystem",
-    "TrackingProblem", "TrajectoryResult", "available_systems", "design_steady_orbit", "fit_circle",
-    "flight_variables", "fly_in", "load_system", "markdown_table", "orbit_metrics", "outcome_table",
-    "paper_results", "quasi_static_cable", "replay", "run_cases", "sample", "simulate",
-    "simulate_gekko", "simulate_until_periodic", "solve_trajectory", "staged_output", "summarize",
-    "write_trajectories", "write_study", "StudyResult", "load_scenario", "TrackingScenario",
-    "SimulationScenario",
+    "DesiredPath", "GekkoTowError", "Guess", "InitialState", "LoiterCircle", "MPCTuning", "ModelError",
+    "ModelFileError", "ModelValueError", "OrbitNotPeriodic", "OrbitToStraight", "Outcome",
+    "PiecewiseLinearAcceleration", "ReplayReport", "ScenarioError", "SimulationError", "SimulationScenario",
+    "SolveError", "SolverTimeLimit", "SteadyOrbit", "StraightToOrbit", "StudyResult", "TowSystem",
+    "TrackingProblem", "TrackingScenario", "TrajectoryResult", "available_systems", "case_figures", "claim",
+    "comparison_table", "design_steady_orbit", "fit_circle", "flight_variables", "fly_along", "fly_in",
+    "honesty_claims", "initial_guess", "load_scenario", "load_system", "markdown_table", "orbit_metrics",
+    "outcome_table", "paper_results", "quasi_static_cable", "replay", "run_cases", "sample", "simulate",
+    "simulate_gekko", "simulate_until_periodic", "solve_trajectory", "staged_output", "steady_tow",
+    "summarize", "write_study", "write_trajectories",
 ]
+
+
+def __getattr__(name):
+    # ``gekko_tow.plots`` without paying for matplotlib at import time.
+    if name == "plots":
+        return importlib.import_module(".reporting.plots", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

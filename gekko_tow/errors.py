@@ -1,13 +1,66 @@
-"""Exceptions raised by gekko_tow: solver failures and invalid user input."""
+"""The exceptions of gekko_tow: one family, so ``except GekkoTowError`` catches everything the package raises.
+
+User mistakes are ``ValueError`` subclasses (:class:`ScenarioError`, :class:`ModelError`), caught
+before any work; failures of the numerics are ``RuntimeError`` subclasses (:class:`SolveError`,
+:class:`SimulationError`).
+"""
 
 from __future__ import annotations
 
+import os
+from typing import TYPE_CHECKING, Any
 
-class ScenarioError(ValueError):
-    """Bad user input, detected before any solve is attempted."""
+if TYPE_CHECKING:
+    from importlib.resources.abc import Traversable
 
 
-class SolveError(RuntimeError):
+class GekkoTowError(Exception):
+    """Base of every exception gekko_tow raises on purpose."""
+
+
+class ScenarioError(GekkoTowError, ValueError):
+    """Bad user input (a scenario, a problem or an argument), detected before any solve is attempted."""
+
+
+class ModelError(GekkoTowError, ValueError):
+    """Any problem with a system description; ``path`` is the model file involved, if any."""
+
+    def __init__(self, detail: str, path: str | os.PathLike | Traversable | None = None):
+        self.detail = detail
+        self.path = path
+        super().__init__(detail if path is None else f"{path}: {detail}")
+
+    def in_file(self, path: str | os.PathLike | Traversable) -> ModelError:
+        """The same error, re-issued so that its message names the file it came from."""
+        return type(self)(self.detail, path)
+
+
+class ModelFileError(ModelError):
+    """The file cannot be read or parsed, or its sections and keys are not the expected ones."""
+
+
+class ModelValueError(ModelError):
+    """A field holds a value of the wrong type or outside its allowed range."""
+
+    def __init__(self, field: str, value: Any, problem: str, unit: str = "",
+                 path: str | os.PathLike | Traversable | None = None):
+        self.field, self.value, self.problem, self.unit = field, value, problem, unit
+        shown = f"{value!r} {unit}" if unit else repr(value)
+        super().__init__(f"{field} = {shown} {problem}", path)
+
+    def in_file(self, path: str | os.PathLike | Traversable) -> ModelValueError:
+        return ModelValueError(self.field, self.value, self.problem, self.unit, path)
+
+    def renamed(self, field: str) -> ModelValueError:
+        """The same error for a field known under another name (a Band inside ``[limits]``)."""
+        return ModelValueError(field, self.value, self.problem, self.unit, self.path)
+
+
+class SimulationError(GekkoTowError, RuntimeError):
+    """The stiff integrator or an equilibrium solve did not deliver a state."""
+
+
+class SolveError(GekkoTowError, RuntimeError):
     """GEKKO/APM/IPOPT did not deliver a solution; no partial result is returned.
 
     ``status`` is IPOPT's EXIT message (e.g. "Converged to a point of local

@@ -23,8 +23,7 @@ import numpy as np
 import pandas as pd
 
 import gekko_tow as gt
-import gekko_tow.plots  # noqa: F401  (gt.plots: matplotlib is loaded only by studies that plot)
-from gekko_tow.studyresult import StudyResult
+from gekko_tow.reporting.study import StudyResult
 
 TITLE = "Section III: model validation against the flight test"
 

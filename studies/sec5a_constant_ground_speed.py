@@ -18,7 +18,7 @@ import sys
 import pandas as pd
 
 import gekko_tow as gt
-from gekko_tow.studyresult import StudyResult
+from gekko_tow.reporting.study import StudyResult
 
 TITLE = "Section V.A: constant-ground-speed orbit (Table 2)"
 

@@ -17,8 +17,8 @@ import sys
 import numpy as np
 
 import gekko_tow as gt
-from gekko_tow.studyresult import StudyResult
-from gekko_tow.verification import cv_column
+from gekko_tow.reporting.study import StudyResult
+from gekko_tow.simulation.replay import cv_column
 
 TITLE = "Section V.B: constant-airspeed orbit (Table 3)"
 RADIUS, AIRSPEED, ALTITUDE = 100.0, 12.0, 100.0

@@ -19,7 +19,7 @@ import sys
 import numpy as np
 
 import gekko_tow as gt
-from gekko_tow.studyresult import StudyResult
+from gekko_tow.reporting.study import StudyResult
 
 TITLE = "Section V.C: straight-to-orbit transition with tension limits (Table 4)"
 DURATION = 80.0

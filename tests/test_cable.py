@@ -2,12 +2,12 @@
 import numpy as np
 import pytest
 
-from gekko_tow.cable import joint_forces, joint_masses
-from gekko_tow.forces import CableModel
-from gekko_tow.mathns import GekkoMath
-from gekko_tow.simulation import _accelerations, quasi_static_cable
-from gekko_tow.solver import new_model, solve
-from gekko_tow.system import load_system
+from gekko_tow.model.cable import joint_accelerations, joint_forces, joint_masses
+from gekko_tow.model.forces import CableModel
+from gekko_tow.model.mathns import GekkoMath
+from gekko_tow.model.system import load_system
+from gekko_tow.optimisation.runner import new_model, solve
+from gekko_tow.simulation.equilibrium import quasi_static_cable
 
 
 @pytest.mark.parametrize("links", [1, 2, 5])
@@ -23,7 +23,7 @@ def test_hanging_cable_stretches_by_the_weight_below(links):
         depth += rest + sum(masses[j:]) * g / k
         assert state.positions[j] == pytest.approx(top + [0, 0, depth], abs=1e-9)
     y = np.concatenate([state.positions.ravel(), state.velocities.ravel()])
-    assert np.abs(_accelerations(system, CableModel(), (0, 0, 0), top, np.zeros(3), y)).max() < 1e-9
+    assert np.abs(joint_accelerations(system, CableModel(), (0, 0, 0), top, np.zeros(3), y)).max() < 1e-9
 
 
 def test_steady_tow_trails_behind_and_below():
@@ -69,5 +69,5 @@ def test_gekko_and_numpy_accelerations_agree(lift, slack):
         solve(m)
         gekko = np.array([[a.value[0] for a in row] for row in acc]).ravel()
         y = np.concatenate([positions.ravel(), velocities.ravel()])
-        expected = _accelerations(system, model, wind, pm, vm, y)
+        expected = joint_accelerations(system, model, wind, pm, vm, y)
         assert gekko == pytest.approx(expected, rel=1e-7, abs=1e-7)

@@ -1,7 +1,6 @@
 """The gekko-tow command: help, one-line input errors (exit 2), failures that do not stop the
 others (exit 1), Ctrl-C (exit 130) and end-to-end runs of solve, simulate and reproduce."""
 import inspect
-import os
 import re
 import subprocess
 import sys
@@ -10,14 +9,11 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-
-from gekko_tow import cli
-from gekko_tow.errors import SolveError
-from gekko_tow.studyresult import StudyResult
-
 from test_scenario import LOITER, SHORT
 
-ROOT = Path(__file__).resolve().parent.parent
+from gekko_tow.errors import SolveError
+from gekko_tow.interface import cli
+from gekko_tow.reporting.study import StudyResult
 
 
 def write(tmp_path, text, name):
@@ -72,9 +68,8 @@ def test_malformed_scenario_exits_2_naming_the_field(tmp_path, capsys):
 
 
 def test_module_entry_point_exit_codes(tmp_path):
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
-    run = lambda *argv: subprocess.run([sys.executable, "-m", "gekko_tow.cli", *argv], cwd=tmp_path,
-                                       env=env, capture_output=True, text=True, timeout=120)
+    run = lambda *argv: subprocess.run([sys.executable, "-m", "gekko_tow", *argv], cwd=tmp_path,
+                                       capture_output=True, text=True, timeout=120)
     done = run("solve", "missing.toml")
     assert done.returncode == 2 and done.stdout == ""
     assert done.stderr == "gekko-tow solve: error: missing.toml: no such scenario file\n"

@@ -3,11 +3,18 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from gekko_tow.forces import (CableModel, drogue_aerodynamics, friction_coefficient,
-                              link_aerodynamics, link_tension, normal_coefficient)
-from gekko_tow.mathns import NUMPY, smooth_norm
+from gekko_tow.model.forces import (
+    CableModel,
+    drogue_aerodynamics,
+    friction_coefficient,
+    link_aerodynamics,
+    link_tension,
+    normal_coefficient,
+)
+from gekko_tow.model.mathns import NUMPY, smooth_norm
 
 RHO, D, A = 1.225, 0.46e-3, 340.3
 

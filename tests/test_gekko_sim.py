@@ -3,12 +3,12 @@ import numpy as np
 import pytest
 
 from gekko_tow.errors import ScenarioError
-from gekko_tow.forces import CableModel
-from gekko_tow.frames import position_columns
-from gekko_tow.gekko_sim import simulate_gekko
-from gekko_tow.mothership import LoiterCircle, PiecewiseLinearAcceleration
-from gekko_tow.simulation import simulate
-from gekko_tow.system import load_system
+from gekko_tow.model.forces import CableModel
+from gekko_tow.model.mothership import LoiterCircle, PiecewiseLinearAcceleration
+from gekko_tow.model.system import load_system
+from gekko_tow.model.table import position_columns
+from gekko_tow.optimisation.gekko_sim import simulate_gekko
+from gekko_tow.simulation.integrator import simulate
 
 MODEL = CableModel(slack="tension_only")  # APM cannot start the pushing spring from its guess
 

@@ -2,14 +2,15 @@
 import numpy as np
 import pytest
 
-from gekko_tow.cable import joint_forces
-from gekko_tow.forces import CableModel
-from gekko_tow.frames import TIME, position_columns, stretch_column, velocity_columns
-from gekko_tow.guess import fly_along, steady_tow
-from gekko_tow.mathns import NUMPY
-from gekko_tow.mpc import TrackingProblem
-from gekko_tow.paths import OrbitToStraight, StraightToOrbit, sample
-from gekko_tow.system import load_system
+from gekko_tow.model.cable import joint_forces
+from gekko_tow.model.forces import CableModel
+from gekko_tow.model.mathns import NUMPY
+from gekko_tow.model.paths import OrbitToStraight, StraightToOrbit, sample
+from gekko_tow.model.system import load_system
+from gekko_tow.model.table import TIME, position_columns, stretch_column, velocity_columns
+from gekko_tow.optimisation.guess import fly_along
+from gekko_tow.optimisation.problem import TrackingProblem
+from gekko_tow.simulation.equilibrium import steady_tow
 
 SYSTEM = load_system("flight_test")
 MODEL = CableModel(slack="tension_only")

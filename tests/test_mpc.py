@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 
 from gekko_tow.errors import ScenarioError, SolveError
-from gekko_tow.mathns import NUMPY
-from gekko_tow.mpc import MPCTuning, TrackingProblem, solve_trajectory
-from gekko_tow.paths import ConstantGroundSpeedCircle, sample
-from gekko_tow.system import load_system
+from gekko_tow.model.mathns import NUMPY
+from gekko_tow.model.paths import ConstantGroundSpeedCircle, sample
+from gekko_tow.model.system import load_system
+from gekko_tow.optimisation.problem import MPCTuning, TrackingProblem
+from gekko_tow.optimisation.trajectory import solve_trajectory
 
 SYSTEM = load_system("flight_test")
 CIRCLE = ConstantGroundSpeedCircle(100.0, 12.0, 100.0)
@@ -87,7 +88,7 @@ def test_iteration_starved_solve_raises_typed_error_and_cleans_up(run_root):
 def test_interrupted_or_broken_builds_leave_no_run_folder(run_root, monkeypatch):
     """A GEKKO model creates its folder when constructed: Ctrl-C during the kept presolve, or a
     guess that cannot be loaded, must still leave nothing behind."""
-    import gekko_tow.mpc as mpc
+    import gekko_tow.optimisation.trajectory as mpc
 
     problem = TrackingProblem(SYSTEM, CIRCLE, (0.0, 0.0, 0.0), 12.0)
     guess = mpc.initial_guess(problem)

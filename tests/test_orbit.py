@@ -4,8 +4,7 @@ import pandas as pd
 import pytest
 
 import gekko_tow as gt
-from gekko_tow.frames import (TIME, joint_name, position_columns, tension_column,
-                              velocity_columns)
+from gekko_tow.model.table import TIME, joint_name, position_columns, tension_column, velocity_columns
 
 
 def noisy_circle(center, radius, arc, sigma, count=400, seed=1):

@@ -4,9 +4,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from gekko_tow.errors import ScenarioError
-from gekko_tow.mathns import GekkoMath
-from gekko_tow.paths import (SWITCH_WIDTH, ConstantAirspeedCircle, OrbitToStraight,
-                             StraightToOrbit, sample)
+from gekko_tow.model.mathns import GekkoMath
+from gekko_tow.model.paths import SWITCH_WIDTH, ConstantAirspeedCircle, OrbitToStraight, StraightToOrbit, sample
 
 
 def _numeric_velocity(path, t, h=1e-6):
@@ -163,7 +162,7 @@ def test_bad_transitions_are_rejected(cls, kwargs, field):
 @pytest.mark.parametrize("path", [_airspeed_circle((0.0, 10.0, 0.0)), StraightToOrbit(), OrbitToStraight()])
 def test_gekko_evaluates_the_same_path(path):
     """APM sees the 49-term series and the tanh switch (arguments up to 6e4) as numpy does."""
-    from gekko_tow.solver import new_model, solve
+    from gekko_tow.optimisation.runner import new_model, solve
 
     m = new_model("path_check")
     times = np.linspace(0.0, 80.0, 41)

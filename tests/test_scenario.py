@@ -4,14 +4,12 @@ import shutil
 
 import pytest
 
-from gekko_tow.cli import load_study
 from gekko_tow.errors import ScenarioError
-from gekko_tow.frames import TIME
-from gekko_tow.paths import ConstantAirspeedCircle, StraightToOrbit
-from gekko_tow.scenario import (SimulationScenario, TrackingScenario, available_scenarios,
-                                load_scenario)
-from gekko_tow.system import models_dir
-
+from gekko_tow.interface.cli import load_study
+from gekko_tow.interface.scenario import SimulationScenario, TrackingScenario, available_scenarios, load_scenario
+from gekko_tow.model.paths import ConstantAirspeedCircle, StraightToOrbit
+from gekko_tow.model.system import models_dir
+from gekko_tow.model.table import TIME
 
 SHORT = """\
 title = "short calm orbit"

@@ -3,8 +3,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from gekko_tow.cli import load_study
-from gekko_tow.frames import position_columns
+from gekko_tow.interface.cli import load_study
+from gekko_tow.model.table import position_columns
+
 
 @pytest.fixture(scope="module")
 def study():

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 import gekko_tow as gt
-from gekko_tow.cli import load_study
-from gekko_tow.verification import cv_column
+from gekko_tow.interface.cli import load_study
+from gekko_tow.simulation.replay import cv_column
+
 
 @pytest.fixture(scope="module")
 def solved():

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 import gekko_tow as gt
-from gekko_tow.cli import load_study
+from gekko_tow.interface.cli import load_study
+
 
 @pytest.fixture(scope="module")
 def solved():

@@ -2,8 +2,9 @@
 import pytest
 
 import gekko_tow as gt
-from gekko_tow.cli import load_study
-from gekko_tow.frames import tension_column
+from gekko_tow.interface.cli import load_study
+from gekko_tow.model.table import tension_column
+
 
 @pytest.fixture(scope="module")
 def study():

@@ -2,17 +2,25 @@
 of malformed model file is rejected with a message naming the field and the offending value."""
 
 import dataclasses
+import importlib.metadata
+import importlib.resources
+import json
 import math
-import subprocess
-import sys
 import textwrap
+from pathlib import Path
 
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
-from gekko_tow.system import (
-    Atmosphere, Band, Cable, ModelError, ModelFileError, ModelValueError, available_systems,
-    load_system, system_from_dict,
+from gekko_tow.errors import GekkoTowError, ModelError, ModelFileError, ModelValueError
+from gekko_tow.model.system import (
+    Atmosphere,
+    Band,
+    Cable,
+    available_systems,
+    load_system,
+    system_from_dict,
 )
 
 # A complete, valid model file; each malformed case below edits exactly one piece of it.
@@ -237,20 +245,20 @@ def test_unknown_shipped_name_lists_the_available_ones():
 
 def test_errors_form_one_value_error_hierarchy():
     assert issubclass(ModelFileError, ModelError) and issubclass(ModelValueError, ModelError)
-    assert issubclass(ModelError, ValueError)
+    assert issubclass(ModelError, ValueError) and issubclass(ModelError, GekkoTowError)
 
 
-def test_installed_package_ships_the_model_files(tmp_path):
-    """From a directory outside the checkout the import resolves to the installed package, so
-    this checks the package-dir mapping and package data, not the source tree."""
-    script = ("import importlib.resources, gekko_tow.system as s;"
-              "assert importlib.resources.files('gekko_tow.models')"
-              ".joinpath('flight_test.toml').is_file();"
-              "print(s.load_system('flight_test').cable.length)")
-    done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True,
-                          text=True)
-    assert done.returncode == 0, done.stderr + "\n(is gekko_tow installed? pip install .)"
-    assert done.stdout.strip() == "85.0"
+def test_the_tests_run_against_the_installed_package():
+    """conftest.py drops the checkout from sys.path: what is tested is what ``pip install .``
+    installed, package data included (``gekko_tow.models`` exists only in the install)."""
+    import gekko_tow
+
+    root = Path(__file__).resolve().parent.parent
+    dist = importlib.metadata.distribution("gekko_tow")
+    editable = json.loads(dist.read_text("direct_url.json") or "{}").get("dir_info", {}).get("editable", False)
+    assert editable or root not in Path(gekko_tow.__file__).resolve().parents
+    assert importlib.resources.files("gekko_tow.models").joinpath("flight_test.toml").is_file()
+    assert gekko_tow.load_system("flight_test").cable.length == 85.0
 
 
 @given(length=st.floats(0.1, 1e4), links=st.integers(1, 50))

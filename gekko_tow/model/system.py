@@ -22,48 +22,15 @@ if sys.version_info >= (3, 11):
 else:
     import tomli as tomllib
 
+from ..errors import ModelError, ModelFileError, ModelValueError
+
 if TYPE_CHECKING:
     from importlib.resources.abc import Traversable
 
 __all__ = [
-    "Atmosphere", "Band", "Cable", "Drogue", "Limits", "ModelError", "ModelFileError",
-    "ModelValueError", "Mothership", "TowSystem", "available_systems", "load_system",
-    "system_from_dict",
+    "Atmosphere", "Band", "Cable", "Drogue", "Limits", "Mothership", "TowSystem", "available_systems",
+    "load_system", "system_from_dict",
 ]
-
-
-class ModelError(ValueError):
-    """Any problem with a system description; ``path`` is the model file involved, if any."""
-
-    def __init__(self, detail: str, path: str | os.PathLike | Traversable | None = None):
-        self.detail = detail
-        self.path = path
-        super().__init__(detail if path is None else f"{path}: {detail}")
-
-    def in_file(self, path: str | os.PathLike | Traversable) -> ModelError:
-        """The same error, re-issued so that its message names the file it came from."""
-        return type(self)(self.detail, path)
-
-
-class ModelFileError(ModelError):
-    """The file cannot be read or parsed, or its sections and keys are not the expected ones."""
-
-
-class ModelValueError(ModelError):
-    """A field holds a value of the wrong type or outside its allowed range."""
-
-    def __init__(self, field: str, value: Any, problem: str, unit: str = "",
-                 path: str | os.PathLike | Traversable | None = None):
-        self.field, self.value, self.problem, self.unit = field, value, problem, unit
-        shown = f"{value!r} {unit}" if unit else repr(value)
-        super().__init__(f"{field} = {shown} {problem}", path)
-
-    def in_file(self, path: str | os.PathLike | Traversable) -> ModelValueError:
-        return ModelValueError(self.field, self.value, self.problem, self.unit, path)
-
-    def renamed(self, field: str) -> ModelValueError:
-        """The same error for a field known under another name (a Band inside ``[limits]``)."""
-        return ModelValueError(field, self.value, self.problem, self.unit, self.path)
 
 
 def _is_real(value: Any) -> bool:
@@ -313,16 +280,8 @@ def system_from_dict(data: Mapping, name: str) -> TowSystem:
 
 
 def models_dir() -> Traversable:
-    """The shipped model files: package data once installed, else the checkout's ``models/``.
-
-    ``gekko_tow.models`` exists only through the install-time package-dir mapping, so when the
-    source tree shadows the installed package (``python -m pytest`` from the repo root puts it
-    first on sys.path) the directory beside ``gekko_tow/`` is the same data.
-    """
-    try:
-        return importlib.resources.files("gekko_tow.models")
-    except ModuleNotFoundError:
-        return Path(__file__).resolve().parent.parent / "models"
+    """The shipped model and scenario files (package data ``gekko_tow.models``)."""
+    return importlib.resources.files("gekko_tow.models")
 
 
 def available_systems() -> list[str]:

@@ -8,15 +8,15 @@ from __future__ import annotations
 import concurrent.futures
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
 
-from .errors import SolveError
-from .mpc import MPCTuning, TrackingProblem, TrajectoryResult, solve_trajectory
-from .report import markdown_table, staged_output
-from .studyresult import StudyResult
+from ..errors import SolveError
+from ..optimisation.problem import MPCTuning, TrackingProblem
+from ..optimisation.trajectory import TrajectoryResult, solve_trajectory
+from .markdown import markdown_table, staged_output
 from .summary import paper_results, summarize
 
 
@@ -143,7 +143,7 @@ def honesty_claims(table: pd.DataFrame) -> list[str]:
 
 def case_figures(outcomes: list[Outcome], folder: Path, prefix: str, title: str) -> list[str]:
     """Views, constrained variables and a_m of every solved case; returns the file names."""
-    from . import plots  # matplotlib only when figures are wanted
+    from . import plots
 
     names = []
     for o in outcomes:
@@ -189,3 +189,21 @@ def write_study(name: str, title: str, outcomes: list[Outcome], table: pd.DataFr
         (scratch / f"{name}_table.md").write_text(text, encoding="utf-8")
     failures = [f"{o.case.name}: {o.error}" for o in outcomes if not o.ok]
     return StudyResult(name, table, text, names, not failures, failures)
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """One study's outcome, returned by ``run(out_dir, *, quick, jobs)`` of each study module.
+
+    ``markdown`` is the study's report section; it links its figures by bare
+    file name (relative to the study's output folder), and ``figures`` lists
+    those names so the combined report can re-root the links.  ``ok`` is
+    False when a case failed; ``failures`` says which, with the solver status.
+    """
+
+    name: str
+    table: pd.DataFrame
+    markdown: str
+    figures: list[str] = field(default_factory=list)
+    ok: bool = True
+    failures: list[str] = field(default_factory=list)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..errors import ScenarioError
 from .mathns import Vec, cross, dot, scale, smooth_norm
 
 # Guards of the smooth norms: far below any physical value in this problem.
@@ -40,11 +41,11 @@ class CableModel:
 
     def __post_init__(self):
         if self.lift not in LIFT_DIRECTIONS:
-            raise ValueError(f"cable model lift = {self.lift!r}: must be one of {LIFT_DIRECTIONS}")
+            raise ScenarioError(f"cable model lift = {self.lift!r}: must be one of {LIFT_DIRECTIONS}")
         if self.slack not in SLACK_MODELS:
-            raise ValueError(f"cable model slack = {self.slack!r}: must be one of {SLACK_MODELS}")
+            raise ScenarioError(f"cable model slack = {self.slack!r}: must be one of {SLACK_MODELS}")
         if not (0 < self.slack_smoothing < 0.1):
-            raise ValueError(
+            raise ScenarioError(
                 f"cable model slack_smoothing = {self.slack_smoothing!r}: must be in (0, 0.1)")
 
     @property

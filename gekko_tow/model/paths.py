@@ -12,7 +12,7 @@ from typing import Protocol
 import numpy as np
 from scipy.integrate import quad, solve_ivp
 
-from .errors import ScenarioError
+from ..errors import ScenarioError
 from .mathns import NUMPY, Vec
 
 THETA_TOLERANCE = 1e-7  # rad: the Fourier series of θ(t) matches the integrated eq. 22 this closely,

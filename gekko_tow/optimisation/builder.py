@@ -13,10 +13,10 @@ from typing import List
 
 import numpy as np
 
-from .cable import CableForces, joint_forces, joint_masses
-from .forces import CableModel
-from .mathns import GekkoMath, Vec
-from .system import TowSystem
+from ..model.cable import CableForces, joint_forces, joint_masses
+from ..model.forces import CableModel
+from ..model.mathns import GekkoMath, Vec
+from ..model.system import TowSystem
 
 
 @dataclass(frozen=True)

@@ -12,11 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .forces import CableModel
-from .frames import TIME, position_columns, vector_columns
-from .mothership import PiecewiseLinearAcceleration, flight_variables
-from .simulation import CableState, simulate
-from .system import Band, TowSystem
+from ..model.forces import CableModel
+from ..model.mothership import PiecewiseLinearAcceleration, flight_variables
+from ..model.state import CableState
+from ..model.system import Band, TowSystem
+from ..model.table import TIME, position_columns, vector_columns
+from .integrator import simulate
 
 CV_COLUMNS = {"airspeed": "airspeed_m_s", "flight_path_angle": "flight_path_angle_rad",
               "heading_rate": "heading_rate_rad_s"}

@@ -9,14 +9,15 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from ..errors import ScenarioError
+from ..model.forces import CableModel
+from ..model.mothership import PiecewiseLinearAcceleration
+from ..model.state import CableState
+from ..model.system import TowSystem
+from ..model.table import trajectory_frame
+from ..simulation.equilibrium import quasi_static_cable
 from .builder import add_cable, add_mothership
-from .errors import ScenarioError
-from .forces import CableModel
-from .frames import trajectory_frame
-from .mothership import PiecewiseLinearAcceleration
-from .simulation import CableState, quasi_static_cable
-from .solver import guarded_model, solve
-from .system import TowSystem
+from .runner import guarded_model, solve
 
 
 def simulate_gekko(system: TowSystem, mothership: PiecewiseLinearAcceleration, *,

@@ -13,17 +13,17 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
-from .errors import ScenarioError
-from .forces import CableModel
-from .frames import joint_name, position_columns, tension_column, velocity_columns
-from .mothership import LoiterCircle
-from .simulation import simulate
-from .system import TowSystem
+from ..errors import ScenarioError, SimulationError
+from ..model.forces import CableModel
+from ..model.mothership import LoiterCircle
+from ..model.system import TowSystem
+from ..model.table import joint_name, position_columns, tension_column, velocity_columns
+from .integrator import simulate
 
 log = logging.getLogger(__name__)
 
 
-class OrbitNotPeriodic(RuntimeError):
+class OrbitNotPeriodic(SimulationError):
     """The drogue did not settle within ``max_laps``.
 
     Raised rather than returning an unsettled lap, whose metrics would look

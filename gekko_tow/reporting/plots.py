@@ -7,12 +7,11 @@ Within a figure, colour identifies a label (a run) and line style a body.
 """
 from __future__ import annotations
 
+import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-import numpy as np
-
-from .frames import TIME, joint_name, position_columns, vector_columns
+from ..model.table import TIME, joint_name, position_columns, vector_columns
 
 LINE_STYLES = ("-", "--", ":", "-.")
 COORDINATES = ("north", "east", "altitude")
@@ -165,10 +164,10 @@ def plot_trajectory(frame, *, snapshots: int = 4, title: str = "") -> Figure:
         ax3.plot(e, n, alt, color="grey", lw=0.8, marker=".", ms=3)
         top.plot(e, n, color="grey", lw=0.8, marker=".", ms=3)
         side.plot(e, alt, color="grey", lw=0.8, marker=".", ms=3)
-    ax3.set_xlabel("east (m)"); ax3.set_ylabel("north (m)"); ax3.set_zlabel("altitude (m)")
-    top.set_xlabel("east (m)"); top.set_ylabel("north (m)"); top.set_aspect("equal", "datalim")
-    top.set_title("top-down"); side.set_xlabel("east (m)"); side.set_ylabel("altitude (m)")
-    side.set_title("side (looking north)")
+    ax3.set(xlabel="east (m)", ylabel="north (m)", zlabel="altitude (m)")
+    top.set(xlabel="east (m)", ylabel="north (m)", title="top-down")
+    top.set_aspect("equal", "datalim")
+    side.set(xlabel="east (m)", ylabel="altitude (m)", title="side (looking north)")
     top.legend(fontsize="small")
     if title:
         fig.suptitle(title)

@@ -26,14 +26,13 @@ from typing import Iterator
 
 import pandas as pd
 
-from .errors import ScenarioError, SolveError
-from .mpc import solve_trajectory
-from .orbit import OrbitNotPeriodic, orbit_metrics
-from .report import markdown_table, staged_output
+from ..errors import ModelError, ScenarioError, SolveError
+from ..optimisation.trajectory import solve_trajectory
+from ..reporting.markdown import markdown_table, staged_output
+from ..reporting.study import StudyResult
+from ..reporting.summary import summarize
+from ..simulation.orbit import OrbitNotPeriodic, orbit_metrics
 from .scenario import SimulationScenario, TrackingScenario, available_scenarios, load_scenario
-from .studyresult import StudyResult
-from .summary import summarize
-from .system import ModelError
 
 DRIFT_LIMIT_M = 0.5  # replay drift beyond which an optimised trajectory is not trusted
 PAPER = ("Sun, Hedengren & Beard, \"Optimal Trajectory Generation using Model Predictive Control "
@@ -125,25 +124,9 @@ def _progress_log() -> Iterator[None]:
         logger.setLevel(level)
 
 
-def _studies_package() -> ModuleType:
-    """gekko_tow.studies: installed by the package-dir mapping, else the checkout's ``studies/``."""
-    try:
-        return importlib.import_module("gekko_tow.studies")
-    except ModuleNotFoundError as err:
-        if err.name != "gekko_tow.studies":
-            raise
-    folder = Path(__file__).resolve().parent.parent / "studies"
-    spec = importlib.util.spec_from_file_location("gekko_tow.studies", folder / "__init__.py",
-                                                  submodule_search_locations=[str(folder)])
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
 def available_studies() -> dict[str, str]:
     """Study name (``sec3``, ``sec5a`` …) → module, for every ``sec*_*`` module shipped."""
-    package = _studies_package()
+    package = importlib.import_module("gekko_tow.studies")
     found = {}
     for info in pkgutil.iter_modules(package.__path__):
         match = re.fullmatch(r"(sec\d+[a-z]?)_\w+", info.name)
@@ -253,7 +236,7 @@ def _save(fig, path: Path) -> str:
 
 
 def _solve(args) -> int:
-    from . import plots
+    from ..reporting import plots
 
     scenario, out = _scenario(args, TrackingScenario)
     problem = scenario.problem
@@ -293,7 +276,7 @@ def _solve(args) -> int:
 
 
 def _simulate(args) -> int:
-    from . import plots
+    from ..reporting import plots
 
     scenario, out = _scenario(args, SimulationScenario)
     span = "until the drogue orbit is periodic" if scenario.duration is None else \

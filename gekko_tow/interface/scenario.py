@@ -23,14 +23,14 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 import pandas as pd
 
-from .errors import ScenarioError
-from .forces import CableModel
-from .mothership import LoiterCircle
-from .mpc import MPCTuning, TrackingProblem
-from .orbit import simulate_until_periodic
-from .paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, OrbitToStraight, StraightToOrbit
-from .simulation import simulate
-from .system import Band, ModelError, TowSystem, check_keys, load_system, models_dir
+from ..errors import ModelError, ScenarioError
+from ..model.forces import CableModel
+from ..model.mothership import LoiterCircle
+from ..model.paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, OrbitToStraight, StraightToOrbit
+from ..model.system import Band, TowSystem, check_keys, load_system, models_dir
+from ..optimisation.problem import MPCTuning, TrackingProblem
+from ..simulation.integrator import simulate
+from ..simulation.orbit import simulate_until_periodic
 
 if sys.version_info >= (3, 11):
     import tomllib

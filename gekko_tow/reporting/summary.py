@@ -6,10 +6,10 @@ import sys
 import numpy as np
 import pandas as pd
 
-from .frames import tension_column
-from .mpc import TrajectoryResult
-from .verification import excursions
-from .system import models_dir
+from ..model.system import models_dir
+from ..model.table import tension_column
+from ..optimisation.trajectory import TrajectoryResult
+from ..simulation.replay import excursions
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .errors import ScenarioError
+from ..errors import ScenarioError
 
 
 def as_vector(name: str, value) -> np.ndarray:
@@ -163,7 +163,7 @@ class PiecewiseLinearAcceleration:
         return np.moveaxis(self.accelerations[k] + slope[k] * tau, -1, 0)
 
     @classmethod
-    def sampled(cls, path, times) -> "PiecewiseLinearAcceleration":
+    def sampled(cls, path, times) -> PiecewiseLinearAcceleration:
         """Sample another trajectory's acceleration at ``times`` (its start state kept)."""
         times = np.asarray(times, dtype=float)
         p0, v0 = path.state(times[0])

@@ -10,40 +10,20 @@ offset).  :func:`initial_guess` picks the one that fits the path.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 from scipy.interpolate import CubicSpline
 from scipy.ndimage import gaussian_filter1d
 
-from .errors import ScenarioError
-from .forces import CableModel
-from .frames import TIME, joint_arrays, position_columns, vector_columns
-from .mothership import LoiterCircle, PiecewiseLinearAcceleration, as_vector
-from .paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, sample
-from .simulation import CableState, quasi_static_cable, simulate
-from .steady import design_steady_orbit
-from .system import TowSystem
-
-if TYPE_CHECKING:
-    from .mpc import TrackingProblem
-
-
-@dataclass(frozen=True)
-class InitialState:
-    """Mothership position, air-relative velocity and cable state at one instant."""
-
-    mothership_position: np.ndarray
-    mothership_air_velocity: np.ndarray
-    cable: CableState
-
-    @classmethod
-    def from_frame(cls, frame: pd.DataFrame, row: int, wind, links: int) -> "InitialState":
-        pos, vel = joint_arrays(frame.iloc[[row]], links)
-        return cls(frame[position_columns("mothership")].iloc[row].to_numpy(),
-                   frame[vector_columns("mothership_vel", "m_s")].iloc[row].to_numpy() - np.asarray(wind),
-                   CableState(pos[:, :, 0], vel[:, :, 0]))
+from ..errors import ScenarioError
+from ..model.mothership import LoiterCircle, PiecewiseLinearAcceleration
+from ..model.paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, sample
+from ..model.state import CableState, InitialState
+from ..model.table import TIME, position_columns
+from ..simulation.equilibrium import design_steady_orbit, steady_tow
+from ..simulation.integrator import simulate
+from .problem import TrackingProblem
 
 
 @dataclass(frozen=True)
@@ -60,7 +40,7 @@ def _rotate(phi: float, vectors: np.ndarray) -> np.ndarray:
     return vectors @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T
 
 
-def fly_in(problem: "TrackingProblem", corrections: int | None = None) -> Guess:
+def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
     """Fly the mothership into the orbit in forward simulation.
 
     The mothership loiters at constant airspeed on the still-air steady orbit
@@ -111,31 +91,13 @@ def fly_in(problem: "TrackingProblem", corrections: int | None = None) -> Guess:
     return Guess(start, frame, loiter.acceleration(times))
 
 
-def steady_tow(system: TowSystem, model: CableModel, drogue_position, drogue_ground_velocity,
-               wind) -> InitialState:
-    """The system in steady straight flight with the drogue at ``drogue_position``.
-
-    Mothership and every joint move at ``drogue_ground_velocity`` (level flight
-    when it is horizontal); the cable is quasi-static for it.  The forces do not
-    depend on where the system is (constant atmosphere), so the quasi-static
-    cable is solved behind a mothership at the target and the whole system is
-    then shifted to put the drogue exactly on it.
-    """
-    target = as_vector("drogue_position", drogue_position)
-    velocity = as_vector("drogue_ground_velocity", drogue_ground_velocity)
-    wind = as_vector("wind", wind)
-    cable = quasi_static_cable(system, model, target, velocity, wind)
-    shift = target - cable.positions[-1]
-    return InitialState(target + shift, velocity - wind, CableState(cable.positions + shift, cable.velocities))
-
-
 def _ramp(x):
     """0 → 1 on x ∈ [0, 1] with zero slope and curvature at both ends."""
     x = np.clip(x, 0.0, 1.0)
     return x ** 3 * (10 - 15 * x + 6 * x ** 2)
 
 
-def fly_along(problem: "TrackingProblem") -> Guess:
+def fly_along(problem: TrackingProblem) -> Guess:
     """Fly the mothership ahead of the desired drogue path in forward simulation.
 
     The system starts in :func:`steady_tow` on the path's start at the first
@@ -201,6 +163,6 @@ def fly_along(problem: "TrackingProblem") -> Guess:
 CIRCLES = (ConstantGroundSpeedCircle, ConstantAirspeedCircle)
 
 
-def initial_guess(problem: "TrackingProblem") -> Guess:
+def initial_guess(problem: TrackingProblem) -> Guess:
     """:func:`fly_in` for a circular orbit, :func:`fly_along` for any other path."""
     return fly_in(problem) if isinstance(problem.path, CIRCLES) else fly_along(problem)

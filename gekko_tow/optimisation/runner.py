@@ -23,7 +23,7 @@ from typing import Iterator
 
 from gekko import GEKKO
 
-from .errors import SolveError, SolverTimeLimit
+from ..errors import SolveError, SolverTimeLimit
 
 _ITERATIONS = re.compile(r"^Number of Iterations\.*:\s*(\d+)", re.MULTILINE)
 _EXIT = re.compile(r"^EXIT:\s*(.*?)\.?\s*$", re.MULTILINE)

@@ -9,9 +9,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import List, Sequence
 
-from .forces import (CableModel, LENGTH_EPS, drogue_aerodynamics, link_aerodynamics,
-                     link_tension, tension_magnitude)
-from .mathns import Vec, add, scale, smooth_norm, sub
+import numpy as np
+
+from .forces import LENGTH_EPS, CableModel, drogue_aerodynamics, link_aerodynamics, link_tension, tension_magnitude
+from .mathns import NUMPY, SCALAR, Vec, add, scale, smooth_norm, sub
 from .system import TowSystem
 
 
@@ -71,3 +72,20 @@ def joint_forces(ns, system: TowSystem, model: CableModel, mothership_position: 
                                            system.drogue.wing_area))
         forces.append(f)
     return CableForces(joint=forces, tension=magnitudes, length=lengths)
+
+
+def joint_accelerations(system, model, wind, pm, vm, y):
+    """ÿ = F/m of the joints for state(s) y = (positions, velocities) of shape (6N,) or (6N, k).
+
+    A single state goes through plain floats (:data:`SCALAR`), which is several times faster
+    than numpy on 3-vectors; a batch goes through numpy.
+    """
+    n = system.cable.links
+    ns = NUMPY
+    if y.ndim == 1:
+        ns, y, pm, vm = SCALAR, y.tolist(), np.asarray(pm).tolist(), np.asarray(vm).tolist()
+    pos = [tuple(y[3 * i:3 * i + 3]) for i in range(n)]
+    vel = [tuple(y[3 * n + 3 * i:3 * n + 3 * i + 3]) for i in range(n)]
+    forces = joint_forces(ns, system, model, tuple(pm), tuple(vm), pos, vel, wind)
+    masses = joint_masses(system)
+    return np.concatenate([np.array(f) / m for f, m in zip(forces.joint, masses)])

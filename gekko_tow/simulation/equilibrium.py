@@ -13,11 +13,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from .cable import joint_forces, joint_masses
-from .forces import CableModel
-from .mathns import NUMPY
-from .simulation import CableState
-from .system import TowSystem
+from ..errors import SimulationError
+from ..model.cable import joint_accelerations, joint_forces, joint_masses
+from ..model.forces import CableModel
+from ..model.mathns import NUMPY
+from ..model.mothership import as_vector
+from ..model.state import CableState, InitialState
+from ..model.system import TowSystem
 
 
 def _turning_kinematics(rate: float, positions: np.ndarray):
@@ -50,7 +52,7 @@ def turning_cable(system: TowSystem, model: CableModel, mothership_radius: float
     fit = least_squares(residual, np.asarray(guess, dtype=float).ravel(), xtol=1e-15, ftol=1e-15,
                         gtol=1e-15, x_scale=system.cable.link_length)
     if np.max(np.abs(fit.fun)) > 1e-8:
-        raise RuntimeError(f"no turning equilibrium of the cable (residual {np.max(np.abs(fit.fun)):.2e})")
+        raise SimulationError(f"no turning equilibrium of the cable (residual {np.max(np.abs(fit.fun)):.2e})")
     p = fit.x.reshape(n, 3)
     v, _ = _turning_kinematics(rate, p)
     return CableState(p, v)
@@ -89,9 +91,60 @@ def design_steady_orbit(system: TowSystem, model: CableModel, drogue_radius: flo
     fit = least_squares(drogue_circle, [drogue_radius * 1.2, drogue_altitude + 0.6 * system.cable.length],
                         xtol=1e-12, ftol=1e-12, gtol=1e-12)
     if np.max(np.abs(fit.fun)) > 1e-6:
-        raise RuntimeError("no steady orbit places the drogue on the requested circle")
+        raise SimulationError("no steady orbit places the drogue on the requested circle")
     cable = turning_cable(system, model, fit.x[0], fit.x[1], rate, state["guess"])
     d = cable.positions[-1]
     lag = -np.sign(rate) * np.arctan2(d[1], d[0])
     return SteadyOrbit(float(fit.x[0]), float(fit.x[1]), rate, float(np.hypot(d[0], d[1])),
                        float(-d[2]), float(lag), cable)
+
+
+def quasi_static_cable(system: TowSystem, model: CableModel, mothership_position,
+                       mothership_velocity, wind) -> CableState:
+    """The cable at rest relative to a mothership in steady straight flight.
+
+    Every joint moves with the mothership's inertial velocity, so the joint
+    forces must vanish: solved by least squares from a straight cable trailing
+    behind and 45° below the flow.
+    """
+    n = system.cable.links
+    pm = np.asarray(mothership_position, dtype=float)
+    vm = np.asarray(mothership_velocity, dtype=float)
+    wind = np.asarray(wind, dtype=float)
+    air = vm - wind
+    speed = np.linalg.norm(air)
+    behind = -air / speed if speed > 1e-6 else np.zeros(3)
+    direction = behind + np.array([0.0, 0.0, 1.0])
+    direction /= np.linalg.norm(direction)
+    guess = np.array([pm + direction * system.cable.link_length * j for j in range(1, n + 1)])
+    velocities = np.tile(vm, (n, 1))
+    masses = np.repeat(joint_masses(system), 3)
+    weight = max(masses.sum() * system.atmosphere.gravity, 1e-9)
+
+    def residual(x):
+        y = np.concatenate([x, velocities.ravel()])
+        return joint_accelerations(system, model, tuple(wind), pm, vm, y) * masses / weight
+
+    fit = least_squares(residual, guess.ravel(), xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                        x_scale=system.cable.link_length)
+    if np.max(np.abs(fit.fun)) > 1e-9:
+        raise SimulationError(f"quasi-static cable not found (residual {np.max(np.abs(fit.fun)):.2e})")
+    return CableState(fit.x.reshape(n, 3), velocities)
+
+
+def steady_tow(system: TowSystem, model: CableModel, drogue_position, drogue_ground_velocity,
+               wind) -> InitialState:
+    """The system in steady straight flight with the drogue at ``drogue_position``.
+
+    Mothership and every joint move at ``drogue_ground_velocity`` (level flight
+    when it is horizontal); the cable is quasi-static for it.  The forces do not
+    depend on where the system is (constant atmosphere), so the quasi-static
+    cable is solved behind a mothership at the target and the whole system is
+    then shifted to put the drogue exactly on it.
+    """
+    target = as_vector("drogue_position", drogue_position)
+    velocity = as_vector("drogue_ground_velocity", drogue_ground_velocity)
+    wind = as_vector("wind", wind)
+    cable = quasi_static_cable(system, model, target, velocity, wind)
+    shift = target - cable.positions[-1]
+    return InitialState(target + shift, velocity - wind, CableState(cable.positions + shift, cable.velocities))

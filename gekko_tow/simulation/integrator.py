@@ -10,80 +10,18 @@ problem stiff) or, on request, Radau IIA.  Measured on the Section III loiter
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
-from scipy.optimize import least_squares
 
-from .cable import joint_forces, joint_masses
-from .errors import ScenarioError
-from .forces import CableModel
-from .frames import trajectory_frame
-from .mathns import NUMPY, SCALAR
-from .system import TowSystem
-
-
-@dataclass(frozen=True)
-class CableState:
-    """Joint positions and inertial velocities, each of shape (N, 3)."""
-
-    positions: np.ndarray
-    velocities: np.ndarray
-
-    def as_vector(self) -> np.ndarray:
-        return np.concatenate([self.positions.ravel(), self.velocities.ravel()])
-
-    @classmethod
-    def from_vector(cls, y: np.ndarray, n: int) -> "CableState":
-        return cls(y[:3 * n].reshape(n, 3).copy(), y[3 * n:].reshape(n, 3).copy())
-
-
-def _accelerations(system, model, wind, pm, vm, y):
-    """ÿ of the joints for state(s) y of shape (6N,) or (6N, k)."""
-    n = system.cable.links
-    ns = NUMPY
-    if y.ndim == 1:
-        ns, y, pm, vm = SCALAR, y.tolist(), np.asarray(pm).tolist(), np.asarray(vm).tolist()
-    pos = [tuple(y[3 * i:3 * i + 3]) for i in range(n)]
-    vel = [tuple(y[3 * n + 3 * i:3 * n + 3 * i + 3]) for i in range(n)]
-    forces = joint_forces(ns, system, model, tuple(pm), tuple(vm), pos, vel, wind)
-    masses = joint_masses(system)
-    return np.concatenate([np.array(f) / m for f, m in zip(forces.joint, masses)])
-
-
-def quasi_static_cable(system: TowSystem, model: CableModel, mothership_position,
-                       mothership_velocity, wind) -> CableState:
-    """The cable at rest relative to a mothership in steady straight flight.
-
-    Every joint moves with the mothership's inertial velocity, so the joint
-    forces must vanish: solved by least squares from a straight cable trailing
-    behind and 45° below the flow.
-    """
-    n = system.cable.links
-    pm = np.asarray(mothership_position, dtype=float)
-    vm = np.asarray(mothership_velocity, dtype=float)
-    wind = np.asarray(wind, dtype=float)
-    air = vm - wind
-    speed = np.linalg.norm(air)
-    behind = -air / speed if speed > 1e-6 else np.zeros(3)
-    direction = behind + np.array([0.0, 0.0, 1.0])
-    direction /= np.linalg.norm(direction)
-    guess = np.array([pm + direction * system.cable.link_length * j for j in range(1, n + 1)])
-    velocities = np.tile(vm, (n, 1))
-    masses = np.repeat(joint_masses(system), 3)
-    weight = max(masses.sum() * system.atmosphere.gravity, 1e-9)
-
-    def residual(x):
-        y = np.concatenate([x, velocities.ravel()])
-        return _accelerations(system, model, tuple(wind), pm, vm, y) * masses / weight
-
-    fit = least_squares(residual, guess.ravel(), xtol=1e-15, ftol=1e-15, gtol=1e-15,
-                        x_scale=system.cable.link_length)
-    if np.max(np.abs(fit.fun)) > 1e-9:
-        raise RuntimeError(f"quasi-static cable not found (residual {np.max(np.abs(fit.fun)):.2e})")
-    return CableState(fit.x.reshape(n, 3), velocities)
+from ..errors import ScenarioError, SimulationError
+from ..model.cable import joint_accelerations
+from ..model.forces import CableModel
+from ..model.state import CableState
+from ..model.system import TowSystem
+from ..model.table import trajectory_frame
+from .equilibrium import quasi_static_cable
 
 
 def simulate(system: TowSystem, mothership, duration: float, *, model: CableModel = CableModel(),
@@ -114,7 +52,7 @@ def simulate(system: TowSystem, mothership, duration: float, *, model: CableMode
         pm, vm = mothership.state(t)
         if y.ndim == 2:
             pm, vm = pm[:, None], vm[:, None]
-        return np.concatenate([y[3 * n:], _accelerations(system, model, wind, pm, vm, y)])
+        return np.concatenate([y[3 * n:], joint_accelerations(system, model, wind, pm, vm, y)])
 
     steps = int(np.floor(duration / output_step + 1e-9))
     times = t0 + output_step * np.arange(steps + 1)
@@ -126,7 +64,7 @@ def simulate(system: TowSystem, mothership, duration: float, *, model: CableMode
                     t_eval=times, rtol=rtol, atol=atol, vectorized=method != "LSODA")
     wall = time.perf_counter() - start
     if not sol.success:
-        raise RuntimeError(f"integration failed at t = {sol.t[-1]:.3f} s: {sol.message}")
+        raise SimulationError(f"integration failed at t = {sol.t[-1]:.3f} s: {sol.message}")
     y = sol.y
     pm, vm = mothership.state(sol.t)
     frame = trajectory_frame(system, model, wind, sol.t, pm, vm,

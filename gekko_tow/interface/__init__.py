@@ -1,0 +1,1 @@
+"""What users touch from outside Python: scenario files (TOML) and the ``gekko-tow`` command line."""

@@ -1,0 +1,13 @@
+"""Test the *installed* package, not the checkout.
+
+``python -m pytest`` puts the current directory first on ``sys.path``, so from the repository
+root the ``gekko_tow/`` folder would shadow the installed package and its data (``gekko_tow.models``,
+``gekko_tow.studies`` exist only in the install, through the package-dir mapping).  Dropping the
+root here, before any test imports gekko_tow, makes CI exercise exactly what ``pip install .``
+installed; an editable install (``pip install -e .``) still points at the checkout on purpose.
+"""
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != ROOT]
