@@ -37,6 +37,7 @@ from .model.paths import (
 )
 from .model.state import CableState, InitialState
 from .model.system import TowSystem, available_systems, load_system
+from .model.table import TIME, position_columns, tension_column, velocity_columns
 from .optimisation.gekko_sim import simulate_gekko
 from .optimisation.guess import Guess, fly_along, fly_in, initial_guess
 from .optimisation.problem import MPCTuning, TrackingProblem
@@ -62,6 +63,7 @@ from .simulation.orbit import OrbitNotPeriodic, fit_circle, orbit_metrics, simul
 from .simulation.replay import ReplayReport, replay
 
 __all__ = [
+    "TABLE_HEADERS", "TIME", "position_columns", "tension_column", "velocity_columns",
     "CableModel", "CableState", "Case", "ConstantAirspeedCircle", "ConstantGroundSpeedCircle",
     "DesiredPath", "GekkoTowError", "Guess", "InitialState", "LoiterCircle", "MPCTuning", "ModelError",
     "ModelFileError", "ModelValueError", "OrbitNotPeriodic", "OrbitToStraight", "Outcome",

@@ -224,7 +224,7 @@ def figures(frames: dict, table: pd.DataFrame, out: Path) -> None:
     top.plot(CENTER_NE[1], CENTER_NE[0], "k+", markersize=10)
     shown = max(frames, key=lambda key: (key[0] == "crossflow", key[1]))
     frame = frames[shown]
-    times = frame[gt.frames.TIME].iloc[0] + np.arange(4) * gt.LoiterCircle(**LOITER).period / 4
+    times = frame[gt.TIME].iloc[0] + np.arange(4) * gt.LoiterCircle(**LOITER).period / 4
     for ax, vertical in ((top, "north"), (side, "altitude")):
         gt.plots.plot_cable_snapshots(frame, times, ax, vertical=vertical)
     fig.suptitle(f"Periodic orbits (cf. Fig. 8); + fitted centres; grey: cable of "

@@ -81,7 +81,7 @@ def run(out_dir="results/sec5a", *, quick: bool = False, jobs: int = 1, winds=No
     modes = modes if modes is not None else QUICK_MODES if quick else MODES
     outcomes = gt.run_cases(cases(winds, modes), jobs=jobs)
     table = gt.comparison_table(outcomes, "table2")
-    return gt.write_study("sec5a", TITLE, outcomes, table, gt.study.TABLE_HEADERS,
+    return gt.write_study("sec5a", TITLE, outcomes, table, gt.TABLE_HEADERS,
                           claims(table, outcomes), out_dir, "V.A constant ground speed")
 
 

@@ -84,7 +84,7 @@ def claims(table, outcomes) -> list[str]:
                                   f"V_a at its limit {100 * frac:.0f} % of the time points; reaching a limit: "
                                   f"{reached or 'none'}"))
         # Waypoints crowd upwind (flying west, slow over ground) and thin downwind.
-        desired = horizon[gt.frames.position_columns("desired")].to_numpy()
+        desired = horizon[gt.position_columns("desired")].to_numpy()
         spacing = np.linalg.norm(np.diff(desired, axis=0), axis=1)
         heading_west = np.diff(desired[:, 1]) < 0
         lines.append(gt.claim(f"{o.case.name}: desired waypoints dense upwind, sparse downwind",
@@ -100,7 +100,7 @@ def run(out_dir="results/sec5b", *, quick: bool = False, jobs: int = 1, winds=No
     modes = modes if modes is not None else QUICK_MODES if quick else MODES
     outcomes = gt.run_cases(cases(winds, modes), jobs=jobs)
     table = gt.comparison_table(outcomes, "table3")
-    return gt.write_study("sec5b", TITLE, outcomes, table, gt.study.TABLE_HEADERS,
+    return gt.write_study("sec5b", TITLE, outcomes, table, gt.TABLE_HEADERS,
                           claims(table, outcomes), out_dir, "V.B constant airspeed")
 
 

@@ -45,12 +45,12 @@ def transition_metrics(result) -> dict:
     the circle the mothership's turn has settled: from then on its heading rate stays within
     25 % of its mean over the last 20 s (meaningful in still air, where the orbit is steady)."""
     f = result.horizon
-    t = f[gt.frames.TIME].to_numpy()
+    t = f[gt.TIME].to_numpy()
     after = t >= TOW_IN.t_a
     altitude = -f["mothership_d_m"].to_numpy()[after]
     out = {"mothership_altitude_oscillation_m": float((altitude.max() - altitude.min()) / 2)}
     for j in range(1, result.problem.system.cable.links + 1):
-        tension = f[gt.frames.tension_column(j)].to_numpy()[after]
+        tension = f[gt.tension_column(j)].to_numpy()[after]
         out[f"tension{j}_oscillation_N"] = float((tension.max() - tension.min()) / 2)
     rate = f["heading_rate_rad_s"].to_numpy()
     orbit = rate[t >= t[-1] - 20].mean()
@@ -70,8 +70,8 @@ def claims(table, outcomes) -> list[str]:
                                   45 <= m["turn_settled_deg"] <= 135,
                                   f"its turn rate settles {m['turn_settled_deg']:.0f}° into the circle"))
         replay = o.result.replay.frame
-        low = min(replay[gt.frames.tension_column(j)].min() for j in (1, 2))
-        high = max(replay[gt.frames.tension_column(j)].max() for j in (1, 2))
+        low = min(replay[gt.tension_column(j)].min() for j in (1, 2))
+        high = max(replay[gt.tension_column(j)].max() for j in (1, 2))
         lines.append(gt.claim(f"{o.case.name}: tensions stay within [0, 10] N (replay)",
                               low >= 0 and high <= 10, f"replayed tensions {low:.2f}–{high:.2f} N"))
     winds = sorted(tow_in)
@@ -102,7 +102,7 @@ def run(out_dir="results/sec5c", *, quick: bool = False, jobs: int = 1, winds=No
                 table.loc[index, key] = value
     table.loc[table["case"].str.startswith("towout"), ["paper_p_m0_m", "paper_solve_time_s",
                                                        "paper_objective"]] = np.nan
-    headers = dict(gt.study.TABLE_HEADERS)
+    headers = dict(gt.TABLE_HEADERS)
     headers.update({f"tension{j}_{end}_N": f"T{j} {end} (N)" for j in (1, 2) for end in ("min", "max")})
     headers["mothership_altitude_oscillation_m"] = "mothership alt. osc. (m)"
     return gt.write_study("sec5c", TITLE, outcomes, table, headers, claims(table, outcomes), out_dir,
