@@ -21,6 +21,38 @@ from ..model.mothership import as_vector
 from ..model.state import CableState, InitialState
 from ..model.system import TowSystem
 
+# One least-squares set-up for every equilibrium here.  The cable solves are driven to machine
+# precision (their residuals, scaled by the cable's weight, come out near 1e-14) and accepted
+# below _CABLE_RESIDUAL; the orbit design around them is a 2-unknown fit in metres whose every
+# evaluation is itself a cable solve, so it stops earlier and accepts a micrometre miss.
+_CABLE_TOLERANCES = {"xtol": 1e-15, "ftol": 1e-15, "gtol": 1e-15}
+_CABLE_RESIDUAL = 1e-8
+_ORBIT_TOLERANCES = {"xtol": 1e-12, "ftol": 1e-12, "gtol": 1e-12}
+_ORBIT_MISS_M = 1e-6
+
+
+def _straight_cable(system: TowSystem, top: np.ndarray, air_velocity: np.ndarray) -> np.ndarray:
+    """The seed of every cable solve: straight from ``top``, trailing behind and 45° below the flow
+    (straight down in calm air); joint positions of shape (N, 3)."""
+    speed = np.linalg.norm(air_velocity)
+    behind = -air_velocity / speed if speed > 1e-6 else np.zeros(3)
+    direction = behind + np.array([0.0, 0.0, 1.0])
+    direction /= np.linalg.norm(direction)
+    return top + np.outer(np.arange(1, system.cable.links + 1), direction) * system.cable.link_length
+
+
+def _solve_cable(system: TowSystem, net_force, seed: np.ndarray, what: str) -> np.ndarray:
+    """Joint positions (N, 3) at which ``net_force`` (flat, N) vanishes, from ``seed``, the force
+    scaled by the cable's weight; SimulationError naming ``what`` if there are none."""
+    # the scale is the joints' weight counted once per axis (3 m g), as the solves were tuned with
+    weight = max(np.repeat(joint_masses(system), 3).sum() * system.atmosphere.gravity, 1e-9)
+    fit = least_squares(lambda x: net_force(x) / weight, np.asarray(seed, dtype=float).ravel(),
+                        x_scale=system.cable.link_length, **_CABLE_TOLERANCES)
+    worst = np.max(np.abs(fit.fun))
+    if worst > _CABLE_RESIDUAL:
+        raise SimulationError(f"{what} (residual {worst:.2e} of the cable's weight)")
+    return fit.x.reshape(system.cable.links, 3)
+
 
 def _turning_kinematics(rate: float, positions: np.ndarray):
     """Velocity Ω×p and acceleration Ω×(Ω×p) for Ω = (0, 0, θ̇) (NED, θ from North)."""
@@ -37,23 +69,17 @@ def turning_cable(system: TowSystem, model: CableModel, mothership_radius: float
     pm = np.array([mothership_radius, 0.0, -mothership_altitude])
     (vm,), _ = _turning_kinematics(rate, pm[None])
     masses = np.repeat(joint_masses(system), 3)
-    weight = masses.sum() * system.atmosphere.gravity
     if guess is None:
-        behind = -vm / np.linalg.norm(vm) + np.array([0.0, 0.0, 1.0])
-        guess = pm + np.outer(np.arange(1, n + 1), behind / np.linalg.norm(behind)) * system.cable.link_length
+        guess = _straight_cable(system, pm, vm)     # still air: the flow is the mothership's velocity
 
     def residual(x):
         p = x.reshape(n, 3)
         v, a = _turning_kinematics(rate, p)
         f = joint_forces(NUMPY, system, model, tuple(pm), tuple(vm), [tuple(r) for r in p],
                          [tuple(r) for r in v], (0.0, 0.0, 0.0))
-        return (np.concatenate([np.array(fj) for fj in f.joint]) - masses * a.ravel()) / weight
+        return np.concatenate([np.array(fj) for fj in f.joint]) - masses * a.ravel()
 
-    fit = least_squares(residual, np.asarray(guess, dtype=float).ravel(), xtol=1e-15, ftol=1e-15,
-                        gtol=1e-15, x_scale=system.cable.link_length)
-    if np.max(np.abs(fit.fun)) > 1e-8:
-        raise SimulationError(f"no turning equilibrium of the cable (residual {np.max(np.abs(fit.fun)):.2e})")
-    p = fit.x.reshape(n, 3)
+    p = _solve_cable(system, residual, guess, "no turning equilibrium of the cable")
     v, _ = _turning_kinematics(rate, p)
     return CableState(p, v)
 
@@ -89,8 +115,8 @@ def design_steady_orbit(system: TowSystem, model: CableModel, drogue_radius: flo
         return np.array([np.hypot(d[0], d[1]) - drogue_radius, -d[2] - drogue_altitude])
 
     fit = least_squares(drogue_circle, [drogue_radius * 1.2, drogue_altitude + 0.6 * system.cable.length],
-                        xtol=1e-12, ftol=1e-12, gtol=1e-12)
-    if np.max(np.abs(fit.fun)) > 1e-6:
+                        **_ORBIT_TOLERANCES)
+    if np.max(np.abs(fit.fun)) > _ORBIT_MISS_M:
         raise SimulationError("no steady orbit places the drogue on the requested circle")
     cable = turning_cable(system, model, fit.x[0], fit.x[1], rate, state["guess"])
     d = cable.positions[-1]
@@ -104,32 +130,22 @@ def quasi_static_cable(system: TowSystem, model: CableModel, mothership_position
     """The cable at rest relative to a mothership in steady straight flight.
 
     Every joint moves with the mothership's inertial velocity, so the joint
-    forces must vanish: solved by least squares from a straight cable trailing
-    behind and 45° below the flow.
+    forces must vanish: solved by least squares from the straight seed every
+    cable solve here starts from.
     """
     n = system.cable.links
     pm = np.asarray(mothership_position, dtype=float)
     vm = np.asarray(mothership_velocity, dtype=float)
     wind = np.asarray(wind, dtype=float)
-    air = vm - wind
-    speed = np.linalg.norm(air)
-    behind = -air / speed if speed > 1e-6 else np.zeros(3)
-    direction = behind + np.array([0.0, 0.0, 1.0])
-    direction /= np.linalg.norm(direction)
-    guess = np.array([pm + direction * system.cable.link_length * j for j in range(1, n + 1)])
     velocities = np.tile(vm, (n, 1))
     masses = np.repeat(joint_masses(system), 3)
-    weight = max(masses.sum() * system.atmosphere.gravity, 1e-9)
 
     def residual(x):
         y = np.concatenate([x, velocities.ravel()])
-        return joint_accelerations(system, model, tuple(wind), pm, vm, y) * masses / weight
+        return joint_accelerations(system, model, tuple(wind), pm, vm, y) * masses
 
-    fit = least_squares(residual, guess.ravel(), xtol=1e-15, ftol=1e-15, gtol=1e-15,
-                        x_scale=system.cable.link_length)
-    if np.max(np.abs(fit.fun)) > 1e-9:
-        raise SimulationError(f"quasi-static cable not found (residual {np.max(np.abs(fit.fun)):.2e})")
-    return CableState(fit.x.reshape(n, 3), velocities)
+    positions = _solve_cable(system, residual, _straight_cable(system, pm, vm - wind), "quasi-static cable not found")
+    return CableState(positions, velocities)
 
 
 def steady_tow(system: TowSystem, model: CableModel, drogue_position, drogue_ground_velocity,
