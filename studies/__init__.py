@@ -1,6 +1,6 @@
 """The paper's studies, one module per section (``sec3_*``, ``sec5a_*`` …); installed as gekko_tow.studies.
 
 ``gekko-tow reproduce`` finds every module named ``sec<section>_<topic>`` here.  Each exposes
-``TITLE: str`` and ``run(out_dir, *, quick=False, jobs=1) -> gekko_tow.studyresult.StudyResult``,
+``TITLE: str`` and ``run(out_dir, *, quick=False, jobs=1) -> gekko_tow.StudyResult``,
 and runs as a script too (``python studies/sec5a_constant_ground_speed.py --help``).
 """

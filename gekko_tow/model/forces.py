@@ -1,6 +1,6 @@
 """Forces on the cable and drogue (paper Section II, eqs. 2-10).
 
-Every function takes a math namespace ``ns`` (:mod:`gekko_tow.mathns`) so the
+Every function takes a math namespace ``ns`` (:mod:`gekko_tow.model.mathns`) so the
 same lines serve the numpy integrator and the GEKKO model.  Angles of attack
 never appear explicitly: ``sin α`` and ``cos α`` are written through
 ``‖v × l‖`` and ``v · l`` so that no ``acos`` or unit vector is evaluated at a

@@ -1,6 +1,6 @@
 """A small math namespace so the physics is written once.
 
-The force functions in :mod:`gekko_tow.forces` take a namespace ``ns`` and
+The force functions in :mod:`gekko_tow.model.forces` take a namespace ``ns`` and
 3-vectors as plain tuples of scalars.  With :class:`NumpyMath` the scalars are
 floats or numpy arrays (vectorised over states or time); with
 :class:`GekkoMath` they are GEKKO variables and expressions, and

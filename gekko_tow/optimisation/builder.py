@@ -2,8 +2,8 @@
 
 Both emit Vars and Equations in open-equation form into an existing model, so
 the simulation (IMODE 4/7) and the trajectory optimiser (IMODE 6) are built
-from the same pieces.  Forces come from :func:`gekko_tow.cable.joint_forces`
-through :class:`gekko_tow.mathns.GekkoMath` — the numpy integrator uses the
+from the same pieces.  Forces come from :func:`gekko_tow.model.cable.joint_forces`
+through :class:`gekko_tow.model.mathns.GekkoMath` — the numpy integrator uses the
 very same function.
 """
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The same cable–drogue model simulated by GEKKO (IMODE 7, local IPOPT).
 
 This is the model the optimiser uses, run forward with the mothership's
-acceleration fixed; comparing it with :func:`gekko_tow.simulate.simulate`
+acceleration fixed; comparing it with :func:`gekko_tow.simulate`
 checks the GEKKO equations and their collocation against the integrator.
 """
 from __future__ import annotations

@@ -1,10 +1,15 @@
-"""Steady orbits in still air: the cable at rest in a frame turning with the mothership.
+"""Equilibria of the cable: the states that simulations and optimisations start from.
 
-With no wind, a mothership on a level circle at constant speed drags the
-cable into a relative equilibrium: every joint turns about the same vertical
-axis at the same rate.  Solving for it gives the mothership circle that puts
-the drogue on a desired circle — the starting point (and the whole-horizon
-initial guess) of the trajectory optimisation.
+Three solvers, one least-squares set-up.  :func:`quasi_static_cable` holds the
+cable at rest behind a mothership in steady straight flight (every joint at the
+mothership's velocity); :func:`steady_tow` shifts that state to put the drogue
+on a target.  In still air a mothership on a level circle at constant speed
+drags the cable into a relative equilibrium, every joint turning about the same
+vertical axis at the same rate (:func:`turning_cable`); solving for it gives
+the mothership circle that puts the drogue on a desired circle
+(:func:`design_steady_orbit`), the starting point and whole-horizon guess of
+the trajectory optimisation.  Every cable solve starts from the same straight
+seed and runs to the same tolerances.
 """
 from __future__ import annotations
 

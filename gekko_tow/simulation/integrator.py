@@ -1,7 +1,7 @@
 """High-accuracy forward simulation of the cable and drogue.
 
-The mothership follows a prescribed trajectory (:mod:`gekko_tow.mothership`);
-the joints obey :func:`gekko_tow.cable.joint_forces` evaluated with numpy and
+The mothership follows a prescribed trajectory (:mod:`gekko_tow.model.mothership`);
+the joints obey :func:`gekko_tow.model.cable.joint_forces` evaluated with numpy and
 are integrated with error control by LSODA (switching between Adams and BDF as
 the cable's axial modes, periods of hundredths to tenths of a second, make the
 problem stiff) or, on request, Radau IIA.  Measured on the Section III loiter
@@ -30,7 +30,7 @@ def simulate(system: TowSystem, mothership, duration: float, *, model: CableMode
     """Integrate the cable and drogue behind ``mothership`` over [t0, t0 + duration].
 
     Without ``initial`` the cable starts quasi-static for the mothership's
-    velocity at t0.  Returns the trajectory table of :mod:`gekko_tow.frames`
+    velocity at t0.  Returns the trajectory table of :mod:`gekko_tow.model.table`
     on a grid of ``output_step``; ``attrs`` holds the wall time, the number of
     right-hand-side evaluations and the initial state.
     """

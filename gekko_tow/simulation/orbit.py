@@ -49,7 +49,7 @@ def simulate_until_periodic(system: TowSystem, loiter: LoiterCircle, *,
                             rtol: float = 1e-8) -> pd.DataFrame:
     """Simulate whole loiter periods until the drogue's path repeats to within ``tolerance`` (m).
 
-    Starts from the quasi-static cable of :func:`gekko_tow.simulate.simulate`;
+    Starts from the quasi-static cable of :func:`gekko_tow.simulate`;
     each lap continues from the previous lap's final state.  The output step
     is shortened so that a whole number of steps fills the period: every lap
     is then sampled at the same phases, and each lap ends exactly where the
