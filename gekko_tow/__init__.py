@@ -44,6 +44,7 @@ from .optimisation.problem import MPCTuning, TrackingProblem
 from .optimisation.trajectory import TrajectoryResult, solve_trajectory
 from .reporting.markdown import markdown_table, staged_output
 from .reporting.study import (
+    TABLE_HEADERS,
     Case,
     Outcome,
     StudyResult,

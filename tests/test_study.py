@@ -16,7 +16,7 @@ def test_write_study_on_a_short_solve(tmp_path):
     table = gt.comparison_table(outcomes, "table2")
     assert list(table["status"]) == ["ok", "failed"]
     assert table.loc[0, "paper_objective"] == 0.1 and table.loc[1, "paper_objective"] == 0.2
-    result = gt.write_study("secx", "A test study", outcomes, table, gt.study.TABLE_HEADERS,
+    result = gt.write_study("secx", "A test study", outcomes, table, gt.TABLE_HEADERS,
                             gt.honesty_claims(table), tmp_path / "out", "test")
     assert not result.ok and result.failures[0].startswith("starved")
     files = {p.name for p in (tmp_path / "out").iterdir()}
