@@ -16,6 +16,8 @@ import importlib
 
 from .errors import (
     GekkoTowError,
+    LimitsViolated,
+    LimitViolation,
     ModelError,
     ModelFileError,
     ModelValueError,
@@ -66,7 +68,8 @@ from .simulation.replay import ReplayReport, replay
 __all__ = [
     "TABLE_HEADERS", "TIME", "position_columns", "tension_column", "velocity_columns",
     "CableModel", "CableState", "Case", "ConstantAirspeedCircle", "ConstantGroundSpeedCircle",
-    "DesiredPath", "GekkoTowError", "Guess", "InitialState", "LoiterCircle", "MPCTuning", "ModelError",
+    "DesiredPath", "GekkoTowError", "Guess", "InitialState", "LimitViolation", "LimitsViolated",
+    "LoiterCircle", "MPCTuning", "ModelError",
     "ModelFileError", "ModelValueError", "OrbitNotPeriodic", "OrbitToStraight", "Outcome",
     "PiecewiseLinearAcceleration", "ReplayReport", "ScenarioError", "SimulationError", "SimulationScenario",
     "SolveError", "SolverTimeLimit", "SteadyOrbit", "StraightToOrbit", "StudyResult", "TowSystem",

@@ -8,6 +8,7 @@ before any work; failures of the numerics are ``RuntimeError`` subclasses (:clas
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -95,3 +96,51 @@ class SolveError(GekkoTowError, RuntimeError):
 
 class SolverTimeLimit(SolveError):
     """The solve was stopped by MAX_TIME; if GEKKO killed APM, its output (log, iterations) is lost."""
+
+
+@dataclass(frozen=True)
+class LimitViolation:
+    """One limit a trajectory breaks: which, by how much, when, and where it was seen.
+
+    ``excess`` is how far past the limit the quantity goes at its worst (in ``unit``), at
+    ``time_s``; ``band_pct`` is that excess as a percentage of the band's width (CVs only).
+    ``where`` is ``"nodes"`` (the optimiser's time points) or ``"replay"`` (the integrator's grid).
+    """
+
+    quantity: str
+    excess: float
+    unit: str
+    bound: str
+    time_s: float
+    where: str
+    band_pct: float | None = None
+
+    def __str__(self) -> str:
+        share = "" if self.band_pct is None else f" ({self.band_pct:.1f} % of its width)"
+        place = "at the nodes" if self.where == "nodes" else "in the replay"
+        return f"{self.quantity} {self.excess:.4g} {self.unit} {self.bound}{share} at t = {self.time_s:.1f} s {place}"
+
+
+class LimitsViolated(SolveError):
+    """The solver converged, but the trajectory breaks its limits: it is *not* a solution.
+
+    Raised by ``solve_trajectory`` when a CV leaves its band by more than
+    ``BAND_TOLERANCE`` of the band's width (at the nodes or in the replay), the mothership or
+    a cable joint goes below ground, or the replay drifts beyond ``DRIFT_LIMIT_M`` (both in
+    :mod:`gekko_tow.simulation.replay`).  ``violations`` lists each broken limit at its worst;
+    ``result`` is the ``TrajectoryResult`` for diagnosis — never use it as a solution.
+    """
+
+    def __init__(self, result: Any, violations: tuple[LimitViolation, ...] | list[LimitViolation]):
+        self.result = result
+        self.violations = tuple(violations)
+        report = result.report
+        super().__init__("limits violated", result.iterations, report.run_folder or "",
+                         report.run_folder is not None, report.objective)
+
+    def _summary(self) -> str:
+        return (f"limits violated: {'; '.join(map(str, self.violations))} (IPOPT converged in "
+                f"{self.iterations} iterations, but this trajectory is not a solution)")
+
+    def __reduce__(self):
+        return (type(self), (self.result, self.violations))

@@ -1,6 +1,8 @@
 """The gekko-tow command: help, one-line input errors (exit 2), failures that do not stop the
 others (exit 1), Ctrl-C (exit 130) and end-to-end runs of solve, simulate and reproduce."""
 import inspect
+import io
+import pickle
 import re
 import subprocess
 import sys
@@ -11,9 +13,12 @@ import pandas as pd
 import pytest
 from test_scenario import LOITER, SHORT
 
-from gekko_tow.errors import SolveError
+import gekko_tow as gt
+from gekko_tow.errors import LimitsViolated, SolveError
 from gekko_tow.interface import cli
+from gekko_tow.reporting import study
 from gekko_tow.reporting.study import StudyResult
+from gekko_tow.simulation.replay import DRIFT_LIMIT_M
 
 
 def write(tmp_path, text, name):
@@ -191,10 +196,7 @@ def test_simulate_writes_trajectory_metrics_and_figures(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_solve_end_to_end(tmp_path, capsys, monkeypatch):
-    solved = []
-    real = cli.solve_trajectory
-    monkeypatch.setattr(cli, "solve_trajectory", lambda *a, **k: solved.append(real(*a, **k)) or solved[-1])
+def test_solve_end_to_end(tmp_path, capsys):
     out = tmp_path / "out"
     assert cli.main(["solve", write(tmp_path, SHORT, "short.toml"), "--out", str(out)]) == 0
     names = ["short_accel.png", "short_limits.png", "short_replay.csv", "short_summary.csv",
@@ -202,19 +204,60 @@ def test_solve_end_to_end(tmp_path, capsys, monkeypatch):
     assert sorted(p.name for p in out.iterdir()) == names
     summary = pd.read_csv(out / "short_summary.csv")
     assert len(summary) == 1 and summary["scenario"][0] == "short"
-    assert summary["replay_drift_m"][0] <= cli.DRIFT_LIMIT_M
+    assert summary["replay_drift_m"][0] <= DRIFT_LIMIT_M
     trajectory = pd.read_csv(out / "short_trajectory.csv")
     assert trajectory["time_s"].iloc[0] == 0.0 and trajectory["time_s"].iloc[-1] == 12.0
     assert all((out / link).exists() for link in links(out / "short_summary.md"))
     printed = capsys.readouterr().out
     assert "IPOPT iterations" in printed and "replay drift" in printed
 
-    # The same trajectory judged against a stricter drift limit: written, but exit code 1.
-    monkeypatch.setattr(cli, "solve_trajectory", lambda *a, **k: solved[0])
-    monkeypatch.setattr(cli, "DRIFT_LIMIT_M", 0.0)
-    strict = tmp_path / "strict"
-    err = one_line_error(capsys, ["solve", str(tmp_path / "short.toml"), "--out", str(strict)], 1)
-    assert "replay drift" in err and sorted(p.name for p in strict.iterdir()) == names
+
+# A drogue circle at 25 m/s over ground in still air needs V_a ≈ 32 m/s against the 10-20 band.
+TOO_FAST = SHORT.replace("ground_speed = 12.0", "ground_speed = 25.0").replace("duration = 12.0",
+                                                                                 "duration = 4.0")
+
+
+@pytest.mark.slow
+def test_a_trajectory_that_breaks_its_limits_is_a_failure(tmp_path, capsys, monkeypatch):
+    """IPOPT converges, but V_a leaves its band: exit 1, one line saying which limit, by how
+    much and when; the files are written for diagnosis under _FAILED_ names only."""
+    raised = []
+    real = cli.solve_trajectory
+
+    def solve_and_keep(*args, **kwargs):
+        try:
+            return real(*args, **kwargs)
+        except LimitsViolated as err:
+            raised.append(err)
+            raise
+    monkeypatch.setattr(cli, "solve_trajectory", solve_and_keep)
+    out = tmp_path / "out"
+    err = one_line_error(capsys, ["solve", write(tmp_path, TOO_FAST, "fast.toml"), "--out", str(out)], 1)
+    assert re.match(r"gekko-tow solve: error: limits violated: airspeed [\d.]+ m/s above its band "
+                    r"\[10, 20\] m/s \([\d.]+ % of its width\) at t = [\d.]+ s at the nodes", err), err
+    assert "in the replay" in err and "not a solution" in err
+    assert sorted(p.name for p in out.iterdir()) == [
+        "fast_FAILED_accel.png", "fast_FAILED_limits.png", "fast_FAILED_replay.csv",
+        "fast_FAILED_summary.csv", "fast_FAILED_summary.md", "fast_FAILED_trajectory.csv",
+        "fast_FAILED_views.png"]
+    assert (out / "fast_FAILED_summary.md").read_text(encoding="utf-8").count("**NOT A SOLUTION.**") == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fast.toml", "out"]  # no scratch left
+
+    (error,) = raised
+    assert isinstance(error.result, gt.TrajectoryResult) and error.iterations == error.result.iterations
+    worst = {(v.quantity, v.where): v for v in error.violations}
+    airspeed = worst["airspeed", "nodes"]
+    top = error.result.frame["airspeed_m_s"].max()
+    assert airspeed.excess == pytest.approx(top - 20.0) and airspeed.band_pct == pytest.approx(10 * (top - 20))
+    assert airspeed.band_pct > 100 and airspeed.unit == "m/s"
+    assert error.result.frame["time_s"][error.result.frame["airspeed_m_s"].idxmax()] == airspeed.time_s
+    assert pickle.loads(pickle.dumps(error)).violations == error.violations  # survives a worker process
+
+    # Every consumer of solve_trajectory sees the same failure: run_cases reports it, with the reason.
+    monkeypatch.setattr(study, "solve_trajectory", lambda *a, **k: (_ for _ in ()).throw(error))
+    (outcome,) = gt.run_cases([gt.Case("fast", error.result.problem)], out=io.StringIO())
+    assert not outcome.ok and outcome.error.startswith("limits violated: airspeed")
+    assert gt.outcome_table([outcome])["status"].tolist() == ["failed"]
 
 
 @pytest.mark.slow

@@ -1,6 +1,6 @@
 """The ``gekko-tow`` command: reproduce the paper, solve a scenario, simulate a loiter.
 
-Exit codes: 0 success; 1 a solve, replay check or study failed; 2 bad usage or input (one line
+Exit codes: 0 success; 1 a solve, limits check or study failed; 2 bad usage or input (one line
 on stderr, no traceback unless ``--verbose``); 130 interrupted.  Every command writes into a
 scratch directory beside its output directory and moves the files in only when complete, so a
 failure or Ctrl-C never leaves half-written results.
@@ -26,15 +26,16 @@ from typing import Iterator
 
 import pandas as pd
 
-from ..errors import ModelError, ScenarioError, SolveError
+from ..errors import LimitsViolated, ModelError, ScenarioError, SolveError
 from ..optimisation.trajectory import solve_trajectory
 from ..reporting.markdown import markdown_table, staged_output
 from ..reporting.study import StudyResult
 from ..reporting.summary import summarize
 from ..simulation.orbit import OrbitNotPeriodic, orbit_metrics
+from ..simulation.replay import BAND_TOLERANCE, DRIFT_LIMIT_M
 from .scenario import SimulationScenario, TrackingScenario, available_scenarios, load_scenario
 
-DRIFT_LIMIT_M = 0.5  # replay drift beyond which an optimised trajectory is not trusted
+FAILED_TAG = "_FAILED"  # in the file names of a trajectory that breaks its limits (not a solution)
 PAPER = ("Sun, Hedengren & Beard, \"Optimal Trajectory Generation using Model Predictive Control "
          "for Aerially Towed Cable Systems\"")
 
@@ -88,8 +89,11 @@ def _parser() -> _Parser:
         "solve", parents=[verbose], help="solve one trajectory-generation scenario",
         description="Optimise the mothership trajectory of a scenario, replay it through the "
                     "integrator and write the trajectory, the replay, a summary and figures.  "
-                    f"Exit code 1 if the solve fails or the replay drifts more than "
-                    f"{DRIFT_LIMIT_M:g} m.",
+                    f"Exit code 1 if the solve fails or the trajectory breaks its limits (a CV "
+                    f"more than {100 * BAND_TOLERANCE:g} % of its band outside it, at the time "
+                    f"points or in the replay; the mothership or the cable below ground; replay "
+                    f"drift over {DRIFT_LIMIT_M:g} m): it is then written for diagnosis only, as "
+                    f"<scenario>{FAILED_TAG}_*.",
         epilog=f"Shipped scenarios (give the name instead of a path): {shipped}")
     solve.add_argument("scenario", metavar="SCENARIO", help="a .toml path or a shipped scenario name")
     solve.add_argument("--out", metavar="DIR", help="output directory (default: results/<scenario>)")
@@ -235,32 +239,51 @@ def _save(fig, path: Path) -> str:
     return path.name
 
 
-def _solve(args) -> int:
+def _write_solution(result, scenario, scratch: Path, name: str, note: str) -> dict:
+    """Trajectory, replay, summary (CSV and Markdown) and figures of ``result``, files named
+    after ``name``; returns the summary row."""
     from ..reporting import plots
 
+    problem = result.problem
+    row = {"scenario": scenario.name, **summarize(result)}
+    result.frame.to_csv(scratch / f"{name}_trajectory.csv", index=False)
+    result.replay.frame.to_csv(scratch / f"{name}_replay.csv", index=False)
+    pd.DataFrame([row]).to_csv(scratch / f"{name}_summary.csv", index=False)
+    figures = [
+        _save(plots.plot_trajectory(result.frame, title=scenario.title), scratch / f"{name}_views.png"),
+        _save(plots.plot_limits(result.frame, problem.cv_bands, replay=result.replay.frame,
+                                title=scenario.title), scratch / f"{name}_limits.png"),
+        _save(plots.plot_acceleration(result.frame, title=scenario.title), scratch / f"{name}_accel.png"),
+    ]
+    table = pd.DataFrame({"quantity": list(row), "value": list(row.values())})
+    text = [f"# {scenario.title}", "", note, "", markdown_table(table, digits=4), "",
+            *(f"![{f}]({f})\n" for f in figures)]
+    (scratch / f"{name}_summary.md").write_text("\n".join(text), encoding="utf-8")
+    return row
+
+
+def _solve(args) -> int:
     scenario, out = _scenario(args, TrackingScenario)
     problem = scenario.problem
     print(f"solving {scenario.name} ({scenario.title}): {problem.duration:g} s in steps of "
           f"{problem.step:g} s, {problem.initial} initial state, wind {problem.wind} m/s", flush=True)
-    result = solve_trajectory(problem, scenario.tuning, keep_folder=args.keep_folder)
-    row = {"scenario": scenario.name, **summarize(result)}
+    try:
+        result = solve_trajectory(problem, scenario.tuning, keep_folder=args.keep_folder)
+    except LimitsViolated as err:
+        # Not a solution: written for diagnosis under names that say so, then exit code 1.
+        name = f"{scenario.name}{FAILED_TAG}"
+        with staged_output(out) as scratch:
+            _write_solution(err.result, scenario, scratch, name,
+                            f"**NOT A SOLUTION.** Scenario `{scenario.name}`: `gekko-tow solve` found a "
+                            f"trajectory that breaks its limits, written for diagnosis only:\n\n"
+                            + "\n".join(f"- {v}" for v in err.violations))
+        print(f"wrote the trajectory that breaks its limits, for diagnosis only: {out}/{name}_*")
+        raise
+    with staged_output(out) as scratch:
+        row = _write_solution(result, scenario, scratch, scenario.name,
+                              f"Scenario `{scenario.name}`, solved by `gekko-tow solve`.")
     worst = {source: max([v for k, v in row.items() if k.endswith(f"_excursion_{source}_pct")],
                          default=0.0) for source in ("opt", "replay")}
-    name = scenario.name
-    with staged_output(out) as scratch:
-        result.frame.to_csv(scratch / f"{name}_trajectory.csv", index=False)
-        result.replay.frame.to_csv(scratch / f"{name}_replay.csv", index=False)
-        pd.DataFrame([row]).to_csv(scratch / f"{name}_summary.csv", index=False)
-        figures = [
-            _save(plots.plot_trajectory(result.frame, title=scenario.title), scratch / f"{name}_views.png"),
-            _save(plots.plot_limits(result.frame, problem.cv_bands, replay=result.replay.frame,
-                                    title=scenario.title), scratch / f"{name}_limits.png"),
-            _save(plots.plot_acceleration(result.frame, title=scenario.title), scratch / f"{name}_accel.png"),
-        ]
-        table = pd.DataFrame({"quantity": list(row), "value": list(row.values())})
-        text = [f"# {scenario.title}", "", f"Scenario `{name}`, solved by `gekko-tow solve`.", "",
-                markdown_table(table, digits=4), "", *(f"![{f}]({f})\n" for f in figures)]
-        (scratch / f"{name}_summary.md").write_text("\n".join(text), encoding="utf-8")
     print(f"solved in {result.wall_time_s:.1f} s wall time, {result.iterations} IPOPT iterations, "
           f"objective {result.objective:.6g} (tracking {row['tracking_m2s']:.4g} m²s)")
     print(f"replay drift {result.replay.drift_m:.3f} m; worst CV excursion {worst['opt']:.2f} % of "
@@ -268,13 +291,7 @@ def _solve(args) -> int:
     if args.keep_folder:
         print(f"GEKKO run folder kept: {result.report.run_folder}")
     print(f"wrote {out}/")
-    if not result.replay.passed(DRIFT_LIMIT_M):
-        print(f"gekko-tow solve: replay drift {result.replay.drift_m:.3f} m > {DRIFT_LIMIT_M:g} m: "
-              f"the integrator does not reproduce the optimised drogue path", file=sys.stderr)
-        return 1
     return 0
-
-
 def _simulate(args) -> int:
     from ..reporting import plots
 

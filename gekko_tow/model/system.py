@@ -189,6 +189,11 @@ class Limits:
         "airspeed": "m/s", "flight_path_angle": "rad", "heading_rate": "rad/s", "tension": "N",
     }
 
+    @classmethod
+    def unit(cls, name: str) -> str:
+        """The unit of a limited quantity: ``"airspeed"`` → m/s; ``"tension2"`` (link 2) → N."""
+        return cls._UNITS[name.rstrip("0123456789")]
+
     def __post_init__(self) -> None:
         for name in self._UNITS:
             band = getattr(self, name)

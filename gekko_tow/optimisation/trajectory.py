@@ -23,13 +23,13 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..errors import SolveError
+from ..errors import LimitsViolated, SolveError
 from ..model.mathns import GekkoMath
 from ..model.mothership import flight_variables
 from ..model.paths import sample
 from ..model.state import InitialState
 from ..model.table import TIME, joint_arrays, position_columns, trajectory_frame, vector_columns
-from ..simulation.replay import ReplayReport, cv_column, replay, tracking_integral
+from ..simulation.replay import ReplayReport, cv_column, limit_violations, replay, tracking_integral
 from .builder import add_cable, add_mothership
 from .guess import Guess, initial_guess
 from .problem import MPCTuning, TrackingProblem
@@ -189,7 +189,8 @@ def _released(err: SolveError, keep_folder: bool) -> SolveError:
 def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), *,
                      guess: Guess | None = None, keep_folder: bool = False,
                      check_replay: bool = True) -> TrajectoryResult:
-    """Optimise the mothership trajectory; raise :class:`SolveError` if IPOPT fails.
+    """Optimise the mothership trajectory; raise :class:`SolveError` if IPOPT fails, and its
+    subclass :class:`LimitsViolated` (carrying the result) if the trajectory breaks its limits.
 
     Two solves on one model: a COLDSTART=1 pass (MVs fixed at the guess, i.e.
     a simulation that fills every collocation node, which GEKKO would
@@ -216,6 +217,10 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
     if check_replay:
         replayed = replay(problem.system, problem.cable_model, problem.wind, frame,
                           guess.start.cable, problem.cv_bands, lambda t: sample(problem.path, t))
-    return TrajectoryResult(problem, tuning, frame, InitialState.from_frame(frame, zero, problem.wind, links),
-                            report.objective, _objective_parts(problem, tuning, frame), presolve, report,
-                            time.perf_counter() - start, replayed)
+    result = TrajectoryResult(problem, tuning, frame, InitialState.from_frame(frame, zero, problem.wind, links),
+                              report.objective, _objective_parts(problem, tuning, frame), presolve, report,
+                              time.perf_counter() - start, replayed)
+    violations = limit_violations(frame, problem.cv_bands, links, replayed)
+    if violations:
+        raise LimitsViolated(result, violations)
+    return result

@@ -16,6 +16,7 @@ import pandas as pd
 from ..errors import SolveError
 from ..optimisation.problem import MPCTuning, TrackingProblem
 from ..optimisation.trajectory import TrajectoryResult, solve_trajectory
+from ..simulation.replay import BAND_TOLERANCE, DRIFT_LIMIT_M
 from .markdown import markdown_table, staged_output
 from .summary import paper_results, summarize
 
@@ -93,8 +94,6 @@ def outcome_table(outcomes: list[Outcome]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-REPLAY_TOLERANCE = 0.5     # m: a solution whose replay drifts further is not honest
-EXCURSION_TOLERANCE = 1.0  # % of a band's width
 TABLE_HEADERS = {
     "case": "case", "status": "status", "p_m0": "p_m^0 (m)", "v_m0": "v_m^0 (m/s)",
     "wall_time_s": "wall (s)", "iterations": "IPOPT it.", "objective": "Φ (OBJFCNVAL)",
@@ -128,16 +127,16 @@ def claim(text: str, holds: bool, evidence: str) -> str:
 
 def honesty_claims(table: pd.DataFrame) -> list[str]:
     """Per solved case: every CV within its limits at the nodes and in the replay; replay drift."""
-    lines = []
+    lines, tolerance = [], 100 * BAND_TOLERANCE
     for row in table[table["status"] == "ok"].itertuples():
         lines.append(claim(
-            f"{row.case}: every CV within its limits (≤ {EXCURSION_TOLERANCE:g} % of the band) at every "
+            f"{row.case}: every CV within its limits (≤ {tolerance:g} % of the band) at every "
             f"node and in the replay",
-            row.worst_excursion_opt_pct <= EXCURSION_TOLERANCE
-            and row.worst_excursion_replay_pct <= EXCURSION_TOLERANCE,
+            row.worst_excursion_opt_pct <= tolerance
+            and row.worst_excursion_replay_pct <= tolerance,
             f"worst {row.worst_excursion_opt_pct:.2f} % at nodes, {row.worst_excursion_replay_pct:.2f} % in replay"))
-        lines.append(claim(f"{row.case}: replay reproduces the drogue path within {REPLAY_TOLERANCE} m",
-                           row.replay_drift_m <= REPLAY_TOLERANCE, f"drift {row.replay_drift_m:.3f} m"))
+        lines.append(claim(f"{row.case}: replay reproduces the drogue path within {DRIFT_LIMIT_M} m",
+                           row.replay_drift_m <= DRIFT_LIMIT_M, f"drift {row.replay_drift_m:.3f} m"))
     return lines
 
 

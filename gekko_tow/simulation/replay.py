@@ -12,12 +12,16 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from ..errors import LimitViolation
 from ..model.forces import CableModel
 from ..model.mothership import PiecewiseLinearAcceleration, flight_variables
 from ..model.state import CableState
-from ..model.system import Band, TowSystem
-from ..model.table import TIME, position_columns, vector_columns
+from ..model.system import Band, Limits, TowSystem
+from ..model.table import TIME, joint_name, position_columns, vector_columns
 from .integrator import simulate
+
+DRIFT_LIMIT_M = 0.5  # m: a replay whose drogue drifts further from the optimised one is not trusted
+BAND_TOLERANCE = 0.01  # fraction of a band's width a CV may stray outside it and still be within its limits
 
 CV_COLUMNS = {"airspeed": "airspeed_m_s", "flight_path_angle": "flight_path_angle_rad",
               "heading_rate": "heading_rate_rad_s"}
@@ -47,10 +51,11 @@ class ReplayReport:
     frame: pd.DataFrame
     drift_m: float             # max ‖drogue_replay - drogue_optimised‖ at the time points
     mothership_drift_m: float
+    drift_time_s: float        # when the drogue's drift is largest
     excursions: dict
     tracking_integral: float
 
-    def passed(self, tolerance_m: float = 0.5) -> bool:
+    def passed(self, tolerance_m: float = DRIFT_LIMIT_M) -> bool:
         return self.drift_m <= tolerance_m
 
 
@@ -75,7 +80,46 @@ def replay(system: TowSystem, model: CableModel, wind, optimised: pd.DataFrame,
         frame[column] = values
     at_nodes = np.searchsorted(t, times - 1e-9)
     replayed = frame.iloc[at_nodes]
-    drift = lambda body: float(np.max(np.linalg.norm(
-        replayed[position_columns(body)].to_numpy() - optimised[position_columns(body)].to_numpy(), axis=1)))
-    return ReplayReport(frame, drift("drogue"), drift("mothership"), excursions(frame, bands),
+    drift = {body: np.linalg.norm(replayed[position_columns(body)].to_numpy()
+                                  - optimised[position_columns(body)].to_numpy(), axis=1)
+             for body in ("drogue", "mothership")}
+    return ReplayReport(frame, float(drift["drogue"].max()), float(drift["mothership"].max()),
+                        float(times[np.argmax(drift["drogue"])]), excursions(frame, bands),
                         tracking_integral(frame[frame[TIME] >= -1e-9]))
+
+
+def limit_violations(frame: pd.DataFrame, bands: dict[str, Band], links: int,
+                     replayed: ReplayReport | None = None) -> list[LimitViolation]:
+    """Every limit an optimised trajectory breaks, each at its worst (empty: none).
+
+    Checked on ``frame`` (the time points, lead-in included) and on the replay's grid: each
+    CV may leave its band by at most :data:`BAND_TOLERANCE` of the band's width; the
+    mothership and every cable joint must stay at or above the ground (altitude ≥ 0); the
+    replayed drogue must stay within :data:`DRIFT_LIMIT_M` of the optimised one.
+    """
+    found = []
+    sources = [("nodes", frame)] + ([("replay", replayed.frame)] if replayed is not None else [])
+    for where, table in sources:
+        t = table[TIME].to_numpy()
+        for name, band in bands.items():
+            y = table[cv_column(name)].to_numpy()
+            above, below = y - band.high, band.low - y
+            i_above, i_below = int(np.argmax(above)), int(np.argmax(below))
+            side, i, excess = max(("above", i_above, above[i_above]), ("below", i_below, below[i_below]),
+                                  key=lambda c: c[2])
+            width = band.high - band.low
+            if excess > BAND_TOLERANCE * width:
+                unit = Limits.unit(name)
+                found.append(LimitViolation(name, float(excess), unit, f"{side} its band [{band.low:g}, "
+                                            f"{band.high:g}] {unit}", float(t[i]), where,
+                                            float(100 * excess / width)))
+        for body in ("mothership", *(joint_name(j) for j in range(1, links + 1))):
+            depth = table[f"{body}_d_m"].to_numpy()  # NED: altitude = -d
+            i = int(np.argmax(depth))
+            if depth[i] > 0:
+                found.append(LimitViolation(f"{body} altitude", float(depth[i]), "m", "below the ground",
+                                            float(t[i]), where))
+    if replayed is not None and replayed.drift_m > DRIFT_LIMIT_M:
+        found.append(LimitViolation("drogue replay drift", replayed.drift_m - DRIFT_LIMIT_M, "m",
+                                    f"over its {DRIFT_LIMIT_M:g} m limit", replayed.drift_time_s, "replay"))
+    return found
