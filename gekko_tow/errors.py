@@ -144,3 +144,15 @@ class LimitsViolated(SolveError):
 
     def __reduce__(self):
         return (type(self), (self.result, self.violations))
+
+
+class NonPhysicalPlant(SimulationError):
+    """The simulated plant left the physical range (a NaN, a link stretched past its limit, the
+    integrator giving up) at ``time``; ``frame`` holds the flight up to the last sound sample."""
+
+    def __init__(self, time: float, reason: str, frame: Any = None):
+        self.time, self.reason, self.frame = time, reason, frame
+        super().__init__(f"plant non-physical at t = {time:.2f} s: {reason}")
+
+    def __reduce__(self):
+        return (type(self), (self.time, self.reason, self.frame))

@@ -35,21 +35,27 @@ def joint_masses(system: TowSystem) -> List[float]:
 
 def joint_forces(ns, system: TowSystem, model: CableModel, mothership_position: Vec,
                  mothership_velocity: Vec, positions: Sequence[Vec], velocities: Sequence[Vec],
-                 wind: Vec) -> CableForces:
+                 wind: Vec, joint_wind: Sequence[Vec] | None = None) -> CableForces:
     """Forces of eq. (Newton, Sec. II) on joints 1..N.
 
     ``mothership_velocity`` is inertial (ṗ_m = v_m + w); joint velocities are
-    inertial too.  Link j joins joint j-1 to joint j.
+    inertial too.  Link j joins joint j-1 to joint j.  ``wind`` is the paper's
+    constant w; ``joint_wind``, if given, replaces it by the wind at each of
+    joints 0 (the mothership) .. N: a link then sees the mean of its two ends'
+    winds and the drogue its joint's (a gust field, :mod:`..simulation.plant`).
     """
     cable, atmosphere = system.cable, system.atmosphere
     n = cable.links
     p = [tuple(mothership_position)] + [tuple(x) for x in positions]
     pdot = [tuple(mothership_velocity)] + [tuple(x) for x in velocities]
+    link_wind = [wind] * (n + 1) if joint_wind is None else \
+        [wind] + [scale(0.5, add(joint_wind[j - 1], joint_wind[j])) for j in range(1, n + 1)]
+    drogue_wind = wind if joint_wind is None else joint_wind[n]
     tensions, aero, magnitudes, lengths = [], [], [], []
     for j in range(1, n + 1):
         l = tuple(ns.named(c) for c in sub(p[j - 1], p[j]))
         length = ns.named(smooth_norm(ns, l, LENGTH_EPS))
-        v_rel = sub(scale(0.5, add(pdot[j - 1], pdot[j])), wind)  # link air-relative velocity
+        v_rel = sub(scale(0.5, add(pdot[j - 1], pdot[j])), link_wind[j])  # link air-relative velocity
         magnitudes.append(tension_magnitude(ns, length, cable.link_length, cable.link_stiffness, model))
         lengths.append(length)
         tensions.append(link_tension(ns, l, length, cable.link_length, cable.link_stiffness, model))
@@ -65,7 +71,7 @@ def joint_forces(ns, system: TowSystem, model: CableModel, mothership_position: 
             f = add(f, scale(0.5, add(aero[j - 1], aero[j])))
         else:
             f = add(f, scale(0.5, aero[j - 1]))
-            v_drogue = sub(pdot[n], wind)
+            v_drogue = sub(pdot[n], drogue_wind)
             f = add(f, drogue_aerodynamics(ns, v_drogue, atmosphere.air_density,
                                            system.drogue.lift_coefficient,
                                            system.drogue.drag_coefficient,
@@ -74,8 +80,10 @@ def joint_forces(ns, system: TowSystem, model: CableModel, mothership_position: 
     return CableForces(joint=forces, tension=magnitudes, length=lengths)
 
 
-def joint_accelerations(system, model, wind, pm, vm, y):
+def joint_accelerations(system, model, wind, pm, vm, y, joint_wind=None):
     """ÿ = F/m of the joints for state(s) y = (positions, velocities) of shape (6N,) or (6N, k).
+
+    ``joint_wind`` (N+1, 3), if given, is the wind at joints 0..N (see :func:`joint_forces`).
 
     A single state goes through plain floats (:data:`SCALAR`), which is several times faster
     than numpy on 3-vectors; a batch goes through numpy.
@@ -84,8 +92,10 @@ def joint_accelerations(system, model, wind, pm, vm, y):
     ns = NUMPY
     if y.ndim == 1:
         ns, y, pm, vm = SCALAR, y.tolist(), np.asarray(pm).tolist(), np.asarray(vm).tolist()
+        if joint_wind is not None:
+            joint_wind = [tuple(w) for w in np.asarray(joint_wind).tolist()]
     pos = [tuple(y[3 * i:3 * i + 3]) for i in range(n)]
     vel = [tuple(y[3 * n + 3 * i:3 * n + 3 * i + 3]) for i in range(n)]
-    forces = joint_forces(ns, system, model, tuple(pm), tuple(vm), pos, vel, wind)
+    forces = joint_forces(ns, system, model, tuple(pm), tuple(vm), pos, vel, wind, joint_wind)
     masses = joint_masses(system)
     return np.concatenate([np.array(f) / m for f, m in zip(forces.joint, masses)])
