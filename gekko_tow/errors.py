@@ -24,7 +24,15 @@ class ScenarioError(GekkoTowError, ValueError):
 
 
 class ModelError(GekkoTowError, ValueError):
-    """Any problem with a system description; ``path`` is the model file involved, if any."""
+    """Any problem with a system description.
+
+    Parameters
+    ----------
+    detail : str
+        What is wrong, without the file name.
+    path : str, os.PathLike, Traversable or None
+        The model file involved, if any; the message then starts with it.
+    """
 
     def __init__(self, detail: str, path: str | os.PathLike | Traversable | None = None):
         self.detail = detail
@@ -32,7 +40,18 @@ class ModelError(GekkoTowError, ValueError):
         super().__init__(detail if path is None else f"{path}: {detail}")
 
     def in_file(self, path: str | os.PathLike | Traversable) -> ModelError:
-        """The same error, re-issued so that its message names the file it came from."""
+        """The same error, re-issued so that its message names the file it came from.
+
+        Parameters
+        ----------
+        path : str, os.PathLike or Traversable
+            The model file being loaded when the error arose.
+
+        Returns
+        -------
+        ModelError
+            An error of the same type naming ``path``.
+        """
         return type(self)(self.detail, path)
 
 
@@ -41,7 +60,24 @@ class ModelFileError(ModelError):
 
 
 class ModelValueError(ModelError):
-    """A field holds a value of the wrong type or outside its allowed range."""
+    """A field holds a value of the wrong type or outside its allowed range.
+
+    The message is one line, ``field = value unit problem``, so the user sees the key, the value
+    and what is allowed together.
+
+    Parameters
+    ----------
+    field : str
+        Dotted name of the field, e.g. ``cable.length``.
+    value : Any
+        The value found.
+    problem : str
+        What is allowed, e.g. ``"is out of range: must be > 0"``.
+    unit : str
+        Unit shown after the value (empty for none).
+    path : str, os.PathLike, Traversable or None
+        The model file involved, if any.
+    """
 
     def __init__(self, field: str, value: Any, problem: str, unit: str = "",
                  path: str | os.PathLike | Traversable | None = None):
@@ -50,10 +86,33 @@ class ModelValueError(ModelError):
         super().__init__(f"{field} = {shown} {problem}", path)
 
     def in_file(self, path: str | os.PathLike | Traversable) -> ModelValueError:
+        """The same error, re-issued so that its message names the file it came from.
+
+        Parameters
+        ----------
+        path : str, os.PathLike or Traversable
+            The model file being loaded when the error arose.
+
+        Returns
+        -------
+        ModelValueError
+            The same field, value and problem, naming ``path``.
+        """
         return ModelValueError(self.field, self.value, self.problem, self.unit, path)
 
     def renamed(self, field: str) -> ModelValueError:
-        """The same error for a field known under another name (a Band inside ``[limits]``)."""
+        """The same error for a field known under another name (a Band inside ``[limits]``).
+
+        Parameters
+        ----------
+        field : str
+            The name the user wrote.
+
+        Returns
+        -------
+        ModelValueError
+            The same value and problem under ``field``.
+        """
         return ModelValueError(field, self.value, self.problem, self.unit, self.path)
 
 
@@ -69,6 +128,21 @@ class SolveError(GekkoTowError, RuntimeError):
     one, APM's ``@error`` reason or "time limit". ``log`` holds the captured
     APM/IPOPT output for diagnosis; it is kept out of ``str()`` because it
     runs to hundreds of lines.
+
+    Parameters
+    ----------
+    status : str
+        IPOPT's or APM's reason for stopping.
+    iterations : int or None
+        IPOPT iterations taken, if reported.
+    run_folder : str
+        GEKKO's run folder of the failed solve.
+    folder_kept : bool
+        Whether that folder was kept for inspection (otherwise it has been removed).
+    objective : float or None
+        The last objective reported, if any.
+    log : str
+        The captured APM/IPOPT output.
     """
 
     def __init__(self, status: str, iterations: int | None = None, run_folder: str = "",

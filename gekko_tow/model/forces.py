@@ -26,13 +26,24 @@ SLACK_MODELS = ("linear", "tension_only")
 class CableModel:
     """The modelling choices the paper leaves open.
 
-    lift: ``"crossflow"`` points the link's lift along the normal force of the
+    Parameters
+    ----------
+    lift : {"crossflow", "printed"}
+        ``"crossflow"`` points the link's lift along the normal force of the
         cross-flow decomposition, ``+((v×l)×v)`` — upwards for a cable that
         trails behind and below; ``"printed"`` is eq. 8 as printed, with the
         opposite sign.
-    slack: ``"linear"`` is the paper's spring, which pushes when shorter than
-        ℓ0; ``"tension_only"`` is a smooth one-sided spring.
-    slack_smoothing: width of the one-sided spring's rounding, as a strain.
+    slack : {"linear", "tension_only"}
+        ``"linear"`` is the paper's spring, which pushes when shorter than
+        ℓ0; ``"tension_only"`` is a smooth one-sided spring (what the optimiser
+        uses: with a pushing spring it finds folded-cable solutions).
+    slack_smoothing : float
+        Width of the one-sided spring's rounding, as a strain, in (0, 0.1).
+
+    Raises
+    ------
+    ScenarioError
+        For a choice outside those listed.
     """
 
     lift: str = "crossflow"
@@ -50,6 +61,7 @@ class CableModel:
 
     @property
     def lift_sign(self) -> float:
+        """+1 for cross-flow lift, −1 for eq. 8 as printed: the sign applied to e_Lj."""
         return 1.0 if self.lift == "crossflow" else -1.0
 
 

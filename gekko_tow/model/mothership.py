@@ -29,7 +29,32 @@ class LoiterCircle:
     θ is measured from North; ``clockwise`` (seen from above) means θ grows.
     ``speed_reference="air"`` holds ‖Rθ̇ t̂ - w‖ = V: with u = w·t̂ along the
     direction of travel, R|θ̇| = u + sqrt(u² - ‖w‖² + V²) (the mothership
-    analogue of eq. 22).  ``"ground"`` holds R|θ̇| = V.
+    analogue of eq. 22).  ``"ground"`` holds R|θ̇| = V.  The lap time is
+    integrated once, on construction, and stored as ``period`` (s).
+
+    Parameters
+    ----------
+    center_ne : tuple of float
+        Centre (north, east), m.
+    radius : float
+        R, m, > 0.
+    altitude : float
+        Altitude (−down), m.
+    speed : float
+        V, m/s, > 0: the airspeed (beating the wind) or the ground speed.
+    wind : array_like
+        Wind (north, east, down), m/s.
+    speed_reference : {"air", "ground"}
+        Which speed is held constant.
+    clockwise : bool
+        Seen from above.
+    theta0 : float
+        θ at t = 0, rad.
+
+    Raises
+    ------
+    ScenarioError
+        For a non-positive radius or speed, or an airspeed that cannot beat the wind.
     """
 
     center_ne: tuple
@@ -84,11 +109,35 @@ class LoiterCircle:
         return rate, sense * du * (1 + u / root) / self.radius
 
     def theta(self, t):
+        """The phase θ(t) on the circle, continued over whole laps.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        numpy.ndarray
+            θ, rad, from North, of ``t``'s shape.
+        """
         t = np.asarray(t, dtype=float)
         laps, phase = np.divmod(t, self.period)
         return self._theta(phase.ravel())[0].reshape(phase.shape) + self._sense * 2 * np.pi * laps
 
     def state(self, t):
+        """Position and inertial velocity on the circle.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        position, velocity : numpy.ndarray
+            Position (m) and *inertial* velocity (m/s), each (3,) + ``t``'s shape, NED.
+        """
         th = self.theta(t)
         rate, _ = self._rate(th)
         s, c = np.sin(th), np.cos(th)
@@ -99,6 +148,18 @@ class LoiterCircle:
         return position, velocity
 
     def acceleration(self, t):
+        """Inertial acceleration on the circle (centripetal plus the along-track change of speed).
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        numpy.ndarray
+            a_m, (3,) + ``t``'s shape, m/s².
+        """
         th = self.theta(t)
         rate, drate = self._rate(th)
         accel = drate * rate
@@ -116,7 +177,25 @@ class PiecewiseLinearAcceleration:
     This is how GEKKO represents an MV with ``MV_TYPE=1``, so a trajectory
     optimised in GEKKO replays exactly as the optimiser saw it: velocity is
     piecewise quadratic and position piecewise cubic, integrated in closed form.
-    ``air_velocity0`` is v_m(t0), relative to the air.
+    Outside [times[0], times[-1]] the first or last segment is extended.
+
+    Parameters
+    ----------
+    times : array_like
+        Node times (T,), strictly increasing, s.
+    accelerations : array_like
+        a_m at the nodes, (T, 3), m/s².
+    position0 : array_like
+        p_m(t0), m.
+    air_velocity0 : array_like
+        v_m(t0), relative to the air, m/s.
+    wind : array_like
+        Wind (north, east, down), m/s.
+
+    Raises
+    ------
+    ScenarioError
+        For fewer than two or non-increasing times, or mismatched shapes.
     """
 
     times: np.ndarray
@@ -150,6 +229,18 @@ class PiecewiseLinearAcceleration:
         return k, (t - self.times[k])[..., None]
 
     def state(self, t):
+        """Position and inertial velocity, in closed form.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        position, velocity : numpy.ndarray
+            Position (m) and *inertial* velocity (m/s), each (3,) + ``t``'s shape, NED.
+        """
         v, p, slope = self._nodes
         k, tau = self._segment(t)
         a = self.accelerations[k]
@@ -158,13 +249,38 @@ class PiecewiseLinearAcceleration:
         return np.moveaxis(pos, -1, 0), np.moveaxis(air + self.wind, -1, 0)
 
     def acceleration(self, t):
+        """The acceleration, linear between nodes.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        numpy.ndarray
+            a_m, (3,) + ``t``'s shape, m/s².
+        """
         _, _, slope = self._nodes
         k, tau = self._segment(t)
         return np.moveaxis(self.accelerations[k] + slope[k] * tau, -1, 0)
 
     @classmethod
     def sampled(cls, path, times) -> PiecewiseLinearAcceleration:
-        """Sample another trajectory's acceleration at ``times`` (its start state kept)."""
+        """Sample another trajectory's acceleration at ``times`` (its start state kept).
+
+        Parameters
+        ----------
+        path : LoiterCircle or PiecewiseLinearAcceleration
+            Any prescribed trajectory with ``state``, ``acceleration`` and ``wind``.
+        times : array_like
+            Node times, s.
+
+        Returns
+        -------
+        PiecewiseLinearAcceleration
+            Starting in ``path``'s state at ``times[0]``, accelerating as it does at the nodes.
+        """
         times = np.asarray(times, dtype=float)
         p0, v0 = path.state(times[0])
         return cls(times, path.acceleration(times).T, p0, v0 - path.wind, path.wind)
@@ -176,6 +292,21 @@ def flight_variables(air_velocity, acceleration, gravity: float) -> dict:
     V_a = ‖v_m‖, ψ = atan2(v_e, v_n), γ_a = -asin(v_d / V_a),
     ψ̇ = (a_e v_n - a_n v_e) / (v_n² + v_e²) (exact derivative of atan2),
     φ = atan(V_a ψ̇ / g) (coordinated turn, eq. 16).
+
+    Parameters
+    ----------
+    air_velocity : array_like
+        v_m, (3, T), m/s.
+    acceleration : array_like
+        a_m, (3, T), m/s².
+    gravity : float
+        g, m/s².
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``airspeed_m_s``, ``flight_path_angle_rad``, ``heading_rad``, ``heading_rate_rad_s``,
+        ``bank_angle_rad``, each (T,).
     """
     v = np.asarray(air_velocity, dtype=float)
     a = np.asarray(acceleration, dtype=float)

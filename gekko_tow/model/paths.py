@@ -21,9 +21,38 @@ SWITCH_WIDTH = 1e-3     # s: width δ of the tanh switch that joins the pieces o
 
 
 class DesiredPath(Protocol):
-    def position(self, ns, t) -> Vec: ...
+    """What the optimiser and the guesses need of a desired drogue path; any class with these
+    two methods will do (the shipped ones are the circles and transitions below)."""
 
-    def velocity(self, t) -> np.ndarray: ...
+    def position(self, ns, t) -> Vec:
+        """Desired drogue position at ``t``, written once for numpy and GEKKO.
+
+        Parameters
+        ----------
+        ns : NumpyMath or GekkoMath
+            The math namespace (:mod:`gekko_tow.model.mathns`).
+        t : float, numpy.ndarray or GEKKO variable
+            Time, s; in GEKKO the clock state (ṫ = 1), so the reference is exact at every node.
+
+        Returns
+        -------
+        tuple
+            (north, east, down), m: floats, arrays of ``t``'s shape, or GEKKO expressions.
+        """
+
+    def velocity(self, t) -> np.ndarray:
+        """Desired drogue (inertial) velocity at ``t``.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        numpy.ndarray
+            (3,) + ``t``'s shape, m/s, NED.
+        """
 
 
 def _positive(name: str, value: float, unit: str) -> None:
@@ -51,6 +80,26 @@ class ConstantGroundSpeedCircle:
     """Eqs. 18-20: p_n = c_n + r cos θ, p_e = c_e + r sin θ, p_d = -h0, θ = θ0 + v_g t / r.
 
     Clockwise seen from above (θ from North towards East) unless ``clockwise`` is False.
+
+    Parameters
+    ----------
+    radius : float
+        r, m, > 0.
+    ground_speed : float
+        v_g, m/s, > 0.
+    altitude : float
+        h0, m (the path is level at p_d = −h0).
+    center_ne : tuple of float
+        (c_n, c_e), m.
+    theta0 : float
+        θ at t = 0, rad.
+    clockwise : bool
+        Direction of travel seen from above.
+
+    Raises
+    ------
+    ScenarioError
+        For a non-positive radius or speed, or a non-finite altitude.
     """
 
     radius: float
@@ -68,22 +117,62 @@ class ConstantGroundSpeedCircle:
 
     @property
     def rate(self) -> float:
+        """θ̇, rad/s (negative anticlockwise)."""
         return (1.0 if self.clockwise else -1.0) * self.ground_speed / self.radius
 
     @property
     def period(self) -> float:
+        """Time for one lap, s."""
         return 2 * np.pi * self.radius / self.ground_speed
 
     def theta(self, t):
+        """Phase on the circle, rad from North.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            θ(t), of ``t``'s shape.
+        """
         return self.theta0 + self.rate * t
 
     def position(self, ns, t) -> Vec:
+        """Desired drogue position at ``t``, written once for numpy and GEKKO.
+
+        Parameters
+        ----------
+        ns : NumpyMath or GekkoMath
+            The math namespace (:mod:`gekko_tow.model.mathns`).
+        t : float, numpy.ndarray or GEKKO variable
+            Time, s; in GEKKO the clock state (ṫ = 1), so the reference is exact at every node.
+
+        Returns
+        -------
+        tuple
+            (north, east, down), m: floats, arrays of ``t``'s shape, or GEKKO expressions.
+        """
         theta = self.theta(t)
         return (self.center_ne[0] + self.radius * ns.cos(theta),
                 self.center_ne[1] + self.radius * ns.sin(theta),
                 -self.altitude + 0 * t)
 
     def velocity(self, t) -> np.ndarray:
+        """Desired drogue (inertial) velocity at ``t``.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        numpy.ndarray
+            (3,) + ``t``'s shape, m/s, NED.
+        """
         theta = self.theta(np.asarray(t, dtype=float))
         v = self.radius * self.rate
         return np.array([-v * np.sin(theta), v * np.cos(theta), np.zeros_like(theta)])
@@ -101,7 +190,31 @@ class ConstantAirspeedCircle:
     the integration to ``THETA_TOLERANCE`` in θ and ``SPEED_TOLERANCE`` in r θ̇
     everywhere, so the airspeed GEKKO sees in ``position`` is v_a too.  For
     r = 100 m, v_a = 12 m/s: 14 terms in a 5 m/s wind, 49 in 10 m/s (θ alone
-    would need 12 and 41); terms grow like 1/(1 - ‖w‖/v_a).
+    would need 12 and 41); terms grow like 1/(1 - ‖w‖/v_a).  ``period`` (T_p, s) is
+    computed on construction.
+
+    Parameters
+    ----------
+    radius : float
+        r, m, > 0.
+    airspeed : float
+        v_a, the drogue's airspeed, m/s; must exceed ‖w‖.
+    altitude : float
+        h0, m.
+    wind : tuple of float
+        w (north, east, down), m/s.
+    center_ne : tuple of float
+        (c_n, c_e), m.
+    theta0 : float
+        θ at t = 0, rad.
+    clockwise : bool
+        Direction of travel seen from above.
+
+    Raises
+    ------
+    ScenarioError
+        For bad geometry, a wind the airspeed cannot overcome, or one so close to it that θ(t)
+        needs more than 16 384 harmonics.
     """
 
     radius: float
@@ -194,9 +307,35 @@ class ConstantAirspeedCircle:
         return theta
 
     def theta(self, t):
+        """Phase on the circle, rad from North.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            θ(t), of ``t``'s shape.
+        """
         return self._theta(NUMPY, np.asarray(t, dtype=float))
 
     def position(self, ns, t) -> Vec:
+        """Desired drogue position at ``t``, written once for numpy and GEKKO.
+
+        Parameters
+        ----------
+        ns : NumpyMath or GekkoMath
+            The math namespace (:mod:`gekko_tow.model.mathns`).
+        t : float, numpy.ndarray or GEKKO variable
+            Time, s; in GEKKO the clock state (ṫ = 1), so the reference is exact at every node.
+
+        Returns
+        -------
+        tuple
+            (north, east, down), m: floats, arrays of ``t``'s shape, or GEKKO expressions.
+        """
         theta = ns.named(self._theta(ns, t))
         return (self.center_ne[0] + self.radius * ns.cos(theta),  # eq. 18
                 self.center_ne[1] + self.radius * ns.sin(theta),  # eq. 19
@@ -204,7 +343,18 @@ class ConstantAirspeedCircle:
 
     def velocity(self, t) -> np.ndarray:
         """ṗ = r θ̇(θ) (-sin θ, cos θ) with θ̇ of eq. 22 at the series' θ, so ‖ṗ - w‖ = v_a
-        exactly (eq. 21); it differs from d/dt ``position`` by at most SPEED_TOLERANCE."""
+        exactly (eq. 21); it differs from d/dt ``position`` by at most SPEED_TOLERANCE.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        numpy.ndarray
+            (3,) + ``t``'s shape, m/s, NED.
+        """
         theta = self.theta(t)
         v = self.radius * self._rate(theta)
         return np.array([-v * np.sin(theta), v * np.cos(theta), np.zeros_like(theta)])
@@ -277,13 +427,50 @@ class _JoinedPath:
     """A transition path: a straight piece and a circle joined by :class:`_Joined`."""
 
     def theta(self, t):
-        """Phase on the circle (meaningful while on it)."""
+        """Phase on the circle, rad from North (meaningful while on it).
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            θ(t), of ``t``'s shape.
+        """
         return self._joined.theta(t)
 
     def position(self, ns, t) -> Vec:
+        """Desired drogue position at ``t``, written once for numpy and GEKKO.
+
+        Parameters
+        ----------
+        ns : NumpyMath or GekkoMath
+            The math namespace (:mod:`gekko_tow.model.mathns`).
+        t : float, numpy.ndarray or GEKKO variable
+            Time, s; in GEKKO the clock state (ṫ = 1), so the reference is exact at every node.
+
+        Returns
+        -------
+        tuple
+            (north, east, down), m: floats, arrays of ``t``'s shape, or GEKKO expressions.
+        """
         return self._joined.position(ns, t)
 
     def velocity(self, t) -> np.ndarray:
+        """Desired drogue (inertial) velocity, the exact derivative of :meth:`position`.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        numpy.ndarray
+            (3,) + ``t``'s shape, m/s, NED.
+        """
         return self._joined.velocity(t)
 
 
@@ -296,6 +483,19 @@ class StraightToOrbit(_JoinedPath):
     centred at (-v_g t_a, 0) with θ(t) = π/2 + v_g (t - t_a)/r — the reading that
     joins the pieces in position and velocity (the printed θ = v_g t/r jumps).
     ``start_ne`` (default (0, radius)) moves the whole manoeuvre.
+
+    Parameters
+    ----------
+    radius : float
+        r, m, > 0.
+    ground_speed : float
+        v_g, m/s, > 0.
+    altitude : float
+        h0, m.
+    t_a : float
+        When the straight piece ends and the circle begins, s, > 0.
+    start_ne : tuple of float or None
+        Where the drogue starts (north, east), m; ``None`` for (0, r).
     """
 
     radius: float = 100.0
@@ -316,6 +516,7 @@ class StraightToOrbit(_JoinedPath):
 
     @property
     def center_ne(self) -> tuple:
+        """Centre of the circle (north, east), m."""
         return self._joined.center_ne
 
 
@@ -328,6 +529,21 @@ class OrbitToStraight(_JoinedPath):
     θ(t) = exit_theta + v_g (t - t_b)/r.  The defaults mirror the paper's tow-in
     over its 80 s horizon: 60 s on the r = 100 m circle about the origin, leaving
     at the east point (exit_theta = π/2, heading due south), then 20 s straight.
+
+    Parameters
+    ----------
+    radius : float
+        r, m, > 0.
+    ground_speed : float
+        v_g, m/s, > 0.
+    altitude : float
+        h0, m.
+    t_b : float
+        When the circle is left, s, > 0.
+    center_ne : tuple of float
+        Centre of the circle (north, east), m.
+    exit_theta : float
+        θ at which the path leaves the circle, rad.
     """
 
     radius: float = 100.0
@@ -349,6 +565,19 @@ class OrbitToStraight(_JoinedPath):
 
 
 def sample(path: DesiredPath, t) -> np.ndarray:
-    """Desired positions (3, T) at times ``t`` (numpy)."""
+    """A path's desired positions at times ``t``, evaluated with numpy.
+
+    Parameters
+    ----------
+    path : DesiredPath
+        Any desired path.
+    t : float or array_like
+        Times, s.
+
+    Returns
+    -------
+    numpy.ndarray
+        (3,) + ``t``'s shape, m, NED (constant components broadcast).
+    """
     t = np.asarray(t, dtype=float)
     return np.array([np.broadcast_to(c, t.shape) for c in path.position(NUMPY, t)], dtype=float)
