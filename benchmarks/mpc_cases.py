@@ -38,7 +38,7 @@ def main(argv=None) -> int:
             failed += 1
             continue
         row = gt.summarize(result)
-        worst = max(v for k, v in row.items() if "_excursion_" in k)
+        worst = max(row["worst_excursion_opt_pct"], row["worst_excursion_replay_pct"])
         print(f"{name:<22}{row['wall_time_s']:>8.1f}{row['solve_time_s']:>9.1f}{row['iterations']:>6d}"
               f"{row['objective']:>13.5g}{row['tracking_m2s']:>11.4g}{row['replay_drift_m']:>9.3f}"
               f"{worst:>11.2f}", flush=True)

@@ -39,8 +39,8 @@ from .model.paths import (
 )
 from .model.state import CableState, InitialState
 from .model.system import TowSystem, available_systems, load_system
-from .model.table import TIME, position_columns, tension_column, velocity_columns
-from .optimisation.gekko_sim import simulate_gekko
+from .model.table import TIME, cv_column, links_in, position_columns, tension_column, velocity_columns
+from .optimisation.gekko_sim import GekkoSimulation, simulate_gekko
 from .optimisation.guess import Guess, fly_along, fly_in, initial_guess
 from .optimisation.problem import MPCTuning, TrackingProblem
 from .optimisation.trajectory import TrajectoryResult, solve_trajectory
@@ -61,24 +61,24 @@ from .reporting.study import (
 )
 from .reporting.summary import paper_results, summarize
 from .simulation.equilibrium import SteadyOrbit, design_steady_orbit, quasi_static_cable, steady_tow
-from .simulation.integrator import simulate
+from .simulation.integrator import SimulationResult, simulate
 from .simulation.orbit import OrbitNotPeriodic, fit_circle, orbit_metrics, simulate_until_periodic
-from .simulation.replay import ReplayReport, replay
+from .simulation.replay import DRIFT_LIMIT_M, ReplayReport, replay
 
 __all__ = [
-    "TABLE_HEADERS", "TIME", "position_columns", "tension_column", "velocity_columns",
-    "CableModel", "CableState", "Case", "ConstantAirspeedCircle", "ConstantGroundSpeedCircle",
-    "DesiredPath", "GekkoTowError", "Guess", "InitialState", "LimitViolation", "LimitsViolated",
-    "LoiterCircle", "MPCTuning", "ModelError",
-    "ModelFileError", "ModelValueError", "OrbitNotPeriodic", "OrbitToStraight", "Outcome",
-    "PiecewiseLinearAcceleration", "ReplayReport", "ScenarioError", "SimulationError", "SimulationScenario",
-    "SolveError", "SolverTimeLimit", "SteadyOrbit", "StraightToOrbit", "StudyResult", "TowSystem",
+    "CableModel", "CableState", "Case", "ConstantAirspeedCircle", "ConstantGroundSpeedCircle", "DRIFT_LIMIT_M",
+    "DesiredPath", "GekkoSimulation", "GekkoTowError", "Guess", "InitialState", "LimitViolation",
+    "LimitsViolated", "LoiterCircle", "MPCTuning", "ModelError", "ModelFileError", "ModelValueError",
+    "OrbitNotPeriodic", "OrbitToStraight", "Outcome", "PiecewiseLinearAcceleration", "ReplayReport",
+    "ScenarioError", "SimulationError", "SimulationResult", "SimulationScenario", "SolveError",
+    "SolverTimeLimit", "SteadyOrbit", "StraightToOrbit", "StudyResult", "TABLE_HEADERS", "TIME", "TowSystem",
     "TrackingProblem", "TrackingScenario", "TrajectoryResult", "available_systems", "case_figures", "claim",
-    "comparison_table", "design_steady_orbit", "fit_circle", "flight_variables", "fly_along", "fly_in",
-    "honesty_claims", "initial_guess", "load_scenario", "load_system", "markdown_table", "orbit_metrics",
-    "outcome_table", "paper_results", "quasi_static_cable", "replay", "run_cases", "sample", "simulate",
-    "simulate_gekko", "simulate_until_periodic", "solve_trajectory", "staged_output", "steady_tow",
-    "summarize", "write_study", "write_trajectories",
+    "comparison_table", "cv_column", "design_steady_orbit", "fit_circle", "flight_variables", "fly_along",
+    "fly_in", "honesty_claims", "initial_guess", "links_in", "load_scenario", "load_system", "markdown_table",
+    "orbit_metrics", "outcome_table", "paper_results", "position_columns", "quasi_static_cable", "replay",
+    "run_cases", "sample", "simulate", "simulate_gekko", "simulate_until_periodic", "solve_trajectory",
+    "staged_output", "steady_tow", "summarize", "tension_column", "velocity_columns", "write_study",
+    "write_trajectories",
 ]
 
 

@@ -62,7 +62,8 @@ def simulate_case(lift: str, links: int, settings: dict):
     """The periodic lap for one (lift, N) and its row of the table."""
     system = gt.load_system("flight_test").with_links(links)
     loiter = gt.LoiterCircle(**LOITER)
-    frame = gt.simulate_until_periodic(system, loiter, model=gt.CableModel(lift=lift), **settings)
+    run = gt.simulate_until_periodic(system, loiter, model=gt.CableModel(lift=lift), **settings)
+    frame = run.frame
     m = gt.orbit_metrics(frame, "drogue")
     north, east = m["center_n_m"] - CENTER_NE[0], m["center_e_m"] - CENTER_NE[1]
     row = {"lift": lift, "links": links, "radius_m": m["radius_m"], "center_north_m": north,
@@ -72,9 +73,9 @@ def simulate_case(lift: str, links: int, settings: dict):
            "ground_speed_min_m_s": m["ground_speed_min_m_s"],
            "ground_speed_max_m_s": m["ground_speed_max_m_s"],
            "tension1_mean_N": m["tension1_mean_N"], "tension1_max_N": m["tension1_max_N"],
-           "laps": frame.attrs["laps"], "wall_time_s": frame.attrs["total_wall_time_s"]}
+           "laps": run.laps, "wall_time_s": run.wall_time_s}
     print(f"{lift:>9} N={links}: periodic after {row['laps']} laps (lap-to-lap "
-          f"{frame.attrs['lap_difference_m']:.2g} m), wall time {row['wall_time_s']:.1f} s",
+          f"{run.lap_difference_m:.2g} m), wall time {row['wall_time_s']:.1f} s",
           flush=True)
     return frame, row
 

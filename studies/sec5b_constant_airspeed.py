@@ -18,7 +18,6 @@ import numpy as np
 
 import gekko_tow as gt
 from gekko_tow.reporting.study import StudyResult
-from gekko_tow.simulation.replay import cv_column
 
 TITLE = "Section V.B: constant-airspeed orbit (Table 3)"
 RADIUS, AIRSPEED, ALTITUDE = 100.0, 12.0, 100.0
@@ -48,7 +47,7 @@ def _reached(frame, bands) -> list[str]:
     """The CVs that come within CV_REACHED of a limit over [0, t1]."""
     names = []
     for name, band in bands.items():
-        y = frame[cv_column(name)].to_numpy()
+        y = frame[gt.cv_column(name)].to_numpy()
         margin = CV_REACHED * (band.high - band.low)
         if y.max() >= band.high - margin or y.min() <= band.low + margin:
             names.append(name)

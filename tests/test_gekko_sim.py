@@ -6,7 +6,7 @@ from gekko_tow.errors import ScenarioError
 from gekko_tow.model.forces import CableModel
 from gekko_tow.model.mothership import LoiterCircle, PiecewiseLinearAcceleration
 from gekko_tow.model.system import load_system
-from gekko_tow.model.table import position_columns
+from gekko_tow.model.table import position_columns, tension_column
 from gekko_tow.optimisation.gekko_sim import simulate_gekko
 from gekko_tow.simulation.integrator import simulate
 
@@ -30,12 +30,14 @@ def test_gekko_simulation_matches_integrator():
     system = load_system("flight_test")
     loiter = LoiterCircle((0.0, 0.0), 100.0, 125.0, 14.0, np.array([0.5, -4.0, 0.0]))
     mothership = PiecewiseLinearAcceleration.sampled(loiter, np.arange(0.0, 12.001, 0.5))
-    reference = simulate(system, mothership, 12.0, output_step=0.5, model=MODEL)
-    gekko = simulate_gekko(system, mothership, nodes=4, model=MODEL)
+    reference = simulate(system, mothership, 12.0, output_step=0.5, model=MODEL).frame
+    run = simulate_gekko(system, mothership, nodes=4, model=MODEL)
+    gekko = run.frame
+    assert run.report.iterations > 0 and run.initial.positions.shape == (2, 3)
     assert _distance(reference, gekko, "mothership").max() < 5e-3
     assert _distance(reference, gekko, "drogue").max() < 1e-2
     for j in (1, 2):
-        column = f"tension{j}_N"
+        column = tension_column(j)
         assert np.abs(reference[column] - gekko[column]).max() < 5e-3
     # The cable really moved: the comparison is not of two resting states.
     assert _distance(reference.iloc[[0]], reference.iloc[[-1]], "drogue")[0] > 100

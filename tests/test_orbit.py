@@ -86,12 +86,16 @@ def test_simulate_until_periodic_rejects_bad_settings(kwargs):
 
 
 def test_one_link_orbit_becomes_periodic():
-    frame = gt.simulate_until_periodic(ONE_LINK, LOITER, tolerance=0.05, output_step=0.5,
-                                       rtol=1e-6)
-    laps, period = frame.attrs["laps"], LOITER.period
+    run = gt.simulate_until_periodic(ONE_LINK, LOITER, tolerance=0.05, output_step=0.5,
+                                     rtol=1e-6)
+    frame, laps, period = run.frame, run.laps, LOITER.period
     assert 2 <= laps <= 8
-    assert frame.attrs["lap_difference_m"] < 0.05
-    assert frame.attrs["total_wall_time_s"] > 0
+    assert run.lap_difference_m < 0.05
+    assert run.wall_time_s > 0 and run.rhs_evaluations > 0
+    # The lap starts where the frame does and, being periodic, ends (one sample past the frame) there too.
+    drogue0 = frame[position_columns("drogue")].iloc[0].to_numpy()
+    assert run.initial.positions[-1] == pytest.approx(drogue0, abs=1e-12)
+    assert np.linalg.norm(run.final.positions[-1] - drogue0) < 0.05
     # One whole lap at uniform phases, the closing sample dropped; time continues over the laps.
     step = np.diff(frame[TIME])
     assert step == pytest.approx(np.full(step.size, step[0]))

@@ -145,7 +145,9 @@ def test_other_path_types_plug_in(tmp_path):
 
 def test_simulation_scenario_runs(tmp_path):
     scenario = load_scenario(write(tmp_path, LOITER))
-    frame = scenario.run()
+    run = scenario.run()
+    frame = run.frame
+    assert run.laps is None and run.final.positions.shape == run.initial.positions.shape
     assert frame[TIME].iloc[0] == 0.0 and frame[TIME].iloc[-1] == pytest.approx(4.0)
     assert len(frame) == 9
 

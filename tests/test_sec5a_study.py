@@ -8,7 +8,6 @@ import pytest
 
 import gekko_tow as gt
 from gekko_tow.interface.cli import load_study
-from gekko_tow.simulation.replay import cv_column
 
 
 @pytest.fixture(scope="module")
@@ -25,10 +24,9 @@ def test_solves_stay_within_limits_and_replay(solved, name):
     outcome = solved[name]
     assert outcome.ok, outcome.error
     row = gt.summarize(outcome.result)
-    for key, value in row.items():
-        if "_excursion_" in key:
-            assert value <= 1.0, f"{key} = {value:.3f} % of the band"
-    assert row["replay_drift_m"] <= 0.5
+    for source in ("opt", "replay"):
+        assert row[f"worst_excursion_{source}_pct"] <= 1.0, {k: v for k, v in row.items() if "excursion" in k}
+    assert row["replay_drift_m"] <= gt.DRIFT_LIMIT_M
     # The drogue path GEKKO reports is the one the integrator reproduces: tracking agrees too.
     assert row["replay_tracking_m2s"] == pytest.approx(row["tracking_m2s"], rel=0.05, abs=0.2)
 
@@ -48,8 +46,8 @@ def test_strong_wind_binds_the_limits(solved):
     frame = solved["free_wind10"].result.frame
     limits = solved["free_wind10"].result.problem.cv_bands
     reached = [name for name, band in limits.items()
-               if np.max(frame[cv_column(name)]) >= band.high - 0.03 * (band.high - band.low)
-               or np.min(frame[cv_column(name)]) <= band.low + 0.03 * (band.high - band.low)]
+               if np.max(frame[gt.cv_column(name)]) >= band.high - 0.03 * (band.high - band.low)
+               or np.min(frame[gt.cv_column(name)]) <= band.low + 0.03 * (band.high - band.low)]
     assert len(reached) >= 2, reached
 
 

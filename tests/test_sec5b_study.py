@@ -18,8 +18,8 @@ def test_within_limits_and_replayed(solved, name):
     outcome = solved[name]
     assert outcome.ok, outcome.error
     row = gt.summarize(outcome.result)
-    assert max(v for k, v in row.items() if "_excursion_" in k) <= 1.0
-    assert row["replay_drift_m"] <= 0.5
+    assert max(row["worst_excursion_opt_pct"], row["worst_excursion_replay_pct"]) <= 1.0
+    assert row["replay_drift_m"] <= gt.DRIFT_LIMIT_M
     assert row["tracking_rms_m"] < 5.0  # measured 0.02 m (5 m/s) and 1.3 m (10 m/s)
 
 
@@ -36,10 +36,10 @@ def test_constant_airspeed_orbit_is_easier_than_constant_ground_speed(solved):
 def test_drogue_airspeed_is_held_and_waypoints_crowd_upwind(solved):
     result = solved["free_wind10"].result
     horizon = result.horizon
-    desired = horizon[gt.frames.position_columns("desired")].to_numpy()
+    desired = horizon[gt.position_columns("desired")].to_numpy()
     spacing = np.linalg.norm(np.diff(desired, axis=0), axis=1)
     west = np.diff(desired[:, 1]) < 0
     assert spacing[west].mean() < 0.5 * spacing[~west].mean()
     # The desired path's own airspeed is v_a = 12 m/s (eq. 21).
-    v = result.problem.path.velocity(horizon[gt.frames.TIME].to_numpy()) - np.array(result.problem.wind)[:, None]
+    v = result.problem.path.velocity(horizon[gt.TIME].to_numpy()) - np.array(result.problem.wind)[:, None]
     assert np.linalg.norm(v, axis=0) == pytest.approx(12.0, abs=1e-5)

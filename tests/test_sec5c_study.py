@@ -22,8 +22,8 @@ def test_tow_in_within_limits_tensions_and_replay(solved, wind):
     outcome = solved[wind]
     assert outcome.ok, outcome.error
     row = gt.summarize(outcome.result)
-    assert max(v for k, v in row.items() if "_excursion_" in k) <= 1.0  # tensions included
-    assert row["replay_drift_m"] <= 0.5
+    assert max(row["worst_excursion_opt_pct"], row["worst_excursion_replay_pct"]) <= 1.0  # tensions included
+    assert row["replay_drift_m"] <= gt.DRIFT_LIMIT_M
     replay = outcome.result.replay.frame
     for j in (1, 2):
         assert 0.0 <= replay[tension_column(j)].min() and replay[tension_column(j)].max() <= 10.0

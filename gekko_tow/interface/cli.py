@@ -282,12 +282,10 @@ def _solve(args) -> int:
     with staged_output(out) as scratch:
         row = _write_solution(result, scenario, scratch, scenario.name,
                               f"Scenario `{scenario.name}`, solved by `gekko-tow solve`.")
-    worst = {source: max([v for k, v in row.items() if k.endswith(f"_excursion_{source}_pct")],
-                         default=0.0) for source in ("opt", "replay")}
     print(f"solved in {result.wall_time_s:.1f} s wall time, {result.iterations} IPOPT iterations, "
           f"objective {result.objective:.6g} (tracking {row['tracking_m2s']:.4g} m²s)")
-    print(f"replay drift {result.replay.drift_m:.3f} m; worst CV excursion {worst['opt']:.2f} % of "
-          f"its band at the time points, {worst['replay']:.2f} % in the replay")
+    print(f"replay drift {result.replay.drift_m:.3f} m; worst CV excursion {row['worst_excursion_opt_pct']:.2f} % "
+          f"of its band at the time points, {row['worst_excursion_replay_pct']:.2f} % in the replay")
     if args.keep_folder:
         print(f"GEKKO run folder kept: {result.report.run_folder}")
     print(f"wrote {out}/")
@@ -300,8 +298,9 @@ def _simulate(args) -> int:
         f"for {scenario.duration:g} s"
     print(f"simulating {scenario.name} ({scenario.title}) {span}", flush=True)
     with _progress_log():
-        frame = scenario.run()
-    periodic = {k: frame.attrs[k] for k in ("laps", "lap_difference_m") if k in frame.attrs}
+        run = scenario.run()
+    frame = run.frame
+    periodic = {} if run.laps is None else {"laps": run.laps, "lap_difference_m": run.lap_difference_m}
     rows = [{"body": body, **orbit_metrics(frame, body), **periodic} for body in ("mothership", "drogue")]
     metrics = pd.DataFrame(rows)
     name = scenario.name

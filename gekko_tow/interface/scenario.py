@@ -21,15 +21,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
-import pandas as pd
-
 from ..errors import ModelError, ScenarioError
 from ..model.forces import CableModel
 from ..model.mothership import LoiterCircle
 from ..model.paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, OrbitToStraight, StraightToOrbit
 from ..model.system import Band, TowSystem, check_keys, load_system, models_dir
 from ..optimisation.problem import MPCTuning, TrackingProblem
-from ..simulation.integrator import simulate
+from ..simulation.integrator import SimulationResult, simulate
 from ..simulation.orbit import simulate_until_periodic
 
 if sys.version_info >= (3, 11):
@@ -86,7 +84,8 @@ class SimulationScenario:
     periodic_options: dict
     rtol: float
 
-    def run(self) -> pd.DataFrame:
+    def run(self) -> SimulationResult:
+        """Simulate the scenario (whole laps until periodic when ``duration`` is None)."""
         if self.duration is None:
             return simulate_until_periodic(self.system, self.mothership, model=self.cable_model,
                                            output_step=self.output_step, rtol=self.rtol,

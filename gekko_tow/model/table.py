@@ -43,6 +43,36 @@ def stretch_column(j: int) -> str:
     return f"stretch{j}_m"
 
 
+def links_in(frame: pd.DataFrame) -> int:
+    """Number of cable links N a trajectory table describes (its joints 1..N)."""
+    n = 0
+    while position_columns(joint_name(n + 1))[0] in frame:
+        n += 1
+    return n
+
+
+# The mothership's constrained variables (CVs): name → (column, axis label).  A link's
+# tension is the CV ``tension{j}``, in the column ``tension{j}_N``.
+CV_COLUMNS = {"airspeed": ("airspeed_m_s", "V_a (m/s)"),
+              "flight_path_angle": ("flight_path_angle_rad", "γ_a (rad)"),
+              "heading_rate": ("heading_rate_rad_s", "dψ/dt (rad/s)")}
+
+
+def tension_cv(j: int) -> str:
+    """The CV name of link j's tension."""
+    return f"tension{j}"
+
+
+def cv_column(name: str) -> str:
+    """The table column holding the constrained variable ``name``."""
+    return CV_COLUMNS[name][0] if name in CV_COLUMNS else f"{name}_N"
+
+
+def cv_label(name: str) -> str:
+    """An axis label, with unit, for the constrained variable ``name``."""
+    return CV_COLUMNS[name][1] if name in CV_COLUMNS else f"{name} (N)"
+
+
 def trajectory_frame(system: TowSystem, model: CableModel, wind, times, mothership_position,
                      mothership_velocity, positions, velocities) -> pd.DataFrame:
     """Assemble the table from arrays.

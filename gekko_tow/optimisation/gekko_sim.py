@@ -6,6 +6,8 @@ checks the GEKKO equations and their collocation against the integrator.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pandas as pd
 
@@ -17,16 +19,61 @@ from ..model.system import TowSystem
 from ..model.table import trajectory_frame
 from ..simulation.equilibrium import quasi_static_cable
 from .builder import add_cable, add_mothership
-from .runner import guarded_model, solve
+from .runner import SolveReport, guarded_model, solve
+
+
+@dataclass(frozen=True)
+class GekkoSimulation:
+    """A GEKKO simulation: the trajectory table, the cable's initial state and the solve's report.
+
+    Attributes
+    ----------
+    frame : pandas.DataFrame
+        The trajectory table on the mothership's time grid.
+    initial : CableState
+        The cable state the simulation started from.
+    report : SolveReport
+        Iterations, wall and solver time of the GEKKO solve.
+    """
+
+    frame: pd.DataFrame
+    initial: CableState
+    report: SolveReport
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The trajectory table (the same object as ``frame``)."""
+        return self.frame
 
 
 def simulate_gekko(system: TowSystem, mothership: PiecewiseLinearAcceleration, *,
                    model: CableModel = CableModel(), initial: CableState | None = None,
-                   nodes: int = 4, imode: int = 7, keep_folder: bool = False) -> pd.DataFrame:
+                   nodes: int = 4, imode: int = 7, keep_folder: bool = False) -> GekkoSimulation:
     """Simulate on the mothership's own time grid with ``nodes`` collocation points per step.
 
     The acceleration is an MV with STATUS=0 and MV_TYPE=1, i.e. exactly the
     piecewise-linear input that ``mothership`` integrates in closed form.
+
+    Parameters
+    ----------
+    system : TowSystem
+        The towed system.
+    mothership : PiecewiseLinearAcceleration
+        The prescribed mothership; its time points are the simulation's grid.
+    model : CableModel
+        The cable modelling choices.
+    initial : CableState, optional
+        The cable at the first time point; by default quasi-static.
+    nodes : int
+        Collocation points per step, in [2, 6].
+    imode : int
+        GEKKO's simulation mode: 4 (simultaneous) or 7 (sequential).
+    keep_folder : bool
+        Keep GEKKO's run folder for inspection.
+
+    Returns
+    -------
+    GekkoSimulation
+        The trajectory table, the initial cable state and the solve report.
     """
     if imode not in (4, 7):
         raise ScenarioError(f"imode = {imode!r}: simulation modes are 4 (simultaneous) or 7 (sequential)")
@@ -63,6 +110,4 @@ def simulate_gekko(system: TowSystem, mothership: PiecewiseLinearAcceleration, *
         np.array([value(v) for v in ms.air_velocity]) + wind[:, None],
         np.array([[value(x) for x in joint] for joint in cable.positions]),
         np.array([[value(v) for v in joint] for joint in cable.velocities]))
-    frame.attrs.update(wall_time_s=report.wall_time_s, iterations=report.iterations,
-                       initial=initial)
-    return frame
+    return GekkoSimulation(frame, initial, report)

@@ -77,7 +77,7 @@ def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
                            _rotate(phase, orbit.cable.velocities))
         # A guess, not a verdict: 1e-6 keeps it quick; the state it reaches is physical at any tolerance.
         frame = simulate(system, loiter, times[-1] - t_start, model=model, initial=cable,
-                         output_step=problem.step, t0=t_start, rtol=1e-6, atol=1e-6)
+                         output_step=problem.step, t0=t_start, rtol=1e-6, atol=1e-6).frame
         frame = frame[frame[TIME] >= times[0] - 1e-9].reset_index(drop=True)
         miss = frame[position_columns("drogue")].iloc[zero].to_numpy() - target
         if best is None or np.linalg.norm(miss) < best[0]:
@@ -155,7 +155,7 @@ def fly_along(problem: TrackingProblem) -> Guess:
                                              start.mothership_air_velocity, wind)
     # A guess, not a verdict: 1e-6 keeps it quick; the state it reaches is physical at any tolerance.
     frame = simulate(system, mothership, times[-1] - t0, model=model, initial=start.cable,
-                     output_step=problem.step, t0=t0, rtol=1e-6, atol=1e-6)
+                     output_step=problem.step, t0=t0, rtol=1e-6, atol=1e-6).frame
     frame[TIME] = times
     return Guess(start, frame, mothership.accelerations.T)
 

@@ -9,6 +9,7 @@ from ..errors import ScenarioError
 from ..model.forces import CableModel
 from ..model.paths import DesiredPath
 from ..model.system import Band, TowSystem
+from ..model.table import tension_cv
 
 CV_NAMES = ("airspeed", "flight_path_angle", "heading_rate")
 
@@ -75,7 +76,7 @@ class TrackingProblem:
         limits = self.system.limits
         bands = {name: getattr(limits, name) for name in CV_NAMES}
         if self.tension_limits:
-            bands.update({f"tension{j}": limits.tension for j in range(1, self.system.cable.links + 1)})
+            bands.update({tension_cv(j): limits.tension for j in range(1, self.system.cable.links + 1)})
         return bands
 
 

@@ -28,8 +28,17 @@ from ..model.mathns import GekkoMath
 from ..model.mothership import flight_variables
 from ..model.paths import sample
 from ..model.state import InitialState
-from ..model.table import TIME, joint_arrays, position_columns, trajectory_frame, vector_columns
-from ..simulation.replay import ReplayReport, cv_column, limit_violations, replay, tracking_integral
+from ..model.table import (
+    TIME,
+    cv_column,
+    joint_arrays,
+    position_columns,
+    tension_column,
+    tension_cv,
+    trajectory_frame,
+    vector_columns,
+)
+from ..simulation.replay import ReplayReport, limit_violations, replay, tracking_integral
 from .builder import add_cable, add_mothership
 from .guess import Guess, initial_guess
 from .problem import MPCTuning, TrackingProblem
@@ -92,9 +101,9 @@ def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess) -> _Mod
     cvs = {"airspeed": airspeed, "flight_path_angle": gamma, "heading_rate": heading_rate}
     if problem.tension_limits:
         for j in range(1, system.cable.links + 1):
-            tension = m.CV(value=frame[f"tension{j}_N"].to_numpy())
+            tension = m.CV(value=frame[tension_column(j)].to_numpy())
             m.Equation(tension == cable.forces.tension[j - 1])
-            cvs[f"tension{j}"] = tension
+            cvs[tension_cv(j)] = tension
     for name, cv in cvs.items():
         band = problem.cv_bands[name]
         width = band.high - band.low

@@ -11,7 +11,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from ..model.table import TIME, joint_name, position_columns, vector_columns
+from ..model.table import TIME, cv_column, cv_label, joint_name, links_in, position_columns, vector_columns
 
 LINE_STYLES = ("-", "--", ":", "-.")
 COORDINATES = ("north", "east", "altitude")
@@ -112,9 +112,7 @@ def plot_cable_snapshots(frame, times, ax, *, horizontal: str = "east",
     A polyline, as the lumped-mass model knows the cable only at its joints.
     ``horizontal`` and ``vertical`` name the coordinates (north, east, altitude).
     """
-    bodies = ["mothership"]
-    while position_columns(joint_name(len(bodies)))[0] in frame:
-        bodies.append(joint_name(len(bodies)))
+    bodies = ["mothership"] + [joint_name(j) for j in range(1, links_in(frame) + 1)]
     line_keywords = {"color": "0.4", "linewidth": 0.8, "marker": ".", **line_keywords}
     for t in times:
         row = frame.iloc[[int((frame[TIME] - t).abs().to_numpy().argmin())]]
@@ -127,13 +125,6 @@ def _cable_polyline(frame, row: int):
     bodies = ["mothership"] + [joint_name(j) for j in range(1, links_in(frame) + 1)]
     points = np.array([[frame[c].iloc[row] for c in position_columns(b)] for b in bodies])
     return points[:, 0], points[:, 1], -points[:, 2]
-
-
-def links_in(frame) -> int:
-    j = 0
-    while position_columns(joint_name(j + 1))[0] in frame:
-        j += 1
-    return j
 
 
 def plot_trajectory(frame, *, snapshots: int = 4, title: str = "") -> Figure:
@@ -174,11 +165,6 @@ def plot_trajectory(frame, *, snapshots: int = 4, title: str = "") -> Figure:
     return fig
 
 
-LIMIT_LABELS = {"airspeed": ("airspeed_m_s", "V_a (m/s)"),
-                "flight_path_angle": ("flight_path_angle_rad", "γ_a (rad)"),
-                "heading_rate": ("heading_rate_rad_s", "dψ/dt (rad/s)")}
-
-
 def plot_limits(frame, bands: dict, *, replay=None, title: str = "") -> Figure:
     """Each constrained variable against time with its band (cf. Figs. 11, 13, 15, 17, 19 …).
 
@@ -189,7 +175,7 @@ def plot_limits(frame, bands: dict, *, replay=None, title: str = "") -> Figure:
     fig = Figure(figsize=(8, 2.2 * len(bands)), layout="constrained")
     axes = fig.subplots(len(bands), 1, sharex=True, squeeze=False)[:, 0]
     for ax, (name, band) in zip(axes, bands.items()):
-        column, label = LIMIT_LABELS.get(name, (f"{name}_N", f"{name} (N)"))
+        column, label = cv_column(name), cv_label(name)
         if replay is not None:
             ax.plot(replay[TIME], replay[column], color="C1", lw=0.8, label="replay")
         ax.plot(frame[TIME], frame[column], "C0.-", ms=3, label="optimised (time points)")

@@ -114,9 +114,6 @@ def comparison_table(outcomes: list[Outcome], paper_table: str) -> pd.DataFrame:
                     for row, ok in zip(table[columns].to_numpy(), table["status"])]
         table["p_m0"] = rounded(["p_m0_n_m", "p_m0_e_m", "p_m0_d_m"], 0)
         table["v_m0"] = rounded(["v_m0_n_m_s", "v_m0_e_m_s", "v_m0_d_m_s"], 1)
-        for source in ("opt", "replay"):
-            cols = [c for c in table.columns if c.endswith(f"_excursion_{source}_pct")]
-            table[f"worst_excursion_{source}_pct"] = table[cols].max(axis=1)
     return table.merge(paper_results(paper_table), on="wind_e_m_s", how="left")
 
 

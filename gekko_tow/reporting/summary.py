@@ -17,12 +17,19 @@ else:
     import tomli as tomllib
 
 
+def excursions_pct(frame: pd.DataFrame, bands: dict) -> dict[str, float]:
+    """Each CV's largest distance outside its band, as a percentage of the band's width."""
+    return {name: 100 * excess / (bands[name].high - bands[name].low)
+            for name, excess in excursions(frame, bands).items()}
+
+
 def summarize(result: TrajectoryResult) -> dict:
     """Solve figures, Φ and its parts, limit excursions and replay verdict of one case.
 
     Excursions are the largest distance outside the true limits, as a
     percentage of the band's width, on the time points (``opt``) and on the
-    replay's 0.1 s grid (``replay``).
+    replay's 0.1 s grid (``replay``), per CV (``{cv}_excursion_{source}_pct``)
+    and the worst of them (``worst_excursion_{source}_pct``).
     """
     problem = result.problem
     bands = problem.cv_bands
@@ -43,9 +50,9 @@ def summarize(result: TrajectoryResult) -> dict:
     for source, frame in (("opt", result.frame), ("replay", result.replay.frame if result.replay else None)):
         if frame is None:
             continue
-        for name, excess in excursions(frame, bands).items():
-            band = bands[name]
-            row[f"{name}_excursion_{source}_pct"] = 100 * excess / (band.high - band.low)
+        relative = excursions_pct(frame, bands)
+        row.update({f"{name}_excursion_{source}_pct": pct for name, pct in relative.items()})
+        row[f"worst_excursion_{source}_pct"] = max(relative.values(), default=0.0)
     for j in range(1, problem.system.cable.links + 1):
         source = result.replay.frame if result.replay else result.frame
         row[f"tension{j}_min_N"] = float(source[tension_column(j)].min())

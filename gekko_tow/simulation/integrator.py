@@ -10,6 +10,7 @@ problem stiff) or, on request, Radau IIA.  Measured on the Section III loiter
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -24,15 +25,71 @@ from ..model.table import trajectory_frame
 from .equilibrium import quasi_static_cable
 
 
+@dataclass(frozen=True)
+class SimulationResult:
+    """A forward simulation: the trajectory table and how it was obtained.
+
+    Attributes
+    ----------
+    frame : pandas.DataFrame
+        The trajectory table (:mod:`gekko_tow.model.table`) on the output grid.
+    initial, final : CableState
+        The cable at the start and at the end of the simulated run; ``final``
+        is what a continuation starts from.
+    wall_time_s : float
+        Wall-clock time of the integration (all laps for a periodic run).
+    rhs_evaluations : int
+        Right-hand-side evaluations the integrator needed (all laps).
+    laps, lap_difference_m : int or None, float or None
+        Set by :func:`gekko_tow.simulate_until_periodic` only: the laps flown
+        and the drogue's last lap-to-lap difference (m).
+    """
+
+    frame: pd.DataFrame
+    initial: CableState
+    final: CableState
+    wall_time_s: float
+    rhs_evaluations: int
+    laps: int | None = None
+    lap_difference_m: float | None = None
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The trajectory table (the same object as ``frame``)."""
+        return self.frame
+
+
 def simulate(system: TowSystem, mothership, duration: float, *, model: CableModel = CableModel(),
              initial: CableState | None = None, output_step: float = 0.1, t0: float = 0.0,
-             rtol: float = 1e-8, atol: float = 1e-8, method: str = "LSODA") -> pd.DataFrame:
+             rtol: float = 1e-8, atol: float = 1e-8, method: str = "LSODA") -> SimulationResult:
     """Integrate the cable and drogue behind ``mothership`` over [t0, t0 + duration].
 
-    Without ``initial`` the cable starts quasi-static for the mothership's
-    velocity at t0.  Returns the trajectory table of :mod:`gekko_tow.model.table`
-    on a grid of ``output_step``; ``attrs`` holds the wall time, the number of
-    right-hand-side evaluations and the initial state.
+    Parameters
+    ----------
+    system : TowSystem
+        The towed system.
+    mothership : object
+        A prescribed mothership: ``state(t)`` gives inertial position and
+        velocity (3,) or (3, T), ``wind`` the constant wind (m/s).
+    duration : float
+        Simulated time (s), > 0.
+    model : CableModel
+        The cable modelling choices.
+    initial : CableState, optional
+        The cable at t0; by default quasi-static for the mothership's velocity at t0.
+    output_step : float
+        Spacing of the output grid (s), in (0, duration]; the last row is t0 + duration.
+    t0 : float
+        Start time (s).
+    rtol, atol : float
+        Integrator tolerances.
+    method : str
+        ``"LSODA"``, ``"Radau"`` or ``"BDF"``.
+
+    Returns
+    -------
+    SimulationResult
+        The trajectory table (``.frame``) with the initial and final cable
+        state, the wall time and the right-hand-side evaluations.
     """
     if not (np.isfinite(duration) and duration > 0):
         raise ScenarioError(f"duration = {duration!r} s: must be > 0")
@@ -69,6 +126,4 @@ def simulate(system: TowSystem, mothership, duration: float, *, model: CableMode
     pm, vm = mothership.state(sol.t)
     frame = trajectory_frame(system, model, wind, sol.t, pm, vm,
                              y[:3 * n].reshape(n, 3, -1), y[3 * n:].reshape(n, 3, -1))
-    frame.attrs.update(wall_time_s=wall, rhs_evaluations=int(sol.nfev), initial=initial,
-                       final=CableState.from_vector(y[:, -1], n))
-    return frame
+    return SimulationResult(frame, initial, CableState.from_vector(y[:, -1], n), wall, int(sol.nfev))

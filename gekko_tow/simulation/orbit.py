@@ -17,8 +17,8 @@ from ..errors import ScenarioError, SimulationError
 from ..model.forces import CableModel
 from ..model.mothership import LoiterCircle
 from ..model.system import TowSystem
-from ..model.table import joint_name, position_columns, tension_column, velocity_columns
-from .integrator import simulate
+from ..model.table import joint_name, links_in, position_columns, tension_column, velocity_columns
+from .integrator import SimulationResult, simulate
 
 log = logging.getLogger(__name__)
 
@@ -46,7 +46,7 @@ class OrbitNotPeriodic(SimulationError):
 def simulate_until_periodic(system: TowSystem, loiter: LoiterCircle, *,
                             model: CableModel = CableModel(), tolerance: float = 0.05,
                             max_laps: int = 8, output_step: float = 0.1,
-                            rtol: float = 1e-8) -> pd.DataFrame:
+                            rtol: float = 1e-8) -> SimulationResult:
     """Simulate whole loiter periods until the drogue's path repeats to within ``tolerance`` (m).
 
     Starts from the quasi-static cable of :func:`gekko_tow.simulate`;
@@ -57,12 +57,13 @@ def simulate_until_periodic(system: TowSystem, loiter: LoiterCircle, *,
     jolts the stiff axial mode, which costs the integrator ~8x the work).
     ``rtol`` is the integrator's relative tolerance.
 
-    Returns the last lap over [t0, t0 + period) — the closing sample, which
-    repeats the first, is dropped, so column means are lap averages — with
-    ``attrs`` ``laps``, ``lap_difference_m`` (max over the lap of the drogue's
-    distance from the previous lap at the same phase) and
-    ``total_wall_time_s``.  Raises :class:`OrbitNotPeriodic` after
-    ``max_laps`` laps without convergence.
+    Returns the last lap (``frame``) over [t0, t0 + period) — the closing
+    sample, which repeats the first, is dropped, so column means are lap
+    averages — with ``laps``, ``lap_difference_m`` (max over the lap of the
+    drogue's distance from the previous lap at the same phase), the total
+    wall time and right-hand-side evaluations of all laps, and the cable
+    state at the lap's start (``initial``) and end (``final``).  Raises
+    :class:`OrbitNotPeriodic` after ``max_laps`` laps without convergence.
     """
     if not (np.isfinite(tolerance) and tolerance > 0):
         raise ScenarioError(f"tolerance = {tolerance!r} m: must be > 0")
@@ -72,15 +73,16 @@ def simulate_until_periodic(system: TowSystem, loiter: LoiterCircle, *,
     step = period / max(1, round(period / output_step))
     drogue = position_columns("drogue")
     start = time.perf_counter()
-    initial, previous, differences = None, None, []
+    initial, previous, differences, evaluations = None, None, [], 0
     for lap in range(max_laps):
-        frame = simulate(system, loiter, period, model=model, initial=initial,
-                         output_step=step, t0=lap * period, rtol=rtol)
-        initial = frame.attrs["final"]
+        run = simulate(system, loiter, period, model=model, initial=initial,
+                       output_step=step, t0=lap * period, rtol=rtol)
+        initial, frame = run.final, run.frame
+        evaluations += run.rhs_evaluations
         path = frame[drogue].to_numpy()
         if previous is not None:
             differences.append(float(np.max(np.linalg.norm(path - previous, axis=1))))
-        log.info("lap %d simulated in %.1f s%s", lap + 1, frame.attrs["wall_time_s"],
+        log.info("lap %d simulated in %.1f s%s", lap + 1, run.wall_time_s,
                  f"; drogue path differs from lap {lap}'s by {differences[-1]:.3g} m"
                  if differences else "")
         if differences and differences[-1] < tolerance:
@@ -88,10 +90,8 @@ def simulate_until_periodic(system: TowSystem, loiter: LoiterCircle, *,
         previous = path
     else:
         raise OrbitNotPeriodic(tolerance, differences, frame)
-    periodic = frame.iloc[:-1].copy()
-    periodic.attrs.update(laps=lap + 1, lap_difference_m=differences[-1],
-                          total_wall_time_s=time.perf_counter() - start)
-    return periodic
+    return SimulationResult(frame.iloc[:-1].copy(), run.initial, run.final, time.perf_counter() - start,
+                            evaluations, laps=lap + 1, lap_difference_m=differences[-1])
 
 
 def fit_circle(north, east, *, refine: bool = True) -> tuple[float, float, float]:
@@ -113,13 +113,6 @@ def fit_circle(north, east, *, refine: bool = True) -> tuple[float, float, float
     return float(circle[0] + x0), float(circle[1] + y0), float(abs(circle[2]))
 
 
-def _links(frame: pd.DataFrame) -> int:
-    n = 0
-    while tension_column(n + 1) in frame:
-        n += 1
-    return n
-
-
 def orbit_metrics(frame: pd.DataFrame, body: str = "drogue") -> dict:
     """Shape of ``body``'s orbit and the link tensions over the frame.
 
@@ -134,7 +127,7 @@ def orbit_metrics(frame: pd.DataFrame, body: str = "drogue") -> dict:
     center_n, center_e, radius = fit_circle(north, east)
     altitude = -down
     # The drogue is joint N; the table carries its velocity under that name.
-    moving = joint_name(_links(frame)) if body == "drogue" else body
+    moving = joint_name(links_in(frame)) if body == "drogue" else body
     vn, ve, _ = (frame[c].to_numpy() for c in velocity_columns(moving))
     ground_speed = np.hypot(vn, ve)
     metrics = {
@@ -144,7 +137,7 @@ def orbit_metrics(frame: pd.DataFrame, body: str = "drogue") -> dict:
         "ground_speed_min_m_s": float(ground_speed.min()),
         "ground_speed_max_m_s": float(ground_speed.max()),
     }
-    for j in range(1, _links(frame) + 1):
+    for j in range(1, links_in(frame) + 1):
         tension = frame[tension_column(j)].to_numpy()
         metrics[f"tension{j}_mean_N"] = float(tension.mean())
         metrics[f"tension{j}_max_N"] = float(tension.max())

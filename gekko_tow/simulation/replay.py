@@ -17,18 +17,11 @@ from ..model.forces import CableModel
 from ..model.mothership import PiecewiseLinearAcceleration, flight_variables
 from ..model.state import CableState
 from ..model.system import Band, Limits, TowSystem
-from ..model.table import TIME, joint_name, position_columns, vector_columns
+from ..model.table import TIME, cv_column, joint_name, position_columns, vector_columns
 from .integrator import simulate
 
 DRIFT_LIMIT_M = 0.5  # m: a replay whose drogue drifts further from the optimised one is not trusted
 BAND_TOLERANCE = 0.01  # fraction of a band's width a CV may stray outside it and still be within its limits
-
-CV_COLUMNS = {"airspeed": "airspeed_m_s", "flight_path_angle": "flight_path_angle_rad",
-              "heading_rate": "heading_rate_rad_s"}
-
-
-def cv_column(name: str) -> str:
-    return CV_COLUMNS.get(name) or f"{name}_N"
 
 
 def excursions(frame: pd.DataFrame, bands: dict[str, Band]) -> dict[str, float]:
@@ -70,7 +63,7 @@ def replay(system: TowSystem, model: CableModel, wind, optimised: pd.DataFrame,
     p0 = optimised[position_columns("mothership")].iloc[0].to_numpy()
     mothership = PiecewiseLinearAcceleration(times, accel, p0, air0, wind)
     frame = simulate(system, mothership, times[-1] - times[0], model=model, initial=initial_cable,
-                     output_step=output_step, t0=times[0], rtol=rtol, atol=rtol)
+                     output_step=output_step, t0=times[0], rtol=rtol, atol=rtol).frame
     t = frame[TIME].to_numpy()
     _, velocity = mothership.state(t)
     flight = flight_variables(velocity - wind[:, None], mothership.acceleration(t), system.atmosphere.gravity)
