@@ -34,7 +34,7 @@ def test_calm_plant_is_the_five_link_pushing_spring_integrator(towed):
     end, frame = plant.step(state, a0, a1, 2.0)
     reference = simulate(SYSTEM5, PiecewiseLinearAcceleration(np.array([0.0, 2.0]), np.array([a0, a1]), PM0,
                                                               VG0 - WIND, np.array(WIND)),
-                         2.0, model=PUSHING, initial=towed, rtol=1e-9, atol=1e-9)
+                         2.0, model=PUSHING, initial=towed, rtol=1e-9, atol=1e-9).frame
     for body in ("mothership", "joint3", "drogue"):
         assert frame[position_columns(body)].to_numpy() == pytest.approx(
             reference[position_columns(body)].to_numpy(), abs=1e-3)
@@ -115,7 +115,7 @@ def test_plant_is_not_the_controllers_model(towed):
     model = simulate(two, PiecewiseLinearAcceleration(np.array([0.0, 4.0]), np.array([a, a]), PM0, VG0 - WIND,
                                                       np.array(WIND)),
                      4.0, model=CableModel(slack="tension_only"), initial=resample_cable(PM0, VG0, towed, 2),
-                     rtol=1e-7, atol=1e-7)
+                     rtol=1e-7, atol=1e-7).frame
     gap = np.linalg.norm(frame[position_columns("drogue")].to_numpy()[-1]
                          - model[position_columns("drogue")].to_numpy()[-1])
     assert 0.01 < gap < 5.0
