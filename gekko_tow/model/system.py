@@ -220,7 +220,30 @@ _PARTS: dict[str, type] = {
 
 @dataclass(frozen=True)
 class TowSystem:
-    """Everything physical the models need: one mothership, cable, drogue, atmosphere and limits."""
+    """Everything physical the models need: one mothership, cable, drogue, atmosphere and limits.
+
+    Usually loaded with :func:`load_system`; every part validates its fields when built.
+
+    Parameters
+    ----------
+    name : str
+        What the system is called (a loaded file's stem).
+    mothership : Mothership
+        The towing UAV (Table 1).
+    drogue : Drogue
+        The towed body (Table 1).
+    cable : Cable
+        The elastic cable and its number of links.
+    atmosphere : Atmosphere
+        Constant air density, gravity and speed of sound.
+    limits : Limits
+        The mothership's operating bands and the cable's tension band (Section IV).
+
+    Raises
+    ------
+    ModelValueError
+        For a missing name or a part of the wrong type.
+    """
 
     name: str
     mothership: Mothership
@@ -237,7 +260,18 @@ class TowSystem:
                 raise ModelValueError(part, getattr(self, part), f"is not a {cls.__name__}")
 
     def with_links(self, n: int) -> TowSystem:
-        """The same system with the cable split into ``n`` links (validated like a loaded file)."""
+        """The same system with the cable split into ``n`` links (validated like a loaded file).
+
+        Parameters
+        ----------
+        n : int
+            Number of links, ≥ 1.
+
+        Returns
+        -------
+        TowSystem
+            A copy whose cable has ``n`` links.
+        """
         return dataclasses.replace(self, cable=dataclasses.replace(self.cable, links=n))
 
 
@@ -290,7 +324,13 @@ def models_dir() -> Traversable:
 
 
 def available_systems() -> list[str]:
-    """Names accepted by :func:`load_system` for the model files shipped with the package."""
+    """Names accepted by :func:`load_system` for the model files shipped with the package.
+
+    Returns
+    -------
+    list of str
+        Sorted file stems, e.g. ``["flight_test"]``.
+    """
     folder = models_dir()
     if not folder.is_dir():
         return []
@@ -303,6 +343,23 @@ def load_system(source: str | os.PathLike) -> TowSystem:
 
     A str without a directory separator or ``.toml`` suffix is a shipped name; anything else is
     a path. The system is named after the file's stem.
+
+    Parameters
+    ----------
+    source : str or os.PathLike
+        A shipped name or a path to a ``.toml`` model file.
+
+    Returns
+    -------
+    TowSystem
+        The validated system.
+
+    Raises
+    ------
+    ModelFileError
+        If the file is missing, unreadable or has unknown or missing sections or keys.
+    ModelValueError
+        If a value is of the wrong type or out of range (the message names the field).
     """
     if isinstance(source, str) and not source.endswith(".toml") and "/" not in source \
             and os.sep not in source:

@@ -26,7 +26,25 @@ def _cell(value, digits: int) -> str:
 
 def markdown_table(table: pd.DataFrame, headers: Mapping[str, str] | None = None,
                    digits: int = 2) -> str:
-    """A GitHub Markdown table; ``headers`` renames columns (and, if given, selects them)."""
+    """A GitHub Markdown table of ``table``.
+
+    Floats get ``digits`` decimals (general format for the very large and very small, so no
+    number prints as 0.00 or as a row of digits); tuples print as rounded vectors.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Rows to print.
+    headers : Mapping of str to str or None
+        Column → header; when given, only these columns, in this order.
+    digits : int
+        Decimals of float cells.
+
+    Returns
+    -------
+    str
+        The table, one row per line.
+    """
     headers = dict(headers) if headers else {c: c for c in table.columns}
     lines = ["| " + " | ".join(headers.values()) + " |", "|" + "---|" * len(headers)]
     for _, row in table.iterrows():
@@ -38,7 +56,18 @@ def markdown_table(table: pd.DataFrame, headers: Mapping[str, str] | None = None
 def staged_output(out_dir) -> Iterator[Path]:
     """Yield a scratch directory beside ``out_dir``; move its files in only on success.
 
-    An error or Ctrl-C inside the block leaves ``out_dir`` as it was.
+    An error or Ctrl-C inside the block leaves ``out_dir`` as it was, so a failed run never
+    leaves half a set of outputs that look complete.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The final directory (created if need be; files of the same names are replaced).
+
+    Yields
+    ------
+    pathlib.Path
+        The scratch directory to write into.
     """
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)

@@ -69,7 +69,33 @@ def _turning_kinematics(rate: float, positions: np.ndarray):
 
 def turning_cable(system: TowSystem, model: CableModel, mothership_radius: float,
                   mothership_altitude: float, rate: float, guess: np.ndarray | None = None) -> CableState:
-    """Relative equilibrium of the cable behind a mothership at (R, 0, -h) turning at θ̇."""
+    """Relative equilibrium of the cable behind a mothership at (R, 0, -h) turning at θ̇, still air.
+
+    Parameters
+    ----------
+    system : TowSystem
+        The towed system (its cable's link count sets N).
+    model : CableModel
+        Lift and slack choices.
+    mothership_radius : float
+        R, m.
+    mothership_altitude : float
+        h, m.
+    rate : float
+        θ̇, rad/s (positive clockwise seen from above).
+    guess : numpy.ndarray or None
+        Joint positions (N, 3) to start from (a neighbouring solution); ``None`` for the straight seed.
+
+    Returns
+    -------
+    CableState
+        Joint positions and their velocities Ω × p in the turning frame's rigid rotation.
+
+    Raises
+    ------
+    SimulationError
+        If no equilibrium is found.
+    """
     n = system.cable.links
     pm = np.array([mothership_radius, 0.0, -mothership_altitude])
     (vm,), _ = _turning_kinematics(rate, pm[None])
@@ -91,7 +117,25 @@ def turning_cable(system: TowSystem, model: CableModel, mothership_radius: float
 
 @dataclass(frozen=True)
 class SteadyOrbit:
-    """A still-air orbit: mothership circle, drogue circle and the cable state at θ_m = 0."""
+    """A still-air orbit: mothership circle, drogue circle and the cable state at θ_m = 0.
+
+    Parameters
+    ----------
+    mothership_radius : float
+        Radius of the mothership's circle about the common centre, m.
+    mothership_altitude : float
+        Its altitude, m.
+    rate : float
+        θ̇ shared by every joint, rad/s (positive clockwise).
+    drogue_radius : float
+        Radius of the drogue's circle, m.
+    drogue_altitude : float
+        Its altitude, m.
+    drogue_lag : float
+        How far the drogue's phase trails the mothership's, rad.
+    cable : CableState
+        The cable with the mothership at θ_m = 0, i.e. at (R, 0, −h).
+    """
 
     mothership_radius: float
     mothership_altitude: float
@@ -103,13 +147,43 @@ class SteadyOrbit:
 
     @property
     def mothership_airspeed(self) -> float:
+        """|θ̇| R, m/s (still air: also its ground speed)."""
         return abs(self.rate) * self.mothership_radius
 
 
 def design_steady_orbit(system: TowSystem, model: CableModel, drogue_radius: float,
                         drogue_altitude: float, drogue_speed: float, clockwise: bool = True) -> SteadyOrbit:
     """The mothership circle whose still-air relative equilibrium puts the drogue on
-    a circle of ``drogue_radius`` at ``drogue_altitude``, flown at ``drogue_speed``."""
+    a circle of ``drogue_radius`` at ``drogue_altitude``, flown at ``drogue_speed``.
+
+    This is how the ``given`` initial state starts (and what the paper's tabulated p_m^0 altitude of
+    157 m corresponds to for its Table 2 orbit).
+
+    Parameters
+    ----------
+    system : TowSystem
+        The towed system (its cable's link count sets N).
+    model : CableModel
+        Lift and slack choices.
+    drogue_radius : float
+        Desired drogue circle radius, m.
+    drogue_altitude : float
+        Desired drogue altitude, m.
+    drogue_speed : float
+        Drogue speed on that circle, m/s.
+    clockwise : bool
+        Direction of travel seen from above.
+
+    Returns
+    -------
+    SteadyOrbit
+        The mothership circle, the drogue circle achieved (to 1 µm) and the cable state.
+
+    Raises
+    ------
+    SimulationError
+        If no mothership circle puts the drogue there.
+    """
     rate = (1.0 if clockwise else -1.0) * drogue_speed / drogue_radius
     state = {"guess": None}
 
@@ -137,6 +211,29 @@ def quasi_static_cable(system: TowSystem, model: CableModel, mothership_position
     Every joint moves with the mothership's inertial velocity, so the joint
     forces must vanish: solved by least squares from the straight seed every
     cable solve here starts from.
+
+    Parameters
+    ----------
+    system : TowSystem
+        The towed system (its cable's link count sets N).
+    model : CableModel
+        Lift and slack choices.
+    mothership_position : array_like
+        p_m, (3,), m.
+    mothership_velocity : array_like
+        The mothership's *inertial* velocity, (3,), m/s.
+    wind : array_like
+        w, (3,), m/s.
+
+    Returns
+    -------
+    CableState
+        Joint positions, and velocities all equal to the mothership's.
+
+    Raises
+    ------
+    SimulationError
+        If no equilibrium is found.
     """
     n = system.cable.links
     pm = np.asarray(mothership_position, dtype=float)
@@ -162,6 +259,31 @@ def steady_tow(system: TowSystem, model: CableModel, drogue_position, drogue_gro
     depend on where the system is (constant atmosphere), so the quasi-static
     cable is solved behind a mothership at the target and the whole system is
     then shifted to put the drogue exactly on it.
+
+    Parameters
+    ----------
+    system : TowSystem
+        The towed system (its cable's link count sets N).
+    model : CableModel
+        Lift and slack choices.
+    drogue_position : array_like
+        Where the drogue is to be, (3,), m.
+    drogue_ground_velocity : array_like
+        The whole system's inertial velocity, (3,), m/s.
+    wind : array_like
+        w, (3,), m/s.
+
+    Returns
+    -------
+    InitialState
+        Mothership position and air-relative velocity, and the cable, with the drogue on target.
+
+    Raises
+    ------
+    ScenarioError
+        If a vector is not three finite numbers.
+    SimulationError
+        If no equilibrium is found.
     """
     target = as_vector("drogue_position", drogue_position)
     velocity = as_vector("drogue_ground_velocity", drogue_ground_velocity)
