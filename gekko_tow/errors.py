@@ -8,6 +8,8 @@ before any work; failures of the numerics are ``RuntimeError`` subclasses (:clas
 from __future__ import annotations
 
 import os
+import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -59,6 +61,38 @@ class ModelFileError(ModelError):
     """The file cannot be read or parsed, or its sections and keys are not the expected ones."""
 
 
+SHOWN_CHARACTERS = 60  # a value longer than this is cut in an error message, which stays one line
+
+
+def statement(field: str, value: Any, problem: str, unit: str = "") -> str:
+    """``field = value unit problem``, the value's repr cut to SHOWN_CHARACTERS and on one line."""
+    shown = " ".join(repr(value).split())
+    if len(shown) > SHOWN_CHARACTERS:
+        shown = shown[:SHOWN_CHARACTERS - 1] + "…"
+    return f"{field} = {shown} {unit} {problem}" if unit else f"{field} = {shown} {problem}"
+
+
+class ScenarioValueError(ScenarioError):
+    """An argument (or scenario key) holds a value of the wrong type or outside its allowed range.
+
+    ``field`` is the argument as the API names it (``ConstantGroundSpeedCircle.radius``); the
+    message mentions other arguments as ``name = value``, so :meth:`renamed` can word it in a
+    scenario file's keys instead.
+    """
+
+    def __init__(self, field: str, value: Any, problem: str, unit: str = ""):
+        self.field, self.value, self.problem, self.unit = field, value, problem, unit
+        super().__init__(statement(field, value, problem, unit))
+
+    def renamed(self, keys: Mapping[str, str]) -> ScenarioValueError:
+        """The same error with each argument ``name`` in ``keys`` called ``keys[name]``."""
+        field = keys.get(self.field.rsplit(".", 1)[-1], self.field)
+        problem = self.problem
+        for name, key in keys.items():
+            problem = re.sub(rf"(?<![\w.]){re.escape(name)}(?= = )", key, problem)
+        return ScenarioValueError(field, self.value, problem, self.unit)
+
+
 class ModelValueError(ModelError):
     """A field holds a value of the wrong type or outside its allowed range.
 
@@ -82,8 +116,7 @@ class ModelValueError(ModelError):
     def __init__(self, field: str, value: Any, problem: str, unit: str = "",
                  path: str | os.PathLike | Traversable | None = None):
         self.field, self.value, self.problem, self.unit = field, value, problem, unit
-        shown = f"{value!r} {unit}" if unit else repr(value)
-        super().__init__(f"{field} = {shown} {problem}", path)
+        super().__init__(statement(field, value, problem, unit), path)
 
     def in_file(self, path: str | os.PathLike | Traversable) -> ModelValueError:
         """The same error, re-issued so that its message names the file it came from.

@@ -1,4 +1,6 @@
 """Desired drogue paths: the constant-airspeed circle (eqs. 21-23) and the Section V.C transitions."""
+import time
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -75,12 +77,20 @@ def test_counter_clockwise_is_the_mirror_image():
     assert sample(ccw, t) == pytest.approx(sample(cw, t) * np.array([[1.0], [-1.0], [1.0]]), abs=1e-7)
 
 
-@pytest.mark.parametrize("wind", [(0.0, 12.0, 0.0), (0.0, 20.0, 0.0), (0.0, 9.0, 8.0)])
-def test_wind_the_airspeed_cannot_overcome_is_rejected(wind):
+@pytest.mark.parametrize("wind", [(0.0, 12.0, 0.0), (0.0, 20.0, 0.0), (0.0, 9.0, 8.0), (0.0, 11.99, 0.0),
+                                  (0.0, 10.81, 0.0)])
+def test_wind_the_airspeed_cannot_overcome_by_the_margin_is_rejected_at_once(wind):
+    start = time.perf_counter()
     with pytest.raises(ScenarioError) as caught:
         _airspeed_circle(wind)
+    assert time.perf_counter() - start < 0.5  # before θ(t)'s series is fitted (11.99 m/s took 82 s)
     message = str(caught.value)
-    assert str(wind) in message and "12.0 m/s" in message and "radius-100.0 m" in message
+    assert str(list(wind)) in message and "airspeed = 12.0 m/s" in message
+    assert "at most 0.9 x airspeed = 10.8 m/s" in message
+
+
+def test_wind_within_the_margin_keeps_the_series_short():
+    assert _airspeed_circle((0.0, 10.8, 0.0)).terms < 94  # 94 terms still build in APM, 180 do not
 
 
 @pytest.mark.parametrize("kwargs, field", [

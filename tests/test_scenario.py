@@ -187,7 +187,7 @@ MALFORMED = [  # (edit of SHORT, text the message must contain)
     ("tuning key", lambda t: t + "[tuning]\nnode = 4\n", "tuning.node"),
     ("cable model", lambda t: t + "[cable_model]\nlift = 'sideways'\n", "lift = 'sideways'"),
     ("section not a table", lambda t: "horizon = 3\n" + t.replace("[horizon]\nduration = 12.0\nstep = 2.0\n", ""),
-     "[horizon] must be a table"),
+     "[horizon] = 3 is not a table of keys"),
     ("both kinds", lambda t: t + "[mothership]\ntype = 'loiter'\n", "either a [path]"),
     ("TOML syntax", _replace("[horizon]", "[horizon"), "invalid TOML"),
 ]
@@ -210,7 +210,8 @@ SIMULATION_MALFORMED = [
     ("output step beyond duration", _replace("output_step = 0.5", "output_step = 5.0"),
      "simulation.output_step = 5.0 s"),
     ("bad mothership type", _replace('type = "loiter"', 'type = "figure_eight"'), "mothership.type"),
-    ("loiter too slow for the wind", _replace("speed = 14.0", "speed = 3.0"), "airspeed = 3.0"),
+    ("loiter too slow for the wind", _replace("speed = 14.0", "speed = 3.0"),
+     "mothership.speed = 3.0 m/s does not beat wind = [0.5, -4.0, 0.0] m/s"),
     ("missing loiter key", _replace("radius = 100.0\n", ""), "mothership.radius"),
 ]
 

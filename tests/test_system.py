@@ -13,6 +13,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from gekko_tow.checks import LINKS
 from gekko_tow.errors import GekkoTowError, ModelError, ModelFileError, ModelValueError
 from gekko_tow.model.system import (
     Atmosphere,
@@ -85,7 +86,7 @@ MALFORMED = [
     pytest.param(edited("youngs_modulus = 1.9e9", "youngs_modulus = 0.0"), ModelValueError,
                  ["cable.youngs_modulus", "0.0", "> 0"], id="zero-modulus"),
     pytest.param(edited("links = 2", "links = 0"), ModelValueError,
-                 ["cable.links", "0", ">= 1"], id="zero-links"),
+                 ["cable.links", "0", "in [1, 20]"], id="zero-links"),
     pytest.param(edited("links = 2", "links = 2.5"), ModelValueError,
                  ["cable.links", "2.5", "not an integer"], id="fractional-links"),
     pytest.param(edited("links = 2", 'links = "two"'), ModelValueError,
@@ -175,7 +176,7 @@ def test_with_links_is_validated(links):
 def test_direct_construction_message_format():
     with pytest.raises(ModelValueError) as caught:
         Cable(mass=0.02, length=-85.0, youngs_modulus=1.9e9, diameter=0.46e-3, links=2)
-    assert str(caught.value) == "cable.length = -85.0 m is out of range: must be > 0"
+    assert str(caught.value) == "cable.length = -85.0 m is out of range: must be > 0 m"
     assert (caught.value.field, caught.value.value) == ("cable.length", -85.0)
 
 
@@ -261,7 +262,7 @@ def test_the_tests_run_against_the_installed_package():
     assert gekko_tow.load_system("flight_test").cable.length == 85.0
 
 
-@given(length=st.floats(0.1, 1e4), links=st.integers(1, 50))
+@given(length=st.floats(0.1, 1e4), links=st.integers(LINKS.low, LINKS.high))
 def test_links_partition_the_cable(length, links):
     cable = Cable(mass=0.02, length=length, youngs_modulus=1.9e9, diameter=0.46e-3, links=links)
     assert cable.link_length * links == pytest.approx(length)

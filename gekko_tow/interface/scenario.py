@@ -12,28 +12,39 @@ in ``models/scenarios/`` and load by name.
 from __future__ import annotations
 
 import dataclasses
-import math
-import numbers
+import inspect
 import os
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
-from ..errors import ModelError, ScenarioError
+from ..checks import (
+    LAP_TOLERANCE,
+    LAPS,
+    MAX_SAMPLES,
+    OUTPUT_STEP,
+    RTOL,
+    SIMULATED,
+    WIND,
+    Choice,
+    Flag,
+    Instance,
+    OrNone,
+    Real,
+    Text,
+    Vector,
+    check_fields,
+    checked,
+)
+from ..errors import ModelError, ModelValueError, ScenarioError, ScenarioValueError
 from ..model.forces import CableModel
 from ..model.mothership import LoiterCircle
 from ..model.paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, OrbitToStraight, StraightToOrbit
-from ..model.system import Band, TowSystem, check_keys, load_system, models_dir
+from ..model.system import Band, TowSystem, check_keys, is_shipped_name, load_system, models_dir, read_toml
 from ..optimisation.problem import MPCTuning, TrackingProblem
 from ..simulation.integrator import SimulationResult, simulate
 from ..simulation.orbit import simulate_until_periodic
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:
-    import tomli as tomllib
 
 if TYPE_CHECKING:
     from importlib.resources.abc import Traversable
@@ -60,10 +71,17 @@ _TRACKING_CABLE_MODEL = {f.name: f.default for f in dataclasses.fields(TrackingP
 class TrackingScenario:
     """A trajectory-generation problem and how to solve it."""
 
-    name: str
-    title: str
-    problem: TrackingProblem
-    tuning: MPCTuning
+    name: str = checked(Text())
+    title: str = checked(Text())
+    problem: TrackingProblem = checked(Instance(TrackingProblem, "a TrackingProblem"))
+    tuning: MPCTuning = checked(Instance(MPCTuning, "an MPCTuning"))
+
+    def __post_init__(self):
+        check_fields(self)
+
+
+_PERIODIC = {"tolerance": LAP_TOLERANCE, "max_laps": LAPS}  # simulate_until_periodic's options
+_DEFAULT_LAPS = inspect.signature(simulate_until_periodic).parameters["max_laps"].default
 
 
 @dataclass(frozen=True)
@@ -72,17 +90,38 @@ class SimulationScenario:
 
     ``duration`` None means whole laps until the drogue's orbit repeats
     (:func:`simulate_until_periodic`, with ``periodic_options`` as given in the file).
+    At most MAX_SAMPLES rows are simulated (``max_laps`` laps when periodic).
     """
 
-    name: str
-    title: str
-    system: TowSystem
-    mothership: LoiterCircle
-    cable_model: CableModel
-    output_step: float
-    duration: float | None
-    periodic_options: dict
-    rtol: float
+    name: str = checked(Text())
+    title: str = checked(Text())
+    system: TowSystem = checked(Instance(TowSystem, "a TowSystem"))
+    mothership: LoiterCircle = checked(Instance(LoiterCircle, "a LoiterCircle"))
+    cable_model: CableModel = checked(Instance(CableModel, "a CableModel"))
+    output_step: float = checked(OUTPUT_STEP)
+    duration: float | None = checked(OrNone(SIMULATED))
+    periodic_options: dict = checked(Instance(Mapping, "a table of options"))
+    rtol: float = checked(RTOL)
+
+    def __post_init__(self):
+        check_fields(self)
+        options = dict(self.periodic_options)
+        check_keys("SimulationScenario.periodic_options", options, [], list(_PERIODIC), error=ScenarioError)
+        for key, rule in _PERIODIC.items():
+            if key in options:
+                options[key] = rule.check(f"SimulationScenario.{key}", options[key], ScenarioValueError)
+        object.__setattr__(self, "periodic_options", options)
+        if self.duration is not None and self.output_step > self.duration:
+            raise ScenarioValueError("SimulationScenario.output_step", self.output_step,
+                                     f"is out of range: must be <= duration = {self.duration:g} s", "s")
+        span = self.duration if self.duration is not None else \
+            options.get("max_laps", _DEFAULT_LAPS) * self.mothership.period
+        if span / self.output_step > MAX_SAMPLES:
+            what = f"duration = {self.duration:g} s" if self.duration is not None else \
+                f"max_laps = {options.get('max_laps', _DEFAULT_LAPS)} laps of {self.mothership.period:.4g} s"
+            raise ScenarioValueError("SimulationScenario.output_step", self.output_step,
+                                     f"is out of range: {what} would give {span / self.output_step:.4g} "
+                                     f"samples, at most {MAX_SAMPLES}", "s")
 
     def run(self) -> SimulationResult:
         """Simulate the scenario (whole laps until periodic when ``duration`` is None)."""
@@ -94,61 +133,13 @@ class SimulationScenario:
                         output_step=self.output_step, rtol=self.rtol)
 
 
-def _fail(name: str, value: Any, problem: str, unit: str = "") -> ScenarioError:
-    shown = f"{value!r} {unit}" if unit else repr(value)
-    return ScenarioError(f"{name} = {shown} {problem}")
-
-
-def _is_real(value: Any) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
-
-
-def _real(name: str, value: Any, unit: str = "", positive: bool = False) -> float:
-    if not _is_real(value):
-        raise _fail(name, value, "is not a number")
-    x = float(value)
-    if not math.isfinite(x):
-        raise _fail(name, x, "is out of range: must be finite", unit)
-    if positive and not x > 0:
-        raise _fail(name, x, "is out of range: must be > 0", unit)
-    return x
-
-
-def _integer(name: str, value: Any, minimum: int | None = None) -> int:
-    if not isinstance(value, numbers.Integral) or isinstance(value, bool):
-        raise _fail(name, value, "is not an integer")
-    if minimum is not None and value < minimum:
-        raise _fail(name, value, f"is out of range: must be >= {minimum}")
-    return int(value)
-
-
-def _boolean(name: str, value: Any) -> bool:
-    if not isinstance(value, bool):
-        raise _fail(name, value, "is not true or false")
-    return value
-
-
-def _text(name: str, value: Any) -> str:
-    if not isinstance(value, str):
-        raise _fail(name, value, "is not a string")
-    return value
-
-
-def _choice(name: str, value: Any, allowed: Sequence[str], what: str) -> str:
-    if value not in allowed:
-        raise _fail(name, value, f"is not a known {what}; allowed: {', '.join(allowed)}")
-    return value
-
-
-def _numbers(name: str, value: Any, length: int | None, unit: str = "") -> tuple:
-    if not isinstance(value, list) or (length is not None and len(value) != length):
-        size = f"{length} numbers" if length is not None else "numbers"
-        raise _fail(name, value, f"is not a list of {size}")
-    return tuple(_real(f"{name}[{k}]", v, unit) for k, v in enumerate(value))
-
-
 _SECTIONS = ("system", "horizon", "path", "initial", "limits", "tuning", "cable_model",
              "mothership", "simulation")
+# Where a TrackingProblem's or SimulationScenario's arguments are set in a scenario file.
+_PROBLEM_KEYS = {"wind": "wind", "duration": "horizon.duration", "step": "horizon.step",
+                 "initial": "initial.mode", "lead_in": "initial.lead_in",
+                 "tension_limits": "limits.tension_limits", "system.limits.airspeed": "limits.airspeed"}
+_SIMULATION_KEYS = {name: f"simulation.{name}" for name in ("output_step", "duration", "rtol", *_PERIODIC)}
 
 
 def _keys(section: str, table: Any, required: Sequence[str], optional: Sequence[str] = ()) -> Mapping:
@@ -158,121 +149,84 @@ def _keys(section: str, table: Any, required: Sequence[str], optional: Sequence[
     """
     where = f"[{section}]" if section else "the file"
     if not isinstance(table, Mapping):
-        raise ScenarioError(f"{where} must be a table of keys, got {table!r}")
+        raise ScenarioValueError(where, table, "is not a table of keys")
 
     check_keys(where, table, required, optional, error=ScenarioError,
                show=lambda k: f"{section}.{k}" if section else f"[{k}]" if k in _SECTIONS else str(k))
     return table
 
 
-def _kind(f: dataclasses.Field) -> str:
-    """A field's annotation reduced to float, int, bool, str or tuple ('' for anything else)."""
-    text = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
-    return text.replace("| None", "").strip().split("[")[0]
+def _built(cls: type, keys: Mapping[str, str], *args, **kwargs):
+    """``cls(*args, **kwargs)`` with a bad argument reported under its key in the file."""
+    try:
+        return cls(*args, **kwargs)
+    except ScenarioValueError as err:
+        raise err.renamed(keys) from None
 
 
-def _field_value(name: str, f: dataclasses.Field, value: Any) -> Any:
-    """A TOML value checked against the dataclass field it fills, by the field's annotation."""
-    kind = _kind(f)
-    if kind == "float":
-        return _real(name, value)
-    if kind == "int":
-        return _integer(name, value)
-    if kind == "bool":
-        return _boolean(name, value)
-    if kind == "str":
-        return _text(name, value)
-    if kind == "tuple":
-        # (north, east) pairs are named *_ne; other tuples have their default's length.
-        length = 2 if f.name.endswith("_ne") else \
-            len(f.default) if isinstance(f.default, tuple) else None
-        return _numbers(name, value, length)
-    return value
+def _section_keys(section: str, cls: type) -> dict[str, str]:
+    return {f.name: f"{section}.{f.name}" for f in dataclasses.fields(cls) if f.init}
 
 
-def _init_fields(cls: type) -> list[dataclasses.Field]:
-    return [f for f in dataclasses.fields(cls) if f.init]
-
-
-def _required(f: dataclasses.Field) -> bool:
-    return f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
-
-
-def _typed(section: str, table: Any, registry: dict[str, type], what: str, wind: tuple):
+def _typed(section: str, table: Any, registry: dict[str, type], wind: Any):
     """An instance of the class ``[section].type`` names, built from the section's other keys."""
     if not isinstance(table, Mapping):
-        raise ScenarioError(f"[{section}] must be a table of keys, got {table!r}")
+        raise ScenarioValueError(f"[{section}]", table, "is not a table of keys")
     if "type" not in table:
         raise ScenarioError(f"missing key {section}.type in [{section}]; allowed types: "
                             f"{', '.join(registry)}")
-    cls = registry[_choice(f"{section}.type", table["type"], list(registry), what)]
-    params = [f for f in _init_fields(cls) if f.name != "wind"]
+    kind = Choice(tuple(registry)).check(f"{section}.type", table["type"], ScenarioValueError)
+    cls = registry[kind]
+    params = [f for f in dataclasses.fields(cls) if f.init and f.name != "wind"]
     if "wind" in table:
         raise ScenarioError(f"{section}.wind: the {section} is flown in the scenario's wind; "
                             f"set wind = [north, east, down] at the top of the file")
-    _keys(section, table, ["type", *(f.name for f in params if _required(f))],
-          [f.name for f in params if not _required(f)])
-    kwargs = {f.name: _field_value(f"{section}.{f.name}", f, table[f.name])
-              for f in params if f.name in table}
-    if any(f.name == "wind" for f in _init_fields(cls)):
+    required = [f.name for f in params if f.default is dataclasses.MISSING]
+    _keys(section, table, ["type", *required], [f.name for f in params if f.name not in required])
+    kwargs = {f.name: table[f.name] for f in params if f.name in table}
+    if "wind" in _section_keys(section, cls):
         kwargs["wind"] = wind
-    return cls(**kwargs)
+    return _built(cls, {**_section_keys(section, cls), "wind": "wind"}, **kwargs)
 
 
 def _system(table: Any, base: Path) -> TowSystem:
     _keys("system", table, ["model"], ["links"])
     model = table["model"]
     if not isinstance(model, str) or not model.strip():
-        raise _fail("system.model", model, "is not a shipped system name or a path to a .toml file")
-    shipped = not model.endswith(".toml") and "/" not in model and os.sep not in model
+        raise ScenarioValueError("system.model", model, "is not a shipped system name or a path to a .toml file")
+    shipped = is_shipped_name(model)
     try:
         system = load_system(model if shipped else base / model)
     except ModelError as err:
         raise ScenarioError(f"system.model = {model!r}: {err.detail if shipped else err}") from None
     if "links" in table:
-        system = system.with_links(_integer("system.links", table["links"], minimum=1))
+        try:
+            system = system.with_links(table["links"])
+        except ModelValueError as err:
+            raise ScenarioValueError("system.links", err.value, err.problem) from None
     return system
 
 
 def _cable_model(table: Any, default: CableModel) -> CableModel:
-    fields = _init_fields(CableModel)
-    _keys("cable_model", table, [], [f.name for f in fields])
-    kwargs = {f.name: _field_value(f"cable_model.{f.name}", f, table[f.name])
-              for f in fields if f.name in table}
-    try:
-        return dataclasses.replace(default, **kwargs)
-    except ValueError as err:  # CableModel's own range checks
-        raise ScenarioError(str(err)) from None
+    _keys("cable_model", table, [], list(_section_keys("cable_model", CableModel)))
+    return _built(dataclasses.replace, _section_keys("cable_model", CableModel), default, **table)
 
 
-def _limits(table: Any, system: TowSystem) -> tuple[TowSystem, bool]:
-    """The system with the bands ``[limits]`` overrides, and whether tensions are limited."""
+def _limits(table: Any, system: TowSystem) -> tuple[TowSystem, Any]:
+    """The system with the bands ``[limits]`` overrides, and its ``tension_limits`` (unchecked)."""
     bands = [f.name for f in dataclasses.fields(type(system.limits))]
     _keys("limits", table, [], [*bands, "tension_limits"])
     changed = {}
-    for name in bands:
-        if name in table:
-            low, high = _numbers(f"limits.{name}", table[name], 2)
-            if not low < high:
-                raise _fail(f"limits.{name}", table[name], "is out of range: must have low < high")
-            changed[name] = Band(low, high)
     try:
+        for name in bands:
+            if name in table:
+                low, high = Vector(2, Real(), "[low, high]").check(f"limits.{name}", table[name], ScenarioValueError)
+                changed[name] = Band(low, high)
         limits = dataclasses.replace(system.limits, **changed)
-    except ModelError as err:  # Limits' own checks, e.g. airspeed low > 0
-        raise ScenarioError(err.detail) from None
-    tension = _boolean("limits.tension_limits", table.get("tension_limits", False))
-    return dataclasses.replace(system, limits=limits), tension
-
-
-def _tuning(table: Any) -> MPCTuning:
-    fields = _init_fields(MPCTuning)
-    _keys("tuning", table, [], [f.name for f in fields])
-    kwargs = {f.name: _field_value(f"tuning.{f.name}", f, table[f.name])
-              for f in fields if f.name in table}
-    try:
-        return MPCTuning(**kwargs)
-    except ScenarioError as err:
-        raise ScenarioError(f"[tuning] {err}") from None
+    except ModelValueError as err:  # Band's and Limits' own checks, e.g. airspeed low > 0
+        raise ScenarioValueError(f"limits.{name}" if err.field == "band" else err.field,
+                                 err.value, err.problem, err.unit) from None
+    return dataclasses.replace(system, limits=limits), table.get("tension_limits", False)
 
 
 def _tracking(data: Mapping, name: str, title: str, wind: tuple, base: Path) -> TrackingScenario:
@@ -283,21 +237,22 @@ def _tracking(data: Mapping, name: str, title: str, wind: tuple, base: Path) -> 
     if "limits" in data:
         system, kwargs["tension_limits"] = _limits(data["limits"], system)
     horizon = _keys("horizon", data["horizon"], ["duration"], ["step"])
-    kwargs["duration"] = _real("horizon.duration", horizon["duration"], "s")
-    if "step" in horizon:
-        kwargs["step"] = _real("horizon.step", horizon["step"], "s", positive=True)
+    kwargs.update(horizon)
     initial = _keys("initial", data["initial"], ["mode"], ["lead_in"])
-    kwargs["initial"] = _choice("initial.mode", initial["mode"], ("given", "free"), "initial-state mode")
+    kwargs["initial"] = initial["mode"]
     if "lead_in" in initial:
-        if kwargs["initial"] != "free":
+        if initial["mode"] != "free":
             raise ScenarioError("initial.lead_in applies only to mode = 'free' (a given initial "
                                 "state is reached by the fly-in, not optimised)")
-        kwargs["lead_in"] = _real("initial.lead_in", initial["lead_in"], "s", positive=True)
+        kwargs["lead_in"] = initial["lead_in"]
     if "cable_model" in data:
         kwargs["cable_model"] = _cable_model(data["cable_model"], _TRACKING_CABLE_MODEL)
-    path = _typed("path", data["path"], PATH_TYPES, "path type", wind)
-    problem = TrackingProblem(system, path, wind, **kwargs)
-    tuning = _tuning(data["tuning"]) if "tuning" in data else MPCTuning()
+    path = _typed("path", data["path"], PATH_TYPES, wind)
+    problem = _built(TrackingProblem, _PROBLEM_KEYS, system, path, wind, **kwargs)
+    tuning = MPCTuning()
+    if "tuning" in data:
+        keys = _section_keys("tuning", MPCTuning)
+        tuning = _built(MPCTuning, keys, **_keys("tuning", data["tuning"], [], list(keys)))
     return TrackingScenario(name, title, problem, tuning)
 
 
@@ -307,28 +262,17 @@ def _simulation(data: Mapping, name: str, title: str, wind: tuple, base: Path) -
     model = _cable_model(data["cable_model"], CableModel()) if "cable_model" in data else CableModel()
     settings = _keys("simulation", data["simulation"], ["output_step"],
                      ["duration", "until_periodic", "tolerance", "max_laps", "rtol"])
-    step = _real("simulation.output_step", settings["output_step"], "s", positive=True)
-    periodic = _boolean("simulation.until_periodic", settings.get("until_periodic", False))
+    periodic = Flag().check("simulation.until_periodic", settings.get("until_periodic", False), ScenarioValueError)
     if periodic == ("duration" in settings):
         raise ScenarioError("[simulation] needs exactly one of simulation.duration and "
                             "simulation.until_periodic = true")
-    options = {}
-    for key in ("tolerance", "max_laps"):
+    for key in _PERIODIC:
         if key in settings and not periodic:
             raise ScenarioError(f"simulation.{key} applies only with simulation.until_periodic = true")
-    if "tolerance" in settings:
-        options["tolerance"] = _real("simulation.tolerance", settings["tolerance"], "m", positive=True)
-    if "max_laps" in settings:
-        options["max_laps"] = _integer("simulation.max_laps", settings["max_laps"], minimum=2)
-    duration = None
-    if not periodic:
-        duration = _real("simulation.duration", settings["duration"], "s", positive=True)
-        if step > duration:
-            raise _fail("simulation.output_step", step,
-                        f"is out of range: must be <= simulation.duration ({duration:g} s)", "s")
-    rtol = _real("simulation.rtol", settings.get("rtol", 1e-8), positive=True)
-    mothership = _typed("mothership", data["mothership"], MOTHERSHIP_TYPES, "mothership type", wind)
-    return SimulationScenario(name, title, system, mothership, model, step, duration, options, rtol)
+    mothership = _typed("mothership", data["mothership"], MOTHERSHIP_TYPES, wind)
+    return _built(SimulationScenario, _SIMULATION_KEYS, name, title, system, mothership, model,
+                  settings["output_step"], settings.get("duration"),
+                  {key: settings[key] for key in _PERIODIC if key in settings}, settings.get("rtol", 1e-8))
 
 
 def scenario_from_dict(data: Mapping, name: str, base: Path = Path(".")
@@ -342,8 +286,8 @@ def scenario_from_dict(data: Mapping, name: str, base: Path = Path(".")
                             "gekko-tow simulate)")
     if "wind" not in data:
         raise ScenarioError("missing key wind in the file (wind = [north, east, down] m/s)")
-    wind = _numbers("wind", data["wind"], 3, "m/s")
-    title = _text("title", data.get("title", name))
+    wind = WIND.check("wind", data["wind"], ScenarioValueError)
+    title = Text().check("title", data.get("title", name), ScenarioValueError)
     build = _tracking if "path" in data else _simulation
     return build(data, name, title, wind, base)
 
@@ -366,27 +310,21 @@ def load_scenario(source: str | os.PathLike) -> TrackingScenario | SimulationSce
     """Load a scenario by shipped name (``'sec5a_wind5_free'``) or from a path to a ``.toml`` file.
 
     The naming rule is :func:`gekko_tow.load_system`'s; the scenario is named after the file's
-    stem.  Every error is a :class:`ScenarioError` whose message starts with the file.
+    stem.  Every error is a :class:`ScenarioError` whose message starts with the file; a path
+    must be a regular file of at most FILE_BYTES.
     """
-    if isinstance(source, str) and not source.endswith(".toml") and "/" not in source \
-            and os.sep not in source:
-        path = scenarios_dir() / f"{source}.toml"
-        if not path.is_file():
+    if not isinstance(source, (str, os.PathLike)):
+        raise ScenarioValueError("load_scenario.source", source, "is not a shipped scenario name or a path")
+    if is_shipped_name(source):
+        if source not in available_scenarios():
             names = ", ".join(available_scenarios()) or "none"
             raise ScenarioError(f"no shipped scenario named {source!r}; available: {names}")
-        name = source
+        path, name = scenarios_dir() / f"{source}.toml", source
     else:
         path = Path(source)
         name = path.stem
+    data = read_toml(path, "scenario", lambda detail: ScenarioError(f"{path}: {detail}"))
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such scenario file") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ScenarioError(f"{path}: cannot read scenario file: {err}") from None
-    try:
-        return scenario_from_dict(tomllib.loads(text), name, Path(str(path)).parent)
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"{path}: invalid TOML: {err}") from None
+        return scenario_from_dict(data, name, Path(str(path)).parent)
     except ScenarioError as err:
         raise ScenarioError(f"{path}: {err}") from None

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..errors import ScenarioError
+from ..checks import SLACK_SMOOTHING, Choice, check_fields, checked
 from .mathns import Vec, cross, dot, scale, smooth_norm
 
 # Guards of the smooth norms: far below any physical value in this problem.
@@ -46,18 +46,12 @@ class CableModel:
         For a choice outside those listed.
     """
 
-    lift: str = "crossflow"
-    slack: str = "linear"
-    slack_smoothing: float = 1e-3
+    lift: str = checked(Choice(LIFT_DIRECTIONS), "crossflow")
+    slack: str = checked(Choice(SLACK_MODELS), "linear")
+    slack_smoothing: float = checked(SLACK_SMOOTHING, 1e-3)
 
     def __post_init__(self):
-        if self.lift not in LIFT_DIRECTIONS:
-            raise ScenarioError(f"cable model lift = {self.lift!r}: must be one of {LIFT_DIRECTIONS}")
-        if self.slack not in SLACK_MODELS:
-            raise ScenarioError(f"cable model slack = {self.slack!r}: must be one of {SLACK_MODELS}")
-        if not (0 < self.slack_smoothing < 0.1):
-            raise ScenarioError(
-                f"cable model slack_smoothing = {self.slack_smoothing!r}: must be in (0, 0.1)")
+        check_fields(self)
 
     @property
     def lift_sign(self) -> float:

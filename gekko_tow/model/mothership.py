@@ -11,14 +11,29 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..errors import ScenarioError
+from ..checks import ALTITUDE, ANGLE, PLACE, RADIUS, SPEED, WIND, Choice, Flag, Real, Vector, check_fields, checked
+from ..errors import ScenarioValueError
+from .paths import check_wind_margin
+
+_VECTOR = Vector(3, Real(), "(north, east, down)")
 
 
 def as_vector(name: str, value) -> np.ndarray:
     """``value`` as a finite 3-vector (north, east, down), or a ScenarioError naming ``name``."""
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ScenarioError(f"{name} = {value!r}: must be three finite numbers (north, east, down)")
+    return np.array(_VECTOR.check(name, value, ScenarioValueError))
+
+
+def _array(name: str, value, shape: tuple) -> np.ndarray:
+    """``value`` as a finite float array of ``shape`` (None: any length), or a ScenarioError naming ``name``."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        arr = None
+    if arr is None or arr.ndim != len(shape) or any(n is not None and n != k for n, k in zip(shape, arr.shape)):
+        wanted = " x ".join("n" if n is None else str(n) for n in shape)
+        raise ScenarioValueError(name, value, f"is not a {wanted} array of numbers")
+    if not np.all(np.isfinite(arr)):
+        raise ScenarioValueError(name, value, "is out of range: every entry must be finite")
     return arr
 
 
@@ -57,32 +72,22 @@ class LoiterCircle:
         For a non-positive radius or speed, or an airspeed that cannot beat the wind.
     """
 
-    center_ne: tuple
-    radius: float
-    altitude: float
-    speed: float
-    wind: np.ndarray
-    speed_reference: str = "air"
-    clockwise: bool = True
-    theta0: float = 0.0
+    center_ne: tuple = checked(PLACE)
+    radius: float = checked(RADIUS)
+    altitude: float = checked(ALTITUDE)
+    speed: float = checked(SPEED)
+    wind: np.ndarray = checked(WIND)
+    speed_reference: str = checked(Choice(("air", "ground")), "air")
+    clockwise: bool = checked(Flag(), True)
+    theta0: float = checked(ANGLE, 0.0)
     period: float = field(init=False)
     _theta: object = field(init=False, repr=False)
 
     def __post_init__(self):
-        wind = as_vector("wind", self.wind)
-        object.__setattr__(self, "wind", wind)
-        if not self.radius > 0:
-            raise ScenarioError(f"loiter radius = {self.radius!r} m: must be > 0")
-        if self.speed_reference not in ("air", "ground"):
-            raise ScenarioError(
-                f"loiter speed_reference = {self.speed_reference!r}: must be 'air' or 'ground'")
-        if not self.speed > 0:
-            raise ScenarioError(f"loiter speed = {self.speed!r} m/s: must be > 0")
-        if self.speed_reference == "air" and not self.speed > np.linalg.norm(wind):
-            raise ScenarioError(
-                f"loiter airspeed = {self.speed!r} m/s cannot beat wind {tuple(wind)} "
-                f"(|w| = {np.linalg.norm(wind):.3g} m/s) on radius {self.radius} m: "
-                f"airspeed must exceed the wind speed")
+        check_fields(self)
+        if self.speed_reference == "air":
+            check_wind_margin(self, "speed")
+        object.__setattr__(self, "wind", np.array(self.wind))
         sense = self._sense
         hit = lambda t, th: sense * (th[0] - self.theta0) - 2 * np.pi
         hit.terminal = True
@@ -205,14 +210,13 @@ class PiecewiseLinearAcceleration:
     wind: np.ndarray
 
     def __post_init__(self):
-        t = np.asarray(self.times, dtype=float)
-        a = np.asarray(self.accelerations, dtype=float)
-        if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
-            raise ScenarioError("times: must be at least two strictly increasing values")
-        if a.shape != (t.size, 3):
-            raise ScenarioError(f"accelerations: shape {a.shape} must be ({t.size}, 3)")
+        t = _array("PiecewiseLinearAcceleration.times", self.times, (None,))
+        if t.size < 2 or np.any(np.diff(t) <= 0):
+            raise ScenarioValueError("PiecewiseLinearAcceleration.times", self.times,
+                                     "is not at least two strictly increasing times")
+        a = _array("PiecewiseLinearAcceleration.accelerations", self.accelerations, (t.size, 3))
         for name in ("position0", "air_velocity0", "wind"):
-            object.__setattr__(self, name, as_vector(name, getattr(self, name)))
+            object.__setattr__(self, name, as_vector(f"PiecewiseLinearAcceleration.{name}", getattr(self, name)))
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "accelerations", a)
         h = np.diff(t)[:, None]

@@ -7,12 +7,26 @@ Param would hold the previous time point's value at internal nodes).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 from scipy.integrate import quad, solve_ivp
 
-from ..errors import ScenarioError
+from ..checks import (
+    ALTITUDE,
+    ANGLE,
+    HORIZON,
+    PLACE,
+    RADIUS,
+    SPEED,
+    WIND,
+    WIND_MARGIN,
+    Flag,
+    OrNone,
+    check_fields,
+    checked,
+)
+from ..errors import ScenarioValueError
 from .mathns import NUMPY, Vec
 
 THETA_TOLERANCE = 1e-7  # rad: the Fourier series of θ(t) matches the integrated eq. 22 this closely,
@@ -20,6 +34,7 @@ SPEED_TOLERANCE = 1e-6  # m/s: and r·θ̇ of the series matches eq. 22 this clo
 SWITCH_WIDTH = 1e-3     # s: width δ of the tanh switch that joins the pieces of a transition path
 
 
+@runtime_checkable
 class DesiredPath(Protocol):
     """What the optimiser and the guesses need of a desired drogue path; any class with these
     two methods will do (the shipped ones are the circles and transitions below)."""
@@ -55,24 +70,15 @@ class DesiredPath(Protocol):
         """
 
 
-def _positive(name: str, value: float, unit: str) -> None:
-    if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
-        raise ScenarioError(f"{name} = {value!r} {unit}: must be a finite number > 0")
-
-
-def _finite(name: str, value: float, unit: str) -> None:
-    if not (isinstance(value, (int, float)) and np.isfinite(value)):
-        raise ScenarioError(f"{name} = {value!r} {unit}: must be a finite number")
-
-
-def _pair(name: str, value) -> tuple:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        arr = np.array([np.nan])
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
-        raise ScenarioError(f"{name} = {value!r}: must be two finite numbers (north, east) m")
-    return tuple(float(x) for x in arr)
+def check_wind_margin(circle, speed: str) -> None:
+    """A circle flown at constant airspeed (its field ``speed``) must beat ``circle.wind`` by WIND_MARGIN."""
+    airspeed, magnitude = getattr(circle, speed), float(np.linalg.norm(circle.wind))
+    if not magnitude <= WIND_MARGIN * airspeed:
+        raise ScenarioValueError(
+            f"{type(circle).__name__}.{speed}", airspeed,
+            f"does not beat wind = {list(circle.wind)} m/s (|w| = {magnitude:.4g} m/s, w_d included) by the "
+            f"margin a constant-airspeed circle needs: |w| must be at most {WIND_MARGIN:g} x {speed} = "
+            f"{WIND_MARGIN * airspeed:.4g} m/s", "m/s")
 
 
 @dataclass(frozen=True)
@@ -102,18 +108,15 @@ class ConstantGroundSpeedCircle:
         For a non-positive radius or speed, or a non-finite altitude.
     """
 
-    radius: float
-    ground_speed: float
-    altitude: float
-    center_ne: tuple = (0.0, 0.0)
-    theta0: float = 0.0
-    clockwise: bool = True
+    radius: float = checked(RADIUS)
+    ground_speed: float = checked(SPEED)
+    altitude: float = checked(ALTITUDE)
+    center_ne: tuple = checked(PLACE, (0.0, 0.0))
+    theta0: float = checked(ANGLE, 0.0)
+    clockwise: bool = checked(Flag(), True)
 
     def __post_init__(self):
-        _positive("path radius", self.radius, "m")
-        _positive("path ground_speed", self.ground_speed, "m/s")
-        if not np.isfinite(self.altitude):
-            raise ScenarioError(f"path altitude = {self.altitude!r} m: must be finite")
+        check_fields(self)
 
     @property
     def rate(self) -> float:
@@ -217,34 +220,21 @@ class ConstantAirspeedCircle:
         needs more than 16 384 harmonics.
     """
 
-    radius: float
-    airspeed: float
-    altitude: float
-    wind: tuple
-    center_ne: tuple = (0.0, 0.0)
-    theta0: float = 0.0
-    clockwise: bool = True
+    radius: float = checked(RADIUS)
+    airspeed: float = checked(SPEED)
+    altitude: float = checked(ALTITUDE)
+    wind: tuple = checked(WIND)
+    center_ne: tuple = checked(PLACE, (0.0, 0.0))
+    theta0: float = checked(ANGLE, 0.0)
+    clockwise: bool = checked(Flag(), True)
     period: float = field(init=False)
     _series: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        _positive("path radius", self.radius, "m")
-        _positive("path airspeed", self.airspeed, "m/s")
-        _finite("path altitude", self.altitude, "m")
-        _finite("path theta0", self.theta0, "rad")
-        wind = np.asarray(self.wind, dtype=float)
-        if wind.shape != (3,) or not np.all(np.isfinite(wind)):
-            raise ScenarioError(f"path wind = {self.wind!r}: must be three finite numbers (north, east, down) m/s")
-        object.__setattr__(self, "wind", tuple(float(w) for w in wind))
-        object.__setattr__(self, "center_ne", _pair("path center_ne", self.center_ne))
-        speed = float(np.linalg.norm(wind))
-        if not speed < self.airspeed:
-            # With ‖w‖ >= v_a the root of eq. 22 turns negative (or θ̇ reaches 0) where the
-            # path runs across or against the wind.
-            raise ScenarioError(
-                f"path wind = {self.wind} m/s (|w| = {speed:.4g} m/s, w_d included) cannot be "
-                f"overcome at drogue airspeed {self.airspeed} m/s on the radius-{self.radius} m "
-                f"circle: eq. 22 needs |w| < airspeed")
+        check_fields(self)
+        # With ‖w‖ >= v_a the root of eq. 22 turns negative (or θ̇ reaches 0) where the path runs
+        # across or against the wind; WIND_MARGIN keeps θ(t)'s series short (checked before it is fitted).
+        check_wind_margin(self, "airspeed")
         period = quad(lambda th: 1.0 / abs(self._rate(th)), 0.0, 2 * np.pi, epsabs=0.0, epsrel=1e-13,
                       limit=500)[0]  # eq. 23
         object.__setattr__(self, "period", float(period))
@@ -275,11 +265,6 @@ class ConstantAirspeedCircle:
             # the harmonics beyond it, which alias into the kept ones, are smaller still.
             if np.hypot(a, b)[samples // 4:].max() < 1e-4 * THETA_TOLERANCE:
                 break
-            if samples >= 2 ** 16:
-                raise ScenarioError(
-                    f"path wind = {self.wind} m/s is too close to the drogue airspeed "
-                    f"{self.airspeed} m/s on the radius-{self.radius} m circle: θ(t) needs more "
-                    f"than {samples // 4} Fourier terms")
             samples *= 2
         phases = omega * t
         series = np.full_like(t, c.real[0])
@@ -417,12 +402,6 @@ class _Joined:
         return np.concatenate([horizontal, np.zeros((1,) + t.shape)])
 
 
-def _check_transition(path) -> None:
-    _positive("path radius", path.radius, "m")
-    _positive("path ground_speed", path.ground_speed, "m/s")
-    _finite("path altitude", path.altitude, "m")
-
-
 class _JoinedPath:
     """A transition path: a straight piece and a circle joined by :class:`_Joined`."""
 
@@ -498,18 +477,18 @@ class StraightToOrbit(_JoinedPath):
         Where the drogue starts (north, east), m; ``None`` for (0, r).
     """
 
-    radius: float = 100.0
-    ground_speed: float = 12.0
-    altitude: float = 100.0
-    t_a: float = 20.0
-    start_ne: tuple | None = None
+    radius: float = checked(RADIUS, 100.0)
+    ground_speed: float = checked(SPEED, 12.0)
+    altitude: float = checked(ALTITUDE, 100.0)
+    t_a: float = checked(HORIZON, 20.0)
+    start_ne: tuple | None = checked(OrNone(PLACE), None)
     _joined: _Joined = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        _check_transition(self)
-        _positive("path t_a", self.t_a, "s")
-        start = _pair("path start_ne", (0.0, self.radius) if self.start_ne is None else self.start_ne)
-        object.__setattr__(self, "start_ne", start)
+        check_fields(self)
+        if self.start_ne is None:
+            object.__setattr__(self, "start_ne", (0.0, self.radius))
+        start = self.start_ne
         center = (start[0] - self.ground_speed * self.t_a, start[1] - self.radius)
         object.__setattr__(self, "_joined", _Joined(self.radius, self.ground_speed, self.altitude,
                                                     self.t_a, center, np.pi / 2, True))
@@ -546,19 +525,16 @@ class OrbitToStraight(_JoinedPath):
         θ at which the path leaves the circle, rad.
     """
 
-    radius: float = 100.0
-    ground_speed: float = 12.0
-    altitude: float = 100.0
-    t_b: float = 60.0
-    center_ne: tuple = (0.0, 0.0)
-    exit_theta: float = np.pi / 2
+    radius: float = checked(RADIUS, 100.0)
+    ground_speed: float = checked(SPEED, 12.0)
+    altitude: float = checked(ALTITUDE, 100.0)
+    t_b: float = checked(HORIZON, 60.0)
+    center_ne: tuple = checked(PLACE, (0.0, 0.0))
+    exit_theta: float = checked(ANGLE, np.pi / 2)
     _joined: _Joined = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        _check_transition(self)
-        _positive("path t_b", self.t_b, "s")
-        _finite("path exit_theta", self.exit_theta, "rad")
-        object.__setattr__(self, "center_ne", _pair("path center_ne", self.center_ne))
+        check_fields(self)
         object.__setattr__(self, "_joined", _Joined(self.radius, self.ground_speed, self.altitude,
                                                     self.t_b, self.center_ne, self.exit_theta, False))
 

@@ -9,11 +9,11 @@ from __future__ import annotations
 import dataclasses
 import importlib.resources
 import math
-import numbers
 import os
+import stat
 import sys
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, ClassVar
 
@@ -22,6 +22,7 @@ if sys.version_info >= (3, 11):
 else:
     import tomli as tomllib
 
+from ..checks import FILE_BYTES, LINKS, Real, check_fields, checked
 from ..errors import ModelError, ModelFileError, ModelValueError
 
 if TYPE_CHECKING:
@@ -33,48 +34,9 @@ __all__ = [
 ]
 
 
-def _is_real(value: Any) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
-
-
-@dataclass(frozen=True)
-class _Real:
-    """Field rule: a finite real number (TOML ints accepted), optionally bounded below."""
-
-    unit: str
-    bound: str = ""  # "", "> 0" or ">= 0"
-
-    _TESTS: ClassVar[dict[str, Callable[[float], bool]]] = {
-        "": lambda x: True, "> 0": lambda x: x > 0, ">= 0": lambda x: x >= 0,
-    }
-
-    def check(self, name: str, value: Any) -> float:
-        if not _is_real(value):
-            raise ModelValueError(name, value, "is not a number")
-        x = float(value)
-        if not math.isfinite(x):
-            raise ModelValueError(name, x, "is out of range: must be finite", self.unit)
-        if not self._TESTS[self.bound](x):
-            raise ModelValueError(name, x, f"is out of range: must be {self.bound}", self.unit)
-        return x
-
-
-@dataclass(frozen=True)
-class _Count:
-    """Field rule: a true integer (not a bool, not 2.0) of at least ``minimum``."""
-
-    minimum: int
-
-    def check(self, name: str, value: Any) -> int:
-        if not isinstance(value, numbers.Integral) or isinstance(value, bool):
-            raise ModelValueError(name, value, "is not an integer")
-        if value < self.minimum:
-            raise ModelValueError(name, int(value), f"is out of range: must be >= {self.minimum}")
-        return int(value)
-
-
-def _rule(rule: _Real | _Count) -> Any:
-    return field(metadata={"rule": rule})
+_POSITIVE = {unit: Real(unit, 0.0, math.inf, open="low")
+             for unit in ("kg", "m", "m^2", "m/s", "m/s^2", "kg/m^3", "Pa")}
+_COEFFICIENT, _NON_NEGATIVE = Real(), Real("", 0.0)
 
 
 class _Checked:
@@ -83,11 +45,7 @@ class _Checked:
     _section: ClassVar[str]
 
     def __post_init__(self) -> None:
-        for f in fields(self):  # type: ignore[arg-type]
-            rule = f.metadata.get("rule")
-            if rule is not None:
-                value = rule.check(f"{self._section}.{f.name}", getattr(self, f.name))
-                object.__setattr__(self, f.name, value)
+        check_fields(self, self._section, ModelValueError)
 
 
 @dataclass(frozen=True)
@@ -95,9 +53,9 @@ class Atmosphere(_Checked):
     """Constant atmosphere; the paper gives none, the shipped file documents our choice."""
 
     _section: ClassVar[str] = "atmosphere"
-    air_density: float = _rule(_Real("kg/m^3", "> 0"))
-    gravity: float = _rule(_Real("m/s^2", "> 0"))
-    speed_of_sound: float = _rule(_Real("m/s", "> 0"))
+    air_density: float = checked(_POSITIVE["kg/m^3"])
+    gravity: float = checked(_POSITIVE["m/s^2"])
+    speed_of_sound: float = checked(_POSITIVE["m/s"])
 
 
 @dataclass(frozen=True)
@@ -105,11 +63,11 @@ class Mothership(_Checked):
     """The towing UAV (paper Table 1)."""
 
     _section: ClassVar[str] = "mothership"
-    mass: float = _rule(_Real("kg", "> 0"))
-    lift_coefficient: float = _rule(_Real("", ""))
-    drag_coefficient: float = _rule(_Real("", ">= 0"))
-    wing_area: float = _rule(_Real("m^2", "> 0"))
-    wing_span: float = _rule(_Real("m", "> 0"))
+    mass: float = checked(_POSITIVE["kg"])
+    lift_coefficient: float = checked(_COEFFICIENT)
+    drag_coefficient: float = checked(_NON_NEGATIVE)
+    wing_area: float = checked(_POSITIVE["m^2"])
+    wing_span: float = checked(_POSITIVE["m"])
 
 
 @dataclass(frozen=True)
@@ -117,11 +75,11 @@ class Drogue(_Checked):
     """The towed body at the cable's end (paper Table 1)."""
 
     _section: ClassVar[str] = "drogue"
-    mass: float = _rule(_Real("kg", "> 0"))
-    lift_coefficient: float = _rule(_Real("", ""))
-    drag_coefficient: float = _rule(_Real("", ">= 0"))
-    wing_area: float = _rule(_Real("m^2", "> 0"))
-    diameter: float = _rule(_Real("m", "> 0"))
+    mass: float = checked(_POSITIVE["kg"])
+    lift_coefficient: float = checked(_COEFFICIENT)
+    drag_coefficient: float = checked(_NON_NEGATIVE)
+    wing_area: float = checked(_POSITIVE["m^2"])
+    diameter: float = checked(_POSITIVE["m"])
 
 
 @dataclass(frozen=True)
@@ -129,11 +87,11 @@ class Cable(_Checked):
     """The elastic cable, discretised into ``links`` equal lumped-mass links (paper Section II)."""
 
     _section: ClassVar[str] = "cable"
-    mass: float = _rule(_Real("kg", "> 0"))
-    length: float = _rule(_Real("m", "> 0"))
-    youngs_modulus: float = _rule(_Real("Pa", "> 0"))
-    diameter: float = _rule(_Real("m", "> 0"))
-    links: int = _rule(_Count(1))
+    mass: float = checked(_POSITIVE["kg"])
+    length: float = checked(_POSITIVE["m"])
+    youngs_modulus: float = checked(_POSITIVE["Pa"])
+    diameter: float = checked(_POSITIVE["m"])
+    links: int = checked(LINKS)
 
     @property
     def area(self) -> float:
@@ -166,8 +124,8 @@ class Band(_Checked):
     """A closed interval [low, high] for a constrained variable."""
 
     _section: ClassVar[str] = "band"
-    low: float = _rule(_Real(""))
-    high: float = _rule(_Real(""))
+    low: float = checked(Real())
+    high: float = checked(Real())
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -338,6 +296,12 @@ def available_systems() -> list[str]:
                   if p.name.endswith(".toml") and p.is_file())
 
 
+def is_shipped_name(source: str | os.PathLike) -> bool:
+    """A str without a directory separator or ``.toml`` suffix names a shipped file; anything else is a path."""
+    return isinstance(source, str) and not source.endswith(".toml") and "/" not in source \
+        and os.sep not in source
+
+
 def load_system(source: str | os.PathLike) -> TowSystem:
     """Load a system by shipped name (``'flight_test'``) or from a path to a ``.toml`` file.
 
@@ -361,28 +325,54 @@ def load_system(source: str | os.PathLike) -> TowSystem:
     ModelValueError
         If a value is of the wrong type or out of range (the message names the field).
     """
-    if isinstance(source, str) and not source.endswith(".toml") and "/" not in source \
-            and os.sep not in source:
-        path = models_dir() / f"{source}.toml"
-        if not path.is_file():
+    if not isinstance(source, (str, os.PathLike)):
+        raise ModelValueError("load_system.source", source, "is not a shipped system name or a path")
+    if is_shipped_name(source):
+        if source not in available_systems():
             names = ", ".join(available_systems()) or "none"
-            raise ModelFileError(f"no shipped system named {source!r}; available: {names}", path)
-        return _load(path, source)
+            raise ModelFileError(f"no shipped system named {source!r}; available: {names}")
+        return _load(models_dir() / f"{source}.toml", source)
     path = Path(source)
     return _load(path, path.stem)
 
 
-def _load(path: Path | Traversable, name: str) -> TowSystem:
+def read_toml(path: Path | Traversable, what: str, error: Callable[[str], Exception]) -> dict:
+    """The parsed TOML ``what`` file at ``path``; ``error(detail)`` for anything that stops it.
+
+    A path of the user's must be a regular file (not a directory, FIFO or device) of at most
+    FILE_BYTES; whatever the TOML parser raises, deep nesting included, becomes ``error``.
+    """
+    if isinstance(path, (str, os.PathLike)):
+        try:
+            info = os.stat(path)
+        except FileNotFoundError:
+            raise error(f"no such {what} file") from None
+        except (OSError, ValueError) as err:  # ValueError: a NUL in the path
+            raise error(f"cannot read {what} file: {getattr(err, 'strerror', None) or err}") from None
+        if not stat.S_ISREG(info.st_mode):
+            kind = "a directory" if stat.S_ISDIR(info.st_mode) else "not a regular file"
+            raise error(f"is {kind}; a {what} file must be a regular file")
     try:
-        text = path.read_text(encoding="utf-8")
+        with path.open("rb") as file:
+            data = file.read(FILE_BYTES + 1)
     except FileNotFoundError:
-        raise ModelFileError("no such model file", path) from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ModelFileError(f"cannot read model file: {err}", path) from None
+        raise error(f"no such {what} file") from None
+    except OSError as err:
+        raise error(f"cannot read {what} file: {err.strerror or err}") from None
+    if len(data) > FILE_BYTES:
+        raise error(f"is larger than {FILE_BYTES} bytes, the most a {what} file may be")
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as err:
+        raise error(f"cannot read {what} file: not UTF-8 text ({err.reason} at byte {err.start})") from None
     except tomllib.TOMLDecodeError as err:
-        raise ModelFileError(f"invalid TOML: {err}", path) from None
+        raise error(f"invalid TOML: {err}") from None
+    except RecursionError:
+        raise error("invalid TOML: arrays or tables nested too deeply") from None
+
+
+def _load(path: Path | Traversable, name: str) -> TowSystem:
+    data = read_toml(path, "model", lambda detail: ModelFileError(detail, path))
     try:
         return system_from_dict(data, name)
     except ModelError as err:

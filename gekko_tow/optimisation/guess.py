@@ -18,12 +18,12 @@ from scipy.ndimage import gaussian_filter1d
 
 from ..errors import ScenarioError
 from ..model.mothership import LoiterCircle, PiecewiseLinearAcceleration
-from ..model.paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, sample
+from ..model.paths import sample
 from ..model.state import CableState, InitialState
 from ..model.table import TIME, position_columns
-from ..simulation.equilibrium import design_steady_orbit, steady_tow
+from ..simulation.equilibrium import steady_tow
 from ..simulation.integrator import simulate
-from .problem import TrackingProblem
+from .problem import CIRCLES, TrackingProblem, still_air_orbit
 
 
 @dataclass(frozen=True)
@@ -56,8 +56,7 @@ def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
     path, system, model = problem.path, problem.system, problem.cable_model
     if not isinstance(path, CIRCLES):
         raise ScenarioError(f"fly_in needs a circular desired path, not {type(path).__name__}")
-    speed = path.ground_speed if isinstance(path, ConstantGroundSpeedCircle) else path.airspeed
-    orbit = design_steady_orbit(system, model, path.radius, path.altitude, speed, path.clockwise)
+    orbit = still_air_orbit(problem)
     sense = 1.0 if path.clockwise else -1.0
     times = problem.solve_times
     zero = int(np.argmin(np.abs(times)))
@@ -158,9 +157,6 @@ def fly_along(problem: TrackingProblem) -> Guess:
                      output_step=problem.step, t0=t0, rtol=1e-6, atol=1e-6).frame
     frame[TIME] = times
     return Guess(start, frame, mothership.accelerations.T)
-
-
-CIRCLES = (ConstantGroundSpeedCircle, ConstantAirspeedCircle)
 
 
 def initial_guess(problem: TrackingProblem) -> Guess:

@@ -1,27 +1,69 @@
 """What is optimised (:class:`TrackingProblem`) and how it is discretised and weighted (:class:`MPCTuning`)."""
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ..checks import (
+    ACCELERATION,
+    BAND_MARGIN,
+    CABLE_STRETCH,
+    DCOST,
+    FRACTION,
+    HORIZON,
+    ITERATIONS,
+    MAX_STEPS,
+    NODES,
+    SOLVER_TIME,
+    STEP,
+    TAU,
+    TR_INIT,
+    WEIGHT,
+    WIND,
+    WIND_MARGIN,
+    Choice,
+    Flag,
+    Instance,
+    OrNone,
+    check_fields,
+    checked,
+)
+from ..errors import ScenarioValueError, SimulationError
 from ..model.forces import CableModel
-from ..model.paths import DesiredPath
+from ..model.paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, DesiredPath, sample
 from ..model.system import Band, TowSystem
 from ..model.table import tension_cv
+from ..simulation.equilibrium import SteadyOrbit, design_steady_orbit
 
 CV_NAMES = ("airspeed", "flight_path_angle", "heading_rate")
+CIRCLES = (ConstantGroundSpeedCircle, ConstantAirspeedCircle)  # flown into by the fly-in (guess.fly_in)
+
+_PATH = Instance(DesiredPath, "a desired path: an object with position(ns, t) and velocity(t) such as "
+                              "ConstantGroundSpeedCircle")
 
 
 def _whole_steps(name: str, value: float, step: float, minimum: int) -> int:
-    if not (isinstance(value, (int, float)) and np.isfinite(value)):
-        raise ScenarioError(f"{name} = {value!r} s: must be a finite number")
     steps = value / step
     if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < minimum:
-        raise ScenarioError(f"{name} = {value!r} s is not a whole number (>= {minimum}) of "
-                            f"steps of {step!r} s")
+        raise ScenarioValueError(f"TrackingProblem.{name}", value,
+                                 f"is not a whole number (>= {minimum}) of steps of step = {step!r} s", "s")
     return int(round(steps))
+
+
+@functools.lru_cache(maxsize=16)
+def _steady_orbit(system: TowSystem, model: CableModel, radius: float, altitude: float, speed: float,
+                  clockwise: bool) -> SteadyOrbit:
+    return design_steady_orbit(system, model, radius, altitude, speed, clockwise)
+
+
+def still_air_orbit(problem: TrackingProblem) -> SteadyOrbit:
+    """The still-air steady orbit that puts the drogue on the problem's circular path, flown at
+    the path's speed: the loiter the fly-in starts from (computed once per path and system)."""
+    path = problem.path
+    speed = path.ground_speed if isinstance(path, ConstantGroundSpeedCircle) else path.airspeed
+    return _steady_orbit(problem.system, problem.cable_model, path.radius, path.altitude, speed, path.clockwise)
 
 
 @dataclass(frozen=True)
@@ -33,32 +75,87 @@ class TrackingProblem:
     desired path's period rounded up to whole steps (a minute instead of the
     136 s period left the 10 m/s constant-airspeed orbit 38 m RMS off its path,
     against 1.3 m).
+
+    Every argument is checked at construction (:mod:`gekko_tow.checks` gives the ranges), and so
+    is what makes the problem impossible to start or to track, each raising :class:`ScenarioError`
+    worded in the arguments: the horizon is at most MAX_STEPS steps; the wind can be flown against
+    within ``system.limits.airspeed`` over the horizon (a necessary condition: the mothership
+    must cover the drogue's track relative to the air, less twice the cable length with
+    CABLE_STRETCH); and, for a circle, the fly-in's still-air loiter beats the wind by WIND_MARGIN.
     """
 
-    system: TowSystem
-    path: DesiredPath
-    wind: tuple
-    duration: float
-    step: float = 2.0
-    initial: str = "given"
-    tension_limits: bool = False
-    cable_model: CableModel = CableModel(slack="tension_only")
-    lead_in: float | None = None
+    system: TowSystem = checked(Instance(TowSystem, "a TowSystem (e.g. load_system('flight_test'))"))
+    path: DesiredPath = checked(_PATH)
+    wind: tuple = checked(WIND)
+    duration: float = checked(HORIZON)
+    step: float = checked(STEP, 2.0)
+    initial: str = checked(Choice(("given", "free")), "given")
+    tension_limits: bool = checked(Flag(), False)
+    cable_model: CableModel = checked(Instance(CableModel, "a CableModel"), CableModel(slack="tension_only"))
+    lead_in: float | None = checked(OrNone(HORIZON), None)
 
     def __post_init__(self):
-        wind = np.asarray(self.wind, dtype=float)
-        if wind.shape != (3,) or not np.all(np.isfinite(wind)):
-            raise ScenarioError(f"wind = {self.wind!r}: must be three finite numbers (north, east, down) m/s")
-        object.__setattr__(self, "wind", tuple(float(w) for w in wind))
-        if not (isinstance(self.step, (int, float)) and np.isfinite(self.step) and self.step > 0):
-            raise ScenarioError(f"step = {self.step!r} s: must be a finite number > 0")
-        _whole_steps("duration", self.duration, self.step, 2)
-        if self.initial not in ("given", "free"):
-            raise ScenarioError(f"initial = {self.initial!r}: must be 'given' or 'free'")
+        check_fields(self)
+        path_wind = getattr(self.path, "wind", None)
+        if path_wind is not None and tuple(np.asarray(path_wind, dtype=float)) != self.wind:
+            raise ScenarioValueError("TrackingProblem.wind", list(self.wind),
+                                     f"differs from the wind the path is flown in, path.wind = {list(path_wind)}")
+        steps = _whole_steps("duration", self.duration, self.step, 2)
         if self.lead_in is None:
             lead = getattr(self.path, "period", 10 * self.step)
             object.__setattr__(self, "lead_in", float(self.step * np.ceil(lead / self.step - 1e-9)))
-        _whole_steps("lead_in", self.lead_in, self.step, 1)
+        if self.initial == "free":
+            steps += _whole_steps("lead_in", self.lead_in, self.step, 1)
+        if steps > MAX_STEPS:
+            lead = f" and lead_in = {self.lead_in:g} s before t = 0" if self.initial == "free" else ""
+            raise ScenarioValueError("TrackingProblem.duration", self.duration,
+                                     f"is out of range: in steps of step = {self.step:g} s{lead} the solve has "
+                                     f"{steps} steps, at most {MAX_STEPS}", "s")
+        self._check_wind_can_be_flown()
+        if isinstance(self.path, CIRCLES):
+            self._check_fly_in()
+
+    def _check_wind_can_be_flown(self) -> None:
+        """Over [t0, t] and [t, t1] the mothership's air track is the drogue's ground track less the
+        wind's drift, give or take twice the (stretched) cable: its mean airspeed must fit the band."""
+        times = self.solve_times
+        wind = np.array(self.wind)[:, None]
+        track = sample(self.path, times)
+        slack = 2 * CABLE_STRETCH * self.system.cable.length
+        high = self.system.limits.airspeed.high
+        worst, span = 0.0, 0.0
+        for air, dt in ((track[:, 1:] - track[:, :1] - wind * (times[1:] - times[0]), times[1:] - times[0]),
+                        (track[:, -1:] - track[:, :-1] - wind * (times[-1] - times[:-1]), times[-1] - times[:-1])):
+            need = (np.linalg.norm(air, axis=0) - slack) / dt
+            k = int(np.argmax(need))
+            if need[k] > worst:
+                worst, span = float(need[k]), float(dt[k])
+        if worst > high:
+            raise ScenarioValueError(
+                "TrackingProblem.wind", list(self.wind),
+                f"cannot be flown against: to keep the drogue on the path for {span:g} s the mothership must "
+                f"average at least {worst:.4g} m/s through the air (the drogue's track relative to the air, "
+                f"less twice the {self.system.cable.length:g} m cable stretched {CABLE_STRETCH - 1:.0%}), "
+                f"above system.limits.airspeed = [{self.system.limits.airspeed.low:g}, {high:g}] m/s", "m/s")
+
+    def _check_fly_in(self) -> None:
+        path = self.path
+        speed = "ground_speed" if isinstance(path, ConstantGroundSpeedCircle) else "airspeed"
+        try:
+            orbit = still_air_orbit(self)
+        except SimulationError:
+            raise ScenarioValueError(
+                f"TrackingProblem.path.{speed}", getattr(path, speed),
+                f"gives no steady orbit that puts the drogue on the circle (path.radius = {path.radius:g} m, "
+                f"path.altitude = {path.altitude:g} m) in still air, which the fly-in starts from", "m/s") from None
+        magnitude = float(np.linalg.norm(self.wind))
+        if not magnitude <= WIND_MARGIN * orbit.mothership_airspeed:
+            raise ScenarioValueError(
+                "TrackingProblem.wind", list(self.wind),
+                f"is too strong for the fly-in: the mothership enters the orbit on a loiter at the still-air "
+                f"steady orbit's airspeed {orbit.mothership_airspeed:.4g} m/s (for path.{speed} = "
+                f"{getattr(path, speed):g} m/s), and |w| = {magnitude:.4g} m/s must be at most {WIND_MARGIN:g} x "
+                f"that = {WIND_MARGIN * orbit.mothership_airspeed:.4g} m/s", "m/s")
 
     @property
     def times(self) -> np.ndarray:
@@ -103,33 +200,18 @@ class MPCTuning:
         without it the optimiser zig-zags a_m from node to node.
     """
 
-    nodes: int = 4
-    cv_weight: float = 1e5
-    band_margin: float = 0.01
-    tracking_weight: float = 1.0
-    lead_in_weight: float = 0.1
-    tau: float = 1.0
-    tr_init: int = 0
-    dcost: float = 0.05
-    max_acceleration: float = 8.0
-    max_acceleration_change: float = 2.0
-    max_iter: int = 1000
-    max_time: float = 600.0
+    nodes: int = checked(NODES, 4)
+    cv_weight: float = checked(WEIGHT, 1e5)
+    band_margin: float = checked(BAND_MARGIN, 0.01)
+    tracking_weight: float = checked(WEIGHT, 1.0)
+    lead_in_weight: float = checked(FRACTION, 0.1)
+    tau: float = checked(TAU, 1.0)
+    tr_init: int = checked(TR_INIT, 0)
+    dcost: float = checked(DCOST, 0.05)
+    max_acceleration: float = checked(ACCELERATION, 8.0)
+    max_acceleration_change: float = checked(ACCELERATION, 2.0)
+    max_iter: int = checked(ITERATIONS, 1000)
+    max_time: float = checked(SOLVER_TIME, 600.0)
 
     def __post_init__(self):
-        if not (isinstance(self.nodes, int) and 3 <= self.nodes <= 6):
-            raise ScenarioError(f"nodes = {self.nodes!r}: must be an integer in [3, 6]")
-        for name in ("cv_weight", "tracking_weight", "tau", "max_acceleration",
-                     "max_acceleration_change", "max_time"):
-            if not getattr(self, name) > 0:
-                raise ScenarioError(f"{name} = {getattr(self, name)!r}: must be > 0")
-        if not self.dcost >= 0:
-            raise ScenarioError(f"dcost = {self.dcost!r}: must be >= 0")
-        if not 0 <= self.lead_in_weight <= 1:
-            raise ScenarioError(f"lead_in_weight = {self.lead_in_weight!r}: must be in [0, 1]")
-        if not 0 <= self.band_margin < 0.5:
-            raise ScenarioError(f"band_margin = {self.band_margin!r}: must be in [0, 0.5)")
-        if self.tr_init not in (0, 1, 2):
-            raise ScenarioError(f"tr_init = {self.tr_init!r}: must be 0, 1 or 2")
-        if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
-            raise ScenarioError(f"max_iter = {self.max_iter!r}: must be an integer >= 1")
+        check_fields(self)

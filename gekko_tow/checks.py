@@ -1,0 +1,230 @@
+"""Argument rules, and the allowed range of every number a user sets, each defined once.
+
+A dataclass that takes user input declares each field with :func:`checked` and calls
+:func:`check_fields` first thing in ``__post_init__``: every field's rule checks the type and
+range and raises the class's error naming the argument (``ConstantGroundSpeedCircle.radius =
+1000000000.0 m is out of range: must be in [10, 10000] m``).  The scenario and model loaders pass
+the raw TOML values to the same constructors and only reword the argument as the file's key, so
+the Python API and the files accept exactly the same values.  bool is never a number.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from .errors import ScenarioValueError
+
+Error = Callable[..., Exception]  # (field, value, problem, unit="") -> the exception to raise
+
+
+def _is_real(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _g(x: float) -> str:
+    return f"{x:.6g}"
+
+
+@dataclass(frozen=True)
+class Real:
+    """A finite real number (ints accepted, returned as float) in ``[low, high]``.
+
+    ``open`` excludes the bounds it names: "low", "high" or "both".
+    """
+
+    unit: str = ""
+    low: float = -math.inf
+    high: float = math.inf
+    open: str = ""
+
+    def contains(self, x: float) -> bool:
+        above = x > self.low if self.open in ("low", "both") else x >= self.low
+        below = x < self.high if self.open in ("high", "both") else x <= self.high
+        return math.isfinite(x) and above and below
+
+    def allowed(self) -> str:
+        """The range in words: "finite", "> 0", "in [10, 10000] m", "in (0, 0.1)"."""
+        unit = f" {self.unit}" if self.unit else ""
+        low_open, high_open = self.open in ("low", "both"), self.open in ("high", "both")
+        if math.isinf(self.low) and math.isinf(self.high):
+            return "finite"
+        if math.isinf(self.high):
+            return f"{'>' if low_open else '>='} {_g(self.low)}{unit}"
+        if math.isinf(self.low):
+            return f"{'<' if high_open else '<='} {_g(self.high)}{unit}"
+        return (f"in {'(' if low_open else '['}{_g(self.low)}, {_g(self.high)}"
+                f"{')' if high_open else ']'}{unit}")
+
+    def check(self, name: str, value: Any, error: Error) -> float:
+        if not _is_real(value):
+            raise error(name, value, "is not a number")
+        x = float(value)
+        if not self.contains(x):
+            allowed = self.allowed()
+            if not math.isfinite(x) and allowed != "finite":
+                allowed = f"finite and {allowed}"
+            raise error(name, x, f"is out of range: must be {allowed}", self.unit)
+        return x
+
+
+@dataclass(frozen=True)
+class Integer:
+    """A true integer (not a bool, not 2.0) in ``[low, high]``."""
+
+    low: int
+    high: int
+
+    def check(self, name: str, value: Any, error: Error) -> int:
+        if not isinstance(value, (numbers.Integral, np.integer)) or isinstance(value, (bool, np.bool_)):
+            raise error(name, value, "is not an integer")
+        if not self.low <= value <= self.high:
+            raise error(name, int(value), f"is out of range: must be an integer in [{self.low}, {self.high}]")
+        return int(value)
+
+
+@dataclass(frozen=True)
+class Flag:
+    """True or False (not 1, not "yes")."""
+
+    def check(self, name: str, value: Any, error: Error) -> bool:
+        if not isinstance(value, (bool, np.bool_)):
+            raise error(name, value, "is not true or false")
+        return bool(value)
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One of a few strings."""
+
+    options: tuple[str, ...]
+
+    def check(self, name: str, value: Any, error: Error) -> str:
+        if not isinstance(value, str) or value not in self.options:
+            raise error(name, value, f"is not one of {', '.join(map(repr, self.options))}")
+        return value
+
+
+@dataclass(frozen=True)
+class Text:
+    """A string."""
+
+    def check(self, name: str, value: Any, error: Error) -> str:
+        if not isinstance(value, str):
+            raise error(name, value, "is not a string")
+        return value
+
+
+@dataclass(frozen=True)
+class Vector:
+    """``length`` numbers (a list, tuple or array), each in ``component``, returned as a tuple of floats;
+    ``norm`` bounds their Euclidean norm."""
+
+    length: int
+    component: Real
+    what: str = ""  # e.g. "(north, east, down)"
+    norm: Real | None = None
+
+    def check(self, name: str, value: Any, error: Error) -> tuple:
+        if isinstance(value, np.ndarray):
+            value = value.tolist()
+        if not isinstance(value, (list, tuple)) or len(value) != self.length \
+                or not all(_is_real(v) for v in value):
+            what = f" {self.what}" if self.what else ""
+            raise error(name, value, f"is not a list of {self.length} numbers{what}")
+        x = tuple(float(v) for v in value)
+        if not all(self.component.contains(v) for v in x):
+            raise error(name, list(x), f"is out of range: each component must be {self.component.allowed()}",
+                        self.component.unit)
+        if self.norm is not None and not self.norm.contains(math.hypot(*x)):
+            raise error(name, list(x), f"is out of range: its magnitude {_g(math.hypot(*x))} "
+                                       f"{self.norm.unit} must be {self.norm.allowed()}", self.norm.unit)
+        return x
+
+
+@dataclass(frozen=True)
+class Instance:
+    """An instance of ``kind`` (a class, or a runtime-checkable protocol)."""
+
+    kind: type
+    what: str
+
+    def check(self, name: str, value: Any, error: Error) -> Any:
+        if not isinstance(value, self.kind):
+            raise error(name, value, f"is not {self.what}")
+        return value
+
+
+@dataclass(frozen=True)
+class OrNone:
+    """None, or a value that passes ``rule``."""
+
+    rule: Any
+
+    def check(self, name: str, value: Any, error: Error) -> Any:
+        return None if value is None else self.rule.check(name, value, error)
+
+
+def checked(rule, default: Any = dataclasses.MISSING) -> Any:
+    """A dataclass field whose value :func:`check_fields` checks with ``rule``."""
+    return dataclasses.field(default=default, metadata={"rule": rule})
+
+
+def check_fields(obj, owner: str | None = None, error: Error = ScenarioValueError) -> None:
+    """Check every :func:`checked` field of the frozen dataclass ``obj`` and store the normalised value.
+
+    Errors name the field ``owner.field`` (``owner`` defaults to the class name).
+    """
+    owner = type(obj).__name__ if owner is None else owner
+    for f in dataclasses.fields(obj):
+        rule = f.metadata.get("rule")
+        if rule is not None:
+            object.__setattr__(obj, f.name, rule.check(f"{owner}.{f.name}", getattr(obj, f.name), error))
+
+
+# ---- The allowed range of every number a user sets (scenario keys and constructor arguments) ----
+# Wide enough for any vehicle this kind of model describes, narrow enough that nothing overflows,
+# allocates without bound or takes hours: beyond them the code is not meant to run.
+RADIUS = Real("m", 10.0, 10_000.0)            # a desired drogue circle or a mothership loiter
+SPEED = Real("m/s", 1.0, 100.0)               # a path's ground speed or airspeed, a loiter's speed
+ALTITUDE = Real("m", 10.0, 10_000.0)          # above the ground
+COORDINATE = Real("m", -100_000.0, 100_000.0)  # a north or east position
+PLACE = Vector(2, COORDINATE, "(north, east)")
+ANGLE = Real("rad", -2 * math.pi, 2 * math.pi)  # a phase on a circle
+WIND = Vector(3, Real("m/s"), "(north, east, down)", norm=Real("m/s", 0.0, 50.0))
+LINKS = Integer(1, 20)                        # lumped-mass links of the cable
+STEP = Real("s", 0.1, 10.0)                   # the optimisation's time step
+HORIZON = Real("s", 0.0, 3600.0, open="low")  # a horizon, a lead-in or a switching time
+MAX_STEPS = 1000                              # time steps of one optimisation, lead-in included
+OUTPUT_STEP = Real("s", 1e-3, 100.0)          # a simulation's output interval
+SIMULATED = Real("s", 0.0, 100_000.0, open="low")  # a simulation's duration
+MAX_SAMPLES = 100_000                         # output rows of one simulation
+LAPS = Integer(2, 100)                        # laps a periodic simulation may fly
+LAP_TOLERANCE = Real("m", 0.0, 1000.0, open="low")
+RTOL = Real("", 1e-12, 1e-2)                  # the integrator's relative tolerance
+# |w| <= this x airspeed on a constant-airspeed circle or loiter: eq. 22's θ̇ stays away from 0, so
+# ConstantAirspeedCircle's θ(t) needs at most ~90 Fourier terms over the whole SPEED and RADIUS
+# ranges (measured), which APM accepts; 180 terms (|w| = 0.96 v_a) overflow its "Max Equation
+# Length", and 8 501 (|w| = 0.999 v_a) took 82 s to fit.
+WIND_MARGIN = 0.9
+# A cable stretches under load; 10 % covers tensions up to a tenth of its E·A.
+CABLE_STRETCH = 1.1
+# ---- MPCTuning ----
+NODES = Integer(3, 6)
+WEIGHT = Real("", 0.0, 1e9, open="low")       # cv_weight, tracking_weight
+FRACTION = Real("", 0.0, 1.0)                 # lead_in_weight
+BAND_MARGIN = Real("", 0.0, 0.5, open="high")
+TAU = Real("s", 0.0, 1e4, open="low")
+TR_INIT = Integer(0, 2)
+DCOST = Real("", 0.0, 1e9)
+ACCELERATION = Real("m/s^2", 0.0, 100.0, open="low")  # about 10 g
+ITERATIONS = Integer(1, 100_000)
+SOLVER_TIME = Real("s", 0.0, 86_400.0, open="low")
+# ---- CableModel ----
+SLACK_SMOOTHING = Real("", 0.0, 0.1, open="both")
+# ---- Files ----
+FILE_BYTES = 1 << 20                          # a scenario or model file is at most 1 MiB
