@@ -212,6 +212,23 @@ class LimitViolation:
     ``excess`` is how far past the limit the quantity goes at its worst (in ``unit``), at
     ``time_s``; ``band_pct`` is that excess as a percentage of the band's width (CVs only).
     ``where`` is ``"nodes"`` (the optimiser's time points) or ``"replay"`` (the integrator's grid).
+
+    Parameters
+    ----------
+    quantity : str
+        What is limited, e.g. a CV's label or a joint's altitude.
+    excess : float
+        How far past the limit at the worst, in ``unit``.
+    unit : str
+        Unit of ``excess``.
+    bound : str
+        Which limit, e.g. ``"above its upper limit 20"``.
+    time_s : float
+        When the worst excess occurs, s.
+    where : {"nodes", "replay"}
+        Where it was seen.
+    band_pct : float or None
+        ``excess`` as a percentage of the band's width (CVs only).
     """
 
     quantity: str
@@ -236,6 +253,13 @@ class LimitsViolated(SolveError):
     a cable joint goes below ground, or the replay drifts beyond ``DRIFT_LIMIT_M`` (both in
     :mod:`gekko_tow.simulation.replay`).  ``violations`` lists each broken limit at its worst;
     ``result`` is the ``TrajectoryResult`` for diagnosis — never use it as a solution.
+
+    Parameters
+    ----------
+    result : TrajectoryResult
+        The converged but limit-breaking trajectory, with its replay.
+    violations : sequence of LimitViolation
+        Every broken limit, each at its worst.
     """
 
     def __init__(self, result: Any, violations: tuple[LimitViolation, ...] | list[LimitViolation]):
@@ -255,7 +279,17 @@ class LimitsViolated(SolveError):
 
 class NonPhysicalPlant(SimulationError):
     """The simulated plant left the physical range (a NaN, a link stretched past its limit, the
-    integrator giving up) at ``time``; ``frame`` holds the flight up to the last sound sample."""
+    integrator giving up) at ``time``; ``frame`` holds the flight up to the last sound sample.
+
+    Parameters
+    ----------
+    time : float
+        When the plant left the physical range, s.
+    reason : str
+        What went wrong.
+    frame : pandas.DataFrame or None
+        The flight up to the last sound sample.
+    """
 
     def __init__(self, time: float, reason: str, frame: Any = None):
         self.time, self.reason, self.frame = time, reason, frame

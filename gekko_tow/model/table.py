@@ -23,11 +23,34 @@ def vector_columns(prefix: str, unit: str) -> list[str]:
 
 
 def position_columns(body: str) -> list[str]:
+    """The position columns of a body, so callers never spell column names themselves.
+
+    Parameters
+    ----------
+    body : str
+        ``"mothership"``, ``"drogue"``, ``"desired"`` or ``"joint{j}"``.
+
+    Returns
+    -------
+    list of str
+        ``[body_n_m, body_e_m, body_d_m]``.
+    """
     return vector_columns(body, "m")
 
 
 def velocity_columns(body: str) -> list[str]:
-    """Inertial (ground-referenced) velocity."""
+    """The inertial (ground-referenced) velocity columns of a body.
+
+    Parameters
+    ----------
+    body : str
+        ``"mothership"`` or ``"joint{j}"`` (the drogue's velocity is that of joint N).
+
+    Returns
+    -------
+    list of str
+        ``[body_vel_n_m_s, body_vel_e_m_s, body_vel_d_m_s]``.
+    """
     return vector_columns(f"{body}_vel", "m_s")
 
 
@@ -36,6 +59,18 @@ def joint_name(j: int) -> str:
 
 
 def tension_column(j: int) -> str:
+    """The column of link j's signed tension (negative: a pushing link).
+
+    Parameters
+    ----------
+    j : int
+        Link number, 1 … N (link 1 is at the mothership).
+
+    Returns
+    -------
+    str
+        ``tension{j}_N``.
+    """
     return f"tension{j}_N"
 
 
@@ -44,7 +79,18 @@ def stretch_column(j: int) -> str:
 
 
 def links_in(frame: pd.DataFrame) -> int:
-    """Number of cable links N a trajectory table describes (its joints 1..N)."""
+    """Number of cable links N a trajectory table describes (its joints 1..N).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        A trajectory table.
+
+    Returns
+    -------
+    int
+        N, counted from the ``joint{j}`` position columns.
+    """
     n = 0
     while position_columns(joint_name(n + 1))[0] in frame:
         n += 1
@@ -64,7 +110,18 @@ def tension_cv(j: int) -> str:
 
 
 def cv_column(name: str) -> str:
-    """The table column holding the constrained variable ``name``."""
+    """The table column holding the constrained variable ``name``.
+
+    Parameters
+    ----------
+    name : str
+        ``"airspeed"``, ``"flight_path_angle"``, ``"heading_rate"`` or ``"tension{j}"``.
+
+    Returns
+    -------
+    str
+        Its column, e.g. ``airspeed_m_s`` or ``tension1_N``.
+    """
     return CV_COLUMNS[name][0] if name in CV_COLUMNS else f"{name}_N"
 
 

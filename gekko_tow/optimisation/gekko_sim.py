@@ -41,7 +41,13 @@ class GekkoSimulation:
     report: SolveReport
 
     def to_pandas(self) -> pd.DataFrame:
-        """The trajectory table (the same object as ``frame``)."""
+        """The trajectory table (the same object as ``frame``).
+
+        Returns
+        -------
+        pandas.DataFrame
+            ``frame``, for code that expects pandas' spelling.
+        """
         return self.frame
 
 

@@ -28,11 +28,24 @@ from .problem import CIRCLES, TrackingProblem, still_air_orbit
 
 @dataclass(frozen=True)
 class Guess:
-    """Whole-horizon initial guess on the solve grid, from forward simulation."""
+    """Whole-horizon initial guess on the solve grid, from forward simulation.
 
-    start: InitialState        # the fixed state at the first solve time
+    Because it is a simulated flight, every variable of the guess is consistent with the model's
+    equations: IPOPT starts feasible in the dynamics and only has to improve the tracking.
+
+    Parameters
+    ----------
+    start : InitialState
+        The state at the first solve time (fixed by ``initial="given"``, a guess otherwise).
+    frame : pandas.DataFrame
+        The simulated trajectory table on the solve grid.
+    accelerations : numpy.ndarray
+        The mothership's a_m at the solve times, (3, T), m/s²: the MVs' guess.
+    """
+
+    start: InitialState
     frame: pd.DataFrame
-    accelerations: np.ndarray  # (3, T)
+    accelerations: np.ndarray
 
 
 def _rotate(phi: float, vectors: np.ndarray) -> np.ndarray:
@@ -52,6 +65,25 @@ def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
     t = 0 and the flight repeated (``corrections`` times at most).  The state
     at the horizon's start is the fixed initial state; the rest of the run is
     the guess.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+        A problem whose path is a :class:`ConstantGroundSpeedCircle` or
+        :class:`ConstantAirspeedCircle`.
+    corrections : int or None
+        Re-flights to correct the miss; ``None``: 2 for ``initial="given"``, 0 for ``"free"``
+        (where the optimiser moves the start anyway).
+
+    Returns
+    -------
+    Guess
+        The best of the flights (smallest miss at t = 0).
+
+    Raises
+    ------
+    ScenarioError
+        If the path is not a circle.
     """
     path, system, model = problem.path, problem.system, problem.cable_model
     if not isinstance(path, CIRCLES):
@@ -113,6 +145,21 @@ def fly_along(problem: TrackingProblem) -> Guess:
     is the cubic spline through the solve grid clamped to that velocity: its
     second derivative is linear between nodes, so it *is* a
     :class:`PiecewiseLinearAcceleration` and passes through every node.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+        Any problem whose desired drogue moves at the first solve time.
+
+    Returns
+    -------
+    Guess
+        The simulated flight behind that mothership trajectory.
+
+    Raises
+    ------
+    ScenarioError
+        If the desired drogue is at rest at the start (steady tow needs a moving drogue).
     """
     path, system, model = problem.path, problem.system, problem.cable_model
     wind = np.array(problem.wind)
@@ -160,5 +207,16 @@ def fly_along(problem: TrackingProblem) -> Guess:
 
 
 def initial_guess(problem: TrackingProblem) -> Guess:
-    """:func:`fly_in` for a circular orbit, :func:`fly_along` for any other path."""
+    """:func:`fly_in` for a circular orbit, :func:`fly_along` for any other path.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+        The problem to guess for.
+
+    Returns
+    -------
+    Guess
+        The whole-horizon guess the optimiser starts from.
+    """
     return fly_in(problem) if isinstance(problem.path, CIRCLES) else fly_along(problem)

@@ -18,7 +18,22 @@ COORDINATES = ("north", "east", "altitude")
 
 
 def coordinate(frame, body: str, name: str):
-    """``name`` of ``body`` in metres: north, east or altitude (= -down)."""
+    """``name`` of ``body`` in metres: north, east or altitude (= -down).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        A trajectory table.
+    body : str
+        ``"mothership"``, ``"drogue"``, ``"desired"`` or ``"joint{j}"``.
+    name : {"north", "east", "altitude"}
+        Which coordinate.
+
+    Returns
+    -------
+    pandas.Series
+        The coordinate, m.
+    """
     n, e, d = position_columns(body)
     return {"north": frame[n], "east": frame[e], "altitude": -frame[d]}[name]
 
@@ -52,6 +67,22 @@ def plot_time_histories(frames: dict, bodies=("drogue",), *, time_from_start: bo
     (e.g. periodic laps reached after different numbers of laps).
     ``styles`` maps a label to extra line keywords (colour, width; not the
     line style, which marks the body).
+
+    Parameters
+    ----------
+    frames : dict of str to pandas.DataFrame
+        Trajectory tables by label (a run); each label gets its own colour.
+    bodies : sequence of str
+        Bodies to draw, told apart by line style.
+    time_from_start : bool
+        Plot each frame against its own elapsed time.
+    styles : dict or None
+        Label → extra line keywords (colour, width; not the line style, which marks the body).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three axes (north, east, altitude) sharing the time axis.
     """
     fig = Figure(figsize=(8, 7), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
@@ -78,6 +109,22 @@ def plot_orbits(frames: dict, bodies=("mothership", "drogue"), *, common_bodies=
     mothership): drawn once, from the first frame, in black.  Returns the
     figure; its axes are ``fig.axes[0]`` (top-down, equal scale) and
     ``fig.axes[1]`` (side), for callers adding e.g. cable snapshots.
+
+    Parameters
+    ----------
+    frames : dict of str to pandas.DataFrame
+        Trajectory tables by label (a run); each label gets its own colour.
+    bodies : sequence of str
+        Bodies drawn for every label, told apart by line style.
+    common_bodies : sequence of str
+        Bodies drawn once, in black.
+    styles : dict or None
+        Label → extra line keywords (colour, width; not the line style, which marks the body).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Top-down and side views, legend outside on the right.
     """
     fig = Figure(figsize=(12, 5.5), layout="constrained")
     top, side = fig.subplots(1, 2)
@@ -111,6 +158,19 @@ def plot_cable_snapshots(frame, times, ax, *, horizontal: str = "east",
 
     A polyline, as the lumped-mass model knows the cable only at its joints.
     ``horizontal`` and ``vertical`` name the coordinates (north, east, altitude).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        A trajectory table.
+    times : sequence of float
+        Instants to draw, s (the nearest samples are used).
+    ax : matplotlib.axes.Axes
+        Where to draw, e.g. ``plot_orbits(...).axes[0]``.
+    horizontal, vertical : {"north", "east", "altitude"}
+        The axes' coordinates.
+    **line_keywords
+        Passed to ``ax.plot`` (defaults: grey, thin, joints marked).
     """
     bodies = ["mothership"] + [joint_name(j) for j in range(1, links_in(frame) + 1)]
     line_keywords = {"color": "0.4", "linewidth": 0.8, "marker": ".", **line_keywords}
@@ -130,7 +190,22 @@ def _cable_polyline(frame, row: int):
 def plot_trajectory(frame, *, snapshots: int = 4, title: str = "") -> Figure:
     """3-D, top-down and side views of mothership, drogue and desired drogue path, with the
     cable drawn at ``snapshots`` instants of [0, t1] (cf. Figs. 9, 10, 12); a lead-in
-    before t = 0 is drawn faint."""
+    before t = 0 is drawn faint.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        An optimised (or replayed) trajectory table; ``desired_*`` columns are drawn if present.
+    snapshots : int
+        Number of cable snapshots, evenly spread over the horizon.
+    title : str
+        Figure title (none if empty).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A 3-D view, a top-down view and a side view.
+    """
     fig = Figure(figsize=(14, 4.8), layout="constrained")
     ax3 = fig.add_subplot(1, 3, 1, projection="3d")
     top = fig.add_subplot(1, 3, 2)
@@ -171,6 +246,22 @@ def plot_limits(frame, bands: dict, *, replay=None, title: str = "") -> Figure:
     ``bands`` maps a CV name (``airspeed``, ``flight_path_angle``,
     ``heading_rate``, ``tension1`` …) to an object with ``low`` and ``high``;
     ``replay`` (a replay frame on a fine grid) is overlaid when given.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The optimised trajectory table (its values at the time points).
+    bands : dict
+        CV name → band with ``low`` and ``high`` (e.g. ``TrackingProblem.cv_bands()``).
+    replay : pandas.DataFrame or None
+        The replay's table, overlaid to show the values between time points.
+    title : str
+        Figure title (none if empty).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axis per CV, sharing the time axis.
     """
     fig = Figure(figsize=(8, 2.2 * len(bands)), layout="constrained")
     axes = fig.subplots(len(bands), 1, sharex=True, squeeze=False)[:, 0]
@@ -191,7 +282,20 @@ def plot_limits(frame, bands: dict, *, replay=None, title: str = "") -> Figure:
 
 def plot_acceleration(frame, *, title: str = "") -> Figure:
     """The mothership's commanded acceleration a_m, linear between time points as GEKKO's
-    MV_TYPE=1 applies it: a smooth, flyable input shows no node-to-node zig-zag."""
+    MV_TYPE=1 applies it: a smooth, flyable input shows no node-to-node zig-zag.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        An optimised trajectory table (``mothership_acc_*`` columns).
+    title : str
+        Figure title (none if empty).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        a_n, a_e, a_d against time.
+    """
     fig = Figure(figsize=(8, 3.2), layout="constrained")
     ax = fig.subplots()
     for column, axis in zip(vector_columns("mothership_acc", "m_s2"), "NED"):

@@ -54,7 +54,13 @@ class SimulationResult:
     lap_difference_m: float | None = None
 
     def to_pandas(self) -> pd.DataFrame:
-        """The trajectory table (the same object as ``frame``)."""
+        """The trajectory table (the same object as ``frame``).
+
+        Returns
+        -------
+        pandas.DataFrame
+            ``frame``, for code that expects pandas' spelling.
+        """
         return self.frame
 
 

@@ -30,6 +30,15 @@ class OrbitNotPeriodic(SimulationError):
     like a steady orbit.  ``frame`` is the last lap simulated and
     ``lap_differences_m`` the lap-to-lap difference after each lap, so the
     caller can see whether it was still converging.
+
+    Parameters
+    ----------
+    tolerance : float
+        The lap-to-lap difference that was asked for, m.
+    lap_differences_m : list of float
+        The drogue's lap-to-lap difference after each lap, m.
+    frame : pandas.DataFrame
+        The last lap simulated.
     """
 
     def __init__(self, tolerance: float, lap_differences_m: list, frame: pd.DataFrame):
@@ -55,15 +64,40 @@ def simulate_until_periodic(system: TowSystem, loiter: LoiterCircle, *,
     is then sampled at the same phases, and each lap ends exactly where the
     next begins (a lap started a few milliseconds off its predecessor's end
     jolts the stiff axial mode, which costs the integrator ~8x the work).
-    ``rtol`` is the integrator's relative tolerance.
 
-    Returns the last lap (``frame``) over [t0, t0 + period) — the closing
-    sample, which repeats the first, is dropped, so column means are lap
-    averages — with ``laps``, ``lap_difference_m`` (max over the lap of the
-    drogue's distance from the previous lap at the same phase), the total
-    wall time and right-hand-side evaluations of all laps, and the cable
-    state at the lap's start (``initial``) and end (``final``).  Raises
-    :class:`OrbitNotPeriodic` after ``max_laps`` laps without convergence.
+    Parameters
+    ----------
+    system : TowSystem
+        The towed system.
+    loiter : LoiterCircle
+        The mothership's ground-fixed circle.
+    model : CableModel
+        The cable modelling choices.
+    tolerance : float
+        Largest accepted distance, m, between the drogue's positions at the same phase of two
+        successive laps.
+    max_laps : int
+        Laps to try, ≥ 2.
+    output_step : float
+        Wanted output spacing, s (shortened to divide the period).
+    rtol : float
+        The integrator's relative tolerance.
+
+    Returns
+    -------
+    SimulationResult
+        The last lap (``frame``) over [t0, t0 + period) — the closing sample, which repeats the
+        first, is dropped, so column means are lap averages — with ``laps``,
+        ``lap_difference_m`` (max over the lap of the drogue's distance from the previous lap at
+        the same phase), the total wall time and right-hand-side evaluations of all laps, and
+        the cable state at the lap's start (``initial``) and end (``final``).
+
+    Raises
+    ------
+    OrbitNotPeriodic
+        After ``max_laps`` laps without convergence.
+    ScenarioError
+        For a non-positive tolerance or fewer than two laps.
     """
     if not (np.isfinite(tolerance) and tolerance > 0):
         raise ScenarioError(f"tolerance = {tolerance!r} m: must be > 0")
@@ -100,6 +134,18 @@ def fit_circle(north, east, *, refine: bool = True) -> tuple[float, float, float
     The algebraic (Kåsa) fit solves x² + y² = 2ax + 2by + c linearly; it is
     slightly biased towards small radii for noisy or partial arcs, so by
     default it seeds a geometric fit minimising the points' radial distances.
+
+    Parameters
+    ----------
+    north, east : array_like
+        The points' coordinates, m.
+    refine : bool
+        Follow the algebraic fit with the geometric one.
+
+    Returns
+    -------
+    center_n, center_e, radius : float
+        The circle, m.
     """
     x, y = np.asarray(north, dtype=float), np.asarray(east, dtype=float)
     x0, y0 = x.mean(), y.mean()  # centred for conditioning: orbits lie ~100 m from the origin
@@ -122,6 +168,18 @@ def orbit_metrics(frame: pd.DataFrame, body: str = "drogue") -> dict:
     horizontal inertial speed; ``tension{j}_mean_N``/``_max_N`` per link
     (signed: negative is a pushing link).  Means are sample means, so pass
     uniformly sampled whole laps.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        A trajectory table, e.g. a periodic lap from :func:`simulate_until_periodic`.
+    body : str
+        ``"drogue"``, ``"mothership"`` or ``"joint{j}"``.
+
+    Returns
+    -------
+    dict of str to float
+        The metrics above.
     """
     north, east, down = (frame[c].to_numpy() for c in position_columns(body))
     center_n, center_e, radius = fit_circle(north, east)
