@@ -252,7 +252,7 @@ def plot_limits(frame, bands: dict, *, replay=None, title: str = "") -> Figure:
     frame : pandas.DataFrame
         The optimised trajectory table (its values at the time points).
     bands : dict
-        CV name → band with ``low`` and ``high`` (e.g. ``TrackingProblem.cv_bands()``).
+        CV name → band with ``low`` and ``high`` (e.g. ``TrackingProblem.cv_bands``).
     replay : pandas.DataFrame or None
         The replay's table, overlaid to show the values between time points.
     title : str

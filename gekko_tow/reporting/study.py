@@ -23,6 +23,18 @@ from .summary import paper_results, summarize
 
 @dataclass(frozen=True)
 class Case:
+    """One case of a study: a named problem and its tuning.
+
+    Parameters
+    ----------
+    name : str
+        Short name, used in file names and tables (e.g. ``"free_wind5"``).
+    problem : TrackingProblem
+        What to solve.
+    tuning : MPCTuning
+        How to discretise and weight it.
+    """
+
     name: str
     problem: TrackingProblem
     tuning: MPCTuning = MPCTuning()
@@ -30,12 +42,25 @@ class Case:
 
 @dataclass(frozen=True)
 class Outcome:
+    """What became of a case: a result, or the error that stopped it (the study goes on).
+
+    Parameters
+    ----------
+    case : Case
+        The case.
+    result : TrajectoryResult or None
+        The solved, replayed trajectory; ``None`` if the case failed.
+    error : str or None
+        Why it failed (the solver's status), if it did.
+    """
+
     case: Case
     result: TrajectoryResult | None
     error: str | None = None
 
     @property
     def ok(self) -> bool:
+        """Whether the case was solved."""
         return self.result is not None
 
 
@@ -47,7 +72,25 @@ def _solve(case: Case) -> Outcome:
 
 
 def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]:
-    """Solve every case (``jobs`` processes at a time), printing each start and finish."""
+    """Solve every case (``jobs`` processes at a time), printing each start and finish.
+
+    A :class:`SolveError` (failed solve, or limits violated) becomes a failed :class:`Outcome`,
+    so one bad case does not cost the others.
+
+    Parameters
+    ----------
+    cases : list of Case
+        The cases, independent of each other.
+    jobs : int
+        Processes at a time; 1 solves in this process.
+    out : file-like
+        Where progress lines go.
+
+    Returns
+    -------
+    list of Outcome
+        In the order of ``cases``.
+    """
     start = time.perf_counter()
 
     def finished(outcome: Outcome) -> None:
@@ -80,7 +123,18 @@ def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]
 
 
 def outcome_table(outcomes: list[Outcome]) -> pd.DataFrame:
-    """One summary row per case; failed cases keep their name, wind, mode and status."""
+    """One summary row per case; failed cases keep their name, wind, mode and status.
+
+    Parameters
+    ----------
+    outcomes : list of Outcome
+        The study's cases, solved or failed.
+
+    Returns
+    -------
+    pandas.DataFrame
+        :func:`summarize`'s columns, plus ``case``, ``status`` and (failed cases) ``error``.
+    """
     rows = []
     for o in outcomes:
         row = {"case": o.case.name, "status": "ok" if o.ok else "failed"}
@@ -106,7 +160,20 @@ TABLE_HEADERS = {
 
 
 def comparison_table(outcomes: list[Outcome], paper_table: str) -> pd.DataFrame:
-    """Our rows (rounded p_m^0, v_m^0, worst excursions) beside the paper's, matched by wind."""
+    """Our rows (rounded p_m^0, v_m^0, worst excursions) beside the paper's, matched by wind.
+
+    Parameters
+    ----------
+    outcomes : list of Outcome
+        The study's cases, solved or failed.
+    paper_table : {"table2", "table3", "table4"}
+        The paper's table to set beside ours.
+
+    Returns
+    -------
+    pandas.DataFrame
+        :func:`outcome_table` with ``p_m0``/``v_m0`` tuples and the paper's ``paper_*`` columns.
+    """
     table = outcome_table(outcomes)
     if "p_m0_n_m" in table:
         def rounded(columns, digits):
@@ -118,12 +185,38 @@ def comparison_table(outcomes: list[Outcome], paper_table: str) -> pd.DataFrame:
 
 
 def claim(text: str, holds: bool, evidence: str) -> str:
-    """One Markdown line: a claim of the paper, whether our numbers bear it out, and the numbers."""
+    """One Markdown line: a claim of the paper, whether our numbers bear it out, and the numbers.
+
+    Parameters
+    ----------
+    text : str
+        The claim.
+    holds : bool
+        Whether it holds, computed from the numbers.
+    evidence : str
+        The numbers that decide it.
+
+    Returns
+    -------
+    str
+        A Markdown list item.
+    """
     return f"- {'✅ holds' if holds else '❌ does not hold'}: {text} — {evidence}"
 
 
 def honesty_claims(table: pd.DataFrame) -> list[str]:
-    """Per solved case: every CV within its limits at the nodes and in the replay; replay drift."""
+    """Per solved case: every CV within its limits at the nodes and in the replay; replay drift.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        An :func:`outcome_table` (or :func:`comparison_table`).
+
+    Returns
+    -------
+    list of str
+        Two :func:`claim` lines per solved case.
+    """
     lines, tolerance = [], 100 * BAND_TOLERANCE
     for row in table[table["status"] == "ok"].itertuples():
         lines.append(claim(
@@ -138,7 +231,24 @@ def honesty_claims(table: pd.DataFrame) -> list[str]:
 
 
 def case_figures(outcomes: list[Outcome], folder: Path, prefix: str, title: str) -> list[str]:
-    """Views, constrained variables and a_m of every solved case; returns the file names."""
+    """Views, constrained variables and a_m of every solved case, saved as PNG.
+
+    Parameters
+    ----------
+    outcomes : list of Outcome
+        The study's cases, solved or failed.
+    folder : pathlib.Path
+        Where to save them.
+    prefix : str
+        File-name prefix (the study's name).
+    title : str
+        Figure-title prefix.
+
+    Returns
+    -------
+    list of str
+        The file names written, ``{prefix}_{case}_{views,limits,accel}.png``.
+    """
     from . import plots
 
     names = []
@@ -161,7 +271,17 @@ def case_figures(outcomes: list[Outcome], folder: Path, prefix: str, title: str)
 
 
 def write_trajectories(outcomes: list[Outcome], folder: Path, prefix: str) -> None:
-    """The optimised trajectory (time points) and its replay (fine grid) of every solved case."""
+    """The optimised trajectory (time points) and its replay (fine grid) of every solved case, as CSV.
+
+    Parameters
+    ----------
+    outcomes : list of Outcome
+        The study's cases, solved or failed.
+    folder : pathlib.Path
+        Where to write them.
+    prefix : str
+        File-name prefix (the study's name).
+    """
     for o in outcomes:
         if o.ok:
             o.result.frame.to_csv(folder / f"{prefix}_{o.case.name}.csv", index=False)
@@ -173,7 +293,35 @@ def write_study(name: str, title: str, outcomes: list[Outcome], table: pd.DataFr
                 headers: dict, claims: list[str], out_dir, figure_title: str,
                 notes: tuple[str, ...] = ()) -> StudyResult:
     """Write a trajectory study's table (CSV, Markdown with its claims), trajectories and figures
-    into ``out_dir`` all at once, and return what ``gekko-tow reproduce`` assembles."""
+    into ``out_dir`` all at once (:func:`staged_output`), and return what ``gekko-tow reproduce``
+    assembles.
+
+    Parameters
+    ----------
+    name : str
+        The study's short name (file-name prefix), e.g. ``"sec5a"``.
+    title : str
+        Heading of its Markdown section.
+    outcomes : list of Outcome
+        The study's cases, solved or failed.
+    table : pandas.DataFrame
+        The study's table (e.g. :func:`comparison_table`).
+    headers : dict of str to str
+        Column → Markdown header; columns absent from ``table`` are skipped.
+    claims : list of str
+        :func:`claim` lines.
+    out_dir : str or os.PathLike
+        The study's output folder.
+    figure_title : str
+        Figure-title prefix.
+    notes : tuple of str
+        Markdown paragraphs after the table.
+
+    Returns
+    -------
+    StudyResult
+        The table, the Markdown, the figure names and whether every case was solved.
+    """
     headers = {k: v for k, v in headers.items() if k in table.columns}
     with staged_output(out_dir) as scratch:
         write_trajectories(outcomes, scratch, name)
@@ -195,6 +343,21 @@ class StudyResult:
     file name (relative to the study's output folder), and ``figures`` lists
     those names so the combined report can re-root the links.  ``ok`` is
     False when a case failed; ``failures`` says which, with the solver status.
+
+    Parameters
+    ----------
+    name : str
+        The study's short name.
+    table : pandas.DataFrame
+        Its table.
+    markdown : str
+        Its report section.
+    figures : list of str
+        Figure file names the Markdown links.
+    ok : bool
+        Whether every case was solved.
+    failures : list of str
+        ``"case: status"`` per failed case.
     """
 
     name: str

@@ -30,6 +30,18 @@ def summarize(result: TrajectoryResult) -> dict:
     percentage of the band's width, on the time points (``opt``) and on the
     replay's 0.1 s grid (``replay``), per CV (``{cv}_excursion_{source}_pct``)
     and the worst of them (``worst_excursion_{source}_pct``).
+
+    Parameters
+    ----------
+    result : TrajectoryResult
+        A solved (and, normally, replayed) case.
+
+    Returns
+    -------
+    dict
+        One table row: wind, initial mode and state, wall and solve time, IPOPT iterations,
+        Φ (``objective``) and its parts, RMS and max tracking error, excursions, link tensions
+        (from the replay when there is one), replay drift and replayed tracking integral.
     """
     problem = result.problem
     bands = problem.cv_bands
@@ -64,7 +76,18 @@ def summarize(result: TrajectoryResult) -> dict:
 
 
 def paper_results(table: str) -> pd.DataFrame:
-    """The paper's Table 2, 3 or 4 (``"table2"`` …) from ``models/paper/results.toml``."""
+    """The paper's Table 2, 3 or 4 (``"table2"`` …) from ``models/paper/results.toml``.
+
+    Parameters
+    ----------
+    table : {"table2", "table3", "table4"}
+        Which table.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per wind (``wind_e_m_s``): the paper's p_m^0, v_m^0, solve time and Φ.
+    """
     text = (models_dir() / "paper" / "results.toml").read_text(encoding="utf-8")
     rows = tomllib.loads(text)[table]
     return pd.DataFrame([{

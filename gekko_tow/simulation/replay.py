@@ -41,21 +41,80 @@ def tracking_integral(frame: pd.DataFrame) -> float:
 
 @dataclass(frozen=True)
 class ReplayReport:
+    """What the independent integrator made of an optimised trajectory.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The replayed trajectory table on the fine grid, with the flight variables and the
+        desired drogue path.
+    drift_m : float
+        max ‖drogue_replay − drogue_optimised‖ over the optimiser's time points, m.
+    mothership_drift_m : float
+        The same for the mothership, m.
+    drift_time_s : float
+        When the drogue's drift is largest, s.
+    excursions : dict of str to float
+        Each CV's largest distance outside its band on the fine grid, in its own unit.
+    tracking_integral : float
+        ∫ ‖p_dr − p_dr^d‖² dt over t ≥ 0 of the replay, m²·s.
+    """
+
     frame: pd.DataFrame
-    drift_m: float             # max ‖drogue_replay - drogue_optimised‖ at the time points
+    drift_m: float
     mothership_drift_m: float
-    drift_time_s: float        # when the drogue's drift is largest
+    drift_time_s: float
     excursions: dict
     tracking_integral: float
 
     def passed(self, tolerance_m: float = DRIFT_LIMIT_M) -> bool:
+        """Whether the optimiser's drogue is trusted: the replay lands within ``tolerance_m``.
+
+        Parameters
+        ----------
+        tolerance_m : float
+            Largest accepted drift, m.
+
+        Returns
+        -------
+        bool
+            ``drift_m <= tolerance_m``.
+        """
         return self.drift_m <= tolerance_m
 
 
 def replay(system: TowSystem, model: CableModel, wind, optimised: pd.DataFrame,
            initial_cable: CableState, bands: dict[str, Band], desired, output_step: float = 0.1,
            rtol: float = 1e-8) -> ReplayReport:
-    """Drive the integrator with ``optimised``'s accelerations; ``desired(t)`` gives (3, T)."""
+    """Drive the integrator with ``optimised``'s accelerations and compare.
+
+    Parameters
+    ----------
+    system : TowSystem
+        The towed system.
+    model : CableModel
+        The cable model the optimiser used.
+    wind : array_like
+        w, (3,), m/s.
+    optimised : pandas.DataFrame
+        The optimised trajectory table (time points, ``mothership_acc_*`` and
+        ``mothership_air_vel_*`` columns).
+    initial_cable : CableState
+        The cable at the first time point, as the optimiser had it.
+    bands : dict of str to Band
+        The CVs' true limits (not the optimiser's narrowed ones).
+    desired : callable
+        ``desired(t)`` → the desired drogue positions (3, T), m.
+    output_step : float
+        Spacing of the fine grid, s.
+    rtol : float
+        The integrator's relative (and absolute) tolerance.
+
+    Returns
+    -------
+    ReplayReport
+        The replayed table, drifts, CV excursions and tracking integral.
+    """
     times = optimised[TIME].to_numpy()
     wind = np.asarray(wind, dtype=float)
     accel = optimised[vector_columns("mothership_acc", "m_s2")].to_numpy()
