@@ -42,7 +42,7 @@ def joint_forces(ns, system: TowSystem, model: CableModel, mothership_position: 
     inertial too.  Link j joins joint j-1 to joint j.  ``wind`` is the paper's
     constant w; ``joint_wind``, if given, replaces it by the wind at each of
     joints 0 (the mothership) .. N: a link then sees the mean of its two ends'
-    winds and the drogue its joint's (a gust field, :mod:`..simulation.plant`).
+    winds and the drogue its joint's (a gust field, :mod:`gekko_tow.simulation.plant`).
     """
     cable, atmosphere = system.cable, system.atmosphere
     n = cable.links
