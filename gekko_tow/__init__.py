@@ -27,6 +27,7 @@ from .errors import (
     SolverTimeLimit,
 )
 from .interface.scenario import SimulationScenario, TrackingScenario, load_scenario
+from .model.fitted import FourierPath, SplinePath, WaypointPath
 from .model.forces import CableModel
 from .model.mothership import LoiterCircle, PiecewiseLinearAcceleration, flight_variables
 from .model.paths import (
@@ -37,6 +38,7 @@ from .model.paths import (
     StraightToOrbit,
     sample,
 )
+from .model.patterns import FigureEight, Racetrack
 from .model.state import CableState, InitialState
 from .model.system import TowSystem, available_systems, load_system
 from .model.table import TIME, cv_column, links_in, position_columns, tension_column, velocity_columns
@@ -67,16 +69,16 @@ from .simulation.replay import DRIFT_LIMIT_M, ReplayReport, replay
 
 __all__ = [
     "CableModel", "CableState", "Case", "ConstantAirspeedCircle", "ConstantGroundSpeedCircle", "DRIFT_LIMIT_M",
-    "DesiredPath", "GekkoSimulation", "GekkoTowError", "Guess", "InitialState", "LimitViolation",
-    "LimitsViolated", "LoiterCircle", "MPCTuning", "ModelError", "ModelFileError", "ModelValueError",
-    "OrbitNotPeriodic", "OrbitToStraight", "Outcome", "PiecewiseLinearAcceleration", "ReplayReport",
-    "ScenarioError", "SimulationError", "SimulationResult", "SimulationScenario", "SolveError",
-    "SolverTimeLimit", "SteadyOrbit", "StraightToOrbit", "StudyResult", "TABLE_HEADERS", "TIME", "TowSystem",
-    "TrackingProblem", "TrackingScenario", "TrajectoryResult", "available_systems", "case_figures", "claim",
-    "comparison_table", "cv_column", "design_steady_orbit", "fit_circle", "flight_variables", "fly_along",
-    "fly_in", "honesty_claims", "initial_guess", "links_in", "load_scenario", "load_system", "markdown_table",
-    "orbit_metrics", "outcome_table", "paper_results", "position_columns", "quasi_static_cable", "replay",
-    "run_cases", "sample", "simulate", "simulate_gekko", "simulate_until_periodic", "solve_trajectory",
+    "DesiredPath", "FigureEight", "FourierPath", "GekkoSimulation", "GekkoTowError", "Guess", "InitialState",
+    "LimitViolation", "LimitsViolated", "LoiterCircle", "MPCTuning", "ModelError", "ModelFileError",
+    "ModelValueError", "OrbitNotPeriodic", "OrbitToStraight", "Outcome", "PiecewiseLinearAcceleration", "Racetrack",
+    "ReplayReport", "ScenarioError", "SimulationError", "SimulationResult", "SimulationScenario", "SolveError",
+    "SolverTimeLimit", "SplinePath", "SteadyOrbit", "StraightToOrbit", "StudyResult", "TABLE_HEADERS", "TIME",
+    "TowSystem", "TrackingProblem", "TrackingScenario", "TrajectoryResult", "WaypointPath", "available_systems",
+    "case_figures", "claim", "comparison_table", "cv_column", "design_steady_orbit", "fit_circle", "flight_variables",
+    "fly_along", "fly_in", "honesty_claims", "initial_guess", "links_in", "load_scenario", "load_system",
+    "markdown_table", "orbit_metrics", "outcome_table", "paper_results", "position_columns", "quasi_static_cable",
+    "replay", "run_cases", "sample", "simulate", "simulate_gekko", "simulate_until_periodic", "solve_trajectory",
     "staged_output", "steady_tow", "summarize", "tension_column", "velocity_columns", "write_study",
     "write_trajectories",
 ]

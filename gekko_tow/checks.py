@@ -195,6 +195,9 @@ ALTITUDE = Real("m", 10.0, 10_000.0)          # above the ground
 COORDINATE = Real("m", -100_000.0, 100_000.0)  # a north or east position
 PLACE = Vector(2, COORDINATE, "(north, east)")
 ANGLE = Real("rad", -2 * math.pi, 2 * math.pi)  # a phase on a circle
+SIZE = Real("m", 10.0, 100_000.0)             # a pattern's length or width (figure-eight)
+STRAIGHT = Real("m", 0.0, 100_000.0)          # a straight or an easing along a pattern (racetrack)
+FIT = Real("m", 0.0, 1000.0, open="low")      # how closely a path fitted to waypoints must pass them
 WIND = Vector(3, Real("m/s"), "(north, east, down)", norm=Real("m/s", 0.0, 50.0))
 LINKS = Integer(1, 20)                        # lumped-mass links of the cable
 STEP = Real("s", 0.1, 10.0)                   # the optimisation's time step

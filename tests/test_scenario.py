@@ -225,7 +225,7 @@ def test_malformed_simulation_scenario_names_the_field(tmp_path, edit, field):
 
 
 def test_unknown_names_and_missing_files(tmp_path):
-    with pytest.raises(ScenarioError, match="no shipped scenario named 'nope'; available: sec3_loiter"):
+    with pytest.raises(ScenarioError, match="no shipped scenario named 'nope'; available: .*sec3_loiter"):
         load_scenario("nope")
     with pytest.raises(ScenarioError, match="no such scenario file"):
         load_scenario(tmp_path / "missing.toml")

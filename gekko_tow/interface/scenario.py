@@ -38,9 +38,11 @@ from ..checks import (
     checked,
 )
 from ..errors import ModelError, ModelValueError, ScenarioError, ScenarioValueError
+from ..model.fitted import WaypointPath
 from ..model.forces import CableModel
 from ..model.mothership import LoiterCircle
 from ..model.paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, OrbitToStraight, StraightToOrbit
+from ..model.patterns import FigureEight, Racetrack
 from ..model.system import Band, TowSystem, check_keys, is_shipped_name, load_system, models_dir, read_toml
 from ..optimisation.problem import MPCTuning, TrackingProblem
 from ..simulation.integrator import SimulationResult, simulate
@@ -59,6 +61,9 @@ PATH_TYPES: dict[str, type] = {
     "constant_airspeed_circle": ConstantAirspeedCircle,         # Section V.B
     "straight_to_orbit": StraightToOrbit,                       # Section V.C
     "orbit_to_straight": OrbitToStraight,
+    "racetrack": Racetrack,                                     # beyond the paper
+    "figure_eight": FigureEight,
+    "waypoints": WaypointPath,                                  # path.file: a CSV beside the scenario
 }
 MOTHERSHIP_TYPES: dict[str, type] = {
     "loiter": LoiterCircle,
@@ -247,7 +252,10 @@ def _tracking(data: Mapping, name: str, title: str, wind: tuple, base: Path) -> 
         kwargs["lead_in"] = initial["lead_in"]
     if "cable_model" in data:
         kwargs["cable_model"] = _cable_model(data["cable_model"], _TRACKING_CABLE_MODEL)
-    path = _typed("path", data["path"], PATH_TYPES, wind)
+    path_table = data["path"]
+    if isinstance(path_table, Mapping) and isinstance(path_table.get("file"), str):
+        path_table = {**path_table, "file": str(base / path_table["file"])}  # relative to this file
+    path = _typed("path", path_table, PATH_TYPES, wind)
     problem = _built(TrackingProblem, _PROBLEM_KEYS, system, path, wind, **kwargs)
     tuning = MPCTuning()
     if "tuning" in data:

@@ -37,7 +37,16 @@ SWITCH_WIDTH = 1e-3     # s: width δ of the tanh switch that joins the pieces o
 @runtime_checkable
 class DesiredPath(Protocol):
     """What the optimiser and the guesses need of a desired drogue path; any class with these
-    two methods will do (the shipped ones are the circles and transitions below)."""
+    two methods will do (the shipped ones are the circles and transitions below, the patterns
+    of :mod:`gekko_tow.model.patterns` and the waypoint paths of :mod:`gekko_tow.model.fitted`).
+
+    ``position`` is written once over the math namespace: only arithmetic and
+    ``ns.sin/cos/tanh/sqrt`` (``ns.named`` for shared sub-expressions), no ``if`` on ``t``, and
+    defined for every t, before 0 too (a free initial state's lead-in).  Two optional
+    attributes: ``period`` (s; None for an open path) sets the default lead-in, and
+    ``check_flyable(wind, airspeed_band)`` may reject the path before any work with a
+    :class:`ScenarioError`.
+    """
 
     def position(self, ns, t) -> Vec:
         """Desired drogue position at ``t``, written once for numpy and GEKKO.

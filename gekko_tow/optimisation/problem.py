@@ -101,8 +101,11 @@ class TrackingProblem:
             raise ScenarioValueError("TrackingProblem.wind", list(self.wind),
                                      f"differs from the wind the path is flown in, path.wind = {list(path_wind)}")
         steps = _whole_steps("duration", self.duration, self.step, 2)
+        check = getattr(self.path, "check_flyable", None)  # paths from data check their speeds
+        if check is not None:
+            check(self.wind, self.system.limits.airspeed)
         if self.lead_in is None:
-            lead = getattr(self.path, "period", 10 * self.step)
+            lead = getattr(self.path, "period", None) or 10 * self.step  # open paths: period None
             object.__setattr__(self, "lead_in", float(self.step * np.ceil(lead / self.step - 1e-9)))
         if self.initial == "free":
             steps += _whole_steps("lead_in", self.lead_in, self.step, 1)
