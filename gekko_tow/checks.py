@@ -229,5 +229,7 @@ ITERATIONS = Integer(1, 100_000)
 SOLVER_TIME = Real("s", 0.0, 86_400.0, open="low")
 # ---- CableModel ----
 SLACK_SMOOTHING = Real("", 0.0, 0.1, open="both")
+# ---- The command line ----
+JOBS = Integer(1, 64)                         # reproduce --jobs: solver processes at a time
 # ---- Files ----
 FILE_BYTES = 1 << 20                          # a scenario or model file is at most 1 MiB

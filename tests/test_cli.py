@@ -50,7 +50,7 @@ def test_solve_help_lists_the_shipped_scenarios(capsys):
 @pytest.mark.parametrize("argv, message", [
     ([], "required: COMMAND"),
     (["reproduce", "--bogus"], "unrecognized arguments: --bogus"),
-    (["reproduce", "--jobs", "0"], "--jobs: '0' must be >= 1"),
+    (["reproduce", "--jobs", "0"], "--jobs: 0 is out of range: must be an integer in [1, 64]"),
     (["reproduce", "--only", "sec3,sec9"], "unknown study sec9; available: sec3, sec5a"),
     (["reproduce", "--only", ","], "names no study"),
     (["solve"], "required: SCENARIO"),

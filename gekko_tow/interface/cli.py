@@ -14,10 +14,12 @@ import importlib
 import importlib.metadata
 import importlib.util
 import logging
+import os
 import pkgutil
 import re
 import shutil
 import sys
+import tempfile
 import time
 import traceback
 from pathlib import Path
@@ -26,7 +28,8 @@ from typing import Iterator
 
 import pandas as pd
 
-from ..errors import LimitsViolated, ModelError, ScenarioError, SolveError
+from ..checks import JOBS
+from ..errors import LimitsViolated, ModelError, ScenarioError, SolveError, statement
 from ..optimisation.trajectory import solve_trajectory
 from ..reporting.markdown import markdown_table, staged_output
 from ..reporting.study import StudyResult
@@ -40,6 +43,9 @@ PAPER = ("Sun, Hedengren & Beard, \"Optimal Trajectory Generation using Model Pr
          "for Aerially Towed Cable Systems\"")
 
 
+_DEFAULT_OUT = "results"
+
+
 class _InputError(Exception):
     """A command-line input the parser cannot check by itself (e.g. an unknown study name)."""
 
@@ -51,14 +57,47 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def _positive_int(text: str) -> int:
+def _jobs(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
-    return value
+    return JOBS.check("--jobs", value, lambda _, value, problem, unit="": argparse.ArgumentTypeError(
+        f"{value!r} {problem}"))
+
+
+def _output_dir(text: str, default: bool = False) -> Path:
+    """``--out`` as a Path, once it is known that the command can stage files beside it and move them in.
+
+    Checked before any work and creating nothing: it must not be empty, must be a directory if it
+    exists, must not lie under a file, and the folder that will hold it (or its nearest existing
+    ancestor) must take a new folder of the staging name (a probe, removed at once) — which also
+    catches read-only and over-long names.
+    """
+    fail = lambda problem: _InputError(statement("--out", text, problem + (" (the default)" if default else "")))
+    out = Path(text)
+    if not text.strip():
+        raise fail("is empty: give a directory")
+    try:
+        if out.exists() or out.is_symlink():
+            if not out.is_dir():
+                raise fail("exists and is not a directory")
+            folders = [out, out.parent]  # files are moved into it; the staging folder goes beside it
+        else:
+            folder = next(p for p in out.parents if p.exists() or p.is_symlink())
+            if not folder.is_dir():
+                raise fail(f"lies under {str(folder)!r}, which is not a directory")
+            folders = [folder]
+            longest = os.pathconf(folder, "PC_NAME_MAX") - len(".-12345678")  # the staging folder's name
+            if any(len(os.fsencode(part)) > longest for part in out.relative_to(folder).parts):
+                raise fail(f"has a name longer than {longest} bytes")
+        for folder in folders:
+            os.rmdir(tempfile.mkdtemp(prefix=f".{out.name or 'out'}-", dir=folder))
+    except OSError as err:
+        raise fail(f"cannot be written: {err.strerror or err}") from None
+    except ValueError as err:  # a NUL in the path
+        raise fail(f"is not a usable path: {err}") from None
+    return out
 
 
 def _parser() -> _Parser:
@@ -75,11 +114,11 @@ def _parser() -> _Parser:
         description="Run the paper's studies; write each one's outputs into a subfolder of DIR "
                     "and report.md, which sets our tables and figures beside the paper's and says "
                     "which of its claims hold.  Exit code 0 only if every case succeeded.")
-    reproduce.add_argument("--out", metavar="DIR", default="results",
+    reproduce.add_argument("--out", metavar="DIR", default=_DEFAULT_OUT,
                            help="output directory (default: %(default)s)")
     reproduce.add_argument("--only", metavar="LIST",
                            help="comma-separated studies, e.g. sec3,sec5a (default: all available)")
-    reproduce.add_argument("--jobs", metavar="N", type=_positive_int, default=1,
+    reproduce.add_argument("--jobs", metavar="N", type=_jobs, default=1,
                            help="solver processes at a time (default: %(default)s)")
     reproduce.add_argument("--quick", action="store_true",
                            help="fewer cases and looser tolerances: a smoke test, not for conclusions")
@@ -96,7 +135,7 @@ def _parser() -> _Parser:
                     f"<scenario>{FAILED_TAG}_*.",
         epilog=f"Shipped scenarios (give the name instead of a path): {shipped}")
     solve.add_argument("scenario", metavar="SCENARIO", help="a .toml path or a shipped scenario name")
-    solve.add_argument("--out", metavar="DIR", help="output directory (default: results/<scenario>)")
+    solve.add_argument("--out", metavar="DIR", help=f"output directory (default: {_DEFAULT_OUT}/<scenario>)")
     solve.add_argument("--keep-folder", action="store_true",
                        help="keep GEKKO's run folder (model and solver files) for inspection")
     solve.set_defaults(run=_solve)
@@ -107,7 +146,7 @@ def _parser() -> _Parser:
                     "trajectory, the orbit metrics and figures.",
         epilog=f"Shipped scenarios (give the name instead of a path): {shipped}")
     simulate.add_argument("scenario", metavar="SCENARIO", help="a .toml path or a shipped scenario name")
-    simulate.add_argument("--out", metavar="DIR", help="output directory (default: results/<scenario>)")
+    simulate.add_argument("--out", metavar="DIR", help=f"output directory (default: {_DEFAULT_OUT}/<scenario>)")
     simulate.set_defaults(run=_simulate)
     return parser
 
@@ -198,8 +237,8 @@ def _report(entries: list, args) -> str:
 def _reproduce(args) -> int:
     studies = available_studies()
     names = _chosen(args.only, studies)
+    out = _output_dir(args.out, default=args.out == _DEFAULT_OUT)
     modules = {name: load_study(name) for name in names}
-    out = Path(args.out)
     entries = []
     with staged_output(out) as scratch, _progress_log():
         for name, module in modules.items():
@@ -225,13 +264,14 @@ def _reproduce(args) -> int:
 
 
 def _scenario(args, kind: type):
+    out = None if args.out is None else _output_dir(args.out)
     scenario = load_scenario(args.scenario)
     if not isinstance(scenario, kind):
         what, other = (("a simulation scenario (it has [mothership])", "simulate")
                        if kind is TrackingScenario else
                        ("a trajectory-generation scenario (it has [path])", "solve"))
         raise _InputError(f"{args.scenario} is {what}; run it with gekko-tow {other}")
-    return scenario, Path(args.out) if args.out else Path("results") / scenario.name
+    return scenario, out or _output_dir(str(Path(_DEFAULT_OUT) / scenario.name), default=True)
 
 
 def _save(fig, path: Path) -> str:
@@ -349,7 +389,7 @@ def main(argv: list[str] | None = None) -> int:
 def _failed(args, err: Exception, code: int) -> int:
     if args.verbose:
         traceback.print_exception(err)
-    message = " ".join(str(err).split("\n"))
+    message = " ".join(str(err).split())  # one line, whatever the value held
     print(f"gekko-tow {args.command}: error: {message}", file=sys.stderr)
     return code
 
