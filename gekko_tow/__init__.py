@@ -29,7 +29,13 @@ from .errors import (
 from .interface.scenario import SimulationScenario, TrackingScenario, load_scenario
 from .model.fitted import FourierPath, SplinePath, WaypointPath
 from .model.forces import CableModel
-from .model.mothership import LoiterCircle, PiecewiseLinearAcceleration, flight_variables
+from .model.mothership import (
+    LoiterCircle,
+    PiecewiseConstantAcceleration,
+    PiecewiseLinearAcceleration,
+    flight_variables,
+    ground_flight_variables,
+)
 from .model.paths import (
     ConstantAirspeedCircle,
     ConstantGroundSpeedCircle,
@@ -43,9 +49,9 @@ from .model.state import CableState, InitialState
 from .model.system import TowSystem, available_systems, load_system
 from .model.table import TIME, cv_column, links_in, position_columns, tension_column, velocity_columns
 from .optimisation.gekko_sim import GekkoSimulation, simulate_gekko
-from .optimisation.guess import Guess, fly_along, fly_in, initial_guess
+from .optimisation.guess import Guess, fly_along, fly_in, fly_onto, initial_guess, prescribed_start, warm_start
 from .optimisation.problem import MPCTuning, TrackingProblem
-from .optimisation.trajectory import TrajectoryResult, solve_trajectory
+from .optimisation.trajectory import TrajectoryResult, solve_trajectory, wind_continuation, with_wind
 from .reporting.markdown import markdown_table, staged_output
 from .reporting.study import (
     TABLE_HEADERS,
@@ -80,7 +86,8 @@ __all__ = [
     "markdown_table", "orbit_metrics", "outcome_table", "paper_results", "position_columns", "quasi_static_cable",
     "replay", "run_cases", "sample", "simulate", "simulate_gekko", "simulate_until_periodic", "solve_trajectory",
     "staged_output", "steady_tow", "summarize", "tension_column", "velocity_columns", "write_study",
-    "write_trajectories",
+    "write_trajectories", "PiecewiseConstantAcceleration", "fly_onto",
+    "ground_flight_variables", "prescribed_start", "warm_start", "wind_continuation", "with_wind",
 ]
 
 

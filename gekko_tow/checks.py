@@ -217,7 +217,10 @@ WIND_MARGIN = 0.9
 # A cable stretches under load; 10 % covers tensions up to a tenth of its E·A.
 CABLE_STRETCH = 1.1
 # ---- MPCTuning ----
-NODES = Integer(3, 6)
+NODES = Integer(2, 6)                         # 2 is GEKKO's default (MPCTuning.paper_defaults)
+MV_TYPE = Integer(0, 1)                       # GEKKO MV_TYPE: a_m held (0) or linear (1) within a step
+POSITION = Vector(3, COORDINATE, "(north, east, down)")       # a prescribed mothership position
+VELOCITY = Vector(3, Real("m/s"), "(north, east, down)", norm=SPEED)  # a prescribed air-relative velocity
 WEIGHT = Real("", 0.0, 1e9, open="low")       # cv_weight, tracking_weight
 FRACTION = Real("", 0.0, 1.0)                 # lead_in_weight
 BAND_MARGIN = Real("", 0.0, 0.5, open="high")

@@ -47,6 +47,11 @@ def test_constant_ground_speed_circle_eqs_18_to_20():
     (dict(wind=(0.0, 5.0)), "wind"),
     (dict(initial="guessed"), "initial"),
     (dict(initial="free", lead_in=3.0), "lead_in"),
+    (dict(limits_on="wind"), "limits_on"),
+    (dict(p_m0=(-79.0, 90.0, -157.0)), "v_m0"),
+    (dict(p_m0=(-79.0, 90.0, -157.0), v_m0=(-10.0, -8.0, 0.0), initial="free"), "p_m0"),
+    (dict(p_m0=(-79.0, 90.0), v_m0=(-10.0, -8.0, 0.0)), "p_m0"),
+    (dict(p_m0=(-79.0, 90.0, -157.0), v_m0=(0.0, 0.0, 0.0)), "v_m0"),
 ])
 def test_bad_problems_are_rejected_before_any_solve(kwargs, field, run_root):
     args = dict(system=SYSTEM, path=CIRCLE, wind=(0.0, 0.0, 0.0), duration=70.0)
@@ -57,12 +62,26 @@ def test_bad_problems_are_rejected_before_any_solve(kwargs, field, run_root):
 
 
 @pytest.mark.parametrize("kwargs, field", [
-    (dict(nodes=2), "nodes"), (dict(cv_weight=0.0), "cv_weight"), (dict(dcost=-1.0), "dcost"),
+    (dict(nodes=1), "nodes"), (dict(mv_type=2), "mv_type"), (dict(cv_weight=0.0), "cv_weight"),
+    (dict(dcost=-1.0), "dcost"),
     (dict(band_margin=0.6), "band_margin"), (dict(tr_init=3), "tr_init"), (dict(max_iter=0), "max_iter"),
 ])
 def test_bad_tuning_is_rejected(kwargs, field):
     with pytest.raises(ScenarioError, match=field):
         MPCTuning(**kwargs)
+
+
+def test_paper_defaults_are_gekkos_discretisation():
+    tuning = MPCTuning.paper_defaults()
+    assert (tuning.nodes, tuning.mv_type, tuning.band_margin) == (2, 0, 0.0)
+    assert MPCTuning.paper_defaults(dcost=0.0).dcost == 0.0
+
+
+def test_ground_reading_limits_the_inertial_velocity_with_the_same_bands():
+    air = TrackingProblem(SYSTEM, CIRCLE, (0.0, 5.0, 0.0), 70.0)
+    ground = TrackingProblem(SYSTEM, CIRCLE, (0.0, 5.0, 0.0), 70.0, limits_on="ground")
+    assert list(ground.cv_bands) == ["ground_speed", "ground_flight_path_angle", "course_rate"]
+    assert list(ground.cv_bands.values()) == list(air.cv_bands.values())
 
 
 def test_bad_paths_are_rejected():

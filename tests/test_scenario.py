@@ -124,6 +124,22 @@ lift = "printed"
     assert (problem.cable_model.lift, problem.cable_model.slack) == ("printed", "tension_only")
 
 
+def test_paper_readings_are_scenario_options(tmp_path):
+    text = SHORT.replace('mode = "given"', 'mode = "given"\np_m0 = [-79, 90, -157]\nv_m0 = [-10, -8, 0]') + """
+[limits]
+on = "ground"
+
+[tuning]
+preset = "paper_defaults"
+dcost = 0.1
+"""
+    scenario = load_scenario(write(tmp_path, text))
+    problem, tuning = scenario.problem, scenario.tuning
+    assert problem.limits_on == "ground" and "ground_speed" in problem.cv_bands
+    assert (problem.p_m0, problem.v_m0) == ((-79.0, 90.0, -157.0), (-10.0, -8.0, 0.0))
+    assert (tuning.nodes, tuning.mv_type, tuning.band_margin, tuning.dcost) == (2, 0, 0.0, 0.1)
+
+
 def test_model_path_is_relative_to_the_scenario(tmp_path):
     (tmp_path / "vehicles").mkdir()
     shutil.copy(models_dir() / "flight_test.toml", tmp_path / "vehicles" / "my_uav.toml")
@@ -182,7 +198,15 @@ MALFORMED = [  # (edit of SHORT, text the message must contain)
     ("band order", lambda t: t + "[limits]\nairspeed = [30.0, 20.0]\n", "limits.airspeed"),
     ("band range", lambda t: t + "[limits]\nairspeed = [0.0, 20.0]\n", "limits.airspeed = [0.0, 20.0] m/s"),
     ("band shape", lambda t: t + "[limits]\nheading_rate = 0.3\n", "limits.heading_rate = 0.3"),
-    ("tuning range", lambda t: t + "[tuning]\nnodes = 2\n", "nodes = 2"),
+    ("tuning range", lambda t: t + "[tuning]\nnodes = 1\n", "nodes = 1"),
+    ("tuning preset", lambda t: t + "[tuning]\npreset = 'gekko'\n", "tuning.preset = 'gekko'"),
+    ("limits velocity", lambda t: t + "[limits]\non = 'wind'\n", "limits.on = 'wind'"),
+    ("p_m0 without v_m0", _replace('mode = "given"', 'mode = "given"\np_m0 = [-79, 90, -157]'),
+     "initial.v_m0"),
+    ("p_m0 of a free state", _replace('mode = "given"', 'mode = "free"\np_m0 = [-79, 90, -157]\n'
+                                      'v_m0 = [-10, -8, 0]'), "initial.p_m0"),
+    ("short v_m0", _replace('mode = "given"', 'mode = "given"\np_m0 = [-79, 90, -157]\nv_m0 = [-10, -8]'),
+     "initial.v_m0"),
     ("tuning type", lambda t: t + "[tuning]\nnodes = 4.0\n", "tuning.nodes = 4.0 is not an integer"),
     ("tuning key", lambda t: t + "[tuning]\nnode = 4\n", "tuning.node"),
     ("cable model", lambda t: t + "[cable_model]\nlift = 'sideways'\n", "lift = 'sideways'"),

@@ -44,7 +44,7 @@ from ..model.mothership import LoiterCircle
 from ..model.paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, OrbitToStraight, StraightToOrbit
 from ..model.patterns import FigureEight, Racetrack
 from ..model.system import Band, TowSystem, check_keys, is_shipped_name, load_system, models_dir, read_toml
-from ..optimisation.problem import MPCTuning, TrackingProblem
+from ..optimisation.problem import TUNING_PRESETS, MPCTuning, TrackingProblem
 from ..simulation.integrator import SimulationResult, simulate
 from ..simulation.orbit import simulate_until_periodic
 
@@ -143,7 +143,8 @@ _SECTIONS = ("system", "horizon", "path", "initial", "limits", "tuning", "cable_
 # Where a TrackingProblem's or SimulationScenario's arguments are set in a scenario file.
 _PROBLEM_KEYS = {"wind": "wind", "duration": "horizon.duration", "step": "horizon.step",
                  "initial": "initial.mode", "lead_in": "initial.lead_in",
-                 "tension_limits": "limits.tension_limits", "system.limits.airspeed": "limits.airspeed"}
+                 "tension_limits": "limits.tension_limits", "system.limits.airspeed": "limits.airspeed",
+                 "limits_on": "limits.on", "p_m0": "initial.p_m0", "v_m0": "initial.v_m0"}
 _SIMULATION_KEYS = {name: f"simulation.{name}" for name in ("output_step", "duration", "rtol", *_PERIODIC)}
 
 
@@ -217,10 +218,11 @@ def _cable_model(table: Any, default: CableModel) -> CableModel:
     return _built(dataclasses.replace, _section_keys("cable_model", CableModel), default, **table)
 
 
-def _limits(table: Any, system: TowSystem) -> tuple[TowSystem, Any]:
-    """The system with the bands ``[limits]`` overrides, and its ``tension_limits`` (unchecked)."""
+def _limits(table: Any, system: TowSystem) -> tuple[TowSystem, dict]:
+    """The system with the bands ``[limits]`` overrides, and the problem's ``tension_limits`` and
+    ``limits_on`` (key ``on``: "air" or "ground") where set (unchecked)."""
     bands = [f.name for f in dataclasses.fields(type(system.limits))]
-    _keys("limits", table, [], [*bands, "tension_limits"])
+    _keys("limits", table, [], [*bands, "tension_limits", "on"])
     changed = {}
     try:
         for name in bands:
@@ -231,7 +233,10 @@ def _limits(table: Any, system: TowSystem) -> tuple[TowSystem, Any]:
     except ModelValueError as err:  # Band's and Limits' own checks, e.g. airspeed low > 0
         raise ScenarioValueError(f"limits.{name}" if err.field == "band" else err.field,
                                  err.value, err.problem, err.unit) from None
-    return dataclasses.replace(system, limits=limits), table.get("tension_limits", False)
+    options = {"tension_limits": table.get("tension_limits", False)}
+    if "on" in table:
+        options["limits_on"] = table["on"]
+    return dataclasses.replace(system, limits=limits), options
 
 
 def _tracking(data: Mapping, name: str, title: str, wind: tuple, base: Path) -> TrackingScenario:
@@ -240,11 +245,13 @@ def _tracking(data: Mapping, name: str, title: str, wind: tuple, base: Path) -> 
     system = _system(data["system"], base)
     kwargs: dict[str, Any] = {}
     if "limits" in data:
-        system, kwargs["tension_limits"] = _limits(data["limits"], system)
+        system, options = _limits(data["limits"], system)
+        kwargs.update(options)
     horizon = _keys("horizon", data["horizon"], ["duration"], ["step"])
     kwargs.update(horizon)
-    initial = _keys("initial", data["initial"], ["mode"], ["lead_in"])
+    initial = _keys("initial", data["initial"], ["mode"], ["lead_in", "p_m0", "v_m0"])
     kwargs["initial"] = initial["mode"]
+    kwargs.update({key: initial[key] for key in ("p_m0", "v_m0") if key in initial})
     if "lead_in" in initial:
         if initial["mode"] != "free":
             raise ScenarioError("initial.lead_in applies only to mode = 'free' (a given initial "
@@ -259,8 +266,12 @@ def _tracking(data: Mapping, name: str, title: str, wind: tuple, base: Path) -> 
     problem = _built(TrackingProblem, _PROBLEM_KEYS, system, path, wind, **kwargs)
     tuning = MPCTuning()
     if "tuning" in data:
+        # A preset ("library", or "paper_defaults": GEKKO's default discretisation) with any field changed.
         keys = _section_keys("tuning", MPCTuning)
-        tuning = _built(MPCTuning, keys, **_keys("tuning", data["tuning"], [], list(keys)))
+        table = dict(_keys("tuning", data["tuning"], [], ["preset", *keys]))
+        preset = Choice(tuple(TUNING_PRESETS)).check("tuning.preset", table.pop("preset", "library"),
+                                                     ScenarioValueError)
+        tuning = _built(TUNING_PRESETS[preset], keys, **table)
     return TrackingScenario(name, title, problem, tuning)
 
 

@@ -290,6 +290,79 @@ class PiecewiseLinearAcceleration:
         return cls(times, path.acceleration(times).T, p0, v0 - path.wind, path.wind)
 
 
+@dataclass(frozen=True)
+class PiecewiseConstantAcceleration:
+    """Mothership driven by an acceleration held constant within each step (eqs. 11-12).
+
+    This is GEKKO's ``MV_TYPE=0``: the step (t_{k-1}, t_k] flies a_m = u_k, the
+    value at its end node (u_0 drives nothing).  Velocity is piecewise linear,
+    position piecewise quadratic, both in closed form.
+
+    Parameters
+    ----------
+    times : array_like
+        Node times (T,), strictly increasing, s.
+    accelerations : array_like
+        a_m at the nodes, (T, 3), m/s²; row k is flown over (t_{k-1}, t_k].
+    position0 : array_like
+        p_m(t0), m.
+    air_velocity0 : array_like
+        v_m(t0), relative to the air, m/s.
+    wind : array_like
+        Wind (north, east, down), m/s.
+
+    Raises
+    ------
+    ScenarioError
+        For fewer than two or non-increasing times, or mismatched shapes.
+    """
+
+    times: np.ndarray
+    accelerations: np.ndarray
+    position0: np.ndarray
+    air_velocity0: np.ndarray
+    wind: np.ndarray
+
+    def __post_init__(self):
+        t = _array("PiecewiseConstantAcceleration.times", self.times, (None,))
+        if t.size < 2 or np.any(np.diff(t) <= 0):
+            raise ScenarioValueError("PiecewiseConstantAcceleration.times", self.times,
+                                     "is not at least two strictly increasing times")
+        a = _array("PiecewiseConstantAcceleration.accelerations", self.accelerations, (t.size, 3))
+        for name in ("position0", "air_velocity0", "wind"):
+            object.__setattr__(self, name, as_vector(f"PiecewiseConstantAcceleration.{name}", getattr(self, name)))
+        object.__setattr__(self, "times", t)
+        object.__setattr__(self, "accelerations", a)
+        h = np.diff(t)[:, None]
+        held = a[1:]
+        v = self.air_velocity0 + np.vstack([np.zeros(3), np.cumsum(held * h, axis=0)])
+        dp = (v[:-1] + self.wind) * h + held * h ** 2 / 2
+        p = self.position0 + np.vstack([np.zeros(3), np.cumsum(dp, axis=0)])
+        object.__setattr__(self, "_nodes", (v, p))
+
+    def _segment(self, t):
+        t = np.asarray(t, dtype=float)
+        k = np.clip(np.searchsorted(self.times, t, side="left") - 1, 0, self.times.size - 2)
+        return k, (t - self.times[k])[..., None]
+
+    def state(self, t):
+        v, p = self._nodes
+        k, tau = self._segment(t)
+        a = self.accelerations[k + 1]
+        air = v[k] + a * tau
+        pos = p[k] + (v[k] + self.wind) * tau + a * tau ** 2 / 2
+        return np.moveaxis(pos, -1, 0), np.moveaxis(air + self.wind, -1, 0)
+
+    def acceleration(self, t):
+        k, _ = self._segment(t)
+        return np.moveaxis(self.accelerations[k + 1], -1, 0)
+
+
+def held_acceleration(mv_type: int):
+    """The trajectory class that flies GEKKO's MV_TYPE (0 held, 1 linear within a step)."""
+    return PiecewiseConstantAcceleration if mv_type == 0 else PiecewiseLinearAcceleration
+
+
 def flight_variables(air_velocity, acceleration, gravity: float) -> dict:
     """The mothership's constrained variables from v_m (3, T) and a_m (3, T) (Sec. IV).
 
@@ -324,3 +397,17 @@ def flight_variables(air_velocity, acceleration, gravity: float) -> dict:
         "heading_rate_rad_s": heading_rate,
         "bank_angle_rad": np.arctan(airspeed * heading_rate / gravity),
     }
+
+
+# flight_variables of the inertial velocity v_m + w, named for what they then are.
+GROUND_VARIABLES = {"airspeed_m_s": "ground_speed_m_s",
+                    "flight_path_angle_rad": "ground_flight_path_angle_rad",
+                    "heading_rate_rad_s": "course_rate_rad_s"}
+
+
+def ground_flight_variables(air_velocity, acceleration, wind, gravity: float) -> dict:
+    """Ground speed ‖v_m + w‖, its flight-path angle and the course rate (the "ground"
+    reading of the limits, :attr:`TrackingProblem.limits_on`), from v_m (3, T), a_m (3, T)."""
+    inertial = np.asarray(air_velocity, dtype=float) + np.asarray(wind, dtype=float).reshape(3, 1)
+    flight = flight_variables(inertial, acceleration, gravity)
+    return {new: flight[old] for old, new in GROUND_VARIABLES.items()}

@@ -101,7 +101,21 @@ def links_in(frame: pd.DataFrame) -> int:
 # tension is the CV ``tension{j}``, in the column ``tension{j}_N``.
 CV_COLUMNS = {"airspeed": ("airspeed_m_s", "V_a (m/s)"),
               "flight_path_angle": ("flight_path_angle_rad", "γ_a (rad)"),
-              "heading_rate": ("heading_rate_rad_s", "dψ/dt (rad/s)")}
+              "heading_rate": ("heading_rate_rad_s", "dψ/dt (rad/s)"),
+              # The same limits on the inertial velocity v_m + w (TrackingProblem.limits_on = "ground").
+              "ground_speed": ("ground_speed_m_s", "‖v_m + w‖ (m/s)"),
+              "ground_flight_path_angle": ("ground_flight_path_angle_rad", "γ of v_m + w (rad)"),
+              "course_rate": ("course_rate_rad_s", "dχ/dt (rad/s)")}
+
+
+# The limited quantity whose band (and unit) each ground-referenced CV borrows.
+GROUND_CVS = {"ground_speed": "airspeed", "ground_flight_path_angle": "flight_path_angle",
+              "course_rate": "heading_rate"}
+
+
+def cv_limit(name: str) -> str:
+    """The :class:`Limits` band that limits the CV ``name`` (``"course_rate"`` → ``"heading_rate"``)."""
+    return GROUND_CVS.get(name, name)
 
 
 def tension_cv(j: int) -> str:

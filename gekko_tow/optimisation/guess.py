@@ -5,7 +5,9 @@ optimiser starts from a physically consistent flight: :func:`fly_in` for
 circular orbits (from the still-air steady orbit), :func:`fly_along` for any
 other path with a velocity, such as the Section V.C transitions (from steady
 straight tow, the mothership leading the desired drogue path by that tow's
-offset).  :func:`initial_guess` picks the one that fits the path.
+offset).  :func:`initial_guess` picks the one that fits the path.  A
+prescribed start (``p_m0``, ``v_m0``) and a warm start from an earlier
+solution both :func:`fly_onto` a mothership track from the problem's start.
 """
 from __future__ import annotations
 
@@ -20,8 +22,8 @@ from ..errors import ScenarioError
 from ..model.mothership import LoiterCircle, PiecewiseLinearAcceleration
 from ..model.paths import sample
 from ..model.state import CableState, InitialState
-from ..model.table import TIME, position_columns
-from ..simulation.equilibrium import steady_tow
+from ..model.table import TIME, position_columns, velocity_columns
+from ..simulation.equilibrium import quasi_static_cable, steady_tow
 from ..simulation.integrator import simulate
 from .problem import CIRCLES, TrackingProblem, still_air_orbit
 
@@ -206,8 +208,79 @@ def fly_along(problem: TrackingProblem) -> Guess:
     return Guess(start, frame, mothership.accelerations.T)
 
 
+BLEND = 20.0  # s: how long fly_onto takes to merge from its start onto the track
+
+
+def fly_onto(problem: TrackingProblem, start: InitialState, track: pd.DataFrame) -> Guess:
+    """Fly from ``start`` onto the mothership track of ``track`` in forward simulation.
+
+    The mothership's position is the track's plus the start's offset in
+    position and velocity, faded out over :data:`BLEND` s with zero slope, as
+    the clamped cubic spline through the solve grid (so a
+    :class:`PiecewiseLinearAcceleration` that leaves ``start`` with its own
+    velocity); the cable is simulated from ``start``.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+        The problem to guess for (its solve grid, wind, system).
+    start : InitialState
+        The state at the first solve time.
+    track : pandas.DataFrame
+        A trajectory table (mothership position and velocity columns) covering
+        the solve grid; it is interpolated onto it.
+
+    Returns
+    -------
+    Guess
+    """
+    times = problem.solve_times
+    track_times = track[TIME].to_numpy()
+    if track_times[0] > times[0] + 1e-9 or track_times[-1] < times[-1] - 1e-9:
+        raise ScenarioError(f"warm start covers t = [{track_times[0]:g}, {track_times[-1]:g}] s; "
+                            f"the problem's solve horizon is [{times[0]:g}, {times[-1]:g}] s")
+    column = lambda names: np.array([np.interp(times, track_times, track[c].to_numpy()) for c in names])
+    wind = np.array(problem.wind)
+    ground0 = start.mothership_air_velocity + wind
+    position, velocity = column(position_columns("mothership")), column(velocity_columns("mothership"))
+    tau = times - times[0]
+    offset = ((start.mothership_position - position[:, 0])[:, None]
+              + (ground0 - velocity[:, 0])[:, None] * tau) * (1 - _ramp(tau / BLEND))
+    spline = CubicSpline(times, position + offset, axis=1, bc_type=((1, ground0), "not-a-knot"))
+    mothership = PiecewiseLinearAcceleration(times, spline(times, 2).T, start.mothership_position,
+                                             start.mothership_air_velocity, wind)
+    # A guess, not a verdict: 1e-6 keeps it quick; the state it reaches is physical at any tolerance.
+    frame = simulate(problem.system, mothership, times[-1] - times[0], model=problem.cable_model,
+                     initial=start.cable, output_step=problem.step, t0=times[0], rtol=1e-6, atol=1e-6).frame
+    frame[TIME] = times
+    return Guess(start, frame, mothership.accelerations.T)
+
+
+def _library_guess(problem: TrackingProblem) -> Guess:
+    return fly_in(problem) if isinstance(problem.path, CIRCLES) else fly_along(problem)
+
+
+def prescribed_start(problem: TrackingProblem) -> InitialState:
+    """The start ``p_m0``, ``v_m0`` prescribe, the cable quasi-static behind the mothership.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+        A problem with ``p_m0`` and ``v_m0`` set.
+
+    Returns
+    -------
+    InitialState
+    """
+    p0, air0 = np.array(problem.p_m0), np.array(problem.v_m0)
+    cable = quasi_static_cable(problem.system, problem.cable_model, p0, air0 + np.array(problem.wind),
+                               problem.wind)
+    return InitialState(p0, air0, cable)
+
+
 def initial_guess(problem: TrackingProblem) -> Guess:
-    """:func:`fly_in` for a circular orbit, :func:`fly_along` for any other path.
+    """:func:`fly_in` for a circular orbit, :func:`fly_along` for any other path; from a
+    prescribed start (:func:`prescribed_start`), :func:`fly_onto` that track.
 
     Parameters
     ----------
@@ -219,4 +292,25 @@ def initial_guess(problem: TrackingProblem) -> Guess:
     Guess
         The whole-horizon guess the optimiser starts from.
     """
-    return fly_in(problem) if isinstance(problem.path, CIRCLES) else fly_along(problem)
+    guess = _library_guess(problem)
+    if problem.p_m0 is None:
+        return guess
+    return fly_onto(problem, prescribed_start(problem), guess.frame)
+
+
+def warm_start(problem: TrackingProblem, solution: pd.DataFrame) -> Guess:
+    """A guess for ``problem`` from a neighbouring problem's solution (another wind, say).
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+        The problem to guess for; the guess starts from its own start.
+    solution : pandas.DataFrame
+        The solution's trajectory table, whose mothership track is flown onto.
+
+    Returns
+    -------
+    Guess
+    """
+    start = prescribed_start(problem) if problem.p_m0 is not None else _library_guess(problem).start
+    return fly_onto(problem, start, solution)

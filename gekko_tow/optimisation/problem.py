@@ -15,11 +15,14 @@ from ..checks import (
     HORIZON,
     ITERATIONS,
     MAX_STEPS,
+    MV_TYPE,
     NODES,
+    POSITION,
     SOLVER_TIME,
     STEP,
     TAU,
     TR_INIT,
+    VELOCITY,
     WEIGHT,
     WIND,
     WIND_MARGIN,
@@ -34,10 +37,14 @@ from ..errors import ScenarioValueError, SimulationError
 from ..model.forces import CableModel
 from ..model.paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, DesiredPath, sample
 from ..model.system import Band, TowSystem
-from ..model.table import tension_cv
+from ..model.table import GROUND_CVS, cv_limit, tension_cv
 from ..simulation.equilibrium import SteadyOrbit, design_steady_orbit
 
 CV_NAMES = ("airspeed", "flight_path_angle", "heading_rate")
+# The same three limits read on the inertial velocity v_m + w (``limits_on="ground"``):
+# ground speed, its flight-path angle and the course rate, each with its air-relative band.
+GROUND_CV_NAMES = tuple(GROUND_CVS)
+LIMITS_ON = ("air", "ground")
 CIRCLES = (ConstantGroundSpeedCircle, ConstantAirspeedCircle)  # flown into by the fly-in (guess.fly_in)
 
 _PATH = Instance(DesiredPath, "a desired path: an object with position(ns, t) and velocity(t) such as "
@@ -82,6 +89,17 @@ class TrackingProblem:
     within ``system.limits.airspeed`` over the horizon (a necessary condition: the mothership
     must cover the drogue's track relative to the air, less twice the cable length with
     CABLE_STRETCH); and, for a circle, the fly-in's still-air loiter beats the wind by WIND_MARGIN.
+
+    ``limits_on`` is where the mothership's limits are evaluated: ``"air"`` (as
+    printed in Section IV: V_a, γ_a, ψ̇ of the air-relative velocity v_m) or
+    ``"ground"`` (the same bands on the inertial velocity v_m + w: ground
+    speed, its flight-path angle, the course rate) — a reading of the paper
+    that its 5 m/s numbers fit, kept to compare (``studies/paper_readings``).
+
+    ``p_m0``, ``v_m0`` (initial = "given" only, both or neither): the
+    mothership's position (m) and air-relative velocity (m/s, NED) at t = 0,
+    e.g. the paper's Tables 2-3, instead of the library's fly-in; the cable
+    starts quasi-static behind it (the paper does not give its cable state).
     """
 
     system: TowSystem = checked(Instance(TowSystem, "a TowSystem (e.g. load_system('flight_test'))"))
@@ -93,9 +111,20 @@ class TrackingProblem:
     tension_limits: bool = checked(Flag(), False)
     cable_model: CableModel = checked(Instance(CableModel, "a CableModel"), CableModel(slack="tension_only"))
     lead_in: float | None = checked(OrNone(HORIZON), None)
+    limits_on: str = checked(Choice(LIMITS_ON), "air")
+    p_m0: tuple | None = checked(OrNone(POSITION), None)
+    v_m0: tuple | None = checked(OrNone(VELOCITY), None)
 
     def __post_init__(self):
         check_fields(self)
+        if (self.p_m0 is None) != (self.v_m0 is None):
+            given, missing = ("p_m0", "v_m0") if self.v_m0 is None else ("v_m0", "p_m0")
+            raise ScenarioValueError(f"TrackingProblem.{missing}", None,
+                                     f"is missing: a prescribed start needs both p_m0 and v_m0 ({given} given)")
+        if self.p_m0 is not None and self.initial != "given":
+            raise ScenarioValueError("TrackingProblem.p_m0", list(self.p_m0),
+                                     f"is a prescribed start, which needs initial = 'given', not {self.initial!r}",
+                                     "m")
         path_wind = getattr(self.path, "wind", None)
         if path_wind is not None and tuple(np.asarray(path_wind, dtype=float)) != self.wind:
             raise ScenarioValueError("TrackingProblem.wind", list(self.wind),
@@ -172,9 +201,14 @@ class TrackingProblem:
         return np.linspace(start, self.duration, int(round((self.duration - start) / self.step)) + 1)
 
     @property
+    def cv_names(self) -> tuple:
+        """The mothership's constrained variables under ``limits_on``."""
+        return CV_NAMES if self.limits_on == "air" else GROUND_CV_NAMES
+
+    @property
     def cv_bands(self) -> dict[str, Band]:
         limits = self.system.limits
-        bands = {name: getattr(limits, name) for name in CV_NAMES}
+        bands = {name: getattr(limits, cv_limit(name)) for name in self.cv_names}
         if self.tension_limits:
             bands.update({tension_cv(j): limits.tension for j in range(1, self.system.cable.links + 1)})
         return bands
@@ -187,6 +221,9 @@ class MPCTuning:
     nodes: collocation points per step; 4 with MV_TYPE=1 (a_m linear within a
         step) survives replay — 2 (implicit Euler) damps the cable's fast
         modes and the optimiser exploits it.
+    mv_type: GEKKO MV_TYPE, how a_m varies within a step: 1 linear (ours),
+        0 held at the step's end value (GEKKO's default).  The replay flies
+        a_m exactly that way.
     cv_weight: WSPHI = WSPLO of every CV, per unit of excess relative to the
         band's width: large enough for the L1 penalty to be exact.
     band_margin: the optimiser's bands are narrowed by this fraction of their
@@ -204,6 +241,7 @@ class MPCTuning:
     """
 
     nodes: int = checked(NODES, 4)
+    mv_type: int = checked(MV_TYPE, 1)
     cv_weight: float = checked(WEIGHT, 1e5)
     band_margin: float = checked(BAND_MARGIN, 0.01)
     tracking_weight: float = checked(WEIGHT, 1.0)
@@ -218,3 +256,26 @@ class MPCTuning:
 
     def __post_init__(self):
         check_fields(self)
+
+    @classmethod
+    def paper_defaults(cls, **changes) -> MPCTuning:
+        """The discretisation the paper most likely ran: GEKKO's defaults.
+
+        NODES = 2 (implicit Euler), MV_TYPE = 0 (a_m held within a step) and
+        the limits at the time points only (no band margin); weights and move
+        suppression as ours.  Its trajectories do not survive an exact replay
+        (``studies/paper_readings``): use it to compare, not to fly.
+
+        Parameters
+        ----------
+        **changes
+            Any other field of :class:`MPCTuning`.
+
+        Returns
+        -------
+        MPCTuning
+        """
+        return cls(**{"nodes": 2, "mv_type": 0, "band_margin": 0.0, **changes})
+
+
+TUNING_PRESETS = {"library": MPCTuning, "paper_defaults": MPCTuning.paper_defaults}

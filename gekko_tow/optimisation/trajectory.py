@@ -16,6 +16,7 @@ so the chosen state is one the real system can be in.
 """
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import time
 from dataclasses import dataclass
@@ -23,9 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..errors import LimitsViolated, SolveError
+from ..errors import LimitsViolated, ScenarioError, SolveError
 from ..model.mathns import GekkoMath
-from ..model.mothership import flight_variables
+from ..model.mothership import flight_variables, ground_flight_variables
 from ..model.paths import sample
 from ..model.state import InitialState
 from ..model.table import (
@@ -40,7 +41,7 @@ from ..model.table import (
 )
 from ..simulation.replay import ReplayReport, limit_violations, replay, tracking_integral
 from .builder import add_cable, add_mothership
-from .guess import Guess, initial_guess
+from .guess import Guess, initial_guess, warm_start
 from .problem import MPCTuning, TrackingProblem
 from .runner import SolveReport, guarded_model, solve
 
@@ -60,7 +61,7 @@ def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess) -> _Mod
     frame = guess.frame
     m.time = times
     opts = m.options
-    opts.IMODE, opts.NODES, opts.MV_TYPE, opts.CV_TYPE = 6, tuning.nodes, 1, 1
+    opts.IMODE, opts.NODES, opts.MV_TYPE, opts.CV_TYPE = 6, tuning.nodes, tuning.mv_type, 1
     opts.SOLVER, opts.MV_DCOST_SLOPE, opts.MAX_ITER = 3, 0, tuning.max_iter
     m.solver_options = ["mu_strategy adaptive"]
 
@@ -89,7 +90,12 @@ def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess) -> _Mod
     else:
         m.Minimize(weight * error)
 
-    vn, ve, vd = ms.air_velocity
+    # The limits' velocity: v_m as printed, or v_m + w under the "ground" reading.
+    if problem.limits_on == "ground":
+        vn, ve, vd = ms.inertial_velocity
+        vm = vm + np.array(wind)[:, None]
+    else:
+        vn, ve, vd = ms.air_velocity
     an, ae, _ = ms.acceleration
     speed_guess = np.sqrt((vm ** 2).sum(axis=0))
     airspeed = m.CV(value=speed_guess, lb=1.0)
@@ -98,7 +104,7 @@ def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess) -> _Mod
     m.Equation(airspeed * m.sin(gamma) == -vd)  # γ_a = -asin(v_d/V_a), free of asin's domain
     heading_rate = m.CV(value=0.0)
     m.Equation(heading_rate * (vn ** 2 + ve ** 2 + HEADING_RATE_EPS) == ae * vn - an * ve)
-    cvs = {"airspeed": airspeed, "flight_path_angle": gamma, "heading_rate": heading_rate}
+    cvs = dict(zip(problem.cv_names, (airspeed, gamma, heading_rate)))
     if problem.tension_limits:
         for j in range(1, system.cable.links + 1):
             tension = m.CV(value=frame[tension_column(j)].to_numpy())
@@ -172,6 +178,7 @@ def _result_frame(problem: TrackingProblem, built: _Model) -> pd.DataFrame:
     extra.update(zip(vector_columns("mothership_acc", "m_s2"), accel))
     extra.update(zip(position_columns("desired"), sample(problem.path, times)))
     extra.update(flight_variables(air, accel, system.atmosphere.gravity))
+    extra.update(ground_flight_variables(air, accel, wind, system.atmosphere.gravity))
     return pd.concat([frame, pd.DataFrame(extra)], axis=1)
 
 
@@ -196,7 +203,7 @@ def _released(err: SolveError, keep_folder: bool) -> SolveError:
 
 
 def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), *,
-                     guess: Guess | None = None, keep_folder: bool = False,
+                     guess: Guess | TrajectoryResult | None = None, keep_folder: bool = False,
                      check_replay: bool = True) -> TrajectoryResult:
     """Optimise the mothership trajectory; raise :class:`SolveError` if IPOPT fails, and its
     subclass :class:`LimitsViolated` (carrying the result) if the trajectory breaks its limits.
@@ -204,9 +211,29 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
     Two solves on one model: a COLDSTART=1 pass (MVs fixed at the guess, i.e.
     a simulation that fills every collocation node, which GEKKO would
     otherwise start at 1.0), then the optimisation warm-started from it.
+
+    Parameters
+    ----------
+    problem, tuning
+        What to optimise and how.
+    guess
+        The whole-horizon guess: by default :func:`initial_guess`; a
+        :class:`TrajectoryResult` of a neighbouring problem (another wind, see
+        :func:`wind_continuation`) warm-starts from its mothership track, flown
+        from this problem's own start (:func:`gekko_tow.optimisation.guess.warm_start`).
+    keep_folder
+        Keep GEKKO's run folder (for debugging).
+    check_replay
+        Replay the solution through the integrator (``result.replay``).
+
+    Returns
+    -------
+    TrajectoryResult
     """
     start = time.perf_counter()
-    if guess is None:
+    if isinstance(guess, TrajectoryResult):
+        guess = warm_start(problem, guess.frame)
+    elif guess is None:
         guess = initial_guess(problem)
     with guarded_model("tow_mpc", keep_folder) as m:
         built = _build(m, problem, tuning, guess)
@@ -225,7 +252,8 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
     replayed = None
     if check_replay:
         replayed = replay(problem.system, problem.cable_model, problem.wind, frame,
-                          guess.start.cable, problem.cv_bands, lambda t: sample(problem.path, t))
+                          guess.start.cable, problem.cv_bands, lambda t: sample(problem.path, t),
+                          mv_type=tuning.mv_type)
     result = TrajectoryResult(problem, tuning, frame, InitialState.from_frame(frame, zero, problem.wind, links),
                               report.objective, _objective_parts(problem, tuning, frame), presolve, report,
                               time.perf_counter() - start, replayed)
@@ -233,3 +261,45 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
     if violations:
         raise LimitsViolated(result, violations)
     return result
+
+
+def with_wind(problem: TrackingProblem, wind) -> TrackingProblem:
+    """The same problem in another wind: a path that depends on the wind (the
+    constant-airspeed circle) follows it; the solve grid (lead-in included) is kept."""
+    path = problem.path
+    if dataclasses.is_dataclass(path) and any(f.name == "wind" for f in dataclasses.fields(path)):
+        path = dataclasses.replace(path, wind=tuple(wind))
+    return dataclasses.replace(problem, path=path, wind=tuple(wind))
+
+
+def wind_continuation(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), *,
+                      fractions=(0.0, 0.5), check_replay: bool = True) -> list[TrajectoryResult]:
+    """Solve ``problem`` by continuation in the wind speed.
+
+    The problem is solved in its wind scaled by each of ``fractions`` in turn
+    (:func:`with_wind`), each solve warm-started from the one before, and last
+    in its own wind from the last of them.  Local optima matter in the windy
+    cases: a solve started from the calmer solution can reach a lower Φ than
+    one started from the library's fly-in (``studies/paper_readings``).
+
+    Parameters
+    ----------
+    problem, tuning
+        The problem to solve and how.
+    fractions
+        Increasing fractions of ``problem.wind`` in [0, 1) solved first.
+
+    Returns
+    -------
+    list of TrajectoryResult
+        One per step, the last for ``problem`` itself.
+    """
+    steps = [float(f) for f in fractions]
+    if not all(0 <= f < 1 for f in steps) or any(b <= a for a, b in zip(steps, steps[1:])):
+        raise ScenarioError(f"fractions = {tuple(fractions)!r}: must increase within [0, 1)")
+    results, previous = [], None
+    for fraction in [*steps, 1.0]:
+        step = problem if fraction == 1.0 else with_wind(problem, [fraction * w for w in problem.wind])
+        previous = solve_trajectory(step, tuning, guess=previous, check_replay=check_replay)
+        results.append(previous)
+    return results

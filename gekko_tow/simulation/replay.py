@@ -14,10 +14,10 @@ import pandas as pd
 
 from ..errors import LimitViolation
 from ..model.forces import CableModel
-from ..model.mothership import PiecewiseLinearAcceleration, flight_variables
+from ..model.mothership import flight_variables, ground_flight_variables, held_acceleration
 from ..model.state import CableState
 from ..model.system import Band, Limits, TowSystem
-from ..model.table import TIME, cv_column, joint_name, position_columns, vector_columns
+from ..model.table import TIME, cv_column, cv_limit, joint_name, position_columns, vector_columns
 from .integrator import simulate
 
 DRIFT_LIMIT_M = 0.5  # m: a replay whose drogue drifts further from the optimised one is not trusted
@@ -85,8 +85,12 @@ class ReplayReport:
 
 def replay(system: TowSystem, model: CableModel, wind, optimised: pd.DataFrame,
            initial_cable: CableState, bands: dict[str, Band], desired, output_step: float = 0.1,
-           rtol: float = 1e-8) -> ReplayReport:
+           rtol: float = 1e-8, mv_type: int = 1) -> ReplayReport:
     """Drive the integrator with ``optimised``'s accelerations and compare.
+
+    The replay carries the air-relative flight variables and their
+    ground-referenced counterparts (:func:`ground_flight_variables`), whichever
+    of them ``bands`` limits.
 
     Parameters
     ----------
@@ -109,6 +113,9 @@ def replay(system: TowSystem, model: CableModel, wind, optimised: pd.DataFrame,
         Spacing of the fine grid, s.
     rtol : float
         The integrator's relative (and absolute) tolerance.
+    mv_type : int
+        How the optimiser applied a_m within a step (GEKKO MV_TYPE): 1 linear,
+        0 held at the step's end value.
 
     Returns
     -------
@@ -120,12 +127,14 @@ def replay(system: TowSystem, model: CableModel, wind, optimised: pd.DataFrame,
     accel = optimised[vector_columns("mothership_acc", "m_s2")].to_numpy()
     air0 = optimised[vector_columns("mothership_air_vel", "m_s")].iloc[0].to_numpy()
     p0 = optimised[position_columns("mothership")].iloc[0].to_numpy()
-    mothership = PiecewiseLinearAcceleration(times, accel, p0, air0, wind)
+    mothership = held_acceleration(mv_type)(times, accel, p0, air0, wind)
     frame = simulate(system, mothership, times[-1] - times[0], model=model, initial=initial_cable,
                      output_step=output_step, t0=times[0], rtol=rtol, atol=rtol).frame
     t = frame[TIME].to_numpy()
     _, velocity = mothership.state(t)
-    flight = flight_variables(velocity - wind[:, None], mothership.acceleration(t), system.atmosphere.gravity)
+    accel_t, gravity = mothership.acceleration(t), system.atmosphere.gravity
+    flight = flight_variables(velocity - wind[:, None], accel_t, gravity)
+    flight.update(ground_flight_variables(velocity - wind[:, None], accel_t, wind, gravity))
     for key, values in flight.items():
         frame[key] = values
     for column, values in zip(position_columns("desired"), desired(t)):
@@ -161,7 +170,7 @@ def limit_violations(frame: pd.DataFrame, bands: dict[str, Band], links: int,
                                   key=lambda c: c[2])
             width = band.high - band.low
             if excess > BAND_TOLERANCE * width:
-                unit = Limits.unit(name)
+                unit = Limits.unit(cv_limit(name))
                 found.append(LimitViolation(name, float(excess), unit, f"{side} its band [{band.low:g}, "
                                             f"{band.high:g}] {unit}", float(t[i]), where,
                                             float(100 * excess / width)))
