@@ -216,6 +216,18 @@ RTOL = Real("", 1e-12, 1e-2)                  # the integrator's relative tolera
 WIND_MARGIN = 0.9
 # A cable stretches under load; 10 % covers tensions up to a tenth of its E·A.
 CABLE_STRETCH = 1.1
+# ---- A system's model file (TowSystem's parts); the flight-test system sits well inside ----
+MASS = Real("kg", 1e-4, 1e4)                  # the mothership, the drogue, the whole cable
+COEFFICIENT = Real("", -10.0, 10.0)           # a lift coefficient
+DRAG = Real("", 0.0, 10.0)                    # a drag coefficient
+AREA = Real("m^2", 1e-4, 1e3)                 # a wing's (reference) area
+SPAN = Real("m", 1e-2, 100.0)                 # a wing span, a drogue's diameter
+CABLE_LENGTH = Real("m", 1.0, 10_000.0)
+CABLE_DIAMETER = Real("m", 1e-5, 0.1)
+YOUNGS_MODULUS = Real("Pa", 1e6, 1e13)
+AIR_DENSITY = Real("kg/m^3", 0.01, 2.0)
+GRAVITY = Real("m/s^2", 1.0, 30.0)
+SPEED_OF_SOUND = Real("m/s", 100.0, 1000.0)
 # ---- MPCTuning ----
 NODES = Integer(2, 6)                         # 2 is GEKKO's default (MPCTuning.paper_defaults)
 MV_TYPE = Integer(0, 1)                       # GEKKO MV_TYPE: a_m held (0) or linear (1) within a step

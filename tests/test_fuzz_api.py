@@ -43,6 +43,8 @@ VALID = {
     gt.StraightToOrbit: {},
     gt.OrbitToStraight: {},
     gt.LoiterCircle: dict(center_ne=(0.0, 0.0), radius=100.0, altitude=125.0, speed=14.0, wind=(0.5, -4.0, 0.0)),
+    gt.Racetrack: dict(radius=100.0, straight_length=200.0, ground_speed=12.0, altitude=100.0),
+    gt.FigureEight: dict(length=400.0, width=200.0, ground_speed=12.0, altitude=100.0),
     gt.CableModel: {},
     gt.MPCTuning: {},
     gt.TrackingProblem: dict(system=SYSTEM, path=CIRCLE, wind=(0.0, 0.0, 0.0), duration=12.0),
@@ -177,7 +179,7 @@ def test_the_issues_calls_are_refused_at_construction():
     (dict(duration=3600.0, step=0.1), f"at most {MAX_STEPS}"),
     (dict(initial="free", lead_in=3.0), "TrackingProblem.lead_in = 3.0 s is not a whole number"),
     (dict(wind=(0.0, 15.0, 0.0)), "TrackingProblem.wind = [0.0, 15.0, 0.0] m/s is too strong for the fly-in"),
-    (dict(wind=(0.0, 45.0, 0.0), path=gt.StraightToOrbit()), "cannot be flown against"),
+    (dict(wind=(0.0, 45.0, 0.0), path=gt.StraightToOrbit()), "makes the path unflyable"),
     (dict(wind=(0.0, 5.0, 0.0), path=gt.ConstantAirspeedCircle(100.0, 12.0, 100.0, (0.0, 4.0, 0.0))),
      "differs from the wind the path is flown in"),
 ])

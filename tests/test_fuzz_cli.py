@@ -97,7 +97,7 @@ SCENARIO_CASES = [  # (id, edit of SHORT, text the one line must contain)
     ("start_ne three", _path('type = "straight_to_orbit"\nstart_ne = [1.0, 2.0, 3.0]'), "path.start_ne"),
     ("exit_theta text", _path('type = "orbit_to_straight"\nexit_theta = "north"'), "path.exit_theta = 'north'"),
     ("transition against 45 m/s", lambda t: _path('type = "straight_to_orbit"')(t).replace(
-        "wind = [0.0, 0.0, 0.0]", "wind = [0.0, 45.0, 0.0]"), "wind = [0.0, 45.0, 0.0] m/s cannot be flown against"),
+        "wind = [0.0, 0.0, 0.0]", "wind = [0.0, 45.0, 0.0]"), "wind = [0.0, 45.0, 0.0] m/s makes the path unflyable"),
     ("band reversed", _add("[limits]\nairspeed = [20.0, 10.0]"), "limits.airspeed = [20.0, 10.0]"),
     ("band zero airspeed", _add("[limits]\nairspeed = [0.0, 20.0]"), "limits.airspeed = [0.0, 20.0] m/s"),
     ("band nan", _add("[limits]\nheading_rate = [nan, 1.0]"), "limits.heading_rate = [nan, 1.0]"),

@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from gekko_tow.checks import LINKS
+from gekko_tow.checks import CABLE_LENGTH, LINKS
 from gekko_tow.errors import GekkoTowError, ModelError, ModelFileError, ModelValueError
 from gekko_tow.model.system import (
     Atmosphere,
@@ -262,7 +262,7 @@ def test_the_tests_run_against_the_installed_package():
     assert gekko_tow.load_system("flight_test").cable.length == 85.0
 
 
-@given(length=st.floats(0.1, 1e4), links=st.integers(LINKS.low, LINKS.high))
+@given(length=st.floats(CABLE_LENGTH.low, CABLE_LENGTH.high), links=st.integers(LINKS.low, LINKS.high))
 def test_links_partition_the_cable(length, links):
     cable = Cable(mass=0.02, length=length, youngs_modulus=1.9e9, diameter=0.46e-3, links=links)
     assert cable.link_length * links == pytest.approx(length)

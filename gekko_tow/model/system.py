@@ -22,7 +22,24 @@ if sys.version_info >= (3, 11):
 else:
     import tomli as tomllib
 
-from ..checks import FILE_BYTES, LINKS, Real, check_fields, checked
+from ..checks import (
+    AIR_DENSITY,
+    AREA,
+    CABLE_DIAMETER,
+    CABLE_LENGTH,
+    COEFFICIENT,
+    DRAG,
+    FILE_BYTES,
+    GRAVITY,
+    LINKS,
+    MASS,
+    SPAN,
+    SPEED_OF_SOUND,
+    YOUNGS_MODULUS,
+    Real,
+    check_fields,
+    checked,
+)
 from ..errors import ModelError, ModelFileError, ModelValueError
 
 if TYPE_CHECKING:
@@ -32,11 +49,6 @@ __all__ = [
     "Atmosphere", "Band", "Cable", "Drogue", "Limits", "Mothership", "TowSystem", "available_systems",
     "load_system", "system_from_dict",
 ]
-
-
-_POSITIVE = {unit: Real(unit, 0.0, math.inf, open="low")
-             for unit in ("kg", "m", "m^2", "m/s", "m/s^2", "kg/m^3", "Pa")}
-_COEFFICIENT, _NON_NEGATIVE = Real(), Real("", 0.0)
 
 
 class _Checked:
@@ -53,9 +65,9 @@ class Atmosphere(_Checked):
     """Constant atmosphere; the paper gives none, the shipped file documents our choice."""
 
     _section: ClassVar[str] = "atmosphere"
-    air_density: float = checked(_POSITIVE["kg/m^3"])
-    gravity: float = checked(_POSITIVE["m/s^2"])
-    speed_of_sound: float = checked(_POSITIVE["m/s"])
+    air_density: float = checked(AIR_DENSITY)
+    gravity: float = checked(GRAVITY)
+    speed_of_sound: float = checked(SPEED_OF_SOUND)
 
 
 @dataclass(frozen=True)
@@ -63,11 +75,11 @@ class Mothership(_Checked):
     """The towing UAV (paper Table 1)."""
 
     _section: ClassVar[str] = "mothership"
-    mass: float = checked(_POSITIVE["kg"])
-    lift_coefficient: float = checked(_COEFFICIENT)
-    drag_coefficient: float = checked(_NON_NEGATIVE)
-    wing_area: float = checked(_POSITIVE["m^2"])
-    wing_span: float = checked(_POSITIVE["m"])
+    mass: float = checked(MASS)
+    lift_coefficient: float = checked(COEFFICIENT)
+    drag_coefficient: float = checked(DRAG)
+    wing_area: float = checked(AREA)
+    wing_span: float = checked(SPAN)
 
 
 @dataclass(frozen=True)
@@ -75,11 +87,11 @@ class Drogue(_Checked):
     """The towed body at the cable's end (paper Table 1)."""
 
     _section: ClassVar[str] = "drogue"
-    mass: float = checked(_POSITIVE["kg"])
-    lift_coefficient: float = checked(_COEFFICIENT)
-    drag_coefficient: float = checked(_NON_NEGATIVE)
-    wing_area: float = checked(_POSITIVE["m^2"])
-    diameter: float = checked(_POSITIVE["m"])
+    mass: float = checked(MASS)
+    lift_coefficient: float = checked(COEFFICIENT)
+    drag_coefficient: float = checked(DRAG)
+    wing_area: float = checked(AREA)
+    diameter: float = checked(SPAN)
 
 
 @dataclass(frozen=True)
@@ -87,10 +99,10 @@ class Cable(_Checked):
     """The elastic cable, discretised into ``links`` equal lumped-mass links (paper Section II)."""
 
     _section: ClassVar[str] = "cable"
-    mass: float = checked(_POSITIVE["kg"])
-    length: float = checked(_POSITIVE["m"])
-    youngs_modulus: float = checked(_POSITIVE["Pa"])
-    diameter: float = checked(_POSITIVE["m"])
+    mass: float = checked(MASS)
+    length: float = checked(CABLE_LENGTH)
+    youngs_modulus: float = checked(YOUNGS_MODULUS)
+    diameter: float = checked(CABLE_DIAMETER)
     links: int = checked(LINKS)
 
     @property

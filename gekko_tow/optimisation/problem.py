@@ -163,19 +163,23 @@ class TrackingProblem:
             if need[k] > worst:
                 worst, span = float(need[k]), float(dt[k])
         if worst > high:
+            # Blame the wind if there is one, else the path's speed.
+            speed = next((n for n in ("ground_speed", "airspeed") if hasattr(self.path, n)), None)
+            field, value, unit = ("TrackingProblem.wind", list(self.wind), "m/s") if any(self.wind) or speed is None \
+                else (f"TrackingProblem.path.{speed}", getattr(self.path, speed), "m/s")
             raise ScenarioValueError(
-                "TrackingProblem.wind", list(self.wind),
-                f"cannot be flown against: to keep the drogue on the path for {span:g} s the mothership must "
-                f"average at least {worst:.4g} m/s through the air (the drogue's track relative to the air, "
-                f"less twice the {self.system.cable.length:g} m cable stretched {CABLE_STRETCH - 1:.0%}), "
-                f"above system.limits.airspeed = [{self.system.limits.airspeed.low:g}, {high:g}] m/s", "m/s")
+                field, value,
+                f"makes the path unflyable: to keep the drogue on it for {span:g} s the mothership must average at "
+                f"least {worst:.4g} m/s through the air (the drogue's track relative to the air, less twice the "
+                f"{self.system.cable.length:g} m cable stretched {CABLE_STRETCH - 1:.0%}), above "
+                f"system.limits.airspeed = [{self.system.limits.airspeed.low:g}, {high:g}] m/s", unit)
 
     def _check_fly_in(self) -> None:
         path = self.path
         speed = "ground_speed" if isinstance(path, ConstantGroundSpeedCircle) else "airspeed"
         try:
             orbit = still_air_orbit(self)
-        except SimulationError:
+        except (SimulationError, ValueError, ArithmeticError):  # the equilibrium solve found nothing finite
             raise ScenarioValueError(
                 f"TrackingProblem.path.{speed}", getattr(path, speed),
                 f"gives no steady orbit that puts the drogue on the circle (path.radius = {path.radius:g} m, "
