@@ -76,15 +76,15 @@ def write(tmp_path, text: str):
 
 MALFORMED = [
     pytest.param(edited("length = 85.0", "length = -85.0"), ModelValueError,
-                 ["cable.length = -85.0 m is out of range: must be > 0"], id="negative-length"),
+                 ["cable.length = -85.0 m is out of range: must be in [1, 10000] m"], id="negative-length"),
     pytest.param(edited("length = 85.0", "length = 0.0"), ModelValueError,
-                 ["cable.length", "0.0", "> 0"], id="zero-length"),
+                 ["cable.length", "0.0", "in [1, 10000] m"], id="zero-length"),
     pytest.param(edited("mass = 1.76", "mass = 0"), ModelValueError,
-                 ["mothership.mass", "0.0", "> 0"], id="zero-mass"),
+                 ["mothership.mass", "0.0", "in [0.0001, 10000] kg"], id="zero-mass"),
     pytest.param(edited("diameter = 0.46e-3", "diameter = -0.46e-3"), ModelValueError,
-                 ["cable.diameter", "-0.00046", "> 0"], id="negative-diameter"),
+                 ["cable.diameter", "-0.00046", "in [1e-05, 0.1] m"], id="negative-diameter"),
     pytest.param(edited("youngs_modulus = 1.9e9", "youngs_modulus = 0.0"), ModelValueError,
-                 ["cable.youngs_modulus", "0.0", "> 0"], id="zero-modulus"),
+                 ["cable.youngs_modulus", "0.0", "in [1e+06, 1e+13] Pa"], id="zero-modulus"),
     pytest.param(edited("links = 2", "links = 0"), ModelValueError,
                  ["cable.links", "0", "in [1, 20]"], id="zero-links"),
     pytest.param(edited("links = 2", "links = 2.5"), ModelValueError,
@@ -176,7 +176,7 @@ def test_with_links_is_validated(links):
 def test_direct_construction_message_format():
     with pytest.raises(ModelValueError) as caught:
         Cable(mass=0.02, length=-85.0, youngs_modulus=1.9e9, diameter=0.46e-3, links=2)
-    assert str(caught.value) == "cable.length = -85.0 m is out of range: must be > 0 m"
+    assert str(caught.value) == "cable.length = -85.0 m is out of range: must be in [1, 10000] m"
     assert (caught.value.field, caught.value.value) == ("cable.length", -85.0)
 
 
@@ -196,7 +196,7 @@ def test_integers_become_floats_and_lift_may_be_negative(tmp_path):
 
 
 def test_negative_drag_is_rejected(tmp_path):
-    with pytest.raises(ModelValueError, match=r"drogue\.drag_coefficient = -0\.42 .*>= 0"):
+    with pytest.raises(ModelValueError, match=r"drogue\.drag_coefficient = -0\.42 .*in \[0, 10\]"):
         load_system(write(tmp_path, edited("drag_coefficient = 0.42", "drag_coefficient = -0.42")))
 
 
