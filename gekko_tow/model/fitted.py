@@ -75,6 +75,20 @@ class FourierPath:
         return len(self.cos[0]) if self.cos else 0
 
     def position(self, ns, t) -> Vec:
+        """Desired drogue position at ``t``, written once for numpy and GEKKO.
+
+        Parameters
+        ----------
+        ns : NumpyMath or GekkoMath
+            The math namespace (:mod:`gekko_tow.model.mathns`).
+        t : float, numpy.ndarray or GEKKO variable
+            Time, s; in GEKKO the clock state (ṫ = 1).
+
+        Returns
+        -------
+        tuple
+            (north, east, down), m: floats, arrays of ``t``'s shape, or GEKKO expressions.
+        """
         omega = 2 * np.pi / self.period
         axes = [m + 0 * t for m in self.mean]
         for k in range(1, self.harmonics + 1):
@@ -89,6 +103,18 @@ class FourierPath:
         return tuple(axes)
 
     def velocity(self, t) -> np.ndarray:
+        """Desired drogue (inertial) velocity at ``t``, the exact derivative of the position.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        numpy.ndarray
+            (3,) + ``t``'s shape, m/s, NED.
+        """
         t = np.asarray(t, dtype=float)
         omega = 2 * np.pi / self.period
         k = np.arange(1, self.harmonics + 1)
@@ -220,6 +246,20 @@ class SplinePath:
         object.__setattr__(self, "jumps", _as_tuples(np.diff(third, axis=0) / 6))
 
     def position(self, ns, t) -> Vec:
+        """Desired drogue position at ``t``, written once for numpy and GEKKO.
+
+        Parameters
+        ----------
+        ns : NumpyMath or GekkoMath
+            The math namespace (:mod:`gekko_tow.model.mathns`).
+        t : float, numpy.ndarray or GEKKO variable
+            Time, s; in GEKKO the clock state (ṫ = 1).
+
+        Returns
+        -------
+        tuple
+            (north, east, down), m: floats, arrays of ``t``'s shape, or GEKKO expressions.
+        """
         t0 = self.knots[0]
         axes = [p + v * (t - t0) for p, v in zip(self.start, self.start_velocity)]
         for ti, c in zip(self.knots, self.jumps):
@@ -231,6 +271,18 @@ class SplinePath:
         return tuple(axes)
 
     def velocity(self, t) -> np.ndarray:
+        """Desired drogue (inertial) velocity at ``t``, the exact derivative of the position.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        numpy.ndarray
+            (3,) + ``t``'s shape, m/s, NED.
+        """
         t = np.asarray(t, dtype=float)
         x = np.subtract.outer(t, np.array(self.knots))  # (..., N)
         root = np.sqrt(x * x + KNOT_SMOOTHING ** 2)
@@ -408,9 +460,35 @@ class WaypointPath:
         return self._curve.harmonics if self.closed else None
 
     def position(self, ns, t) -> Vec:
+        """Desired drogue position at ``t``, written once for numpy and GEKKO.
+
+        Parameters
+        ----------
+        ns : NumpyMath or GekkoMath
+            The math namespace (:mod:`gekko_tow.model.mathns`).
+        t : float, numpy.ndarray or GEKKO variable
+            Time, s; in GEKKO the clock state (ṫ = 1).
+
+        Returns
+        -------
+        tuple
+            (north, east, down), m: floats, arrays of ``t``'s shape, or GEKKO expressions.
+        """
         return self._curve.position(ns, t)
 
     def velocity(self, t) -> np.ndarray:
+        """Desired drogue (inertial) velocity at ``t``, the exact derivative of the position.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        numpy.ndarray
+            (3,) + ``t``'s shape, m/s, NED.
+        """
         return self._curve.velocity(t)
 
     def check_flyable(self, wind, airspeed: Band) -> None:

@@ -346,6 +346,18 @@ class PiecewiseConstantAcceleration:
         return k, (t - self.times[k])[..., None]
 
     def state(self, t):
+        """Position and inertial velocity, in closed form.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        position, velocity : numpy.ndarray
+            Position (m) and *inertial* velocity (m/s), each (3,) + ``t``'s shape, NED.
+        """
         v, p = self._nodes
         k, tau = self._segment(t)
         a = self.accelerations[k + 1]
@@ -354,6 +366,18 @@ class PiecewiseConstantAcceleration:
         return np.moveaxis(pos, -1, 0), np.moveaxis(air + self.wind, -1, 0)
 
     def acceleration(self, t):
+        """The acceleration, held at each step's end-node value.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        numpy.ndarray
+            a_m, (3,) + ``t``'s shape, m/s².
+        """
         k, _ = self._segment(t)
         return np.moveaxis(self.accelerations[k + 1], -1, 0)
 
@@ -407,7 +431,24 @@ GROUND_VARIABLES = {"airspeed_m_s": "ground_speed_m_s",
 
 def ground_flight_variables(air_velocity, acceleration, wind, gravity: float) -> dict:
     """Ground speed ‖v_m + w‖, its flight-path angle and the course rate (the "ground"
-    reading of the limits, :attr:`TrackingProblem.limits_on`), from v_m (3, T), a_m (3, T)."""
+    reading of the limits, :attr:`TrackingProblem.limits_on`), from v_m (3, T), a_m (3, T).
+
+    Parameters
+    ----------
+    air_velocity : array_like
+        v_m, (3, T), m/s.
+    acceleration : array_like
+        a_m, (3, T), m/s².
+    wind : array_like
+        w, (3,), m/s.
+    gravity : float
+        g, m/s².
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``ground_speed_m_s``, ``ground_flight_path_angle_rad``, ``course_rate_rad_s``, each (T,).
+    """
     inertial = np.asarray(air_velocity, dtype=float) + np.asarray(wind, dtype=float).reshape(3, 1)
     flight = flight_variables(inertial, acceleration, gravity)
     return {new: flight[old] for old, new in GROUND_VARIABLES.items()}

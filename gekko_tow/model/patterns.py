@@ -43,13 +43,40 @@ class _Pattern:
     """Delegates the path protocol to the fitted series."""
 
     def position(self, ns, t) -> Vec:
+        """Desired drogue position at ``t``, written once for numpy and GEKKO.
+
+        Parameters
+        ----------
+        ns : NumpyMath or GekkoMath
+            The math namespace (:mod:`gekko_tow.model.mathns`).
+        t : float, numpy.ndarray or GEKKO variable
+            Time, s; in GEKKO the clock state (ṫ = 1).
+
+        Returns
+        -------
+        tuple
+            (north, east, down), m: floats, arrays of ``t``'s shape, or GEKKO expressions.
+        """
         return self._series.position(ns, t)
 
     def velocity(self, t) -> np.ndarray:
+        """Desired drogue (inertial) velocity at ``t``, the exact derivative of the position.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        numpy.ndarray
+            (3,) + ``t``'s shape, m/s, NED.
+        """
         return self._series.velocity(t)
 
     @property
     def harmonics(self) -> int:
+        """Number of harmonics of the fitted series."""
         return self._series.harmonics
 
 

@@ -114,7 +114,8 @@ GROUND_CVS = {"ground_speed": "airspeed", "ground_flight_path_angle": "flight_pa
 
 
 def cv_limit(name: str) -> str:
-    """The :class:`Limits` band that limits the CV ``name`` (``"course_rate"`` → ``"heading_rate"``)."""
+    """The :class:`~gekko_tow.model.system.Limits` band that limits the CV ``name``
+    (``"course_rate"`` → ``"heading_rate"``)."""
     return GROUND_CVS.get(name, name)
 
 
