@@ -214,7 +214,7 @@ def test_loiter_wind_margin(kwargs, text):
 @pytest.mark.parametrize("kwargs, text", [
     (dict(times=[0.0]), "PiecewiseLinearAcceleration.times = [0.0] is not at least two"),
     (dict(times=[0.0, 0.0]), "PiecewiseLinearAcceleration.times"),
-    (dict(times="soon"), "PiecewiseLinearAcceleration.times = 'soon' is not a n array of numbers"),
+    (dict(times="soon"), "PiecewiseLinearAcceleration.times = 'soon' is not a 1-D array of numbers"),
     (dict(times=[[0.0, 1.0]]), "PiecewiseLinearAcceleration.times"),
     (dict(times=[0.0, math.nan]), "PiecewiseLinearAcceleration.times"),
     (dict(accelerations=np.zeros((3, 3))), "PiecewiseLinearAcceleration.accelerations"),

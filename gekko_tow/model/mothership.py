@@ -30,7 +30,7 @@ def _array(name: str, value, shape: tuple) -> np.ndarray:
     except (TypeError, ValueError, OverflowError):
         arr = None
     if arr is None or arr.ndim != len(shape) or any(n is not None and n != k for n, k in zip(shape, arr.shape)):
-        wanted = " x ".join("n" if n is None else str(n) for n in shape)
+        wanted = "1-D" if shape == (None,) else " x ".join(map(str, shape))
         raise ScenarioValueError(name, value, f"is not a {wanted} array of numbers")
     if not np.all(np.isfinite(arr)):
         raise ScenarioValueError(name, value, "is out of range: every entry must be finite")
