@@ -168,14 +168,18 @@ def _progress_log() -> Iterator[None]:
 
 
 def available_studies() -> dict[str, str]:
-    """Study name (``sec3``, ``sec5a`` …) → module, for every ``sec*_*`` module shipped."""
+    """Study name → module, for every study module shipped: ``sec<section>_<topic>`` by its
+    section (``sec3``, ``sec5a`` …), in section order, then any other (``paper_readings`` …) by
+    its module name."""
     package = importlib.import_module("gekko_tow.studies")
-    found = {}
+    sections, others = {}, {}
     for info in pkgutil.iter_modules(package.__path__):
         match = re.fullmatch(r"(sec\d+[a-z]?)_\w+", info.name)
         if match:
-            found[match.group(1)] = f"{package.__name__}.{info.name}"
-    return dict(sorted(found.items()))
+            sections[match.group(1)] = f"{package.__name__}.{info.name}"
+        elif not info.name.startswith("_"):
+            others[info.name] = f"{package.__name__}.{info.name}"
+    return dict(sorted(sections.items())) | dict(sorted(others.items()))
 
 
 def load_study(name: str) -> ModuleType:
