@@ -2,7 +2,8 @@
 
 User mistakes are ``ValueError`` subclasses (:class:`ScenarioError`, :class:`ModelError`), caught
 before any work; failures of the numerics are ``RuntimeError`` subclasses (:class:`SolveError`,
-:class:`SimulationError`).
+:class:`SimulationError`).  The one exception outside the family is :class:`Terminated`, which
+is an interrupt (a ``KeyboardInterrupt``), not an error.
 """
 
 from __future__ import annotations
@@ -297,3 +298,8 @@ class NonPhysicalPlant(SimulationError):
 
     def __reduce__(self):
         return (type(self), (self.time, self.reason, self.frame))
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised by gekko-tow's handler so that it unwinds exactly like Ctrl-C (children
+    killed, run folders and staged output removed); ``gekko-tow`` then exits with 143."""

@@ -1,7 +1,10 @@
 """The ``gekko-tow`` command: reproduce the paper, solve a scenario, simulate a loiter.
 
 Exit codes: 0 success; 1 a solve, limits check or study failed; 2 bad usage or input (one line
-on stderr, no traceback unless ``--verbose``); 130 interrupted.  Every command writes into a
+on stderr, no traceback unless ``--verbose``); 130 interrupted (SIGINT, Ctrl-C); 143 terminated
+(SIGTERM).  Both signals unwind the same way — ``apm`` children killed, GEKKO run folders and
+staged output removed — and once one has arrived further ones are ignored, so the cleanup runs
+to its end.  Every command writes into a
 scratch directory beside its output directory and moves the files in only when complete, so a
 failure or Ctrl-C never leaves half-written results.
 """
@@ -18,8 +21,10 @@ import os
 import pkgutil
 import re
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 import time
 import traceback
 from pathlib import Path
@@ -29,7 +34,7 @@ from typing import Iterator
 import pandas as pd
 
 from ..checks import JOBS
-from ..errors import LimitsViolated, ModelError, ScenarioError, SolveError, statement
+from ..errors import LimitsViolated, ModelError, ScenarioError, SolveError, Terminated, statement
 from ..optimisation.trajectory import solve_trajectory
 from ..reporting.markdown import markdown_table, staged_output
 from ..reporting.study import StudyResult
@@ -370,6 +375,27 @@ def _simulate(args) -> int:
     return 0
 
 
+@contextlib.contextmanager
+def _interrupts() -> Iterator[None]:
+    """SIGINT raises KeyboardInterrupt and SIGTERM :class:`Terminated`, the first one only:
+    after it both are ignored until the command has cleaned up.  (Main thread only.)"""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum, frame):
+        for s in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(s, signal.SIG_IGN)
+        raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run one command; returns the exit code (see the module docstring)."""
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -379,11 +405,13 @@ def main(argv: list[str] | None = None) -> int:
         return int(stop.code or 0)
     args.argv = argv
     try:
-        return args.run(args)
-    except KeyboardInterrupt:
-        print(f"gekko-tow {args.command}: interrupted; the output directory was left as it was",
+        with _interrupts():
+            return args.run(args)
+    except KeyboardInterrupt as stop:
+        what = "terminated" if isinstance(stop, Terminated) else "interrupted"
+        print(f"gekko-tow {args.command}: {what}; the output directory was left as it was",
               file=sys.stderr)
-        return 130
+        return 128 + (signal.SIGTERM if isinstance(stop, Terminated) else signal.SIGINT)
     except (ScenarioError, ModelError, _InputError) as err:
         return _failed(args, err, 2)
     except (SolveError, OrbitNotPeriodic, OSError) as err:

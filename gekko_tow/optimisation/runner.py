@@ -5,19 +5,33 @@ bare ``Exception`` and a MAX_TIME overrun becomes ``Exception('Time Limit Exceed
 with ``debug=0`` the last iterate is loaded silently and only APPSTATUS tells.  It also
 leaves a run folder in the temp directory per model and discards the solver output unless
 it prints it.  ``solve`` turns all of that into one contract.
+
+GEKKO starts ``apm`` with ``subprocess.Popen`` and waits in ``communicate()``; an interrupt
+(Ctrl-C, or SIGTERM turned into :class:`~gekko_tow.errors.Terminated`) there would leave
+``apm`` running in a folder that is about to be removed, and killing Python outright would
+orphan it.  So GEKKO's module is given :class:`ApmProcess` as its ``Popen`` (for every local
+GEKKO solve in this process): ``apm`` runs in its own session, so a terminal's Ctrl-C reaches
+only Python, which decides; it is killed as soon as the wait for it is interrupted; and on
+Linux it is killed by the kernel when the Python thread that started it dies, even by SIGKILL
+(``prctl(PR_SET_PDEATHSIG, SIGKILL)`` in the child before ``exec``).
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import importlib
 import io
 import math
 import os
 import re
 import shutil
+import signal
+import subprocess
 import sys
 import threading
 import time
+import types
 from dataclasses import dataclass
 from typing import Iterator
 
@@ -30,6 +44,42 @@ _EXIT = re.compile(r"^EXIT:\s*(.*?)\.?\s*$", re.MULTILINE)
 # APM's summary line (" Objective      :   4.73"); IPOPT's own line uses dots, not spaces.
 _APM_OBJECTIVE = re.compile(r"^\s*Objective\s+:\s*(\S+)", re.MULTILINE)
 _IPOPT_SUCCESS = ("Optimal Solution Found", "Solved To Acceptable Level")
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+_prctl = ctypes.CDLL(None, use_errno=True).prctl if sys.platform.startswith("linux") else None
+
+
+def _die_with(parent: int):
+    """``preexec_fn`` for a child that must not outlive ``parent`` (runs between fork and exec)."""
+    def preexec() -> None:
+        _prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        if os.getppid() != parent:  # the parent died before the request took effect
+            os._exit(1)
+    return preexec
+
+
+class ApmProcess(subprocess.Popen):
+    """The ``apm`` child: own session, killed with its parent, killed when its wait is interrupted."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs["start_new_session"] = True
+        if _prctl is not None:
+            kwargs["preexec_fn"] = _die_with(os.getpid())
+        super().__init__(*args, **kwargs)
+
+    def communicate(self, *args, **kwargs):
+        try:
+            return super().communicate(*args, **kwargs)
+        except BaseException as exc:
+            if not isinstance(exc, subprocess.TimeoutExpired):  # GEKKO kills on MAX_TIME itself
+                self.kill()
+                self.wait()
+            raise
+
+
+# GEKKO calls ``subprocess.Popen``, ``PIPE``, ``TimeoutExpired``, ``call`` through its module's
+# ``subprocess`` name: give it the same module with Popen replaced.
+importlib.import_module("gekko.gekko").subprocess = types.SimpleNamespace(**{**vars(subprocess),
+                                                                            "Popen": ApmProcess})
 
 
 def new_model(name: str) -> GEKKO:

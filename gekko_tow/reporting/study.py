@@ -1,11 +1,16 @@
 """Running a study's cases: progress on the terminal, parallel processes, failures kept.
 
-A case that fails (the solver gives up, the replay is not honest) is
-reported with its status and does not stop the others.
+A case that fails (the solver gives up, the trajectory breaks its limits) is
+reported with its status and does not stop the others.  An interrupt (Ctrl-C,
+or SIGTERM as :class:`~gekko_tow.errors.Terminated`) stops them all: queued
+cases are cancelled and the worker processes are terminated, each killing its
+``apm`` and removing its run folder before it exits.
 """
 from __future__ import annotations
 
 import concurrent.futures
+import os
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -13,7 +18,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..errors import SolveError
+from ..errors import SolveError, Terminated
 from ..optimisation.problem import MPCTuning, TrackingProblem
 from ..optimisation.trajectory import TrajectoryResult, solve_trajectory
 from ..simulation.replay import BAND_TOLERANCE, DRIFT_LIMIT_M
@@ -71,6 +76,56 @@ def _solve(case: Case) -> Outcome:
         return Outcome(case, None, str(err))
 
 
+WORKER_EXIT_S = 5.0  # how long terminated workers get to clean up before they are killed
+_solving = False     # in a worker process: a case is being solved (its cleanup must run)
+_stopping = False    # in a worker process: SIGTERM has arrived; take no further case
+
+
+def _start_worker() -> None:
+    """Worker processes leave Ctrl-C to the parent (a terminal sends it to all of them) and
+    turn SIGTERM, which the parent sends to stop them, into :class:`Terminated`."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _worker_terminated)
+
+
+def _worker_terminated(signum, frame) -> None:
+    global _stopping
+    if _stopping:
+        return
+    _stopping = True
+    if _solving:
+        raise Terminated()
+    os._exit(128 + signum)  # idle: nothing to clean up
+
+
+def _solve_in_worker(case: Case) -> Outcome:
+    global _solving
+    if _stopping:
+        os._exit(128 + signal.SIGTERM)
+    _solving = True
+    try:
+        return _solve(case)
+    except Terminated:
+        # apm was killed and the run folder removed on the way here; exit without a result.
+        os._exit(128 + signal.SIGTERM)
+    finally:
+        _solving = False
+
+
+def _stop(pool: concurrent.futures.ProcessPoolExecutor) -> None:
+    """Cancel the queued cases; terminate the workers, then kill any still alive after WORKER_EXIT_S."""
+    workers = list(pool._processes.values())  # the executor offers no public handle on its processes
+    pool.shutdown(wait=False, cancel_futures=True)
+    for worker in workers:
+        worker.terminate()
+    deadline = time.monotonic() + WORKER_EXIT_S
+    for worker in workers:
+        worker.join(max(0.0, deadline - time.monotonic()))
+        if worker.is_alive():
+            worker.kill()
+            worker.join()
+
+
 def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]:
     """Solve every case (``jobs`` processes at a time), printing each start and finish.
 
@@ -111,14 +166,19 @@ def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]
             outcomes[case.name] = _solve(case)
             finished(outcomes[case.name])
     else:
-        with concurrent.futures.ProcessPoolExecutor(jobs) as pool:
-            futures = {pool.submit(_solve, case): case for case in cases}
+        pool = concurrent.futures.ProcessPoolExecutor(jobs, initializer=_start_worker)
+        try:
+            futures = {pool.submit(_solve_in_worker, case): case for case in cases}
             for case in cases:
                 print(f"[{time.perf_counter() - start:6.1f} s] {case.name}: queued", file=out, flush=True)
             for future in concurrent.futures.as_completed(futures):
                 outcome = future.result()
                 outcomes[outcome.case.name] = outcome
                 finished(outcome)
+        except BaseException:
+            _stop(pool)
+            raise
+        pool.shutdown()
     return [outcomes[case.name] for case in cases]
 
 
