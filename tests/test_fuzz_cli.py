@@ -4,18 +4,22 @@ or option, no traceback, and nothing left in --out or the temp folder.
 None of these cases reaches a solver: each must be refused by validation (a case that slipped
 through would start a solve and blow the time budget of this file, a few seconds).
 """
+import math
 import os
 import subprocess
 import sys
 import tempfile
 
 import pytest
+import tomllib
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_scenario import LOITER, SHORT
 
 from gekko_tow.checks import ALTITUDE, RADIUS, SPEED
+from gekko_tow.errors import ScenarioError
 from gekko_tow.interface import cli
+from gekko_tow.interface.scenario import scenario_from_dict
 
 
 def _set(old, new):
@@ -116,7 +120,7 @@ SCENARIO_CASES = [  # (id, edit of SHORT, text the one line must contain)
     ("model directory", _set('model = "flight_test"', 'model = "folder.toml"'), "system.model = 'folder.toml'"),
     ("model fifo", _set('model = "flight_test"', 'model = "pipe.toml"'), "system.model = 'pipe.toml'"),
     ("title int", _set('title = "short calm orbit"', "title = 5"), "title = 5 is not a string"),
-    ("key with a newline", _add('"bogus\\nkey" = 1'), "bogus key"),
+    ("key with a newline", _add('"bogus\\nkey" = 1'), "unknown key 'initial.bogus\\nkey'"),
     ("unknown key", _set("step = 2.0", "step = 2.0\nsteps = 3"), "horizon.steps"),
     ("unknown section", _add("[colour]\nred = 1"), "unknown key colour in the file"),
     ("section not a table", lambda t: "horizon = 3\n" + t.replace("[horizon]\nduration = 12.0\nstep = 2.0\n", ""),
@@ -266,3 +270,42 @@ def test_module_entry_point_refuses_in_one_line(tmp_path, argv, text):
     assert done.returncode == 2 and done.stdout == ""
     assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr and text in done.stderr, done.stderr
     assert sorted(p.name for p in work.iterdir()) == before and list(temp.iterdir()) == []
+
+
+JUNK = st.one_of(
+    st.text(max_size=12), st.booleans(), st.datetimes(),
+    st.integers(min_value=10 ** 6, max_value=10 ** 30), st.integers(min_value=-10 ** 30, max_value=-1),
+    st.sampled_from([math.nan, math.inf, -math.inf, 1e300, -1e300, 5e-324]),
+    st.lists(st.one_of(st.integers(), st.text(max_size=3)), max_size=4),
+    st.dictionaries(st.text(max_size=5), st.integers(), max_size=3))
+
+
+def _leaves(table, prefix=()):
+    for key, value in table.items():
+        yield (*prefix, key)
+        if isinstance(value, dict):
+            yield from _leaves(value, (*prefix, key))
+
+
+@settings(max_examples=150, deadline=None)  # 2 000 examples held too (run once by hand)
+@given(data=st.data())
+def test_any_key_of_a_scenario_given_junk_is_refused_by_the_packages_error(data):
+    """Any key of either kind of scenario replaced by junk, deleted, or joined by an unknown key:
+    loading ends in a one-line ScenarioError naming the file, never another exception."""
+    parsed = tomllib.loads(data.draw(st.sampled_from([SHORT, LOITER])))
+    where = data.draw(st.sampled_from(list(_leaves(parsed))))
+    table = parsed
+    for key in where[:-1]:
+        table = table[key]
+    action = data.draw(st.sampled_from(["junk", "delete", "unknown key"]))
+    if action == "junk":
+        table[where[-1]] = data.draw(JUNK)
+    elif action == "delete":
+        del table[where[-1]]
+    else:
+        table[data.draw(st.text(min_size=1, max_size=8))] = data.draw(JUNK)
+    try:
+        scenario_from_dict(parsed, "junk")
+    except ScenarioError as err:
+        assert str(err).isprintable(), str(err)  # one line, whatever the junk held
+    # A junk value can happen to be valid (a bool for clockwise, a text title): then it loads.

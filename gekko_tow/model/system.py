@@ -248,15 +248,20 @@ class TowSystem:
 def check_keys(where: str, given: Mapping, required: Sequence[str], optional: Sequence[str] = (), *,
                kind: str = "key", show: Callable[[str], str] = str,
                error: Callable[[str], Exception] = ModelFileError) -> None:
-    """Reject unknown and missing keys, listing what is allowed so a typo is easy to spot."""
+    """Reject unknown and missing keys, listing what is allowed so a typo is easy to spot.
+
+    A key with a newline or another unprintable character is shown as its repr, so the
+    message stays one line.
+    """
     allowed = [*required, *optional]
     unknown = sorted(str(k) for k in given if k not in allowed)
     missing = [k for k in required if k not in given]
+    printable = lambda k: show(k) if show(k).isprintable() else repr(show(k))
     for problem, names in (("unknown", unknown), ("missing", missing)):
         if names:
             plural = "s" if len(names) > 1 else ""
-            raise error(f"{problem} {kind}{plural} {', '.join(map(show, names))} in "
-                        f"{where}; allowed {kind}s: {', '.join(map(show, allowed)) or 'none'}")
+            raise error(f"{problem} {kind}{plural} {', '.join(map(printable, names))} in "
+                        f"{where}; allowed {kind}s: {', '.join(map(printable, allowed)) or 'none'}")
 
 
 def _band(key: str, raw: Any) -> Band:
