@@ -48,6 +48,7 @@ from .model.patterns import FigureEight, Racetrack
 from .model.state import CableState, InitialState
 from .model.system import TowSystem, available_systems, load_system
 from .model.table import TIME, cv_column, links_in, position_columns, tension_column, velocity_columns
+from .optimisation.extensions import AltitudeFloor, ModelVariables, altitude_floor
 from .optimisation.gekko_sim import GekkoSimulation, simulate_gekko
 from .optimisation.guess import Guess, fly_along, fly_in, fly_onto, initial_guess, prescribed_start, warm_start
 from .optimisation.problem import MPCTuning, TrackingProblem
@@ -74,20 +75,21 @@ from .simulation.orbit import OrbitNotPeriodic, fit_circle, orbit_metrics, simul
 from .simulation.replay import DRIFT_LIMIT_M, ReplayReport, replay
 
 __all__ = [
-    "CableModel", "CableState", "Case", "ConstantAirspeedCircle", "ConstantGroundSpeedCircle", "DRIFT_LIMIT_M",
-    "DesiredPath", "FigureEight", "FourierPath", "GekkoSimulation", "GekkoTowError", "Guess", "InitialState",
-    "LimitViolation", "LimitsViolated", "LoiterCircle", "MPCTuning", "ModelError", "ModelFileError",
-    "ModelValueError", "OrbitNotPeriodic", "OrbitToStraight", "Outcome", "PiecewiseLinearAcceleration", "Racetrack",
-    "ReplayReport", "ScenarioError", "SimulationError", "SimulationResult", "SimulationScenario", "SolveError",
+    "AltitudeFloor", "CableModel", "CableState", "Case", "ConstantAirspeedCircle", "ConstantGroundSpeedCircle",
+    "DRIFT_LIMIT_M", "DesiredPath", "FigureEight", "FourierPath", "GekkoSimulation", "GekkoTowError", "Guess",
+    "InitialState", "LimitViolation", "LimitsViolated", "LoiterCircle", "MPCTuning", "ModelError",
+    "ModelFileError", "ModelValueError", "ModelVariables", "OrbitNotPeriodic", "OrbitToStraight", "Outcome",
+    "PiecewiseConstantAcceleration", "PiecewiseLinearAcceleration", "Racetrack", "ReplayReport",
+    "ScenarioError", "SimulationError", "SimulationResult", "SimulationScenario", "SolveError",
     "SolverTimeLimit", "SplinePath", "SteadyOrbit", "StraightToOrbit", "StudyResult", "TABLE_HEADERS", "TIME",
-    "TowSystem", "TrackingProblem", "TrackingScenario", "TrajectoryResult", "WaypointPath", "available_systems",
-    "case_figures", "claim", "comparison_table", "cv_column", "design_steady_orbit", "fit_circle", "flight_variables",
-    "fly_along", "fly_in", "honesty_claims", "initial_guess", "links_in", "load_scenario", "load_system",
-    "markdown_table", "orbit_metrics", "outcome_table", "paper_results", "position_columns", "quasi_static_cable",
-    "replay", "run_cases", "sample", "simulate", "simulate_gekko", "simulate_until_periodic", "solve_trajectory",
-    "staged_output", "steady_tow", "summarize", "tension_column", "velocity_columns", "write_study",
-    "write_trajectories", "PiecewiseConstantAcceleration", "fly_onto",
-    "ground_flight_variables", "prescribed_start", "warm_start", "wind_continuation", "with_wind",
+    "TowSystem", "TrackingProblem", "TrackingScenario", "TrajectoryResult", "WaypointPath", "altitude_floor",
+    "available_systems", "case_figures", "claim", "comparison_table", "cv_column", "design_steady_orbit",
+    "fit_circle", "flight_variables", "fly_along", "fly_in", "fly_onto", "ground_flight_variables",
+    "honesty_claims", "initial_guess", "links_in", "load_scenario", "load_system", "markdown_table",
+    "orbit_metrics", "outcome_table", "paper_results", "position_columns", "prescribed_start",
+    "quasi_static_cable", "replay", "run_cases", "sample", "simulate", "simulate_gekko",
+    "simulate_until_periodic", "solve_trajectory", "staged_output", "steady_tow", "summarize", "tension_column",
+    "velocity_columns", "warm_start", "wind_continuation", "with_wind", "write_study", "write_trajectories",
 ]
 
 

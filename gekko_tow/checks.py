@@ -147,6 +147,33 @@ class Vector:
 
 
 @dataclass(frozen=True)
+class OneOf:
+    """One of a few values (e.g. integer codes), each explained in ``what``."""
+
+    options: tuple
+    what: str
+
+    def check(self, name: str, value: Any, error: Error) -> Any:
+        if isinstance(value, (bool, np.bool_)) or value not in self.options:
+            raise error(name, value, f"is not one of {self.what}")
+        return value
+
+
+@dataclass(frozen=True)
+class Lines:
+    """A list of strings of ``words`` whitespace-separated words each, returned as a tuple."""
+
+    words: int
+    what: str
+
+    def check(self, name: str, value: Any, error: Error) -> tuple:
+        if isinstance(value, str) or not isinstance(value, (list, tuple)) \
+                or not all(isinstance(v, str) and len(v.split()) == self.words for v in value):
+            raise error(name, value, f"is not a list of {self.what} strings")
+        return tuple(" ".join(v.split()) for v in value)
+
+
+@dataclass(frozen=True)
 class Instance:
     """An instance of ``kind`` (a class, or a runtime-checkable protocol)."""
 
@@ -242,6 +269,9 @@ DCOST = Real("", 0.0, 1e9)
 ACCELERATION = Real("m/s^2", 0.0, 100.0, open="low")  # about 10 g
 ITERATIONS = Integer(1, 100_000)
 SOLVER_TIME = Real("s", 0.0, 86_400.0, open="low")
+SOLVER = OneOf((1, 3), "1 (APOPT), 3 (IPOPT)")  # GEKKO SOLVER values the runner can judge
+SOLVER_OPTIONS = Lines(2, "'name value'")     # lines of the solver's option file
+DCOST_SLOPE = Real("", 0.0, 10.0)             # GEKKO MV_DCOST_SLOPE
 # ---- CableModel ----
 SLACK_SMOOTHING = Real("", 0.0, 0.1, open="both")
 # ---- The command line ----

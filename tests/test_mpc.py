@@ -65,6 +65,8 @@ def test_bad_problems_are_rejected_before_any_solve(kwargs, field, run_root):
     (dict(nodes=1), "nodes"), (dict(mv_type=2), "mv_type"), (dict(cv_weight=0.0), "cv_weight"),
     (dict(dcost=-1.0), "dcost"),
     (dict(band_margin=0.6), "band_margin"), (dict(tr_init=3), "tr_init"), (dict(max_iter=0), "max_iter"),
+    (dict(solver=2), "solver"), (dict(solver_options="mu_strategy adaptive"), "solver_options"),
+    (dict(solver_options=("mu_strategy",)), "solver_options"), (dict(mv_dcost_slope=-0.1), "mv_dcost_slope"),
 ])
 def test_bad_tuning_is_rejected(kwargs, field):
     with pytest.raises(ScenarioError, match=field):

@@ -11,6 +11,7 @@ from ..checks import (
     BAND_MARGIN,
     CABLE_STRETCH,
     DCOST,
+    DCOST_SLOPE,
     FRACTION,
     HORIZON,
     ITERATIONS,
@@ -18,6 +19,8 @@ from ..checks import (
     MV_TYPE,
     NODES,
     POSITION,
+    SOLVER,
+    SOLVER_OPTIONS,
     SOLVER_TIME,
     STEP,
     TAU,
@@ -242,6 +245,15 @@ class MPCTuning:
     max_acceleration_change: hard bound on each component's change per step
         (GEKKO DMAX, m/s² per step): with dcost it keeps the path flyable —
         without it the optimiser zig-zags a_m from node to node.
+    max_iter, max_time: GEKKO MAX_ITER and MAX_TIME (s) of each of the two solves.
+    solver: GEKKO SOLVER, 3 = IPOPT (the solver whose output :func:`solve`
+        checks), 1 = APOPT.
+    solver_options: lines of the solver's option file (GEKKO
+        ``m.solver_options``), each ``"name value"``.
+    mv_dcost_slope: GEKKO MV_DCOST_SLOPE; 0 weights every move of a_m alike
+        (GEKKO's default 0.1 makes the last of 75 steps' moves 8.4x dearer).
+
+    The formulation itself is not tuning: IMODE=6 (control) and CV_TYPE=1 (the dead-bands).
     """
 
     nodes: int = checked(NODES, 4)
@@ -257,6 +269,9 @@ class MPCTuning:
     max_acceleration_change: float = checked(ACCELERATION, 2.0)
     max_iter: int = checked(ITERATIONS, 1000)
     max_time: float = checked(SOLVER_TIME, 600.0)
+    solver: int = checked(SOLVER, 3)
+    solver_options: tuple[str, ...] = checked(SOLVER_OPTIONS, ("mu_strategy adaptive",))
+    mv_dcost_slope: float = checked(DCOST_SLOPE, 0.0)
 
     def __post_init__(self):
         check_fields(self)

@@ -41,6 +41,7 @@ from ..model.table import (
 )
 from ..simulation.replay import ReplayReport, limit_violations, replay, tracking_integral
 from .builder import add_cable, add_mothership
+from .extensions import Extension, ModelVariables
 from .guess import Guess, initial_guess, warm_start
 from .problem import MPCTuning, TrackingProblem
 from .runner import SolveReport, guarded_model, solve
@@ -55,15 +56,16 @@ class _Model:
     cvs: dict
 
 
-def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess) -> _Model:
+def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend: Extension | None) -> _Model:
     system, wind = problem.system, problem.wind
     times = problem.solve_times
     frame = guess.frame
     m.time = times
     opts = m.options
-    opts.IMODE, opts.NODES, opts.MV_TYPE, opts.CV_TYPE = 6, tuning.nodes, tuning.mv_type, 1
-    opts.SOLVER, opts.MV_DCOST_SLOPE, opts.MAX_ITER = 3, 0, tuning.max_iter
-    m.solver_options = ["mu_strategy adaptive"]
+    opts.IMODE, opts.CV_TYPE = 6, 1  # the formulation (see MPCTuning)
+    opts.NODES, opts.MV_TYPE, opts.MAX_ITER = tuning.nodes, tuning.mv_type, tuning.max_iter
+    opts.SOLVER, opts.MV_DCOST_SLOPE = tuning.solver, tuning.mv_dcost_slope
+    m.solver_options = list(tuning.solver_options)
 
     # A clock state (ṫ = 1) makes the desired path exact at every collocation node.
     clock = m.Var(value=times)
@@ -117,6 +119,10 @@ def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess) -> _Mod
         cv.SPHI, cv.SPLO = band.high - tuning.band_margin * width, band.low + tuning.band_margin * width
         cv.WSPHI = cv.WSPLO = tuning.cv_weight / width
         cv.TAU, cv.TR_INIT = tuning.tau, tuning.tr_init
+    if extend is not None:
+        extend(m, ModelVariables(problem, tuning, times, clock, ms.position, ms.air_velocity,
+                                 ms.inertial_velocity, ms.acceleration, cable.positions, cable.velocities,
+                                 list(cable.forces.tension), dict(cvs)))
     return _Model(m, ms, cable, cvs)
 
 
@@ -204,7 +210,7 @@ def _released(err: SolveError, keep_folder: bool) -> SolveError:
 
 def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), *,
                      guess: Guess | TrajectoryResult | None = None, keep_folder: bool = False,
-                     check_replay: bool = True) -> TrajectoryResult:
+                     check_replay: bool = True, extend: Extension | None = None) -> TrajectoryResult:
     """Optimise the mothership trajectory; raise :class:`SolveError` if IPOPT fails, and its
     subclass :class:`LimitsViolated` (carrying the result) if the trajectory breaks its limits.
 
@@ -214,29 +220,23 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
 
     Parameters
     ----------
-    problem, tuning
-        What to optimise and how.
-    guess
-        The whole-horizon guess: by default :func:`initial_guess`; a
-        :class:`TrajectoryResult` of a neighbouring problem (another wind, see
-        :func:`wind_continuation`) warm-starts from its mothership track, flown
-        from this problem's own start (:func:`gekko_tow.optimisation.guess.warm_start`).
-    keep_folder
-        Keep GEKKO's run folder (for debugging).
-    check_replay
-        Replay the solution through the integrator (``result.replay``).
+from .extensions import Extension, ModelVariables
+from .guess import Guess, initial_guess, warm_start
 
     Returns
     -------
     TrajectoryResult
+        The optimised trajectory, its objective and solve reports, and its replay.
     """
+    if extend is not None and not callable(extend):
+        raise ScenarioError(f"extend = {extend!r}: must be a function fn(m, variables) or None")
     start = time.perf_counter()
     if isinstance(guess, TrajectoryResult):
         guess = warm_start(problem, guess.frame)
     elif guess is None:
         guess = initial_guess(problem)
     with guarded_model("tow_mpc", keep_folder) as m:
-        built = _build(m, problem, tuning, guess)
+        built = _build(m, problem, tuning, guess, extend)
         m.options.COLDSTART = 1
         try:
             presolve = solve(m, keep_folder=True, max_time=tuning.max_time)
