@@ -219,6 +219,7 @@ def check_fields(obj, owner: str | None = None, error: Error = ScenarioValueErro
 RADIUS = Real("m", 10.0, 10_000.0)            # a desired drogue circle or a mothership loiter
 SPEED = Real("m/s", 1.0, 100.0)               # a path's ground speed or airspeed, a loiter's speed
 ALTITUDE = Real("m", 10.0, 10_000.0)          # above the ground
+ALTITUDE_MARGIN = Real("m", 0.0, 1000.0)      # how far above an altitude floor the optimiser's band starts
 COORDINATE = Real("m", -100_000.0, 100_000.0)  # a north or east position
 PLACE = Vector(2, COORDINATE, "(north, east)")
 ANGLE = Real("rad", -2 * math.pi, 2 * math.pi)  # a phase on a circle

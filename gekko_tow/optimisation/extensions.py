@@ -14,14 +14,13 @@ mothership as a one-sided CV dead-band (CV_TYPE=1, SPLO).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 import pandas as pd
 
-from ..errors import ScenarioError
+from ..checks import ALTITUDE, ALTITUDE_MARGIN, WEIGHT, check_fields, checked
 from ..model.mathns import Vec
 from ..model.table import position_columns
 
@@ -94,16 +93,12 @@ class AltitudeFloor:
         WSPLO of the CV: objective cost per metre below the band, per node, > 0.
     """
 
-    min_altitude_m: float
-    margin_m: float = 0.5
-    weight: float = 1e4
+    min_altitude_m: float = checked(ALTITUDE)
+    margin_m: float = checked(ALTITUDE_MARGIN, 0.5)
+    weight: float = checked(WEIGHT, 1e4)
 
     def __post_init__(self):
-        for name, rule, holds in (("min_altitude_m", "finite", lambda x: True),
-                                  ("margin_m", ">= 0", lambda x: x >= 0), ("weight", "> 0", lambda x: x > 0)):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and holds(value)):
-                raise ScenarioError(f"altitude floor {name} = {value!r}: must be a number, {rule}")
+        check_fields(self)
 
     def __call__(self, m, variables: ModelVariables) -> None:
         down = variables.mothership_position[2]
