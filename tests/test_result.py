@@ -1,8 +1,12 @@
-"""The ``extend`` hook and the shipped altitude floor, on short real solves."""
+"""The result object (save, load, replay again), the ``extend`` hook and its altitude floor."""
+import json
+
 import numpy as np
+import pandas as pd
 import pytest
 
 import gekko_tow as gt
+from gekko_tow.optimisation import archive
 
 SYSTEM = gt.load_system("flight_test")
 CIRCLE = gt.ConstantGroundSpeedCircle(100.0, 12.0, 100.0)
@@ -65,3 +69,76 @@ def test_altitude_floor_binds_and_the_replay_honours_it(plain, floored):
     lowest = (-floored.frame["mothership_d_m"]).min()
     assert lowest < FLOOR.min_altitude_m + 2 * FLOOR.margin_m  # binding: it flies down to the floor
     assert floored.replay.drift_m <= gt.DRIFT_LIMIT_M
+
+
+# ---- Saving and loading a result ----
+
+@pytest.mark.parametrize("path, initial", [
+    (CIRCLE, "given"),
+    (gt.ConstantAirspeedCircle(100.0, 12.0, 100.0, (0.0, 5.0, 0.0), center_ne=(10.0, -5.0)), "free"),
+    (gt.StraightToOrbit(t_a=20.0), "given"),
+    (gt.OrbitToStraight(t_b=40.0, exit_theta=1.0), "given"),
+])
+def test_problem_and_tuning_round_trip_through_plain_data(path, initial):
+    wind = getattr(path, "wind", (0.0, 5.0, 0.0))
+    problem = gt.TrackingProblem(SYSTEM.with_links(3), path, wind, 60.0, initial=initial, tension_limits=True,
+                                 cable_model=gt.CableModel(lift="printed", slack="linear"))
+    data = json.loads(json.dumps(archive.problem_to_dict(problem)))
+    assert archive.problem_from_dict(data) == problem
+    tuning = gt.MPCTuning(nodes=3, solver_options=("mu_strategy monotone", "tol 1e-7"), mv_dcost_slope=0.1)
+    assert archive.tuning_from_dict(json.loads(json.dumps(archive.tuning_to_dict(tuning)))) == tuning
+
+
+@pytest.mark.parametrize("scenario", ["racetrack_wind0", "waypoints_loop"])
+def test_shipped_patterns_and_waypoint_paths_round_trip_by_value(scenario):
+    """A waypoint path is stored as its fitted curve: the same positions, and no file needed."""
+    problem = gt.load_scenario(scenario).problem
+    data = json.loads(json.dumps(archive.problem_to_dict(problem)))
+    loaded = archive.problem_from_dict(data)
+    assert loaded.system == problem.system and loaded.wind == problem.wind
+    t = np.linspace(-30.0, 200.0, 47)
+    assert np.array_equal(gt.sample(loaded.path, t), gt.sample(problem.path, t))
+
+
+def test_unknown_path_types_and_damaged_files_are_refused(tmp_path):
+    with pytest.raises(gt.ScenarioError, match="cannot be stored"):
+        archive.path_to_dict(object())
+    with pytest.raises(gt.ScenarioError, match="not a saved trajectory result"):
+        gt.TrajectoryResult.load(tmp_path)
+    (tmp_path / "result.json").write_text('{"format": "gekko_tow.TrajectoryResult", "version": 99}')
+    with pytest.raises(gt.ScenarioError, match="version 1"):
+        gt.TrajectoryResult.load(tmp_path)
+    (tmp_path / "result.json").write_text('{"format": "gekko_tow.TrajectoryResult", "version": 1}')
+    with pytest.raises(gt.ScenarioError, match="damaged"):
+        gt.TrajectoryResult.load(tmp_path)
+
+
+@pytest.mark.slow
+def test_saved_result_reloads_plots_summarises_and_replays_again(floored, tmp_path):
+    from matplotlib.figure import Figure
+
+    floored.save(tmp_path / "run")
+    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == ["replay.csv", "result.json", "trajectory.csv"]
+    loaded = gt.TrajectoryResult.load(tmp_path / "run")
+    pd.testing.assert_frame_equal(loaded.frame, floored.frame, check_exact=True)
+    pd.testing.assert_frame_equal(loaded.replay.frame, floored.replay.frame, check_exact=True)
+    assert loaded.to_pandas() is loaded.frame
+    assert loaded.problem == floored.problem and loaded.tuning == floored.tuning
+    for state in ("initial", "start"):
+        a, b = getattr(loaded, state), getattr(floored, state)
+        assert np.array_equal(a.mothership_position, b.mothership_position)
+        assert np.array_equal(a.cable.positions, b.cable.positions)
+        assert np.array_equal(a.cable.velocities, b.cable.velocities)
+    assert (loaded.objective, loaded.objective_parts, loaded.presolve, loaded.report, loaded.extension) == \
+        (floored.objective, floored.objective_parts, floored.presolve, floored.report, floored.extension)
+    assert loaded.extension.startswith("AltitudeFloor(min_altitude_m=150.0")
+    assert gt.summarize(loaded) == gt.summarize(floored)
+    figures = [gt.plots.plot_trajectory(loaded.frame),
+               gt.plots.plot_limits(loaded.frame, loaded.problem.cv_bands, replay=loaded.replay.frame),
+               gt.plots.plot_acceleration(loaded.frame)]
+    for k, figure in enumerate(figures):
+        assert isinstance(figure, Figure)
+        figure.savefig(tmp_path / f"figure{k}.png")
+    again = loaded.run_replay()  # the same integration from the same stored inputs
+    assert again.drift_m == pytest.approx(floored.replay.drift_m, abs=1e-9)
+    assert np.abs(again.frame.to_numpy() - floored.replay.frame.to_numpy()).max() < 1e-9

@@ -38,11 +38,9 @@ from ..checks import (
     checked,
 )
 from ..errors import ModelError, ModelValueError, ScenarioError, ScenarioValueError
-from ..model.fitted import WaypointPath
 from ..model.forces import CableModel
 from ..model.mothership import LoiterCircle
-from ..model.paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, OrbitToStraight, StraightToOrbit
-from ..model.patterns import FigureEight, Racetrack
+from ..model.path_types import PATH_TYPES
 from ..model.system import Band, TowSystem, check_keys, is_shipped_name, load_system, models_dir, read_toml
 from ..optimisation.problem import TUNING_PRESETS, MPCTuning, TrackingProblem
 from ..simulation.integrator import SimulationResult, simulate
@@ -55,16 +53,8 @@ __all__ = ["MOTHERSHIP_TYPES", "PATH_TYPES", "SimulationScenario", "TrackingScen
            "available_scenarios", "load_scenario", "scenario_from_dict"]
 
 # A section's ``type`` names a class; the class's dataclass fields are the section's other keys
-# (a field named ``wind`` is filled from the scenario's wind).  A new type plugs in by one line.
-PATH_TYPES: dict[str, type] = {
-    "constant_ground_speed_circle": ConstantGroundSpeedCircle,  # Section V.A
-    "constant_airspeed_circle": ConstantAirspeedCircle,         # Section V.B
-    "straight_to_orbit": StraightToOrbit,                       # Section V.C
-    "orbit_to_straight": OrbitToStraight,
-    "racetrack": Racetrack,                                     # beyond the paper
-    "figure_eight": FigureEight,
-    "waypoints": WaypointPath,                                  # path.file: a CSV beside the scenario
-}
+# (a field named ``wind`` is filled from the scenario's wind).  A new type plugs in by one line
+# (path types in gekko_tow.model.path_types.PATH_TYPES, which saved results use too).
 MOTHERSHIP_TYPES: dict[str, type] = {
     "loiter": LoiterCircle,
 }

@@ -549,6 +549,7 @@ class OrbitToStraight(_JoinedPath):
 
 
 
+
 def sample(path: DesiredPath, t) -> np.ndarray:
     """A path's desired positions at times ``t``, evaluated with numpy.
 

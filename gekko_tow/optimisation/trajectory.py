@@ -17,9 +17,11 @@ so the chosen state is one the real system can be in.
 from __future__ import annotations
 
 import dataclasses
+import json
 import shutil
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -40,6 +42,7 @@ from ..model.table import (
     vector_columns,
 )
 from ..simulation.replay import ReplayReport, limit_violations, replay, tracking_integral
+from . import archive
 from .builder import add_cable, add_mothership
 from .extensions import Extension, ModelVariables
 from .guess import Guess, initial_guess, warm_start
@@ -131,24 +134,34 @@ class TrajectoryResult:
     """An optimised trajectory and everything needed to judge it.
 
     ``frame`` covers the solved horizon (a free initial state's lead-in has
-    negative times); ``initial`` is the state at t = 0.  ``objective`` is
+    negative times); ``initial`` is the state at t = 0 and ``start`` the
+    fixed state at the first solve time, from which the replay integrates
+    (the same for a given initial state).  ``objective`` is
     GEKKO's OBJFCNVAL — the sum APM minimised, internal collocation nodes
     included.  ``objective_parts`` evaluates each term on the time points
     from t = 0: ``tracking`` = ∫‖p_dr - p_dr^d‖² dt (trapezoid, m²s), one
     penalty per CV (Σ W·excess over the true limits, initial node excluded
-    as in APM) and ``moves`` (Σ DCOST·|Δa_m|).
+    as in APM) and ``moves`` (Σ DCOST·|Δa_m|); terms an ``extend`` function
+    added are in ``objective`` only.  ``extension`` describes that function
+    (its repr), or is None.
+
+    :meth:`save` writes the result as CSV tables and a JSON of everything
+    else, :meth:`load` reads it back: a loaded result plots, summarises and
+    replays (:meth:`run_replay`) like the original.
     """
 
     problem: TrackingProblem
     tuning: MPCTuning
     frame: pd.DataFrame
     initial: InitialState
+    start: InitialState
     objective: float
     objective_parts: dict
     presolve: SolveReport
     report: SolveReport
     wall_time_s: float
     replay: ReplayReport | None = None
+    extension: str | None = None
 
     @property
     def iterations(self) -> int:
@@ -164,6 +177,114 @@ class TrajectoryResult:
         f = self.horizon
         return np.linalg.norm(f[position_columns("drogue")].to_numpy()
                               - f[position_columns("desired")].to_numpy(), axis=1)
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The optimised trajectory table (the same object as ``frame``).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per time point, SI units in the column names.
+        """
+        return self.frame
+
+    def run_replay(self, output_step: float = 0.1, rtol: float = 1e-8) -> ReplayReport:
+        """Replay the optimised accelerations through the integrator from ``start`` (again).
+
+        Parameters
+        ----------
+        output_step : float
+            The replay's output grid (s).
+        rtol : float
+            The integrator's relative and absolute tolerance.
+
+        Returns
+        -------
+        ReplayReport
+            The replayed table, its drift from the optimised drogue and its limit excursions.
+        """
+        return _replay(self.problem, self.tuning, self.frame, self.start, output_step, rtol)
+
+    def save(self, directory) -> Path:
+        """Write the result into ``directory`` (created if needed; files in it are replaced).
+
+        ``trajectory.csv`` (the time points), ``replay.csv`` (the replay's grid, if replayed) and
+        ``result.json``: the problem with its system and path by value, the tuning, both states,
+        the objective and its parts, both solve reports, the replay's verdicts and the extension.
+
+        Parameters
+        ----------
+        directory : str or os.PathLike
+            Where to write.
+
+        Returns
+        -------
+        pathlib.Path
+            The directory.
+        """
+        folder = Path(directory)
+        folder.mkdir(parents=True, exist_ok=True)
+        self.frame.to_csv(folder / _TRAJECTORY_CSV, index=False)
+        if self.replay is not None:
+            self.replay.frame.to_csv(folder / _REPLAY_CSV, index=False)
+        data = {"format": _FORMAT, "version": _VERSION,
+                "problem": archive.problem_to_dict(self.problem), "tuning": archive.tuning_to_dict(self.tuning),
+                "initial": archive.state_to_dict(self.initial), "start": archive.state_to_dict(self.start),
+                "objective": self.objective, "objective_parts": dict(self.objective_parts),
+                "presolve": archive.report_to_dict(self.presolve), "report": archive.report_to_dict(self.report),
+                "wall_time_s": self.wall_time_s,
+                "replay": None if self.replay is None else archive.replay_to_dict(self.replay),
+                "extension": self.extension}
+        (folder / _RESULT_JSON).write_text(json.dumps(data, indent=1, ensure_ascii=False), encoding="utf-8")
+        return folder
+
+    @classmethod
+    def load(cls, directory) -> TrajectoryResult:
+        """Read a result written by :meth:`save`.
+
+        Parameters
+        ----------
+        directory : str or os.PathLike
+            The folder :meth:`save` wrote.
+
+        Returns
+        -------
+        TrajectoryResult
+            Equal field by field to the saved one (tables to the last bit).
+        """
+        folder = Path(directory)
+        path = folder / _RESULT_JSON
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+            raise ScenarioError(f"{path}: not a saved trajectory result ({err})") from None
+        if not isinstance(data, dict) or data.get("format") != _FORMAT or data.get("version") != _VERSION:
+            raise ScenarioError(f"{path}: not a saved trajectory result of format {_FORMAT!r} version {_VERSION}")
+        try:
+            frame = _read_table(folder / _TRAJECTORY_CSV)
+            replayed = None if data["replay"] is None else \
+                archive.replay_from_dict(data["replay"], _read_table(folder / _REPLAY_CSV))
+            return cls(archive.problem_from_dict(data["problem"]), archive.tuning_from_dict(data["tuning"]),
+                       frame, archive.state_from_dict(data["initial"]), archive.state_from_dict(data["start"]),
+                       data["objective"], data["objective_parts"], archive.report_from_dict(data["presolve"]),
+                       archive.report_from_dict(data["report"]), data["wall_time_s"], replayed, data["extension"])
+        except (KeyError, TypeError, ValueError, OSError) as err:
+            raise ScenarioError(f"{path}: damaged saved result: {type(err).__name__}: {err}") from None
+
+
+_FORMAT, _VERSION = "gekko_tow.TrajectoryResult", 1
+_TRAJECTORY_CSV, _REPLAY_CSV, _RESULT_JSON = "trajectory.csv", "replay.csv", "result.json"
+
+
+def _read_table(path: Path) -> pd.DataFrame:
+    # round_trip: the floats read back are the ones written (pandas' default parser may differ in the last bit)
+    return pd.read_csv(path, float_precision="round_trip")
+
+
+def _replay(problem: TrackingProblem, tuning: MPCTuning, frame: pd.DataFrame, start: InitialState,
+            output_step: float = 0.1, rtol: float = 1e-8) -> ReplayReport:
+    return replay(problem.system, problem.cable_model, problem.wind, frame, start.cable, problem.cv_bands,
+                  lambda t: sample(problem.path, t), output_step, rtol, mv_type=tuning.mv_type)
 
 
 def _values(var) -> np.ndarray:
@@ -249,14 +370,10 @@ from .guess import Guess, initial_guess, warm_start
     frame = _result_frame(problem, built)
     links = problem.system.cable.links
     zero = int(np.argmin(np.abs(frame[TIME].to_numpy())))
-    replayed = None
-    if check_replay:
-        replayed = replay(problem.system, problem.cable_model, problem.wind, frame,
-                          guess.start.cable, problem.cv_bands, lambda t: sample(problem.path, t),
-                          mv_type=tuning.mv_type)
+    replayed = _replay(problem, tuning, frame, guess.start) if check_replay else None
     result = TrajectoryResult(problem, tuning, frame, InitialState.from_frame(frame, zero, problem.wind, links),
-                              report.objective, _objective_parts(problem, tuning, frame), presolve, report,
-                              time.perf_counter() - start, replayed)
+                              guess.start, report.objective, _objective_parts(problem, tuning, frame), presolve,
+                              report, time.perf_counter() - start, replayed, None if extend is None else repr(extend))
     violations = limit_violations(frame, problem.cv_bands, links, replayed)
     if violations:
         raise LimitsViolated(result, violations)
