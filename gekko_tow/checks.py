@@ -154,7 +154,7 @@ class OneOf:
     what: str
 
     def check(self, name: str, value: Any, error: Error) -> Any:
-        if isinstance(value, (bool, np.bool_)) or value not in self.options:
+        if not any(type(value) is type(o) and value == o for o in self.options):  # 1.0, True are not 1
             raise error(name, value, f"is not one of {self.what}")
         return value
 

@@ -22,6 +22,8 @@ from gekko_tow.checks import (
     Flag,
     Instance,
     Integer,
+    Lines,
+    OneOf,
     OrNone,
     Real,
     Text,
@@ -47,6 +49,7 @@ VALID = {
     gt.FigureEight: dict(length=400.0, width=200.0, ground_speed=12.0, altitude=100.0),
     gt.CableModel: {},
     gt.MPCTuning: {},
+    gt.AltitudeFloor: dict(min_altitude_m=100.0),
     gt.TrackingProblem: dict(system=SYSTEM, path=CIRCLE, wind=(0.0, 0.0, 0.0), duration=12.0),
     TrackingScenario: dict(name="a", title="b", problem=PROBLEM, tuning=gt.MPCTuning()),
     SimulationScenario: dict(name="a", title="b", system=SYSTEM, mothership=LOITER, cable_model=gt.CableModel(),
@@ -94,6 +97,10 @@ def invalid(rule) -> list:
         return out
     if isinstance(rule, Instance):
         return [None, "flight_test", 5, True, object(), [1.0]]
+    if isinstance(rule, OneOf):
+        return junk + [True, max(rule.options) + 1, str(rule.options[0]), float(rule.options[0])]
+    if isinstance(rule, Lines):
+        return [None, 1, "tol 1e-8", ["tol"], ["tol 1e-8 extra"], [1], [None], {"tol": 1}]
     raise AssertionError(f"no invalid values for {rule!r}")
 
 
