@@ -73,19 +73,19 @@ def test_altitude_floor_binds_and_the_replay_honours_it(plain, floored):
 
 # ---- Saving and loading a result ----
 
-@pytest.mark.parametrize("path, initial", [
-    (CIRCLE, "given"),
-    (gt.ConstantAirspeedCircle(100.0, 12.0, 100.0, (0.0, 5.0, 0.0), center_ne=(10.0, -5.0)), "free"),
-    (gt.StraightToOrbit(t_a=20.0), "given"),
-    (gt.OrbitToStraight(t_b=40.0, exit_theta=1.0), "given"),
+@pytest.mark.parametrize("path, options", [
+    (CIRCLE, dict(limits_on="ground")),
+    (gt.ConstantAirspeedCircle(100.0, 12.0, 100.0, (0.0, 5.0, 0.0), center_ne=(10.0, -5.0)), dict(initial="free")),
+    (gt.StraightToOrbit(t_a=20.0), dict(p_m0=(30.0, 100.0, -120.0), v_m0=(-12.0, 0.0, 0.0))),
+    (gt.OrbitToStraight(t_b=40.0, exit_theta=1.0), {}),
 ])
-def test_problem_and_tuning_round_trip_through_plain_data(path, initial):
+def test_problem_and_tuning_round_trip_through_plain_data(path, options):
     wind = getattr(path, "wind", (0.0, 5.0, 0.0))
-    problem = gt.TrackingProblem(SYSTEM.with_links(3), path, wind, 60.0, initial=initial, tension_limits=True,
-                                 cable_model=gt.CableModel(lift="printed", slack="linear"))
+    problem = gt.TrackingProblem(SYSTEM.with_links(3), path, wind, 60.0, tension_limits=True,
+                                 cable_model=gt.CableModel(lift="printed", slack="linear"), **options)
     data = json.loads(json.dumps(archive.problem_to_dict(problem)))
     assert archive.problem_from_dict(data) == problem
-    tuning = gt.MPCTuning(nodes=3, solver_options=("mu_strategy monotone", "tol 1e-7"), mv_dcost_slope=0.1)
+    tuning = gt.MPCTuning(nodes=3, mv_type=0, solver_options=("mu_strategy monotone", "tol 1e-7"), mv_dcost_slope=0.1)
     assert archive.tuning_from_dict(json.loads(json.dumps(archive.tuning_to_dict(tuning)))) == tuning
 
 
