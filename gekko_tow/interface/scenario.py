@@ -1,6 +1,6 @@
 """Scenario files: one trajectory-generation or forward-simulation problem, in human-edited TOML.
 
-Like the system files (:mod:`gekko_tow.system`), a scenario is checked completely when it is
+Like the system files (:mod:`gekko_tow.model.system`), a scenario is checked completely when it is
 loaded, so a typo fails at once with a message naming the file, the key, the value and what is
 allowed, rather than minutes later as a solver that does not converge.
 
@@ -64,7 +64,19 @@ _TRACKING_CABLE_MODEL = {f.name: f.default for f in dataclasses.fields(TrackingP
 
 @dataclass(frozen=True)
 class TrackingScenario:
-    """A trajectory-generation problem and how to solve it."""
+    """A trajectory-generation problem and how to solve it (``gekko-tow solve``).
+
+    Parameters
+    ----------
+    name : str
+        The file's stem, used in output file names.
+    title : str
+        Human-readable title.
+    problem : TrackingProblem
+        What to solve.
+    tuning : MPCTuning
+        How to solve it.
+    """
 
     name: str = checked(Text())
     title: str = checked(Text())
@@ -86,6 +98,27 @@ class SimulationScenario:
     ``duration`` None means whole laps until the drogue's orbit repeats
     (:func:`simulate_until_periodic`, with ``periodic_options`` as given in the file).
     At most MAX_SAMPLES rows are simulated (``max_laps`` laps when periodic).
+
+    Parameters
+    ----------
+    name : str
+        The file's stem, used in output file names.
+    title : str
+        Human-readable title.
+    system : TowSystem
+        The towed system.
+    mothership : LoiterCircle
+        The prescribed mothership flight.
+    cable_model : CableModel
+        The cable modelling choices.
+    output_step : float
+        Output spacing, s.
+    duration : float or None
+        Simulated time, s; ``None`` for whole laps until periodic.
+    periodic_options : dict
+        ``tolerance`` and/or ``max_laps`` for :func:`simulate_until_periodic`.
+    rtol : float
+        The integrator's relative tolerance.
     """
 
     name: str = checked(Text())
@@ -119,7 +152,13 @@ class SimulationScenario:
                                      f"samples, at most {MAX_SAMPLES}", "s")
 
     def run(self) -> SimulationResult:
-        """Simulate the scenario (whole laps until periodic when ``duration`` is None)."""
+        """Simulate the scenario (whole laps until periodic when ``duration`` is None).
+
+        Returns
+        -------
+        SimulationResult
+            The simulated trajectory table and how it was obtained.
+        """
         if self.duration is None:
             return simulate_until_periodic(self.system, self.mothership, model=self.cable_model,
                                            output_step=self.output_step, rtol=self.rtol,
@@ -321,6 +360,22 @@ def load_scenario(source: str | os.PathLike) -> TrackingScenario | SimulationSce
     The naming rule is :func:`gekko_tow.load_system`'s; the scenario is named after the file's
     stem.  Every error is a :class:`ScenarioError` whose message starts with the file; a path
     must be a regular file of at most FILE_BYTES.
+
+    Parameters
+    ----------
+    source : str or os.PathLike
+        A shipped scenario name or a path to a ``.toml`` file.
+
+    Returns
+    -------
+    TrackingScenario or SimulationScenario
+        A tracking scenario if the file has ``[path]``, a simulation scenario if it has
+        ``[mothership]``.
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the file, the key, the value and what is allowed.
     """
     if not isinstance(source, (str, os.PathLike)):
         raise ScenarioValueError("load_scenario.source", source, "is not a shipped scenario name or a path")

@@ -110,7 +110,18 @@ class AltitudeFloor:
         altitude.TAU, altitude.TR_INIT = variables.tuning.tau, variables.tuning.tr_init
 
     def shortfall_m(self, frame: pd.DataFrame) -> float:
-        """How far the mothership dips below the floor in a trajectory table (0: never), m."""
+        """How far the mothership dips below the floor in a trajectory table (0: never).
+
+        Parameters
+        ----------
+        frame : pandas.DataFrame
+            A trajectory table, e.g. the replay's (values between the time points included).
+
+        Returns
+        -------
+        float
+            The largest shortfall, m.
+        """
         lowest = float((-frame[position_columns("mothership")[2]]).min())
         return max(0.0, self.min_altitude_m - lowest)
 

@@ -103,6 +103,39 @@ class TrackingProblem:
     mothership's position (m) and air-relative velocity (m/s, NED) at t = 0,
     e.g. the paper's Tables 2-3, instead of the library's fly-in; the cable
     starts quasi-static behind it (the paper does not give its cable state).
+
+    Parameters
+    ----------
+    system : TowSystem
+        The towed system; its limits are the CVs' bands.
+    path : DesiredPath
+        The desired drogue path p_dr^d(t).
+    wind : tuple of float
+        Constant wind w (north, east, down), m/s.
+    duration : float
+        Reported horizon t1, s: a whole number of steps.
+    step : float
+        Time step, s (the paper's 2 s).
+    initial : {"given", "free"}
+        ``"given"``: the library's fly-in (or ``p_m0``/``v_m0``) fixes the state at t = 0;
+        ``"free"``: the optimiser chooses it, among states reachable during ``lead_in``.
+    tension_limits : bool
+        Also make every link's tension a CV in ``system.limits.tension`` (Section V.C).
+    cable_model : CableModel
+        The optimiser's cable (tension-only spring by default: with the pushing one APM finds
+        folded-cable solutions).
+    lead_in : float or None
+        Free initial state: time before t = 0 the optimiser may fly, s; ``None`` for the
+        default above.
+    limits_on : {"air", "ground"}
+        Which velocity the mothership's limits apply to.
+    p_m0, v_m0 : tuple of float or None
+        A prescribed mothership start at t = 0 (both or neither; ``initial="given"`` only).
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the argument, its value and what is allowed, before any solve.
     """
 
     system: TowSystem = checked(Instance(TowSystem, "a TowSystem (e.g. load_system('flight_test'))"))
@@ -214,6 +247,7 @@ class TrackingProblem:
 
     @property
     def cv_bands(self) -> dict[str, Band]:
+        """The true band of every CV, by name (the optimiser narrows them by ``band_margin``)."""
         limits = self.system.limits
         bands = {name: getattr(limits, cv_limit(name)) for name in self.cv_names}
         if self.tension_limits:
@@ -225,35 +259,54 @@ class TrackingProblem:
 class MPCTuning:
     """How the optimal-control problem is discretised and weighted.
 
-    nodes: collocation points per step; 4 with MV_TYPE=1 (a_m linear within a
-        step) survives replay — 2 (implicit Euler) damps the cable's fast
-        modes and the optimiser exploits it.
-    mv_type: GEKKO MV_TYPE, how a_m varies within a step: 1 linear (ours),
-        0 held at the step's end value (GEKKO's default).  The replay flies
-        a_m exactly that way.
-    cv_weight: WSPHI = WSPLO of every CV, per unit of excess relative to the
-        band's width: large enough for the L1 penalty to be exact.
-    band_margin: the optimiser's bands are narrowed by this fraction of their
-        width, so that the CVs between collocation nodes stay inside the true
-        limits.
-    tracking_weight: weight of ∫‖p_dr - p_dr^d‖² dt (each node weighted by
-        step/(nodes-1) so the sum approximates the integral).
-    lead_in_weight: fraction of the tracking weight applied during a free
-        initial state's lead-in; a little keeps the lead-in from wandering.
-    dcost: move suppression of a_m (GEKKO DCOST: L1 on the change per step).
-    max_acceleration: hard bound on each component of a_m (m/s²).
-    max_acceleration_change: hard bound on each component's change per step
-        (GEKKO DMAX, m/s² per step): with dcost it keeps the path flyable —
-        without it the optimiser zig-zags a_m from node to node.
-    max_iter, max_time: GEKKO MAX_ITER and MAX_TIME (s) of each of the two solves.
-    solver: GEKKO SOLVER, 3 = IPOPT (the solver whose output :func:`solve`
-        checks), 1 = APOPT.
-    solver_options: lines of the solver's option file (GEKKO
-        ``m.solver_options``), each ``"name value"``.
-    mv_dcost_slope: GEKKO MV_DCOST_SLOPE; 0 weights every move of a_m alike
-        (GEKKO's default 0.1 makes the last of 75 steps' moves 8.4x dearer).
-
     The formulation itself is not tuning: IMODE=6 (control) and CV_TYPE=1 (the dead-bands).
+
+    Parameters
+    ----------
+    nodes : int
+        Collocation points per step; 4 with MV_TYPE=1 (a_m linear within a step) survives
+        replay — 2 (implicit Euler) damps the cable's fast modes and the optimiser exploits it.
+    mv_type : int
+        GEKKO MV_TYPE, how a_m varies within a step: 1 linear (ours), 0 held at the step's end
+        value (GEKKO's default).  The replay flies a_m exactly that way.
+    cv_weight : float
+        WSPHI = WSPLO of every CV, per unit of excess relative to the band's width: large
+        enough for the L1 penalty to be exact.
+    band_margin : float
+        The optimiser's bands are narrowed by this fraction of their width, so that the CVs
+        between collocation nodes stay inside the true limits.
+    tracking_weight : float
+        Weight of ∫‖p_dr - p_dr^d‖² dt (each node weighted by step/(nodes-1) so the sum
+        approximates the integral).
+    lead_in_weight : float
+        Fraction of the tracking weight applied during a free initial state's lead-in; a little
+        keeps the lead-in from wandering.
+    tau : float
+        GEKKO TAU of the CVs' reference trajectory, s (used only when ``tr_init`` > 0).
+    tr_init : int
+        GEKKO TR_INIT; 0 applies the full dead-band from t = 0.
+    dcost : float
+        Move suppression of a_m (GEKKO DCOST: L1 on the change per step).
+    max_acceleration : float
+        Hard bound on each component of a_m, m/s².
+    max_acceleration_change : float
+        Hard bound on each component's change per step (GEKKO DMAX, m/s² per step): with dcost
+        it keeps the path flyable — without it the optimiser zig-zags a_m from node to node.
+    max_iter, max_time : int, float
+        GEKKO MAX_ITER and MAX_TIME (s) of each of the two solves.
+    solver : int
+        GEKKO SOLVER, 3 = IPOPT (the solver whose output
+        :func:`gekko_tow.optimisation.runner.solve` checks), 1 = APOPT.
+    solver_options : tuple of str
+        Lines of the solver's option file (GEKKO ``m.solver_options``), each ``"name value"``.
+    mv_dcost_slope : float
+        GEKKO MV_DCOST_SLOPE; 0 weights every move of a_m alike (GEKKO's default 0.1 makes the
+        last of 75 steps' moves 8.4x dearer).
+
+    Raises
+    ------
+    ScenarioError
+        For a value outside its range (:mod:`gekko_tow.checks`).
     """
 
     nodes: int = checked(NODES, 4)

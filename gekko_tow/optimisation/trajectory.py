@@ -5,7 +5,7 @@ mothership's limits are CVs kept inside dead-bands by GEKKO's native L1 slack
 penalty (CV_TYPE=1, SPHI/SPLO, WSPHI/WSPLO, TAU, TR_INIT); the drogue's
 squared distance from the desired path is a lower-weight objective term
 (17a).  Every solution is replayed through the stiff integrator
-(:mod:`gekko_tow.replay`) before it is returned.
+(:mod:`gekko_tow.simulation.replay`) before it is returned.
 
 Initial states.  ``"given"``: the library flies the mothership into the orbit
 in forward simulation and the optimisation starts from the state reached at
@@ -148,6 +148,31 @@ class TrajectoryResult:
     :meth:`save` writes the result as CSV tables and a JSON of everything
     else, :meth:`load` reads it back: a loaded result plots, summarises and
     replays (:meth:`run_replay`) like the original.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+        What was solved.
+    tuning : MPCTuning
+        How.
+    frame : pandas.DataFrame
+        The optimised trajectory table on the solve grid.
+    initial : InitialState
+        The state at t = 0.
+    start : InitialState
+        The fixed state at the first solve time, where the replay starts.
+    objective : float
+        GEKKO's OBJFCNVAL.
+    objective_parts : dict of str to float
+        ``tracking`` (m²s), one penalty per CV, and ``moves``.
+    presolve, report : SolveReport
+        The COLDSTART pass and the optimisation.
+    wall_time_s : float
+        Guess, both solves and the replay, s.
+    replay : ReplayReport or None
+        The replay, unless ``check_replay=False``.
+    extension : str or None
+        The ``extend`` function's repr.
     """
 
     problem: TrackingProblem
@@ -165,6 +190,7 @@ class TrajectoryResult:
 
     @property
     def iterations(self) -> int:
+        """IPOPT iterations of both solves."""
         return self.presolve.iterations + self.report.iterations
 
     @property
@@ -174,6 +200,7 @@ class TrajectoryResult:
 
     @property
     def tracking_errors(self) -> np.ndarray:
+        """‖p_dr − p_dr^d‖ at each time point of [0, t1], m."""
         f = self.horizon
         return np.linalg.norm(f[position_columns("drogue")].to_numpy()
                               - f[position_columns("desired")].to_numpy(), axis=1)
@@ -341,8 +368,24 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
 
     Parameters
     ----------
-from .extensions import Extension, ModelVariables
-from .guess import Guess, initial_guess, warm_start
+    problem : TrackingProblem
+        The desired drogue path, wind, horizon and limits.
+    tuning : MPCTuning
+        Discretisation, weights and solver options.
+    guess : Guess, TrajectoryResult or None
+        The whole-horizon guess: by default :func:`initial_guess`; a
+        :class:`TrajectoryResult` of a neighbouring problem (another wind, see
+        :func:`wind_continuation`) warm-starts from its mothership track, flown
+        from this problem's own start (:func:`gekko_tow.optimisation.guess.warm_start`).
+    keep_folder : bool
+        Keep GEKKO's run folder for inspection.
+    check_replay : bool
+        Replay the solution through the integrator (and check its limits there).
+    extend : callable, optional
+        ``extend(m, variables)`` is called with the built GEKKO model and its
+        :class:`~gekko_tow.optimisation.extensions.ModelVariables` before the
+        solves, to add equations, CVs or objective terms (e.g.
+        :func:`~gekko_tow.optimisation.extensions.altitude_floor`).
 
     Returns
     -------
@@ -382,7 +425,20 @@ from .guess import Guess, initial_guess, warm_start
 
 def with_wind(problem: TrackingProblem, wind) -> TrackingProblem:
     """The same problem in another wind: a path that depends on the wind (the
-    constant-airspeed circle) follows it; the solve grid (lead-in included) is kept."""
+    constant-airspeed circle) follows it; the solve grid (lead-in included) is kept.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+        The problem.
+    wind : array_like
+        The new wind (north, east, down), m/s.
+
+    Returns
+    -------
+    TrackingProblem
+        A validated copy in ``wind``.
+    """
     path = problem.path
     if dataclasses.is_dataclass(path) and any(f.name == "wind" for f in dataclasses.fields(path)):
         path = dataclasses.replace(path, wind=tuple(wind))
@@ -401,10 +457,12 @@ def wind_continuation(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(),
 
     Parameters
     ----------
-    problem, tuning
+    problem, tuning : TrackingProblem, MPCTuning
         The problem to solve and how.
-    fractions
+    fractions : sequence of float
         Increasing fractions of ``problem.wind`` in [0, 1) solved first.
+    check_replay : bool
+        Replay every solve through the integrator (and check its limits there).
 
     Returns
     -------
