@@ -5,6 +5,7 @@ recorded in the README with the measured numbers instead of asserted here.
 """
 import numpy as np
 import pytest
+from golden_table import assert_matches_golden
 
 import gekko_tow as gt
 from gekko_tow.interface.cli import load_study
@@ -58,3 +59,9 @@ def test_windy_mothership_orbit_is_shifted_west_and_inclined(solved):
     drogue = gt.orbit_metrics(result.horizon, "drogue")
     assert mothership["center_e_m"] < drogue["center_e_m"] - 5
     assert mothership["altitude_amplitude_m"] > 5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("wind", [0, 5, 10])
+def test_free_cases_match_the_golden_table(solved, wind):
+    assert_matches_golden(f"sec5a_wind{wind}_free", solved[f"free_wind{wind}"])

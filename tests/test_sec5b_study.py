@@ -1,6 +1,7 @@
 """Section V.B on the real solver (free initial state): the claims our model reproduces."""
 import numpy as np
 import pytest
+from golden_table import assert_matches_golden
 
 import gekko_tow as gt
 from gekko_tow.interface.cli import load_study
@@ -43,3 +44,9 @@ def test_drogue_airspeed_is_held_and_waypoints_crowd_upwind(solved):
     # The desired path's own airspeed is v_a = 12 m/s (eq. 21).
     v = result.problem.path.velocity(horizon[gt.TIME].to_numpy()) - np.array(result.problem.wind)[:, None]
     assert np.linalg.norm(v, axis=0) == pytest.approx(12.0, abs=1e-5)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("wind", [5, 10])
+def test_free_cases_match_the_golden_table(solved, wind):
+    assert_matches_golden(f"sec5b_wind{wind}_free", solved[f"free_wind{wind}"])

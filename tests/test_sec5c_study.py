@@ -1,5 +1,6 @@
 """Section V.C on the real solver: tow-in with tension CVs, the claims our model reproduces."""
 import pytest
+from golden_table import assert_matches_golden
 
 import gekko_tow as gt
 from gekko_tow.interface.cli import load_study
@@ -35,3 +36,9 @@ def test_tension_swing_grows_with_wind_and_strong_wind_needs_full_airspeed(study
     assert swing[0] < swing[1] < swing[2]
     top = solved[10.0].result.horizon["airspeed_m_s"].max()
     assert top >= 19.7  # the band's top less its 1 % margin, reached
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("wind", [0, 5, 10])
+def test_tow_in_matches_the_golden_table(solved, wind):
+    assert_matches_golden(f"sec5c_towin_wind{wind}", solved[float(wind)])

@@ -1,0 +1,68 @@
+"""Regenerate ``tests/golden/paper_cases.csv`` on purpose, and print what changed.
+
+The golden table is the regression net of the paper's cases (see ``tests/golden_table.py``):
+run this only when a change is meant to move Φ_tracking, the iterations or p_m^0 (a new
+formulation, other solver options), read the diff it prints, and commit the new table with a
+message that says why the numbers moved.  Every case is solved with its shipped scenario;
+a case that fails or breaks its limits stops the script and leaves the table untouched.
+
+    nice -n 5 python benchmarks/regenerate_golden.py [SCENARIO ...]   # default: every paper case
+
+Naming scenarios re-solves only those rows and keeps the others.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+import gekko_tow as gt
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "tests"))
+sys.path.insert(0, str(HERE))
+from golden_table import COLUMNS, GOLDEN, deviations  # noqa: E402
+from mpc_cases import PAPER_CASES  # noqa: E402
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenarios", nargs="*", metavar="SCENARIO", help=f"default: {', '.join(PAPER_CASES)}")
+    args = parser.parse_args(argv)
+    names = args.scenarios or PAPER_CASES
+    unknown = [n for n in names if n not in PAPER_CASES]
+    if unknown:
+        parser.error(f"not a paper case: {', '.join(unknown)}; choose from {', '.join(PAPER_CASES)}")
+    old = pd.read_csv(GOLDEN).set_index("scenario") if GOLDEN.exists() else pd.DataFrame()
+    new = {}
+    for name in names:
+        scenario = gt.load_scenario(name)
+        try:
+            result = gt.solve_trajectory(scenario.problem, scenario.tuning)
+        except gt.SolveError as err:
+            print(f"{name}: FAILED, golden table not written: {err}", file=sys.stderr)
+            return 1
+        row = gt.summarize(result)
+        new[name] = {c: row[c] for c in COLUMNS[1:]}
+        print(f"{name}: solved in {result.wall_time_s:.1f} s", flush=True)
+    table = {n: dict(old.loc[n]) for n in old.index if n not in new} | new
+    frame = pd.DataFrame([{"scenario": n, **table[n]} for n in PAPER_CASES if n in table])
+    for name, row in new.items():
+        if name not in old.index:
+            print(f"{name}: new row")
+            continue
+        changes = [f"{c} {old.loc[name, c]:.6g} -> {row[c]:.6g}" for c in COLUMNS[1:]
+                   if f"{old.loc[name, c]:.6g}" != f"{row[c]:.6g}"]
+        print(f"{name}: {'; '.join(changes) or 'unchanged'}")
+        for problem in deviations(old.loc[name], row):
+            print(f"    outside the test's tolerance: {problem}")
+    GOLDEN.parent.mkdir(exist_ok=True)
+    frame.to_csv(GOLDEN, index=False, float_format="%.9g")
+    print(f"wrote {GOLDEN}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
