@@ -27,6 +27,7 @@ from .errors import (
     SolverTimeLimit,
 )
 from .interface.scenario import SimulationScenario, TrackingScenario, load_scenario
+from .interface.sweep import Sweep, SweepCase, load_sweep, run_sweep, solve_case, sweep_from_dict
 from .model.fitted import FourierPath, SplinePath, WaypointPath
 from .model.forces import CableModel
 from .model.mothership import (
@@ -77,19 +78,19 @@ from .simulation.replay import DRIFT_LIMIT_M, ReplayReport, replay
 __all__ = [
     "AltitudeFloor", "CableModel", "CableState", "Case", "ConstantAirspeedCircle", "ConstantGroundSpeedCircle",
     "DRIFT_LIMIT_M", "DesiredPath", "FigureEight", "FourierPath", "GekkoSimulation", "GekkoTowError", "Guess",
-    "InitialState", "LimitViolation", "LimitsViolated", "LoiterCircle", "MPCTuning", "ModelError",
-    "ModelFileError", "ModelValueError", "ModelVariables", "OrbitNotPeriodic", "OrbitToStraight", "Outcome",
-    "PiecewiseConstantAcceleration", "PiecewiseLinearAcceleration", "Racetrack", "ReplayReport",
-    "ScenarioError", "SimulationError", "SimulationResult", "SimulationScenario", "SolveError",
-    "SolverTimeLimit", "SplinePath", "SteadyOrbit", "StraightToOrbit", "StudyResult", "TABLE_HEADERS", "TIME",
-    "TowSystem", "TrackingProblem", "TrackingScenario", "TrajectoryResult", "WaypointPath", "altitude_floor",
-    "available_systems", "case_figures", "claim", "comparison_table", "cv_column", "design_steady_orbit",
-    "fit_circle", "flight_variables", "fly_along", "fly_in", "fly_onto", "ground_flight_variables",
-    "honesty_claims", "initial_guess", "links_in", "load_scenario", "load_system", "markdown_table",
-    "orbit_metrics", "outcome_table", "paper_results", "position_columns", "prescribed_start",
-    "quasi_static_cable", "replay", "run_cases", "sample", "simulate", "simulate_gekko",
-    "simulate_until_periodic", "solve_trajectory", "staged_output", "steady_tow", "summarize", "tension_column",
-    "velocity_columns", "warm_start", "wind_continuation", "with_wind", "write_study", "write_trajectories",
+    "InitialState", "LimitViolation", "LimitsViolated", "LoiterCircle", "MPCTuning", "ModelError", "ModelFileError",
+    "ModelValueError", "ModelVariables", "OrbitNotPeriodic", "OrbitToStraight", "Outcome",
+    "PiecewiseConstantAcceleration", "PiecewiseLinearAcceleration", "Racetrack", "ReplayReport", "ScenarioError",
+    "SimulationError", "SimulationResult", "SimulationScenario", "SolveError", "SolverTimeLimit", "SplinePath",
+    "SteadyOrbit", "StraightToOrbit", "StudyResult", "Sweep", "SweepCase", "TABLE_HEADERS", "TIME", "TowSystem",
+    "TrackingProblem", "TrackingScenario", "TrajectoryResult", "WaypointPath", "altitude_floor", "available_systems",
+    "case_figures", "claim", "comparison_table", "cv_column", "design_steady_orbit", "fit_circle", "flight_variables",
+    "fly_along", "fly_in", "fly_onto", "ground_flight_variables", "honesty_claims", "initial_guess", "links_in",
+    "load_scenario", "load_sweep", "load_system", "markdown_table", "orbit_metrics", "outcome_table", "paper_results",
+    "position_columns", "prescribed_start", "quasi_static_cable", "replay", "run_cases", "run_sweep", "sample",
+    "simulate", "simulate_gekko", "simulate_until_periodic", "solve_case", "solve_trajectory", "staged_output",
+    "steady_tow", "summarize", "sweep_from_dict", "tension_column", "velocity_columns", "warm_start",
+    "wind_continuation", "with_wind", "write_study", "write_trajectories",
 ]
 
 

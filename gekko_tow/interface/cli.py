@@ -1,4 +1,4 @@
-"""The ``gekko-tow`` command: reproduce the paper, solve a scenario, simulate a loiter.
+"""The ``gekko-tow`` command: reproduce the paper, solve a scenario, simulate a loiter, run a sweep.
 
 Exit codes: 0 success; 1 a solve, limits check or study failed; 2 bad usage or input (one line
 on stderr, no traceback unless ``--verbose``); 130 interrupted (SIGINT, Ctrl-C); 143 terminated
@@ -6,7 +6,8 @@ on stderr, no traceback unless ``--verbose``); 130 interrupted (SIGINT, Ctrl-C);
 staged output removed — and once one has arrived further ones are ignored, so the cleanup runs
 to its end.  Every command writes into a
 scratch directory beside its output directory and moves the files in only when complete, so a
-failure or Ctrl-C never leaves half-written results.
+failure or Ctrl-C never leaves half-written results — except ``sweep``, whose table grows a
+row per finished case on purpose, so that an interrupted sweep resumes.
 """
 from __future__ import annotations
 
@@ -153,6 +154,20 @@ def _parser() -> _Parser:
     simulate.add_argument("scenario", metavar="SCENARIO", help="a .toml path or a shipped scenario name")
     simulate.add_argument("--out", metavar="DIR", help=f"output directory (default: {_DEFAULT_OUT}/<scenario>)")
     simulate.set_defaults(run=_simulate)
+
+    sweep = commands.add_parser(
+        "sweep", parents=[verbose], help="solve a base scenario over a grid of key values (dask)",
+        description="Solve and replay a base scenario for every case of a sweep file (a grid or a list "
+                    "of scenario-key values) on dask.distributed, appending one row per finished case "
+                    "to DIR/table.csv; run it again to resume, skipping finished cases.  Draws "
+                    "DIR/map.png over two axes.  Exit code 1 if a case hit an engine error.")
+    sweep.add_argument("sweep_file", metavar="SWEEP", help="the sweep's .toml file")
+    sweep.add_argument("--scheduler", metavar="ADDRESS",
+                       help="an existing dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
+    sweep.add_argument("--workers", metavar="N", type=_jobs,
+                       help="local-cluster worker processes, one thread each (default: one per core)")
+    sweep.add_argument("--out", metavar="DIR", help=f"output directory (default: {_DEFAULT_OUT}/sweeps/<sweep>)")
+    sweep.set_defaults(run=_sweep)
     return parser
 
 
@@ -394,6 +409,31 @@ def _interrupts() -> Iterator[None]:
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
+
+
+def _sweep(args) -> int:
+    from ..reporting.plots import plot_sweep_map
+    from .sweep import load_sweep, run_sweep
+
+    if args.scheduler and args.workers:
+        raise _InputError("--workers sets the local cluster's size; with --scheduler the cluster has its own")
+    sweep = load_sweep(args.sweep_file)
+    out = _output_dir(args.out) if args.out else _output_dir(f"{_DEFAULT_OUT}/sweeps/{sweep.name}", default=True)
+    try:
+        table = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers)
+    except KeyboardInterrupt:
+        print(f"gekko-tow sweep: interrupted; every finished case is in {out / 'table.csv'}: run the same "
+              f"command again to resume", file=sys.stderr)
+        return 130
+    counts = table["status"].value_counts()
+    print("statuses: " + ", ".join(f"{status} {n}" for status, n in counts.items()))
+    if sweep.map_axes is not None:
+        x, y = (sweep.columns[a] for a in sweep.map_axes)
+        scratch = out / ".map.png"
+        plot_sweep_map(table, x, y, threshold=sweep.map_threshold, title=sweep.title).savefig(scratch, dpi=110)
+        scratch.replace(out / "map.png")
+    print(f"wrote {out}/")
+    return 1 if table["status"].isin(("error", "worker_died")).any() else 0
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -8,6 +8,7 @@ Within a figure, colour identifies a label (a run) and line style a body.
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
@@ -305,4 +306,76 @@ def plot_acceleration(frame, *, title: str = "") -> Figure:
     ax.legend(fontsize="small")
     if title:
         ax.set_title(title)
+    return fig
+
+
+def _positions(values) -> tuple[np.ndarray, list | None]:
+    """Numeric axis values as they are; anything else (a wind vector, a name) as 0, 1, … with labels."""
+    try:
+        return np.asarray(values, dtype=float), None
+    except (TypeError, ValueError):
+        labels = list(dict.fromkeys(map(str, values)))
+        return np.array([labels.index(str(v)) for v in values], dtype=float), labels
+
+
+def plot_sweep_map(table, x: str, y: str, *, value: str = "tracking_rms_m", threshold: float | None = None,
+                   title: str = "") -> Figure:
+    """Feasibility / RMS map of a sweep over two of its columns.
+
+    Each (x, y) cell is coloured by the best ``value`` among its rows with status ``ok``
+    (rows that differ in other axes are pooled) and labelled with it, on a log scale when the
+    values span more than a decade; a cell with no ``ok`` row, or whose best value exceeds
+    ``threshold``, is crossed out in red.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A sweep table (:func:`gekko_tow.interface.sweep.run_sweep`).
+    x, y : str
+        Its axis columns.
+    value : str
+        The column that colours the cells (default the RMS tracking error, m).
+    threshold : float, optional
+        Cells above it count as infeasible.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    cells = []
+    for (xv, yv), rows in table.groupby([x, y], sort=False):
+        ok = rows[rows["status"] == "ok"]
+        best = float(ok[value].min()) if len(ok) else np.nan
+        statuses = ", ".join(sorted(set(rows.loc[rows["status"] != "ok", "status"])))
+        cells.append((xv, yv, best, statuses))
+    xs, x_labels = _positions([c[0] for c in cells])
+    ys, y_labels = _positions([c[1] for c in cells])
+    best = np.array([c[2] for c in cells])
+    fig = Figure(figsize=(7.0, 5.0), layout="constrained")
+    ax = fig.subplots()
+    good = np.isfinite(best)
+    if good.any():
+        shown = best[good]
+        spread = shown.min() > 0 and shown.max() > 10 * shown.min()  # e.g. RMS from mm to tens of m
+        points = ax.scatter(xs[good], ys[good], c=shown, s=900, marker="s", cmap="viridis_r", edgecolors="black",
+                            norm=LogNorm() if spread else None)
+        fig.colorbar(points, ax=ax, label=value)
+    for k, (xv, yv, b, statuses) in enumerate(cells):
+        bad = not np.isfinite(b) or (threshold is not None and b > threshold)
+        if bad:
+            ax.scatter([xs[k]], [ys[k]], s=400, marker="x", color="tab:red", linewidths=2.5, zorder=3)
+        text = f"{b:.2g}" if np.isfinite(b) else statuses or "none"
+        ax.annotate(text, (xs[k], ys[k]), textcoords="offset points", xytext=(0, -24), ha="center", fontsize=8)
+    for labels, set_ticks, set_labels in ((x_labels, ax.set_xticks, ax.set_xticklabels),
+                                          (y_labels, ax.set_yticks, ax.set_yticklabels)):
+        if labels is not None:
+            set_ticks(range(len(labels)))
+            set_labels(labels)
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    ax.margins(0.15)
+    limit = f"; ✕ no ok case or {value} > {threshold:g}" if threshold is not None else "; ✕ no ok case"
+    ax.set_title(f"{title}\nbest {value} per cell{limit}" if title else f"best {value} per cell{limit}", fontsize=10)
     return fig
