@@ -7,6 +7,7 @@ import pytest
 
 import gekko_tow as gt
 from gekko_tow.optimisation import archive
+from gekko_tow.optimisation.extensions import extension_violations
 
 SYSTEM = gt.load_system("flight_test")
 CIRCLE = gt.ConstantGroundSpeedCircle(100.0, 12.0, 100.0)
@@ -69,6 +70,12 @@ def test_altitude_floor_binds_and_the_replay_honours_it(plain, floored):
     lowest = (-floored.frame["mothership_d_m"]).min()
     assert lowest < FLOOR.min_altitude_m + 2 * FLOOR.margin_m  # binding: it flies down to the floor
     assert floored.replay.drift_m <= gt.DRIFT_LIMIT_M
+    # The floor is a limit like the built-in ones: solve_trajectory checked it (floored did not raise), and
+    # on the unconstrained trajectory the same check reports it broken, at the nodes and in the replay.
+    broken = extension_violations(FLOOR, plain.frame, plain.replay)
+    assert [v.where for v in broken] == ["nodes", "replay"]
+    assert all(v.quantity == "mothership altitude" and v.excess > 5.0 for v in broken)
+    assert extension_violations(FLOOR, floored.frame, floored.replay) == []
 
 
 # ---- Saving and loading a result ----

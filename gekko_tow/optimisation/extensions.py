@@ -9,6 +9,12 @@ or the global options, which the formulation owns.  Terms added here are in
 GEKKO's objective (``TrajectoryResult.objective``) but not in
 ``objective_parts``, which lists the built-in terms only.
 
+An extension that sets a limit says how to check it: if ``fn`` has a method
+``violations(frame, where)`` returning :class:`~gekko_tow.errors.LimitViolation`
+objects, ``solve_trajectory`` calls it on the time points (``where="nodes"``)
+and on the replay (``"replay"``), and a trajectory that breaks it raises
+:class:`~gekko_tow.errors.LimitsViolated` like one that breaks a built-in limit.
+
 :func:`altitude_floor` is the shipped example: a minimum altitude for the
 mothership as a one-sided CV dead-band (CV_TYPE=1, SPLO).
 """
@@ -21,8 +27,9 @@ import numpy as np
 import pandas as pd
 
 from ..checks import ALTITUDE, ALTITUDE_MARGIN, WEIGHT, check_fields, checked
+from ..errors import LimitViolation
 from ..model.mathns import Vec
-from ..model.table import position_columns
+from ..model.table import TIME, position_columns
 
 if TYPE_CHECKING:
     from .problem import MPCTuning, TrackingProblem
@@ -124,6 +131,52 @@ class AltitudeFloor:
         """
         lowest = float((-frame[position_columns("mothership")[2]]).min())
         return max(0.0, self.min_altitude_m - lowest)
+
+    def violations(self, frame: pd.DataFrame, where: str) -> list[LimitViolation]:
+        """The floor broken in ``frame`` (at its lowest point), or nothing.
+
+        Parameters
+        ----------
+        frame : pandas.DataFrame
+            A trajectory table.
+        where : {"nodes", "replay"}
+            Which table it is.
+
+        Returns
+        -------
+        list of LimitViolation
+            Empty when the mothership never goes below ``min_altitude_m``.
+        """
+        shortfall = self.shortfall_m(frame)
+        if shortfall == 0.0:
+            return []
+        lowest = int(np.argmax(frame[position_columns("mothership")[2]].to_numpy()))
+        return [LimitViolation("mothership altitude", shortfall, "m", f"below the floor {self.min_altitude_m:g} m",
+                               float(frame[TIME].iloc[lowest]), where)]
+
+
+def extension_violations(extend, frame: pd.DataFrame, replayed) -> list[LimitViolation]:
+    """The limits an ``extend`` function sets (if it has ``violations``) broken at the nodes or in the replay.
+
+    Parameters
+    ----------
+    extend : callable or None
+        The extension passed to ``solve_trajectory``.
+    frame : pandas.DataFrame
+        The optimised trajectory.
+    replayed : ReplayReport or None
+        Its replay.
+
+    Returns
+    -------
+    list of LimitViolation
+        Empty for no extension, one without ``violations``, or none broken.
+    """
+    check = getattr(extend, "violations", None)
+    if check is None:
+        return []
+    tables = [("nodes", frame)] + ([("replay", replayed.frame)] if replayed is not None else [])
+    return [v for where, table in tables for v in check(table, where)]
 
 
 def altitude_floor(min_altitude_m: float, *, margin_m: float = 0.5, weight: float = 1e4) -> AltitudeFloor:

@@ -44,7 +44,7 @@ from ..model.table import (
 from ..simulation.replay import ReplayReport, limit_violations, replay, tracking_integral
 from . import archive
 from .builder import add_cable, add_mothership
-from .extensions import Extension, ModelVariables
+from .extensions import Extension, ModelVariables, extension_violations
 from .guess import Guess, initial_guess, warm_start
 from .problem import MPCTuning, TrackingProblem
 from .runner import SolveReport, guarded_model, solve
@@ -385,7 +385,8 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
         ``extend(m, variables)`` is called with the built GEKKO model and its
         :class:`~gekko_tow.optimisation.extensions.ModelVariables` before the
         solves, to add equations, CVs or objective terms (e.g.
-        :func:`~gekko_tow.optimisation.extensions.altitude_floor`).
+        :func:`~gekko_tow.optimisation.extensions.altitude_floor`); if it has a
+        method ``violations(frame, where)``, the limits it sets are checked too.
 
     Returns
     -------
@@ -418,6 +419,7 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
                               guess.start, report.objective, _objective_parts(problem, tuning, frame), presolve,
                               report, time.perf_counter() - start, replayed, None if extend is None else repr(extend))
     violations = limit_violations(frame, problem.cv_bands, links, replayed)
+    violations += extension_violations(extend, frame, replayed)
     if violations:
         raise LimitsViolated(result, violations)
     return result

@@ -24,13 +24,18 @@ DRIFT_LIMIT_M = 0.5  # m: a replay whose drogue drifts further from the optimise
 BAND_TOLERANCE = 0.01  # fraction of a band's width a CV may stray outside it and still be within its limits
 
 
+def _outside(y: np.ndarray, band: Band) -> tuple[float, int, str]:
+    """How far ``y`` goes outside ``band`` at its worst (negative: always inside), where, and on which side."""
+    above, below = y - band.high, band.low - y
+    i_above, i_below = int(np.argmax(above)), int(np.argmax(below))
+    if above[i_above] >= below[i_below]:
+        return float(above[i_above]), i_above, "above"
+    return float(below[i_below]), i_below, "below"
+
+
 def excursions(frame: pd.DataFrame, bands: dict[str, Band]) -> dict[str, float]:
     """Largest distance of each CV outside its band (0 when always inside), in its own unit."""
-    out = {}
-    for name, band in bands.items():
-        y = frame[cv_column(name)].to_numpy()
-        out[name] = float(max(0.0, np.max(y - band.high), np.max(band.low - y)))
-    return out
+    return {name: max(0.0, _outside(frame[cv_column(name)].to_numpy(), band)[0]) for name, band in bands.items()}
 
 
 def tracking_integral(frame: pd.DataFrame) -> float:
@@ -163,11 +168,7 @@ def limit_violations(frame: pd.DataFrame, bands: dict[str, Band], links: int,
     for where, table in sources:
         t = table[TIME].to_numpy()
         for name, band in bands.items():
-            y = table[cv_column(name)].to_numpy()
-            above, below = y - band.high, band.low - y
-            i_above, i_below = int(np.argmax(above)), int(np.argmax(below))
-            side, i, excess = max(("above", i_above, above[i_above]), ("below", i_below, below[i_below]),
-                                  key=lambda c: c[2])
+            excess, i, side = _outside(table[cv_column(name)].to_numpy(), band)
             width = band.high - band.low
             if excess > BAND_TOLERANCE * width:
                 unit = Limits.unit(cv_limit(name))
