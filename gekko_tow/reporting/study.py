@@ -114,7 +114,8 @@ def _solve_in_worker(case: Case) -> Outcome:
 
 def _stop(pool: concurrent.futures.ProcessPoolExecutor) -> None:
     """Cancel the queued cases; terminate the workers, then kill any still alive after WORKER_EXIT_S."""
-    workers = list(pool._processes.values())  # the executor offers no public handle on its processes
+    # The executor offers no public handle on its processes (and drops it once it is broken).
+    workers = list((pool._processes or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
     for worker in workers:
         worker.terminate()
