@@ -157,3 +157,20 @@ def test_a_real_sweep_is_interrupted_and_resumed(tmp_path):
     assert f"{out}/.dask/" in failed and "run folder removed" in failed  # a per-worker GEKKO folder, removed
     assert not (out / ".dask").exists() and (out / "map.png").stat().st_size > 0
 
+
+def test_the_envelope_study_is_found_and_reads_a_sweep_table():
+    from gekko_tow.interface import cli
+
+    studies = cli.available_studies()
+    assert "envelope" in studies and list(studies)[0] == "sec3"  # the paper's sections first
+    study = cli.load_study("envelope")
+    quick = study.sweep(study.QUICK)
+    assert len(quick.cases) == 2 and all(c.scenario.problem.duration == 6.0 for c in quick.cases)
+    rows = [(100.0, 12.0, 0.0, "ok", 0.2), (100.0, 12.0, 4.0, "ok", 0.8), (100.0, 12.0, 8.0, "ok", 1.5),
+            (60.0, 12.0, 0.0, "ok", 0.3), (60.0, 12.0, 4.0, "limits_violated", 0.4), (60.0, 12.0, 8.0, "ok", 0.5)]
+    table = pd.DataFrame(rows, columns=[study.RADIUS, study.SPEED, study.WIND, "status", "tracking_rms_m"])
+    found = study.envelope(table).set_index(study.RADIUS)
+    assert found.loc[100.0, "max_wind_m_s"] == 4.0 and found.loc[100.0, "first_failed_wind_m_s"] == 8.0
+    assert found.loc[100.0, "first_failure"] == "RMS 1.5 m"
+    # 8 m/s was flown at 60 m, but 4 m/s was not: the envelope stops at the first failure
+    assert found.loc[60.0, "max_wind_m_s"] == 0.0 and found.loc[60.0, "first_failure"] == "limits_violated"
