@@ -48,6 +48,15 @@ def test_an_explicit_list_and_the_cases_the_checks_reject(tmp_path):
                                                                                              "system.links")
 
 
+def test_the_cable_is_cut_to_length_with_its_mass(tmp_path):
+    sweep = load_sweep(_sweep(tmp_path, BASE + '[grid]\n"cable.length" = [42.5, -3.0]\n'))
+    (half, bad) = sweep.cases
+    cable = half.scenario.problem.system.cable
+    assert cable.length == 42.5 and cable.mass == pytest.approx(0.02 / 2) and cable.links == 2
+    assert bad.scenario is None and bad.rejected.startswith("cable.length = -3.0 m: cable.length = -3.0 m is out")
+    assert sweep.columns == {"cable.length": "cable.length_m"}
+
+
 @pytest.mark.parametrize("text, expected", [
     (BASE + '[grid]\n"path.radus" = [80.0, 90.0]\n', r"every case is rejected; .*unknown key path.radus"),
     (BASE + '[grid]\n"path.radius" = []\n', r"grid.path.radius = \[\] is not a non-empty list"),

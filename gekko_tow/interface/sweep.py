@@ -18,7 +18,9 @@ A sweep file (TOML) names a base tracking scenario and the keys to vary::
 A key is ``section.field`` of the scenario file (``path.radius``, ``system.links``,
 ``limits.airspeed``, ``horizon.duration``, ``tuning.max_iter``, …) or ``wind``; ``wind_speed``
 (m/s) and ``wind_from_deg`` (the direction it blows from, degrees clockwise from north: 270 is
-the paper's west wind) set ``wind`` by speed and direction.  Every case is built — so checked —
+the paper's west wind) set ``wind`` by speed and direction; ``cable.length`` (m) cuts the system's
+cable to that length, its mass in proportion (the same cable, longer or shorter).  Every case is
+built — so checked —
 in the driver before any solve; a case the checks reject is a row with status ``rejected``, and
 a sweep whose every case is rejected (a misspelt key, say) stops with that error.
 
@@ -50,7 +52,7 @@ from typing import Any, Callable
 import numpy as np
 import pandas as pd
 
-from ..errors import LimitsViolated, ScenarioError, SolveError
+from ..errors import LimitsViolated, ModelError, ScenarioError, SolveError
 from ..model.system import check_keys, is_shipped_name, read_toml
 from ..model.table import cv_column
 from ..optimisation.trajectory import TrajectoryResult, solve_trajectory
@@ -58,6 +60,8 @@ from ..reporting.summary import summarize
 from .scenario import TrackingScenario, scenario_from_dict, scenarios_dir
 
 WIND_SPEED, WIND_FROM = "wind_speed", "wind_from_deg"
+CABLE_LENGTH = "cable.length"  # m: the system's cable cut to this length (its mass in proportion)
+VIRTUAL = (WIND_SPEED, WIND_FROM, CABLE_LENGTH)  # keys a sweep understands beyond the scenario file's
 DEFAULT_WIND_FROM = 270.0  # deg: the paper's winds blow from the west
 TABLE, DEFINITION = "table.csv", "sweep.json"
 STATUSES = ("ok", "limits_violated", "solve_failed", "rejected", "worker_died", "error")
@@ -168,7 +172,8 @@ def apply(data: Mapping, values: Mapping) -> dict:
     data : Mapping
         A parsed scenario file.
     values : Mapping
-        Key (``section.field``, ``wind``, ``wind_speed`` or ``wind_from_deg``) → value.
+        Key (``section.field``, ``wind``, ``wind_speed`` or ``wind_from_deg``) → value;
+        ``cable.length`` is left to :func:`with_cable_length`.
 
     Returns
     -------
@@ -177,7 +182,7 @@ def apply(data: Mapping, values: Mapping) -> dict:
     """
     out = json.loads(json.dumps(data))
     for key, value in values.items():
-        if key in (WIND_SPEED, WIND_FROM):
+        if key in VIRTUAL:
             continue
         section, _, field = key.partition(".")
         if not field:
@@ -191,6 +196,39 @@ def apply(data: Mapping, values: Mapping) -> dict:
     if wind is not None:
         out["wind"] = wind
     return out
+
+
+def with_cable_length(scenario: TrackingScenario, length: Any) -> TrackingScenario:
+    """The scenario with its system's cable cut to ``length`` m, the cable's mass in proportion.
+
+    Parameters
+    ----------
+    scenario : TrackingScenario
+        A built scenario.
+    length : float
+        The new unstretched cable length, m (checked like a system file's).
+
+    Returns
+    -------
+    TrackingScenario
+        The same scenario on the changed system (the problem re-checked).
+
+    Raises
+    ------
+    ScenarioError
+        For a length outside the system file's range, or a problem the new cable makes impossible.
+    """
+    system = scenario.problem.system
+    cable = system.cable
+    if not isinstance(length, (int, float)) or isinstance(length, bool):
+        raise ScenarioError(f"{CABLE_LENGTH} = {length!r} is not a number (m)")
+    try:
+        changed = dataclasses.replace(cable, length=length)  # the length's own range first
+        changed = dataclasses.replace(changed, mass=cable.mass * length / cable.length)
+    except ModelError as err:
+        raise ScenarioError(f"{CABLE_LENGTH} = {length!r} m: {err}") from None
+    problem = dataclasses.replace(scenario.problem, system=dataclasses.replace(system, cable=changed))
+    return dataclasses.replace(scenario, problem=problem)
 
 
 def _unit(key: str) -> str:
@@ -323,7 +361,10 @@ def sweep_from_dict(data: Mapping, name: str, folder: str | os.PathLike = ".", *
             raise _fail(file, f"the case {values} appears twice")
         ids.add(case_id)
         try:
-            scenario = scenario_from_dict(apply(base, {**fixed, **values}), f"{base_name}_{case_id}", base_dir)
+            given = {**fixed, **values}
+            scenario = scenario_from_dict(apply(base, given), f"{base_name}_{case_id}", base_dir)
+            if CABLE_LENGTH in given and isinstance(scenario, TrackingScenario):
+                scenario = with_cable_length(scenario, given[CABLE_LENGTH])
         except ScenarioError as err:
             cases.append(SweepCase(case_id, values, None, " ".join(str(err).split())))
             continue
