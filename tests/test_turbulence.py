@@ -115,3 +115,14 @@ def test_bad_fields_are_rejected(kwargs, field):
     args.update(kwargs)
     with pytest.raises(ScenarioError, match=field):
         DrydenTurbulence(**args)
+
+
+def test_discrete_gust_is_one_minus_cosine_and_frozen():
+    from gekko_tow.simulation.turbulence import DiscreteGust
+
+    gust = DiscreteGust((0.0, 0.0, -3.0), 20.0, (1.0, 0.0, 0.0), (50.0, 0.0, 0.0), (0.0, 5.0, 0.0))
+    x = np.array([[40.0, 0, 0], [50.0, 0, 0], [60.0, 0, 0], [70.0, 0, 0], [95.0, 0, 0]])
+    assert gust.gust(x, 0.0)[:, 2] == pytest.approx([0.0, 0.0, -1.5, -3.0, 0.0])
+    assert gust.gust(x + [0.0, 10.0, 0.0], 2.0) == pytest.approx(gust.gust(x, 0.0))
+    with pytest.raises(ScenarioError, match="direction"):
+        DiscreteGust((0, 0, 1), 20.0, (0, 0, 0), (0, 0, 0), (0, 0, 0))

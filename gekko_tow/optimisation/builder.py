@@ -8,6 +8,7 @@ very same function.
 """
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 from typing import List
 
@@ -38,6 +39,11 @@ class CableVars:
     forces: CableForces
 
 
+def _constant(w):
+    """A wind component: a number becomes a float, a GEKKO Param stays itself."""
+    return float(w) if isinstance(w, numbers.Real) else w
+
+
 def _series(value, size: int) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     return np.full(size, float(arr)) if arr.ndim == 0 else arr
@@ -49,9 +55,10 @@ def add_mothership(m, wind, position, air_velocity, acceleration) -> MothershipV
     ``position``, ``air_velocity`` are (3, T) guesses whose first column is
     the initial state; ``acceleration`` (3, T) initialises the MVs ``a_m``.
     MVs are returned with STATUS off: the caller decides whether they are free.
+    ``wind`` holds numbers or GEKKO Params (a wind the controller re-estimates).
     """
     size = len(m.time)
-    wind = tuple(float(w) for w in wind)
+    wind = tuple(_constant(w) for w in wind)
     p = tuple(m.Var(value=_series(position[i], size)) for i in range(3))
     v = tuple(m.Var(value=_series(air_velocity[i], size)) for i in range(3))
     a = tuple(m.MV(value=_series(acceleration[i], size)) for i in range(3))
@@ -73,7 +80,7 @@ def add_cable(m, system: TowSystem, model: CableModel, wind, mothership_position
     p = [tuple(m.Var(value=_series(positions[j][i], size)) for i in range(3)) for j in range(n)]
     v = [tuple(m.Var(value=_series(velocities[j][i], size)) for i in range(3)) for j in range(n)]
     forces = joint_forces(GekkoMath(m), system, model, mothership_position, mothership_velocity,
-                          p, v, tuple(float(w) for w in wind))
+                          p, v, tuple(_constant(w) for w in wind))
     for j, mass in enumerate(joint_masses(system)):
         for i in range(3):
             m.Equation(p[j][i].dt() == v[j][i])

@@ -57,10 +57,15 @@ class _Model:
     mothership: object
     cable: object
     cvs: dict
+    clock: object
 
 
-def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend: Extension | None) -> _Model:
+def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend: Extension | None,
+           model_wind=None) -> _Model:
+    """The IMODE 6 model; ``model_wind`` (e.g. three GEKKO Params) replaces ``problem.wind``
+    in the equations, which the guess is still read with."""
     system, wind = problem.system, problem.wind
+    model_wind = wind if model_wind is None else model_wind
     times = problem.solve_times
     frame = guess.frame
     m.time = times
@@ -75,12 +80,12 @@ def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend:
     m.Equation(clock.dt() == 1)
     pm = frame[position_columns("mothership")].to_numpy().T.copy()
     vm = frame[vector_columns("mothership_vel", "m_s")].to_numpy().T - np.array(wind)[:, None]
-    ms = add_mothership(m, wind, pm, vm, guess.accelerations)
+    ms = add_mothership(m, model_wind, pm, vm, guess.accelerations)
     for a in ms.acceleration:
         a.STATUS, a.DCOST, a.DMAX = 1, tuning.dcost, tuning.max_acceleration_change
         a.LOWER, a.UPPER = -tuning.max_acceleration, tuning.max_acceleration
     positions, velocities = joint_arrays(frame, system.cable.links)
-    cable = add_cable(m, system, problem.cable_model, wind, ms.position, ms.inertial_velocity,
+    cable = add_cable(m, system, problem.cable_model, model_wind, ms.position, ms.inertial_velocity,
                       positions, velocities)
 
     desired = problem.path.position(GekkoMath(m), clock)
@@ -126,7 +131,7 @@ def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend:
         extend(m, ModelVariables(problem, tuning, times, clock, ms.position, ms.air_velocity,
                                  ms.inertial_velocity, ms.acceleration, cable.positions, cable.velocities,
                                  list(cable.forces.tension), dict(cvs)))
-    return _Model(m, ms, cable, cvs)
+    return _Model(m, ms, cable, cvs, clock)
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,8 @@
   with the paper's linear spring, which pushes when a link is shorter than ℓ0
   (``CableModel(slack="linear")``), and more links (default 5; the controller has 2).
 * **Wind**: mean wind plus a frozen Dryden gust field
-  (:class:`~gekko_tow.simulation.turbulence.DrydenTurbulence`) read at the mothership and at
+  (:class:`~gekko_tow.simulation.turbulence.DrydenTurbulence`, or one known
+  :class:`~gekko_tow.simulation.turbulence.DiscreteGust`) read at the mothership and at
   every joint at every integrator step; a link sees the mean of its two ends' winds.
 * **Mothership**: a point mass whose *inertial* acceleration follows the commanded a_m,
   directly or through a first-order autopilot lag τ (τ ȧ = a_cmd - a).  Its ground velocity
@@ -36,7 +37,7 @@ from ..model.mothership import flight_variables
 from ..model.state import CableState
 from ..model.system import TowSystem
 from ..model.table import position_columns, trajectory_frame, vector_columns
-from .turbulence import DrydenTurbulence
+from .turbulence import DiscreteGust, DrydenTurbulence
 
 MAX_LINK_STRAIN = 0.10  # a link stretched 10 % (tension 10 % of E·A, 32 N here, 3 × the V.C limit) is broken
 OUTPUT_STEP = 0.1       # s: the plant's sample grid
@@ -95,7 +96,7 @@ class Plant:
         The physical system, with the plant's number of links.
     mean_wind : tuple
         NED, m/s.
-    turbulence : DrydenTurbulence or None
+    turbulence : DrydenTurbulence, DiscreteGust or None
         Gust field; its mean wind must be ``mean_wind``.
     model : CableModel
         Default: the paper's pushing spring.
@@ -109,7 +110,7 @@ class Plant:
 
     system: TowSystem
     mean_wind: tuple
-    turbulence: DrydenTurbulence | None = None
+    turbulence: DrydenTurbulence | DiscreteGust | None = None
     model: CableModel = CableModel(slack="linear")
     autopilot_lag: float = 0.0
     rtol: float = 1e-6
@@ -120,6 +121,8 @@ class Plant:
         if wind.shape != (3,) or not np.all(np.isfinite(wind)):
             raise ScenarioError(f"mean_wind = {self.mean_wind!r}: must be three finite numbers (N, E, D) m/s")
         object.__setattr__(self, "mean_wind", tuple(float(w) for w in wind))
+        if self.turbulence is not None and not isinstance(self.turbulence, (DrydenTurbulence, DiscreteGust)):
+            raise ScenarioError(f"plant turbulence = {self.turbulence!r}: must be a DrydenTurbulence or DiscreteGust")
         if self.turbulence is not None and not np.allclose(self.turbulence.mean_wind, self.mean_wind):
             raise ScenarioError(f"turbulence mean_wind = {self.turbulence.mean_wind}: must be the plant's "
                                 f"mean wind {self.mean_wind} (the field is advected by it)")

@@ -255,3 +255,57 @@ class DrydenTurbulence:
     def wind(self, points, t) -> np.ndarray:
         """Mean wind plus gust at ``points`` (..., 3) at time ``t``."""
         return np.asarray(self.mean_wind) + self.gust(points, t)
+
+
+@dataclass(frozen=True)
+class DiscreteGust:
+    """The MIL-F-8785C discrete gust, 1 - cos shaped, frozen in the air mass like the Dryden field.
+
+    A front normal to ``direction`` (horizontal or not) sits at ``start`` (NED, m) at t = 0 and
+    drifts with ``mean_wind``; a point a distance x past it, measured in the air mass, sees
+    ``amplitude`` · ½ (1 - cos(π x / length)) for 0 ≤ x ≤ 2 ``length``, nothing outside.
+    Known and deterministic: for tests and for a single gust encounter.
+
+    Parameters
+    ----------
+    amplitude : tuple
+        Peak gust vector, NED m/s.
+    length : float
+        Distance to the peak d_m, m.
+    direction : tuple
+        Normal of the gust front (normalised here).
+    start : tuple
+        A point of the front at t = 0, m.
+    mean_wind : tuple
+        NED, m/s.
+    """
+
+    amplitude: tuple
+    length: float
+    direction: tuple
+    start: tuple
+    mean_wind: tuple
+
+    def __post_init__(self):
+        for name in ("amplitude", "direction", "start", "mean_wind"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.shape != (3,) or not np.all(np.isfinite(value)):
+                raise ScenarioError(f"discrete gust {name} = {getattr(self, name)!r}: must be three finite numbers")
+            object.__setattr__(self, name, tuple(float(v) for v in value))
+        _finite("discrete gust length", self.length, "m")
+        norm = float(np.linalg.norm(self.direction))
+        if not norm > 0:
+            raise ScenarioError(f"discrete gust direction = {self.direction!r}: must not be zero")
+        object.__setattr__(self, "direction", tuple(d / norm for d in self.direction))
+
+    def gust(self, points, t) -> np.ndarray:
+        """The gust (N, E, D, m/s) at ``points`` (..., 3) at time ``t``."""
+        p = np.asarray(points, dtype=float)
+        advected = p - np.asarray(t, dtype=float)[..., None] * np.asarray(self.mean_wind)
+        x = (advected - np.asarray(self.start)) @ np.asarray(self.direction)
+        shape = np.where((x >= 0) & (x <= 2 * self.length), 0.5 * (1 - np.cos(np.pi * x / self.length)), 0.0)
+        return shape[..., None] * np.asarray(self.amplitude)
+
+    def wind(self, points, t) -> np.ndarray:
+        """Mean wind plus gust at ``points`` (..., 3) at time ``t``."""
+        return np.asarray(self.mean_wind) + self.gust(points, t)

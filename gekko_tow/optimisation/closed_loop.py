@@ -1,0 +1,580 @@
+"""Receding-horizon MPC: the trajectory optimiser re-solved every control step, flying a plant.
+
+The controller is the trajectory-generation model of :mod:`.trajectory` (2 links, one-sided
+spring, the paper's CV dead-bands with DCOST/DMAX on a_m) over a short horizon, **built once**
+in GEKKO (IMODE 6) and re-solved every control step Δ (the horizon's step) with GEKKO's own
+MPC machinery:
+
+* ``TIME_SHIFT=1``: every variable GEKKO keeps (the CVs, their reference trajectories and
+  slacks, the MVs) starts from the previous solution shifted by one step.  The clock state
+  (ṫ = 1) that drives the desired path shifts with it, so the path keeps its clock; it is
+  nevertheless re-assigned t_k + τ every step, which stays right after a failed solve.
+* **State re-initialisation from the measurement**: the first point of every state (the
+  mothership's position and air velocity, the joints' positions and velocities) is set to
+  the measured value, the rest of its horizon to the previous plan shifted (the warm start).
+  The plant's cable has more links: the controller's joint j is the plant's cable at link
+  index j·N_plant/N_controller, interpolated between joints (:func:`resample_cable`).  The
+  mothership's air velocity is its measured ground velocity minus the controller's wind.
+* **Measured CVs**: airspeed and air-mass flight-path angle, which the mothership's air data
+  measure, get ``MEAS`` with ``FSTATUS`` (default 1): APM then adds BIAS = MEAS - model to
+  their prediction over the horizon, so the dead-band holds the *measured* value — a gust
+  that lasts (L_u / V_a ≈ 20 s at 100 m) is accounted for.  The heading rate is computed
+  from the commanded a_m, there is nothing independent to measure, so its FSTATUS is 0.
+* The first move of a_m from the value being flown is limited by DMAX, so the applied
+  command is continuous; it is linear over each step (MV_TYPE=1).
+
+What the controller knows of the wind: ``"mean"`` (default), the mean wind of the scenario;
+or ``"estimate"``, the mothership's ground velocity minus its air velocity (true wind at
+the mothership) through a first-order low-pass of time constant ``wind_filter``, sampled
+every 0.1 s; it enters the model as three GEKKO Params updated before each solve.
+
+Faults: a solve that fails, or takes longer than ``time_budget`` (GEKKO's MAX_TIME kills it,
+or it returns late), is not used: the previous plan is flown on, shifted by the steps since
+it was made (held at its last value beyond its horizon), and the step is counted as a
+fallback.  The loop never stops on a solver failure; it stops only when the plant goes
+non-physical (:class:`~gekko_tow.errors.NonPhysicalPlant`), keeping the flight so far.
+
+The solve is instantaneous in simulated time (the state measured at t_k is flown from t_k):
+whether it could run in real time is what the real-time factor, solve time / Δ, says.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+
+from ..errors import LimitsViolated, NonPhysicalPlant, ScenarioError, SolveError
+from ..model.paths import sample
+from ..model.state import CableState, InitialState
+from ..model.system import Band
+from ..model.table import TIME, position_columns, vector_columns
+from ..simulation.plant import OUTPUT_STEP, Plant, PlantState, drogue_error, resample_cable
+from ..simulation.replay import BAND_TOLERANCE, cv_column
+from .guess import Guess, initial_guess
+from .problem import MPCTuning, TrackingProblem
+from .runner import new_model, solve
+from .trajectory import TrajectoryResult, _build, solve_trajectory
+
+WIND_MODES = ("mean", "estimate")
+MEASURED_CVS = ("airspeed", "flight_path_angle")
+
+
+@dataclass(frozen=True)
+class ClosedLoopSettings:
+    """How the receding-horizon controller runs.
+
+    Parameters
+    ----------
+    horizon : float
+        Prediction horizon, s (a whole number of control steps ≥ 2).
+    wind : {"mean", "estimate"}
+        What the controller's model takes as the wind (see the module docstring).
+    wind_filter : float
+        Time constant of the wind estimate's low-pass, s.
+    time_budget : float
+        Wall time a re-solve may take, s; beyond it the previous plan is flown.
+    max_iter : int
+        IPOPT iterations per re-solve.
+    feedback : float
+        FSTATUS of the measured CVs (0: no bias feedback, 1: full).
+    solver_options : tuple of str
+        IPOPT options of the re-solves (the first solve keeps the optimiser's).
+    """
+
+    horizon: float = 36.0
+    wind: str = "mean"
+    wind_filter: float = 10.0
+    time_budget: float = 60.0
+    max_iter: int = 200
+    feedback: float = 1.0
+    solver_options: tuple = ("mu_strategy adaptive",)
+
+    def __post_init__(self):
+        if self.wind not in WIND_MODES:
+            raise ScenarioError(f"closed-loop wind = {self.wind!r}: must be one of {', '.join(WIND_MODES)}")
+        for name in ("horizon", "wind_filter", "time_budget"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (np.isfinite(value)
+                                                                                      and value > 0):
+                raise ScenarioError(f"closed-loop {name} = {value!r} s: must be a finite number > 0")
+        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 1:
+            raise ScenarioError(f"closed-loop max_iter = {self.max_iter!r}: must be an integer >= 1")
+        if isinstance(self.feedback, bool) or not isinstance(self.feedback, (int, float)) \
+                or not 0 <= self.feedback <= 1:
+            raise ScenarioError(f"closed-loop feedback = {self.feedback!r}: must be in [0, 1]")
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the controller measures at t_k: the mothership by GPS/INS and air data, the cable
+    resampled to the controller's joints.  Velocities are inertial except ``air_velocity``."""
+
+    time: float
+    mothership_position: np.ndarray
+    mothership_velocity: np.ndarray
+    air_velocity: np.ndarray
+    cable: CableState
+
+    @classmethod
+    def of(cls, plant: Plant, state: PlantState, links: int) -> Measurement:
+        return cls(state.time, state.mothership_position, state.mothership_velocity,
+                   plant.air_velocity(state),
+                   resample_cable(state.mothership_position, state.mothership_velocity, state.cable, links))
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One control step: when, how the solve went, what was flown."""
+
+    time_s: float
+    solve_time_s: float
+    iterations: int | None
+    status: str
+    fallback: bool
+    tracking_error_m: float
+    command_start: np.ndarray
+    command_end: np.ndarray
+
+
+class RecedingHorizonController:
+    """The IMODE 6 model built once, solved from a first guess, then re-solved each step.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+        The horizon problem (``duration`` = the horizon, starting at t = 0, ``initial="given"``).
+    tuning : MPCTuning
+    settings : ClosedLoopSettings
+    guess : Guess
+        Whole-horizon guess whose first row is the measured state at t = 0.
+
+    Call :meth:`close` (or use it as a context manager) to remove its run folder.
+    """
+
+    def __init__(self, problem: TrackingProblem, tuning: MPCTuning, settings: ClosedLoopSettings, guess: Guess):
+        if problem.initial != "given":
+            raise ScenarioError("closed loop: the horizon problem must have initial = 'given' (it is measured)")
+        if problem.limits_on != "air":
+            raise ScenarioError(f"closed loop: limits_on = {problem.limits_on!r}: only 'air' (the measured "
+                                f"airspeed and flight-path angle feed back) is supported")
+        self.problem, self.tuning, self.settings = problem, tuning, settings
+        self.times = problem.solve_times
+        self.m = new_model("tow_closed_loop")
+        try:
+            m = self.m
+            self.wind_params = None
+            if settings.wind == "estimate":
+                self.wind_params = tuple(m.Param(value=w) for w in problem.wind)
+            self.built = _build(m, problem, tuning, guess, None, self.wind_params)
+            for name in MEASURED_CVS:
+                self.built.cvs[name].FSTATUS = 0  # no measurement before the first re-solve
+            self._states = self._state_vars()
+            self.first = self._first_solve(guess)
+        except BaseException:
+            self.close()
+            raise
+
+    # -- the model's variables ------------------------------------------------------------
+    def _state_vars(self) -> dict:
+        ms, cable = self.built.mothership, self.built.cable
+        out = {f"p{i}": v for i, v in enumerate(ms.position)}
+        out.update({f"v{i}": v for i, v in enumerate(ms.air_velocity)})
+        for j, (pos, vel) in enumerate(zip(cable.positions, cable.velocities)):
+            out.update({f"j{j}p{i}": v for i, v in enumerate(pos)})
+            out.update({f"j{j}v{i}": v for i, v in enumerate(vel)})
+        return out
+
+    def _snapshot(self) -> None:
+        self.plan = np.array([np.array(list(a.value), dtype=float) for a in self.built.mothership.acceleration])
+        self._last = {key: np.array(list(var.value), dtype=float) for key, var in self._states.items()}
+
+    def _first_solve(self, guess: Guess) -> StepRecord:
+        """COLDSTART pass (MVs fixed at the guess) and the optimisation, as solve_trajectory."""
+        m, budget = self.m, max(self.settings.time_budget, self.tuning.max_time)
+        start = time.perf_counter()
+        iterations, status, fallback = 0, "", False
+        try:
+            m.options.COLDSTART = 1
+            iterations += solve(m, keep_folder=True, max_time=budget).iterations
+            for a, values in zip(self.built.mothership.acceleration, guess.accelerations):
+                a.value = values  # a solve leaves u[0] at 1.0 otherwise
+            m.options.COLDSTART, m.options.TIME_SHIFT = 0, 0
+            report = solve(m, keep_folder=True, max_time=budget)
+            iterations += report.iterations
+            status = report.status
+            self._snapshot()
+        except SolveError as err:
+            m.options.COLDSTART = 0
+            status, fallback = f"failed: {err.status}", True
+            iterations += err.iterations or 0
+            self.plan = np.array(guess.accelerations, dtype=float)  # fly the guess (a flyable loiter)
+            self._last = {key: np.array(list(var.value), dtype=float) for key, var in self._states.items()}
+        m.options.TIME_SHIFT = 1
+        m.solver_options = list(self.settings.solver_options)
+        self.plan_step = 0
+        return StepRecord(0.0, time.perf_counter() - start, iterations, status, fallback, np.nan,
+                          self.plan[:, 0], self.plan[:, 1])
+
+    # -- one control step -------------------------------------------------------------------
+    def _shifted(self, values: np.ndarray, shift: int) -> np.ndarray:
+        tail = values[min(shift, values.size - 1):]
+        return np.concatenate([tail, np.full(values.size - tail.size, values[-1])])
+
+    def command(self, step: int) -> tuple[np.ndarray, np.ndarray]:
+        """a_m at the start and end of control step ``step`` from the newest plan (shifted)."""
+        shift = step - self.plan_step
+        plan = np.array([self._shifted(a, shift) for a in self.plan])
+        return plan[:, 0], plan[:, 1]
+
+    def update(self, step: int, measurement: Measurement, wind=None) -> StepRecord:
+        """Re-solve at control step ``step`` (t_k = ``measurement.time``) from ``measurement``;
+        ``wind`` is the estimate when the settings ask for one."""
+        m, settings = self.m, self.settings
+        shift = step - self.plan_step
+        model_wind = np.asarray(self.problem.wind if wind is None else wind, dtype=float)
+        if self.wind_params is not None:
+            for param, w in zip(self.wind_params, model_wind):
+                param.value = float(w)
+        first = {f"p{i}": measurement.mothership_position[i] for i in range(3)}
+        air_model = measurement.mothership_velocity - model_wind
+        first.update({f"v{i}": air_model[i] for i in range(3)})
+        for j in range(measurement.cable.positions.shape[0]):
+            first.update({f"j{j}p{i}": measurement.cable.positions[j, i] for i in range(3)})
+            first.update({f"j{j}v{i}": measurement.cable.velocities[j, i] for i in range(3)})
+        for key, var in self._states.items():
+            values = self._shifted(self._last[key], shift)
+            values[0] = first[key]
+            var.value = values
+        for a, plan in zip(self.built.mothership.acceleration, self.plan):
+            a.value = self._shifted(plan, shift)
+        self.built.clock.value = measurement.time + self.times
+        cvs = self.built.cvs
+        cvs["airspeed"].MEAS = float(np.linalg.norm(measurement.air_velocity))
+        cvs["flight_path_angle"].MEAS = float(-np.arcsin(measurement.air_velocity[2]
+                                                         / np.linalg.norm(measurement.air_velocity)))
+        for name in MEASURED_CVS:
+            cvs[name].FSTATUS = settings.feedback
+        start = time.perf_counter()
+        try:
+            report = solve(m, keep_folder=True, max_time=settings.time_budget, max_iter=settings.max_iter)
+            elapsed = time.perf_counter() - start
+            iterations, status = report.iterations, report.status
+            fallback = elapsed > settings.time_budget
+            if fallback:
+                status = f"overran the {settings.time_budget:g} s budget"
+            else:
+                self._snapshot()
+                self.plan_step = step
+        except SolveError as err:
+            elapsed = time.perf_counter() - start
+            iterations, status, fallback = err.iterations, f"failed: {err.status}", True
+        a0, a1 = self.command(step)
+        return StepRecord(measurement.time, elapsed, iterations, status, fallback, np.nan, a0, a1)
+
+    def close(self) -> None:
+        """Remove the GEKKO run folder."""
+        import shutil
+
+        shutil.rmtree(self.m._path, ignore_errors=True)
+
+    def __enter__(self) -> RecedingHorizonController:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+# -- the flight -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class FlightStart:
+    """Where every flight of a case starts: the plant's state at t = 0 and the controller's
+    guess over the flight (and at least one horizon), whose first row is the state as the
+    controller measures it."""
+
+    plant_state: PlantState
+    guess: Guess
+
+
+def _guess_slice(guess: Guess, rows: int) -> Guess:
+    return Guess(guess.start, guess.frame.iloc[:rows].reset_index(drop=True), guess.accelerations[:, :rows])
+
+
+def flight_start(problem: TrackingProblem, plant: Plant, horizon: float) -> FlightStart:
+    """The library's fly-in (or fly-along) of the controller's model, in the mean wind; the
+    plant starts from its state at t = 0 with its cable resampled onto the plant's joints
+    along the controller's (straight-link) cable.
+
+    The plant's cable then sags and bows between those joints: a short start transient
+    (its first seconds), the same for every flight of a case, closed or open loop.  The
+    measured state it maps back to is the guess's first row.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+        The controller's problem (path, mean wind, step, links; ``duration`` = the flight).
+    plant : Plant
+    horizon : float
+        The controller's horizon, s: the guess covers at least that.
+
+    Returns
+    -------
+    FlightStart
+    """
+    span = problem.step * max(2, int(np.ceil(max(horizon, problem.duration) / problem.step - 1e-9)))
+    guess = initial_guess(_horizon_problem(problem, span))
+    s = guess.start
+    velocity = s.mothership_air_velocity + np.asarray(problem.wind)
+    cable = resample_cable(s.mothership_position, velocity, s.cable, plant.links)
+    state = plant.start(0.0, s.mothership_position, velocity, guess.accelerations[:, 0], cable)
+    measured = resample_cable(s.mothership_position, velocity, cable, problem.system.cable.links)
+    frame = guess.frame.copy()
+    pos, vel = measured.positions, measured.velocities
+    for j in range(problem.system.cable.links):
+        frame.loc[0, position_columns(f"joint{j + 1}")] = pos[j]
+        frame.loc[0, vector_columns(f"joint{j + 1}_vel", "m_s")] = vel[j]
+    frame.loc[0, position_columns("drogue")] = pos[-1]
+    start = InitialState(s.mothership_position, s.mothership_air_velocity, measured)
+    return FlightStart(state, Guess(start, frame, guess.accelerations))
+
+
+def _horizon_problem(problem: TrackingProblem, horizon: float) -> TrackingProblem:
+    return dataclasses.replace(problem, duration=horizon, initial="given", lead_in=None)
+
+
+def plant_bands(problem: TrackingProblem, plant: Plant) -> dict[str, Band]:
+    """The limits checked in the plant: the mothership's CVs and, with tension limits, every
+    one of the plant's links."""
+    bands = {name: band for name, band in problem.cv_bands.items() if not name.startswith("tension")}
+    if problem.tension_limits:
+        bands.update({f"tension{j}": problem.system.limits.tension for j in range(1, plant.links + 1)})
+    return bands
+
+
+@dataclass(frozen=True)
+class FlightResult:
+    """A flight through the plant (closed or open loop) and how it went.
+
+    ``flight`` is the plant on a 0.1 s grid (SI columns of the trajectory table plus the
+    desired drogue position and ``tracking_error_m``); ``steps`` has one row per control step
+    (``time_s``, ``solve_time_s``, ``iterations``, ``status``, ``fallback``,
+    ``tracking_error_m`` at t_k, the command flown).  ``stopped`` is the reason the plant went
+    non-physical, None if it flew the whole duration.
+    """
+
+    label: str
+    flight: pd.DataFrame
+    steps: pd.DataFrame
+    bands: dict
+    step: float
+    stopped: str | None = None
+    info: dict = field(default_factory=dict)
+
+    @property
+    def errors(self) -> np.ndarray:
+        return self.flight["tracking_error_m"].to_numpy()
+
+    def excursions_pct(self) -> dict[str, float]:
+        """Largest excursion of each limit outside its band on the 0.1 s grid, % of its width."""
+        out = {}
+        for name, band in self.bands.items():
+            y = self.flight[cv_column(name)].to_numpy()
+            excess = max(0.0, float(np.max(y - band.high)), float(np.max(band.low - y)))
+            out[name] = 100 * excess / (band.high - band.low)
+        return out
+
+    def summary(self) -> dict:
+        """RMS/max error, worst excursion, solve times, iterations, real-time factor, fallbacks."""
+        errors = self.errors
+        excursions = self.excursions_pct()
+        worst = max(excursions, key=excursions.get) if excursions else ""
+        solved = self.steps[self.steps["time_s"] > 0] if len(self.steps) > 1 else self.steps
+        times = solved["solve_time_s"].to_numpy(dtype=float)
+        times = times[np.isfinite(times)]
+        iterations = solved["iterations"].to_numpy(dtype=float)
+        iterations = iterations[np.isfinite(iterations)]
+        row = {
+            "controller": self.label,
+            "flown_s": float(self.flight[TIME].iloc[-1] - self.flight[TIME].iloc[0]) if len(self.flight) else 0.0,
+            "stopped": self.stopped or "",
+            "rms_error_m": float(np.sqrt(np.mean(errors ** 2))) if errors.size else np.nan,
+            "max_error_m": float(errors.max()) if errors.size else np.nan,
+            "worst_excursion_pct": excursions.get(worst, 0.0),
+            "worst_limit": worst if excursions.get(worst, 0.0) > 0 else "",
+            "limits_held": all(v <= 100 * BAND_TOLERANCE for v in excursions.values()),
+            "solve_time_median_s": float(np.nanmedian(times)) if times.size else np.nan,
+            "solve_time_max_s": float(np.nanmax(times)) if times.size else np.nan,
+            "iterations_median": float(np.nanmedian(iterations)) if iterations.size else np.nan,
+            "real_time_factor_median": float(np.nanmedian(times)) / self.step if times.size else np.nan,
+            "real_time_factor_max": float(np.nanmax(times)) / self.step if times.size else np.nan,
+            "fallbacks": int(self.steps["fallback"].sum()) if len(self.steps) else 0,
+            "steps": len(self.steps),
+        }
+        row.update({f"{k}_excursion_pct": v for k, v in excursions.items()})
+        row.update(self.info)
+        return row
+
+
+def _with_desired(frame: pd.DataFrame, path) -> pd.DataFrame:
+    frame = frame.copy()
+    for column, values in zip(position_columns("desired"), sample(path, frame[TIME].to_numpy())):
+        frame[column] = values
+    frame["tracking_error_m"] = drogue_error(frame)
+    return frame
+
+
+def _fly(plant: Plant, state: PlantState, steps: int, step: float, path, decide: Callable,
+         progress: Callable | None, label: str, bands: dict, on_flown: Callable | None = None) -> FlightResult:
+    """The loop shared by closed and open loop: decide(k, state) → StepRecord, fly one step."""
+    chunks, records, stopped = [], [], None
+    for k in range(steps):
+        record = decide(k, state)
+        desired = sample(path, [state.time])[:, 0]
+        error = float(np.linalg.norm(state.cable.positions[-1] - desired))
+        record = dataclasses.replace(record, tracking_error_m=error)
+        records.append(record)
+        if progress is not None:
+            progress(record)
+        try:
+            state, chunk = plant.step(state, record.command_start, record.command_end, step)
+        except NonPhysicalPlant as err:
+            stopped = str(err)
+            if err.frame is not None and len(err.frame):
+                chunks.append(err.frame if not chunks else err.frame.iloc[1:])
+            break
+        chunks.append(chunk if not chunks else chunk.iloc[1:])
+        if on_flown is not None:
+            on_flown(chunk)
+    flight = pd.concat(chunks, ignore_index=True) if chunks else pd.DataFrame()
+    if len(flight):
+        flight = _with_desired(flight, path)
+    table = pd.DataFrame([{
+        "time_s": r.time_s, "solve_time_s": r.solve_time_s, "iterations": r.iterations, "status": r.status,
+        "fallback": r.fallback, "tracking_error_m": r.tracking_error_m,
+        **dict(zip(vector_columns("command_start", "m_s2"), r.command_start)),
+        **dict(zip(vector_columns("command_end", "m_s2"), r.command_end)),
+    } for r in records])
+    return FlightResult(label, flight, table, bands, step, stopped)
+
+
+def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning = MPCTuning(),
+                    settings: ClosedLoopSettings = ClosedLoopSettings(), start: FlightStart | None = None,
+                    progress: Callable[[StepRecord], None] | None = None) -> FlightResult:
+    """Fly ``problem.duration`` seconds of ``problem.path`` through ``plant`` under MPC.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+        The controller's problem: system (its links), path, mean wind, control step, limits,
+        cable model; ``duration`` is how long to fly.
+    plant : Plant
+    tuning : MPCTuning
+    settings : ClosedLoopSettings
+    start : FlightStart, optional
+        From :func:`flight_start` (computed if not given; share it between flights of a case).
+    progress : callable, optional
+        Called with each step's :class:`StepRecord` before it is flown.
+
+    Returns
+    -------
+    FlightResult
+    """
+    steps = _whole_steps(problem.duration, problem.step, "duration")
+    _whole_steps(settings.horizon, problem.step, "horizon")
+    if start is None:
+        start = flight_start(problem, plant, settings.horizon)
+    horizon = _horizon_problem(problem, settings.horizon)
+    rows = len(horizon.solve_times)
+    guess = _guess_slice(start.guess, rows)
+    links = problem.system.cable.links
+    estimate = np.asarray(problem.wind, dtype=float)
+    alpha = OUTPUT_STEP / (settings.wind_filter + OUTPUT_STEP)  # implicit-Euler low-pass per sample
+
+    def filtered(chunk: pd.DataFrame) -> None:
+        nonlocal estimate
+        for w in chunk[vector_columns("wind", "m_s")].to_numpy()[1:]:
+            estimate = estimate + alpha * (w - estimate)
+
+    with RecedingHorizonController(horizon, tuning, settings, guess) as controller:
+        def decide(k: int, state: PlantState) -> StepRecord:
+            if k == 0:
+                return controller.first
+            wind = estimate if settings.wind == "estimate" else None
+            return controller.update(k, Measurement.of(plant, state, links), wind)
+
+        result = _fly(plant, start.plant_state, steps, problem.step, problem.path, decide, progress,
+                      "closed loop", plant_bands(problem, plant), filtered)
+    first = controller.first
+    return dataclasses.replace(result, info={"horizon_s": settings.horizon, "wind_model": settings.wind,
+                                             "plant_links": plant.links, "controller_links": links,
+                                             "first_solve_time_s": first.solve_time_s,
+                                             "first_solve_status": first.status})
+
+
+def _whole_steps(value: float, step: float, name: str) -> int:
+    steps = int(round(value / step))
+    if not (np.isfinite(value) and steps >= 1 and abs(steps * step - value) < 1e-9 * max(1.0, value)):
+        raise ScenarioError(f"{name} = {value!r} s: must be a whole number (>= 1) of control steps of {step:g} s")
+    return steps
+
+
+def open_loop_plan(problem: TrackingProblem, start: FlightStart, tuning: MPCTuning = MPCTuning()
+                   ) -> tuple[TrajectoryResult, str]:
+    """The open-loop trajectory (:func:`solve_trajectory`) from the measured start over the
+    whole flight.  The note says if its own calm replay breaks a limit: it is flown anyway,
+    as the best plan open loop has.  Raises SolveError if it cannot be solved.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+        ``duration`` = the flight.
+    start : FlightStart
+    tuning : MPCTuning
+
+    Returns
+    -------
+    (TrajectoryResult, str)
+    """
+    problem = _horizon_problem(problem, problem.duration)
+    guess = _guess_slice(start.guess, len(problem.solve_times))
+    try:
+        return solve_trajectory(problem, tuning, guess=guess), ""
+    except LimitsViolated as err:
+        return err.result, f"open-loop plan breaks its limits in its own calm replay: {err}"
+
+
+def fly_open_loop(problem: TrackingProblem, plant: Plant, plan: TrajectoryResult, start: FlightStart,
+                  progress: Callable[[StepRecord], None] | None = None, note: str = "") -> FlightResult:
+    """Fly an open-loop plan's a_m (linear between its nodes) through ``plant`` from ``start``.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+    plant : Plant
+    plan : TrajectoryResult
+        From :func:`open_loop_plan`.
+    start : FlightStart
+    progress : callable, optional
+    note : str
+        Kept in the result's ``info``.
+
+    Returns
+    -------
+    FlightResult
+    """
+    steps = _whole_steps(problem.duration, problem.step, "duration")
+    accel = plan.frame[vector_columns("mothership_acc", "m_s2")].to_numpy()
+    if accel.shape[0] < steps + 1:
+        raise ScenarioError(f"open-loop plan covers {accel.shape[0] - 1} steps; the flight needs {steps}")
+
+    def decide(k: int, state: PlantState) -> StepRecord:
+        return StepRecord(state.time, np.nan, None, "open loop", False, np.nan, accel[k], accel[k + 1])
+
+    result = _fly(plant, start.plant_state, steps, problem.step, problem.path, decide, progress, "open loop",
+                  plant_bands(problem, plant))
+    return dataclasses.replace(result, info={"plant_links": plant.links, "plan_note": note,
+                                             "plan_solve_time_s": plan.wall_time_s,
+                                             "plan_iterations": plan.iterations})

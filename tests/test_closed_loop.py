@@ -1,0 +1,110 @@
+"""Receding-horizon MPC on the real solver: a few steps through a known gust, forced fallbacks,
+and a plant that breaks mid-flight."""
+import numpy as np
+import pytest
+
+from gekko_tow.errors import ScenarioError
+from gekko_tow.model.paths import ConstantGroundSpeedCircle
+from gekko_tow.model.system import load_system
+from gekko_tow.optimisation.closed_loop import (
+    ClosedLoopSettings,
+    StepRecord,
+    _fly,
+    flight_start,
+    fly_closed_loop,
+    plant_bands,
+)
+from gekko_tow.optimisation.problem import TrackingProblem
+from gekko_tow.simulation.equilibrium import quasi_static_cable
+from gekko_tow.simulation.plant import Plant
+from gekko_tow.simulation.turbulence import DiscreteGust
+
+SYSTEM = load_system("flight_test")
+WIND = (0.0, 5.0, 0.0)
+PATH = ConstantGroundSpeedCircle(radius=100.0, ground_speed=12.0, altitude=100.0)
+STEPS = 3
+PROBLEM = TrackingProblem(SYSTEM, PATH, WIND, 2.0 * STEPS)
+HORIZON = 12.0  # short, to keep the test cheap; the study uses 36 s
+
+
+def _gust_at_mothership(start) -> DiscreteGust:
+    """A 3 m/s updraft whose front reaches the mothership 1 s into the flight."""
+    pm = start.plant_state.mothership_position
+    v = start.plant_state.mothership_velocity - np.array(WIND)  # the front drifts with the air
+    direction = v / np.linalg.norm(v)
+    return DiscreteGust((0.0, 0.0, -3.0), 25.0, tuple(direction), tuple(pm + 1.0 * v), WIND)
+
+
+@pytest.fixture(scope="module")
+def start():
+    return flight_start(PROBLEM, Plant(SYSTEM.with_links(5), WIND), HORIZON)
+
+
+@pytest.mark.slow
+def test_a_few_steps_through_a_known_gust(start):
+    gust = _gust_at_mothership(start)
+    plant = Plant(SYSTEM.with_links(5), WIND, gust)
+    seen = []
+    result = fly_closed_loop(PROBLEM, plant, settings=ClosedLoopSettings(horizon=HORIZON), start=start,
+                             progress=seen.append)
+    steps, flight = result.steps, result.flight
+    assert [r.time_s for r in seen] == [0.0, 2.0, 4.0] and len(steps) == STEPS
+    assert result.stopped is None and not steps["fallback"].any()
+    assert steps["status"].str.contains("Optimal|Acceptable").all()
+    assert (steps["iterations"] > 0).all()
+    # The applied command is continuous from step to step (DMAX-limited first move from u[0]).
+    ends = steps[["command_end_n_m_s2", "command_end_e_m_s2", "command_end_d_m_s2"]].to_numpy()
+    starts = steps[["command_start_n_m_s2", "command_start_e_m_s2", "command_start_d_m_s2"]].to_numpy()
+    assert starts[1:] == pytest.approx(ends[:-1], abs=1e-6)
+    # 0.1 s grid over the whole flight, the gust flown through at the mothership.
+    assert flight["time_s"].to_numpy() == pytest.approx(np.arange(0, 6.01, 0.1))
+    assert flight["wind_d_m_s"].min() < -2.0 and np.isfinite(flight["tracking_error_m"]).all()
+    summary = result.summary()
+    assert summary["fallbacks"] == 0 and summary["real_time_factor_median"] > 0
+    assert set(plant_bands(PROBLEM, plant)) == {"airspeed", "flight_path_angle", "heading_rate"}
+
+
+@pytest.mark.slow
+def test_failed_solves_fly_the_previous_plan_shifted(start):
+    """A time budget no solve can meet: every re-solve is killed, the first plan is flown on."""
+    plant = Plant(SYSTEM.with_links(5), WIND)
+    result = fly_closed_loop(PROBLEM, plant, settings=ClosedLoopSettings(horizon=HORIZON, time_budget=0.01),
+                             start=start)
+    steps = result.steps
+    assert steps["fallback"].tolist() == [False, True, True]
+    assert steps["status"].iloc[1].startswith("failed")
+    assert result.summary()["fallbacks"] == 2 and result.stopped is None
+    starts = steps[["command_start_n_m_s2", "command_start_e_m_s2", "command_start_d_m_s2"]].to_numpy()
+    ends = steps[["command_end_n_m_s2", "command_end_e_m_s2", "command_end_d_m_s2"]].to_numpy()
+    assert starts[1:] == pytest.approx(ends[:-1], abs=1e-9)  # the one plan, segment after segment
+    assert len(result.flight) == 61
+
+
+def test_a_plant_that_breaks_stops_the_flight_and_keeps_it():
+    plant = Plant(SYSTEM.with_links(5), WIND, max_strain=0.03)
+    pm, vg = np.array([0.0, 0.0, -150.0]), np.array([14.0, 5.0, 0.0])
+    state = plant.start(0.0, pm, vg, np.zeros(3), quasi_static_cable(plant.system, plant.model, pm, vg, WIND))
+
+    def yank(k, state):  # no solver: a command that overstretches the cable in the second step
+        a = np.zeros(3) if k == 0 else np.array([60.0, 0.0, 0.0])
+        return StepRecord(state.time, np.nan, None, "test", False, np.nan, a, a)
+
+    result = _fly(plant, state, 3, 2.0, PATH, yank, None, "test", plant_bands(PROBLEM, plant))
+    assert result.stopped is not None and "strained" in result.stopped
+    assert 2.0 < result.flight["time_s"].iloc[-1] < 4.0
+    assert result.summary()["flown_s"] == pytest.approx(result.flight["time_s"].iloc[-1])
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    (dict(wind="guess"), "wind"), (dict(horizon=0.0), "horizon"), (dict(feedback=2.0), "feedback"),
+    (dict(max_iter=0), "max_iter"), (dict(time_budget=float("nan")), "time_budget"),
+])
+def test_bad_settings_are_rejected(kwargs, field):
+    with pytest.raises(ScenarioError, match=field):
+        ClosedLoopSettings(**kwargs)
+
+
+def test_horizon_must_be_whole_steps():
+    plant = Plant(SYSTEM.with_links(5), WIND)
+    with pytest.raises(ScenarioError, match="horizon"):
+        fly_closed_loop(PROBLEM, plant, settings=ClosedLoopSettings(horizon=13.0))
