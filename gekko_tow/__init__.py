@@ -21,6 +21,7 @@ from .errors import (
     ModelError,
     ModelFileError,
     ModelValueError,
+    NonPhysicalPlant,
     ScenarioError,
     SimulationError,
     SolveError,
@@ -49,11 +50,21 @@ from .model.patterns import FigureEight, Racetrack
 from .model.state import CableState, InitialState
 from .model.system import TowSystem, available_systems, load_system
 from .model.table import TIME, cv_column, links_in, position_columns, tension_column, velocity_columns
+from .optimisation.closed_loop import (
+    ClosedLoopSettings,
+    FlightResult,
+    FlightStart,
+    RecedingHorizonController,
+    flight_start,
+    fly_closed_loop,
+    fly_open_loop,
+)
 from .optimisation.extensions import AltitudeFloor, ModelVariables, altitude_floor
 from .optimisation.gekko_sim import GekkoSimulation, simulate_gekko
 from .optimisation.guess import Guess, fly_along, fly_in, fly_onto, initial_guess, prescribed_start, warm_start
 from .optimisation.problem import MPCTuning, TrackingProblem
 from .optimisation.trajectory import TrajectoryResult, solve_trajectory, wind_continuation, with_wind
+from .reporting.flights import flight_table, write_flights
 from .reporting.markdown import markdown_table, staged_output
 from .reporting.study import (
     TABLE_HEADERS,
@@ -73,7 +84,9 @@ from .reporting.summary import paper_results, summarize
 from .simulation.equilibrium import SteadyOrbit, design_steady_orbit, quasi_static_cable, steady_tow
 from .simulation.integrator import SimulationResult, simulate
 from .simulation.orbit import OrbitNotPeriodic, fit_circle, orbit_metrics, simulate_until_periodic
+from .simulation.plant import Plant, PlantState, resample_cable
 from .simulation.replay import DRIFT_LIMIT_M, ReplayReport, replay
+from .simulation.turbulence import DiscreteGust, DrydenScales, DrydenTurbulence
 
 __all__ = [
     "AltitudeFloor", "CableModel", "CableState", "Case", "ConstantAirspeedCircle", "ConstantGroundSpeedCircle",
@@ -91,6 +104,13 @@ __all__ = [
     "simulate", "simulate_gekko", "simulate_until_periodic", "solve_case", "solve_trajectory", "staged_output",
     "steady_tow", "summarize", "sweep_from_dict", "tension_column", "velocity_columns", "warm_start",
     "wind_continuation", "with_wind", "write_study", "write_trajectories",
+]
+
+
+__all__ += [
+    "ClosedLoopSettings", "DiscreteGust", "DrydenScales", "DrydenTurbulence", "FlightResult", "FlightStart",
+    "NonPhysicalPlant", "Plant", "PlantState", "RecedingHorizonController", "flight_start", "flight_table",
+    "fly_closed_loop", "fly_open_loop", "resample_cable", "write_flights",
 ]
 
 

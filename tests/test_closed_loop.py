@@ -24,7 +24,7 @@ WIND = (0.0, 5.0, 0.0)
 PATH = ConstantGroundSpeedCircle(radius=100.0, ground_speed=12.0, altitude=100.0)
 STEPS = 3
 PROBLEM = TrackingProblem(SYSTEM, PATH, WIND, 2.0 * STEPS)
-HORIZON = 12.0  # short, to keep the test cheap; the study uses 36 s
+HORIZON = 12.0  # short, to keep the test cheap; the study uses 30 s
 
 
 def _gust_at_mothership(start) -> DiscreteGust:
@@ -37,7 +37,7 @@ def _gust_at_mothership(start) -> DiscreteGust:
 
 @pytest.fixture(scope="module")
 def start():
-    return flight_start(PROBLEM, Plant(SYSTEM.with_links(5), WIND), HORIZON)
+    return flight_start(PROBLEM, Plant(SYSTEM.with_links(5), WIND), HORIZON, initial="given")  # cheap: no open loop
 
 
 @pytest.mark.slow
@@ -45,8 +45,8 @@ def test_a_few_steps_through_a_known_gust(start):
     gust = _gust_at_mothership(start)
     plant = Plant(SYSTEM.with_links(5), WIND, gust)
     seen = []
-    result = fly_closed_loop(PROBLEM, plant, settings=ClosedLoopSettings(horizon=HORIZON), start=start,
-                             progress=seen.append)
+    result = fly_closed_loop(PROBLEM, plant, settings=ClosedLoopSettings(horizon=HORIZON, wind="estimate"),
+                             start=start, progress=seen.append)
     steps, flight = result.steps, result.flight
     assert [r.time_s for r in seen] == [0.0, 2.0, 4.0] and len(steps) == STEPS
     assert result.stopped is None and not steps["fallback"].any()
@@ -59,6 +59,8 @@ def test_a_few_steps_through_a_known_gust(start):
     # 0.1 s grid over the whole flight, the gust flown through at the mothership.
     assert flight["time_s"].to_numpy() == pytest.approx(np.arange(0, 6.01, 0.1))
     assert flight["wind_d_m_s"].min() < -2.0 and np.isfinite(flight["tracking_error_m"]).all()
+    # The estimated wind (ground minus air velocity, low-passed) followed the updraft at the mothership.
+    assert steps["model_wind_d_m_s"].iloc[0] == 0.0 and steps["model_wind_d_m_s"].iloc[-1] < -0.2
     summary = result.summary()
     assert summary["fallbacks"] == 0 and summary["real_time_factor_median"] > 0
     assert set(plant_bands(PROBLEM, plant)) == {"airspeed", "flight_path_angle", "heading_rate"}
@@ -107,4 +109,4 @@ def test_bad_settings_are_rejected(kwargs, field):
 def test_horizon_must_be_whole_steps():
     plant = Plant(SYSTEM.with_links(5), WIND)
     with pytest.raises(ScenarioError, match="horizon"):
-        fly_closed_loop(PROBLEM, plant, settings=ClosedLoopSettings(horizon=13.0))
+        fly_closed_loop(PROBLEM, plant, settings=ClosedLoopSettings(horizon=13.0))  # before any solve

@@ -35,12 +35,12 @@ from typing import Iterator
 import pandas as pd
 
 from ..checks import JOBS
-from ..errors import LimitsViolated, ModelError, ScenarioError, SolveError, Terminated, statement
+from ..errors import LimitsViolated, ModelError, ScenarioError, SimulationError, SolveError, Terminated, statement
 from ..optimisation.trajectory import solve_trajectory
 from ..reporting.markdown import markdown_table, staged_output
 from ..reporting.study import StudyResult
 from ..reporting.summary import summarize
-from ..simulation.orbit import OrbitNotPeriodic, orbit_metrics
+from ..simulation.orbit import orbit_metrics
 from ..simulation.replay import BAND_TOLERANCE, DRIFT_LIMIT_M
 from .scenario import SimulationScenario, TrackingScenario, available_scenarios, load_scenario
 
@@ -168,7 +168,63 @@ def _parser() -> _Parser:
                        help="local-cluster worker processes, one thread each (default: one per core)")
     sweep.add_argument("--out", metavar="DIR", help=f"output directory (default: {_DEFAULT_OUT}/sweeps/<sweep>)")
     sweep.set_defaults(run=_sweep)
+
+    fly = commands.add_parser(
+        "fly", parents=[verbose], help="fly a scenario under receding-horizon MPC through turbulence",
+        description="Fly a trajectory-generation scenario through the plant (the integrator's cable with "
+                    "more links and the pushing spring, Dryden turbulence at every joint) under "
+                    "receding-horizon MPC, re-solved every control step; by default also fly the "
+                    "open-loop trajectory through the same gusts.  Writes both flights (0.1 s grid), "
+                    "the per-step table, a summary and figures.  Exit code 1 if the plant goes "
+                    "non-physical (the flight so far is written) or a limit is exceeded by more than "
+                    f"{100 * BAND_TOLERANCE:g} % of its band.",
+        epilog=f"Shipped scenarios (give the name instead of a path): {shipped}")
+    fly.add_argument("scenario", metavar="SCENARIO", help="a .toml path or a shipped scenario name")
+    fly.add_argument("--turbulence", choices=("none", "light", "moderate", "severe"), default="moderate",
+                     help="Dryden intensity, MIL-F-8785C (default: %(default)s)")
+    fly.add_argument("--seed", metavar="N", type=_seed, default=0, help="turbulence seed (default: %(default)s)")
+    fly.add_argument("--plant-links", metavar="N", type=_plant_links, default=5,
+                     help="links of the plant's cable (default: %(default)s)")
+    fly.add_argument("--duration", metavar="S", type=_seconds,
+                     help="seconds to fly (default: the scenario's horizon)")
+    fly.add_argument("--horizon", metavar="S", type=_seconds, default=30.0,
+                     help="the controller's prediction horizon, s (default: %(default)s)")
+    fly.add_argument("--wind", choices=("mean", "estimate"), default="mean",
+                     help="the controller's wind: the scenario's mean wind or the mothership's filtered "
+                          "estimate (default: %(default)s)")
+    fly.add_argument("--no-open-loop", action="store_true",
+                     help="do not solve and fly the open-loop comparison (the flight then starts from the "
+                          "library's fly-in instead of the open-loop trajectory's state at t = 0)")
+    fly.add_argument("--out", metavar="DIR", help=f"output directory (default: {_DEFAULT_OUT}/<scenario>_fly)")
+    fly.set_defaults(run=_fly)
     return parser
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+    return value
+
+
+def _plant_links(text: str) -> int:
+    value = _seed(text)
+    if not 1 <= value <= 50:
+        raise argparse.ArgumentTypeError(f"{text!r} must be in [1, 50]")
+    return value
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0 and value < 1e6):
+        raise argparse.ArgumentTypeError(f"{text!r} must be in (0, 1e6) s")
+    return value
 
 
 @contextlib.contextmanager
@@ -436,6 +492,90 @@ def _sweep(args) -> int:
     return 1 if table["status"].isin(("error", "worker_died")).any() else 0
 
 
+def _fly(args) -> int:
+    import dataclasses
+
+    import numpy as np
+
+    from ..model.paths import sample
+    from ..optimisation.closed_loop import (
+        ClosedLoopSettings,
+        flight_start,
+        fly_closed_loop,
+        fly_open_loop,
+    )
+    from ..reporting.flights import flight_table, write_flights
+    from ..simulation.plant import Plant
+
+    out = None if args.out is None else _output_dir(args.out)
+    scenario = load_scenario(args.scenario)
+    if not isinstance(scenario, TrackingScenario):
+        raise _InputError(f"{args.scenario} is a simulation scenario (it has [mothership]); "
+                          f"gekko-tow fly flies trajectory-generation scenarios (with [path])")
+    out = out or _output_dir(str(Path(_DEFAULT_OUT) / f"{scenario.name}_fly"), default=True)
+    base = scenario.problem
+    duration = base.duration if args.duration is None else args.duration
+    try:
+        problem = dataclasses.replace(base, duration=duration, initial="given", lead_in=None)
+    except ScenarioError as err:
+        raise ScenarioError(f"--duration: {err}") from None
+    try:
+        dataclasses.replace(base, duration=args.horizon)  # a whole number of steps, checked now
+        settings = ClosedLoopSettings(horizon=args.horizon, wind=args.wind)
+    except ScenarioError as err:
+        raise ScenarioError(f"--horizon: {err}") from None
+    intensity = None if args.turbulence == "none" else args.turbulence
+    altitude = float(-sample(problem.path, [0.0])[2, 0])
+    plant = Plant.in_turbulence(problem.system, problem.wind, intensity, seed=args.seed,
+                                links=args.plant_links, altitude=altitude)
+    print(f"flying {scenario.name} ({scenario.title}) for {duration:g} s: {args.turbulence} turbulence "
+          f"(seed {args.seed}), plant {args.plant_links} links, controller {problem.system.cable.links} "
+          f"links, horizon {args.horizon:g} s, step {problem.step:g} s, {args.wind} wind", flush=True)
+    initial = "given" if args.no_open_loop else "free"
+    if initial == "free":
+        print("open loop: solving the whole flight once (free initial state); the flights start from its "
+              "state at t = 0", flush=True)
+    try:
+        start = flight_start(problem, plant, args.horizon, scenario.tuning, initial)
+    except SolveError as err:
+        print(f"  open-loop solve failed ({err}); flying closed loop only, from the library's fly-in", flush=True)
+        start = flight_start(problem, plant, args.horizon, scenario.tuning, "given")
+    if start.plan_note:
+        print(f"  {start.plan_note}", flush=True)
+
+    def progress(r) -> None:
+        it = "-" if r.iterations is None else f"{r.iterations}"
+        note = f"  [fallback: {r.status}]" if r.fallback else ""
+        print(f"  t = {r.time_s:6.1f} s  solve {r.solve_time_s:6.2f} s  {it:>3} it  "
+              f"error {r.tracking_error_m:6.2f} m{note}", flush=True)
+
+    flights = {"closed_loop": fly_closed_loop(problem, plant, tuning=scenario.tuning, settings=settings,
+                                              start=start, progress=progress)}
+    if start.plan is not None:
+        flights["open_loop"] = fly_open_loop(problem, plant, start)
+    name = f"{scenario.name}_fly"
+    title = f"{scenario.title}: {args.turbulence} turbulence, seed {args.seed}"
+    with staged_output(out) as scratch:
+        write_flights(flights, scratch, name, title,
+                      f"Flown by `gekko-tow {' '.join(args.argv)}`.")
+    table = flight_table(flights)
+    for row in table.itertuples():
+        print(f"{row.flight}: RMS error {row.rms_error_m:.2f} m, max {row.max_error_m:.2f} m, worst limit "
+              f"excursion {row.worst_excursion_pct:.2f} % of its band, fallbacks {row.fallbacks}"
+              + (f", real-time factor median {row.real_time_factor_median:.2f}"
+                 if np.isfinite(row.real_time_factor_median) else ""))
+    print(f"wrote {out}/")
+    closed = flights["closed_loop"]
+    if closed.stopped:
+        print(f"gekko-tow fly: {closed.stopped}; the flight so far is written", file=sys.stderr)
+        return 1
+    if not closed.summary()["limits_held"]:
+        print(f"gekko-tow fly: the closed loop exceeded a limit by more than {100 * BAND_TOLERANCE:g} % of its "
+              f"band ({closed.summary()['worst_limit']})", file=sys.stderr)
+        return 1
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run one command; returns the exit code (see the module docstring)."""
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -454,7 +594,7 @@ def main(argv: list[str] | None = None) -> int:
         return 128 + (signal.SIGTERM if isinstance(stop, Terminated) else signal.SIGINT)
     except (ScenarioError, ModelError, _InputError) as err:
         return _failed(args, err, 2)
-    except (SolveError, OrbitNotPeriodic, OSError) as err:
+    except (SolveError, SimulationError, OSError) as err:  # OrbitNotPeriodic is a SimulationError
         return _failed(args, err, 1)
 
 

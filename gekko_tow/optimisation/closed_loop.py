@@ -40,6 +40,7 @@ whether it could run in real time is what the real-time factor, solve time / Δ,
 from __future__ import annotations
 
 import dataclasses
+import shutil
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -60,6 +61,7 @@ from .runner import new_model, solve
 from .trajectory import TrajectoryResult, _build, solve_trajectory
 
 WIND_MODES = ("mean", "estimate")
+SETTLE_TIME = 20.0  # s: the start transient (a fly-in state is not on the path's velocity) is over by then
 MEASURED_CVS = ("airspeed", "flight_path_angle")
 
 
@@ -85,7 +87,7 @@ class ClosedLoopSettings:
         IPOPT options of the re-solves (the first solve keeps the optimiser's).
     """
 
-    horizon: float = 36.0
+    horizon: float = 30.0
     wind: str = "mean"
     wind_filter: float = 10.0
     time_budget: float = 60.0
@@ -138,6 +140,7 @@ class StepRecord:
     tracking_error_m: float
     command_start: np.ndarray
     command_end: np.ndarray
+    wind: np.ndarray | None = None  # the wind the controller's model used, NED m/s
 
 
 class RecedingHorizonController:
@@ -217,7 +220,7 @@ class RecedingHorizonController:
         m.solver_options = list(self.settings.solver_options)
         self.plan_step = 0
         return StepRecord(0.0, time.perf_counter() - start, iterations, status, fallback, np.nan,
-                          self.plan[:, 0], self.plan[:, 1])
+                          self.plan[:, 0], self.plan[:, 1], np.asarray(self.problem.wind, dtype=float))
 
     # -- one control step -------------------------------------------------------------------
     def _shifted(self, values: np.ndarray, shift: int) -> np.ndarray:
@@ -273,12 +276,10 @@ class RecedingHorizonController:
             elapsed = time.perf_counter() - start
             iterations, status, fallback = err.iterations, f"failed: {err.status}", True
         a0, a1 = self.command(step)
-        return StepRecord(measurement.time, elapsed, iterations, status, fallback, np.nan, a0, a1)
+        return StepRecord(measurement.time, elapsed, iterations, status, fallback, np.nan, a0, a1, model_wind)
 
     def close(self) -> None:
         """Remove the GEKKO run folder."""
-        import shutil
-
         shutil.rmtree(self.m._path, ignore_errors=True)
 
     def __enter__(self) -> RecedingHorizonController:
@@ -289,28 +290,61 @@ class RecedingHorizonController:
 
 
 # -- the flight -----------------------------------------------------------------------------
+START_MODES = ("free", "given")
+
+
 @dataclass(frozen=True)
 class FlightStart:
-    """Where every flight of a case starts: the plant's state at t = 0 and the controller's
-    guess over the flight (and at least one horizon), whose first row is the state as the
-    controller measures it."""
+    """Where every flight of a case starts: the plant's state at t = 0, the controller's guess
+    (its first row the state as the controller measures it) and, for a ``"free"`` start, the
+    open-loop plan over the whole flight that the start was taken from.
+
+    ``plan_note`` says if that plan breaks a limit in its own calm replay (it is still the
+    best plan open loop has, and is flown as such).
+    """
 
     plant_state: PlantState
     guess: Guess
+    plan: TrajectoryResult | None = None
+    plan_note: str = ""
 
 
 def _guess_slice(guess: Guess, rows: int) -> Guess:
     return Guess(guess.start, guess.frame.iloc[:rows].reset_index(drop=True), guess.accelerations[:, :rows])
 
 
-def flight_start(problem: TrackingProblem, plant: Plant, horizon: float) -> FlightStart:
-    """The library's fly-in (or fly-along) of the controller's model, in the mean wind; the
-    plant starts from its state at t = 0 with its cable resampled onto the plant's joints
-    along the controller's (straight-link) cable.
+def _plant_state(plant: Plant, problem: TrackingProblem, initial: InitialState, acceleration) -> PlantState:
+    velocity = initial.mothership_air_velocity + np.asarray(problem.wind)
+    cable = resample_cable(initial.mothership_position, velocity, initial.cable, plant.links)
+    return plant.start(0.0, initial.mothership_position, velocity, acceleration, cable)
 
-    The plant's cable then sags and bows between those joints: a short start transient
-    (its first seconds), the same for every flight of a case, closed or open loop.  The
-    measured state it maps back to is the guess's first row.
+
+def _measured_guess(guess: Guess, problem: TrackingProblem, state: PlantState) -> Guess:
+    """``guess`` with its first row replaced by ``state`` as the controller measures it."""
+    links = problem.system.cable.links
+    measured = resample_cable(state.mothership_position, state.mothership_velocity, state.cable, links)
+    frame = guess.frame.copy()
+    for j in range(links):
+        frame.loc[0, position_columns(f"joint{j + 1}")] = measured.positions[j]
+        frame.loc[0, vector_columns(f"joint{j + 1}_vel", "m_s")] = measured.velocities[j]
+    frame.loc[0, position_columns("drogue")] = measured.positions[-1]
+    start = InitialState(state.mothership_position, state.mothership_velocity - np.asarray(problem.wind), measured)
+    return Guess(start, frame, guess.accelerations)
+
+
+def flight_start(problem: TrackingProblem, plant: Plant, horizon: float, tuning: MPCTuning = MPCTuning(),
+                 initial: str = "free") -> FlightStart:
+    """The state every flight of a case starts from, and the controller's first guess.
+
+    ``"free"`` (default): the open-loop trajectory over the whole flight is solved with the
+    optimiser's free initial state (:func:`solve_trajectory`, reached by flying a lead-in),
+    so the drogue starts on its path at the path's speed; the flight starts from its state at
+    t = 0 and the controller's first guess is its first horizon.  ``"given"``: the library's
+    fly-in (or fly-along) in the mean wind — cheaper, no open-loop plan, but the drogue is on
+    the path without its velocity, so the first seconds are a transient.  Either way the
+    plant's cable is the controller's resampled onto the plant's joints along its straight
+    links; it then sags and bows between them (a short transient, the same for every flight
+    of the case).
 
     Parameters
     ----------
@@ -319,26 +353,37 @@ def flight_start(problem: TrackingProblem, plant: Plant, horizon: float) -> Flig
     plant : Plant
     horizon : float
         The controller's horizon, s: the guess covers at least that.
+    tuning : MPCTuning
+        Of the open-loop solve.
+    initial : {"free", "given"}
 
     Returns
     -------
     FlightStart
+
+    Raises
+    ------
+    SolveError
+        If the open-loop trajectory of a ``"free"`` start cannot be solved.
     """
+    if initial not in START_MODES:
+        raise ScenarioError(f"flight start = {initial!r}: must be one of {', '.join(START_MODES)}")
     span = problem.step * max(2, int(np.ceil(max(horizon, problem.duration) / problem.step - 1e-9)))
-    guess = initial_guess(_horizon_problem(problem, span))
-    s = guess.start
-    velocity = s.mothership_air_velocity + np.asarray(problem.wind)
-    cable = resample_cable(s.mothership_position, velocity, s.cable, plant.links)
-    state = plant.start(0.0, s.mothership_position, velocity, guess.accelerations[:, 0], cable)
-    measured = resample_cable(s.mothership_position, velocity, cable, problem.system.cable.links)
-    frame = guess.frame.copy()
-    pos, vel = measured.positions, measured.velocities
-    for j in range(problem.system.cable.links):
-        frame.loc[0, position_columns(f"joint{j + 1}")] = pos[j]
-        frame.loc[0, vector_columns(f"joint{j + 1}_vel", "m_s")] = vel[j]
-    frame.loc[0, position_columns("drogue")] = pos[-1]
-    start = InitialState(s.mothership_position, s.mothership_air_velocity, measured)
-    return FlightStart(state, Guess(start, frame, guess.accelerations))
+    if initial == "given":
+        guess = initial_guess(_horizon_problem(problem, span))
+        state = _plant_state(plant, problem, guess.start, guess.accelerations[:, 0])
+        return FlightStart(state, _measured_guess(guess, problem, state))
+    free = dataclasses.replace(problem, duration=span, initial="free", lead_in=None)
+    note = ""
+    try:
+        plan = solve_trajectory(free, tuning)
+    except LimitsViolated as err:
+        plan, note = err.result, f"open-loop plan breaks its limits in its own calm replay: {err}"
+    horizon_rows = plan.horizon.reset_index(drop=True)
+    accelerations = horizon_rows[vector_columns("mothership_acc", "m_s2")].to_numpy().T
+    state = _plant_state(plant, problem, plan.initial, accelerations[:, 0])
+    guess = Guess(plan.initial, horizon_rows, accelerations)
+    return FlightStart(state, _measured_guess(guess, problem, state), plan, note)
 
 
 def _horizon_problem(problem: TrackingProblem, horizon: float) -> TrackingProblem:
@@ -361,8 +406,8 @@ class FlightResult:
     ``flight`` is the plant on a 0.1 s grid (SI columns of the trajectory table plus the
     desired drogue position and ``tracking_error_m``); ``steps`` has one row per control step
     (``time_s``, ``solve_time_s``, ``iterations``, ``status``, ``fallback``,
-    ``tracking_error_m`` at t_k, the command flown).  ``stopped`` is the reason the plant went
-    non-physical, None if it flew the whole duration.
+    ``tracking_error_m`` at t_k, the command flown, the wind the controller's model used).
+    ``stopped`` is the reason the plant went non-physical, None if it flew the whole duration.
     """
 
     label: str
@@ -387,8 +432,10 @@ class FlightResult:
         return out
 
     def summary(self) -> dict:
-        """RMS/max error, worst excursion, solve times, iterations, real-time factor, fallbacks."""
+        """RMS/max error (and RMS from :data:`SETTLE_TIME` on), worst limit excursion, solve times,
+        iterations per re-solve, real-time factor (solve time / control step), fallbacks."""
         errors = self.errors
+        settled = errors[self.flight[TIME].to_numpy() >= SETTLE_TIME] if errors.size else errors
         excursions = self.excursions_pct()
         worst = max(excursions, key=excursions.get) if excursions else ""
         solved = self.steps[self.steps["time_s"] > 0] if len(self.steps) > 1 else self.steps
@@ -401,6 +448,7 @@ class FlightResult:
             "flown_s": float(self.flight[TIME].iloc[-1] - self.flight[TIME].iloc[0]) if len(self.flight) else 0.0,
             "stopped": self.stopped or "",
             "rms_error_m": float(np.sqrt(np.mean(errors ** 2))) if errors.size else np.nan,
+            "rms_error_settled_m": float(np.sqrt(np.mean(settled ** 2))) if settled.size else np.nan,
             "max_error_m": float(errors.max()) if errors.size else np.nan,
             "worst_excursion_pct": excursions.get(worst, 0.0),
             "worst_limit": worst if excursions.get(worst, 0.0) > 0 else "",
@@ -456,6 +504,7 @@ def _fly(plant: Plant, state: PlantState, steps: int, step: float, path, decide:
         "fallback": r.fallback, "tracking_error_m": r.tracking_error_m,
         **dict(zip(vector_columns("command_start", "m_s2"), r.command_start)),
         **dict(zip(vector_columns("command_end", "m_s2"), r.command_end)),
+        **dict(zip(vector_columns("model_wind", "m_s"), r.wind if r.wind is not None else [np.nan] * 3)),
     } for r in records])
     return FlightResult(label, flight, table, bands, step, stopped)
 
@@ -485,7 +534,7 @@ def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning
     steps = _whole_steps(problem.duration, problem.step, "duration")
     _whole_steps(settings.horizon, problem.step, "horizon")
     if start is None:
-        start = flight_start(problem, plant, settings.horizon)
+        start = flight_start(problem, plant, settings.horizon, tuning)
     horizon = _horizon_problem(problem, settings.horizon)
     rows = len(horizon.solve_times)
     guess = _guess_slice(start.guess, rows)
@@ -521,52 +570,27 @@ def _whole_steps(value: float, step: float, name: str) -> int:
     return steps
 
 
-def open_loop_plan(problem: TrackingProblem, start: FlightStart, tuning: MPCTuning = MPCTuning()
-                   ) -> tuple[TrajectoryResult, str]:
-    """The open-loop trajectory (:func:`solve_trajectory`) from the measured start over the
-    whole flight.  The note says if its own calm replay breaks a limit: it is flown anyway,
-    as the best plan open loop has.  Raises SolveError if it cannot be solved.
-
-    Parameters
-    ----------
-    problem : TrackingProblem
-        ``duration`` = the flight.
-    start : FlightStart
-    tuning : MPCTuning
-
-    Returns
-    -------
-    (TrajectoryResult, str)
-    """
-    problem = _horizon_problem(problem, problem.duration)
-    guess = _guess_slice(start.guess, len(problem.solve_times))
-    try:
-        return solve_trajectory(problem, tuning, guess=guess), ""
-    except LimitsViolated as err:
-        return err.result, f"open-loop plan breaks its limits in its own calm replay: {err}"
-
-
-def fly_open_loop(problem: TrackingProblem, plant: Plant, plan: TrajectoryResult, start: FlightStart,
-                  progress: Callable[[StepRecord], None] | None = None, note: str = "") -> FlightResult:
-    """Fly an open-loop plan's a_m (linear between its nodes) through ``plant`` from ``start``.
+def fly_open_loop(problem: TrackingProblem, plant: Plant, start: FlightStart,
+                  progress: Callable[[StepRecord], None] | None = None) -> FlightResult:
+    """Fly the open-loop plan of a ``"free"`` :class:`FlightStart` — its a_m, linear between
+    its nodes, from t = 0 — through ``plant``.
 
     Parameters
     ----------
     problem : TrackingProblem
     plant : Plant
-    plan : TrajectoryResult
-        From :func:`open_loop_plan`.
     start : FlightStart
     progress : callable, optional
-    note : str
-        Kept in the result's ``info``.
 
     Returns
     -------
     FlightResult
     """
     steps = _whole_steps(problem.duration, problem.step, "duration")
-    accel = plan.frame[vector_columns("mothership_acc", "m_s2")].to_numpy()
+    plan = start.plan
+    if plan is None:
+        raise ScenarioError("fly_open_loop: the flight start has no open-loop plan (use initial='free')")
+    accel = plan.horizon[vector_columns("mothership_acc", "m_s2")].to_numpy()
     if accel.shape[0] < steps + 1:
         raise ScenarioError(f"open-loop plan covers {accel.shape[0] - 1} steps; the flight needs {steps}")
 
@@ -575,6 +599,6 @@ def fly_open_loop(problem: TrackingProblem, plant: Plant, plan: TrajectoryResult
 
     result = _fly(plant, start.plant_state, steps, problem.step, problem.path, decide, progress, "open loop",
                   plant_bands(problem, plant))
-    return dataclasses.replace(result, info={"plant_links": plant.links, "plan_note": note,
+    return dataclasses.replace(result, info={"plant_links": plant.links, "plan_note": start.plan_note,
                                              "plan_solve_time_s": plan.wall_time_s,
                                              "plan_iterations": plan.iterations})

@@ -37,7 +37,7 @@ from ..model.mothership import flight_variables
 from ..model.state import CableState
 from ..model.system import TowSystem
 from ..model.table import position_columns, trajectory_frame, vector_columns
-from .turbulence import DiscreteGust, DrydenTurbulence
+from .turbulence import DiscreteGust, DrydenScales, DrydenTurbulence
 
 MAX_LINK_STRAIN = 0.10  # a link stretched 10 % (tension 10 % of E·A, 32 N here, 3 × the V.C limit) is broken
 OUTPUT_STEP = 0.1       # s: the plant's sample grid
@@ -130,6 +130,33 @@ class Plant:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value <= high:
                 raise ScenarioError(f"plant {name} = {value!r}: must be in [{low:g}, {high:g}]")
+
+    @classmethod
+    def in_turbulence(cls, system: TowSystem, mean_wind, intensity: str | None, *, seed: int = 0,
+                      links: int = 5, altitude: float = 100.0, **options) -> Plant:
+        """``system`` with ``links`` links flown in ``mean_wind`` plus Dryden turbulence of
+        ``intensity`` (None: calm) at the scales of ``altitude`` (m), field ``seed``.
+
+        Parameters
+        ----------
+        system : TowSystem
+        mean_wind : tuple
+        intensity : {"light", "moderate", "severe"} or None
+        seed : int
+        links : int
+        altitude : float
+        **options
+            Further :class:`Plant` fields (``autopilot_lag``, ``rtol`` …).
+
+        Returns
+        -------
+        Plant
+        """
+        if isinstance(links, bool) or not isinstance(links, int) or not 1 <= links <= 50:
+            raise ScenarioError(f"plant links = {links!r}: must be an integer in [1, 50]")
+        field = None if intensity is None else DrydenTurbulence(
+            DrydenScales.low_altitude(altitude, intensity), tuple(mean_wind), seed=seed)
+        return cls(system.with_links(links), tuple(mean_wind), field, **options)
 
     @property
     def links(self) -> int:

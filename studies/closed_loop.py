@@ -1,0 +1,234 @@
+"""Beyond the paper: receding-horizon MPC flying a mismatched plant through Dryden turbulence.
+
+Two cases in a 5 m/s wind from the west — the Section V.A constant-ground-speed orbit and the
+Section V.C tow-in (with tension limits) — each flown for two laps of the orbit, in light and
+moderate MIL-F-8785C turbulence, several seeds each.  The plant has a 5-link cable with the
+paper's pushing spring and gusts at every joint; the controller is the paper's 2-link model,
+re-solved every 2 s over a short horizon.  Every flight is compared with the open-loop
+trajectory (one solve over the whole flight, free initial state) flown through the *same*
+gusts and the same plant from the same state.
+
+    python studies/closed_loop.py [--out results/closed_loop] [--seeds 5] [--jobs 2] [--quick]
+"""
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+
+import gekko_tow as gt
+
+TITLE = "Beyond the paper: closed-loop MPC in turbulence on a 5-link plant"
+
+WIND = (0.0, 5.0, 0.0)
+ORBIT = gt.ConstantGroundSpeedCircle(radius=100.0, ground_speed=12.0, altitude=100.0)
+TOW_IN = gt.StraightToOrbit(radius=100.0, ground_speed=12.0, altitude=100.0, t_a=20.0)
+STEP = 2.0
+LAPS = 2
+INTENSITIES = ("light", "moderate")
+SEEDS = 5
+PLANT_LINKS = 5
+SETTINGS = gt.ClosedLoopSettings()  # 30 s horizon, mean wind
+QUICK_STEPS, QUICK_HORIZON = 4, 12.0  # --quick: the orbit, moderate, one seed, four steps
+
+HEADERS = {
+    "case": "case", "turbulence": "turbulence", "flights": "flights",
+    "closed_rms_m": "closed RMS (m)", "open_rms_m": "open RMS (m)", "rms_ratio": "closed/open RMS",
+    "closed_rms_settled_m": "closed RMS from 20 s (m)", "open_rms_settled_m": "open RMS from 20 s (m)",
+    "closed_max_m": "closed max (m)", "open_max_m": "open max (m)",
+    "closed_worst_excursion_pct": "closed worst excursion (% band)",
+    "open_worst_excursion_pct": "open worst excursion (% band)",
+    "solve_median_s": "solve median (s)", "solve_max_s": "solve max (s)", "iterations_median": "it./step median",
+    "rtf_median": "real-time factor median", "rtf_max": "real-time factor max", "fallbacks": "fallbacks",
+    "stopped": "plant stopped",
+}
+
+
+def _laps_duration(path, laps: float = LAPS) -> float:
+    """``laps`` laps of the orbit (after the straight for the tow-in), whole control steps."""
+    laps = laps * 2 * np.pi * ORBIT.radius / ORBIT.ground_speed
+    lead = getattr(path, "t_a", 0.0)
+    return STEP * np.ceil((lead + laps) / STEP - 1e-9)
+
+
+def cases(quick: bool = False, laps: float = LAPS) -> dict:
+    system = gt.load_system("flight_test")
+    if quick:
+        return {"orbit": gt.TrackingProblem(system, ORBIT, WIND, STEP * QUICK_STEPS, STEP)}
+    return {"orbit": gt.TrackingProblem(system, ORBIT, WIND, _laps_duration(ORBIT, laps), STEP),
+            "towin": gt.TrackingProblem(system, TOW_IN, WIND, _laps_duration(TOW_IN, laps), STEP,
+                                        tension_limits=True)}
+
+
+def _plant(problem, intensity: str, seed: int):
+    altitude = float(-gt.sample(problem.path, [0.0])[2, 0])
+    return gt.Plant.in_turbulence(problem.system, problem.wind, intensity, seed=seed, links=PLANT_LINKS,
+                                  altitude=altitude)
+
+
+def _fly(job):
+    """One (case, intensity, seed): the closed loop and the open-loop plan through the same gusts."""
+    name, problem, intensity, seed, start, settings = job
+    plant = _plant(problem, intensity, seed)
+    began = time.perf_counter()
+    closed = gt.fly_closed_loop(problem, plant, settings=settings, start=start)
+    opened = gt.fly_open_loop(problem, plant, start) if start.plan is not None else None
+    return name, intensity, seed, closed, opened, time.perf_counter() - began
+
+
+def _rows(flown) -> pd.DataFrame:
+    rows = []
+    for name, intensity, seed, closed, opened, wall in flown:
+        row = {"case": name, "turbulence": intensity, "seed": seed, "wall_time_s": wall}
+        row.update({f"closed_{k}": v for k, v in closed.summary().items()})
+        if opened is not None:
+            row.update({f"open_{k}": v for k, v in opened.summary().items()})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def summary_table(flights: pd.DataFrame) -> pd.DataFrame:
+    """Per case and intensity: mean RMS over seeds (and their ratio), worst of the rest."""
+    out = []
+    for (case, intensity), g in flights.groupby(["case", "turbulence"], sort=False):
+        has_open = "open_rms_error_m" in g and g["open_rms_error_m"].notna().all()
+        row = {"case": case, "turbulence": intensity, "flights": len(g),
+               "closed_rms_m": g["closed_rms_error_m"].mean(),
+               "closed_rms_settled_m": g["closed_rms_error_settled_m"].mean(),
+               "closed_max_m": g["closed_max_error_m"].max(),
+               "closed_worst_excursion_pct": g["closed_worst_excursion_pct"].max(),
+               "solve_median_s": g["closed_solve_time_median_s"].median(),
+               "solve_max_s": g["closed_solve_time_max_s"].max(),
+               "iterations_median": g["closed_iterations_median"].median(),
+               "rtf_median": g["closed_real_time_factor_median"].median(),
+               "rtf_max": g["closed_real_time_factor_max"].max(),
+               "fallbacks": int(g["closed_fallbacks"].sum()),
+               "stopped": int((g["closed_stopped"] != "").sum())}
+        if has_open:
+            row.update(open_rms_m=g["open_rms_error_m"].mean(), open_rms_settled_m=g["open_rms_error_settled_m"].mean(),
+                       open_max_m=g["open_max_error_m"].max(),
+                       open_worst_excursion_pct=g["open_worst_excursion_pct"].max())
+            row["rms_ratio"] = row["closed_rms_m"] / row["open_rms_m"]
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def claims(table: pd.DataFrame) -> list[str]:
+    """The issue's targets, each checked against the measured table."""
+    lines = []
+    moderate = table[table["turbulence"] == "moderate"]
+    if "rms_ratio" in table:
+        for row in moderate.itertuples():
+            lines.append(gt.claim(f"{row.case}, moderate turbulence: closed-loop drogue RMS ≤ ½ the open-loop RMS "
+                                  f"on the same gusts", row.rms_ratio <= 0.5,
+                                  f"{row.closed_rms_m:.2f} m vs {row.open_rms_m:.2f} m (ratio {row.rms_ratio:.2f})"))
+    for row in table.itertuples():
+        lines.append(gt.claim(f"{row.case}, {row.turbulence}: median real-time factor < 1 (each re-solve faster than "
+                              f"the {STEP:g} s step)", row.rtf_median < 1,
+                              f"median {row.rtf_median:.2f}, max {row.rtf_max:.2f} "
+                              f"(solve median {row.solve_median_s:.2f} s, max {row.solve_max_s:.2f} s)"))
+        lines.append(gt.claim(f"{row.case}, {row.turbulence}: no limit exceeded by more than 1 % of its band in the "
+                              f"plant (closed loop, 0.1 s grid)", row.closed_worst_excursion_pct <= 1.0,
+                              f"worst {row.closed_worst_excursion_pct:.2f} %"
+                              + (f"; open loop {row.open_worst_excursion_pct:.2f} %"
+                                 if "open_worst_excursion_pct" in table else "")))
+    return lines
+
+
+def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, seeds: int | None = None,
+        intensities=None, names=None, laps: float = LAPS) -> gt.StudyResult:
+    """Fly every case, intensity and seed closed and open loop; write the tables and figures.
+
+    ``quick``: the orbit in moderate turbulence, one seed, four steps with a 12 s horizon.
+    ``seeds``, ``intensities``, ``names`` (cases) and ``laps`` narrow the full study.
+    """
+    seeds = (1 if quick else SEEDS) if seeds is None else seeds
+    intensities = (("moderate",) if quick else INTENSITIES) if intensities is None else tuple(intensities)
+    settings = gt.ClosedLoopSettings(horizon=QUICK_HORIZON) if quick else SETTINGS
+    failures, jobs_list, starts = [], [], {}
+    for name, problem in cases(quick, laps).items():
+        if names is not None and name not in names:
+            continue
+        calm = gt.Plant.in_turbulence(problem.system, problem.wind, None, links=PLANT_LINKS)
+        print(f"[{name}] open-loop plan and start ({problem.duration:g} s, free initial state)", flush=True)
+        try:
+            starts[name] = gt.flight_start(problem, calm, settings.horizon)
+        except gt.SolveError as err:
+            failures.append(f"{name}: open-loop solve failed ({err}); flown from the fly-in, closed loop only")
+            starts[name] = gt.flight_start(problem, calm, settings.horizon, initial="given")
+        if starts[name].plan_note:
+            failures.append(f"{name}: {starts[name].plan_note}")
+        jobs_list += [(name, problem, intensity, seed, starts[name], settings)
+                      for intensity in intensities for seed in range(seeds)]
+    flown = []
+
+    def done(item) -> None:
+        name, intensity, seed, closed, opened, wall = item
+        flown.append(item)
+        s = closed.summary()
+        other = f", open-loop RMS {opened.summary()['rms_error_m']:.2f} m" if opened is not None else ""
+        print(f"[{name} {intensity} seed {seed}] closed-loop RMS {s['rms_error_m']:.2f} m{other}, solve median "
+              f"{s['solve_time_median_s']:.2f} s, fallbacks {s['fallbacks']} ({wall:.0f} s)", flush=True)
+
+    if jobs <= 1:
+        for job in jobs_list:
+            done(_fly(job))
+    else:
+        with concurrent.futures.ProcessPoolExecutor(jobs) as pool:
+            for future in concurrent.futures.as_completed([pool.submit(_fly, job) for job in jobs_list]):
+                done(future.result())
+    flown.sort(key=lambda item: (item[0], item[1], item[2]))
+    flights = _rows(flown)
+    table = summary_table(flights)
+    for item in flown:
+        if item[3].stopped:
+            failures.append(f"{item[0]} {item[1]} seed {item[2]}: plant stopped: {item[3].stopped}")
+    lines = claims(table)
+    with gt.staged_output(out_dir) as scratch:
+        flights.to_csv(scratch / "closed_loop_flights.csv", index=False)
+        table.to_csv(scratch / "closed_loop_table.csv", index=False)
+        figures = []
+        for name, intensity, seed, closed, opened, _ in flown:
+            if seed != 0:
+                continue
+            shown = {"closed_loop": closed, **({"open_loop": opened} if opened is not None else {})}
+            figures += gt.write_flights(shown, scratch, f"closed_loop_{name}_{intensity}",
+                                        f"{name}, {intensity} turbulence, seed 0")
+        notes = [f"Plant: {PLANT_LINKS}-link cable, pushing spring, Dryden gusts at every joint (frozen field, "
+                 f"MIL-F-8785C scales at the drogue's altitude); controller: 2 links, horizon "
+                 f"{settings.horizon:g} s, step {STEP:g} s, mean wind; {seeds} seed(s) per intensity, "
+                 f"{'a few steps' if quick else f'{laps:g} lap(s)'}.  RMS "
+                 f"errors are means over the seeds, maxima and excursions the worst; 'from 20 s' leaves out "
+                 f"the start transient.  Solve times are wall times of each re-solve on this machine (shared).",
+                 ""]
+        text = "\n".join([f"# {TITLE}", "", gt.markdown_table(table, {k: v for k, v in HEADERS.items()
+                                                                    if k in table.columns}), "", *notes,
+                          "## Targets", "", *lines, "", "## Figures", "", *[f"![{n}]({n})" for n in figures], ""])
+        (scratch / "closed_loop_table.md").write_text(text, encoding="utf-8")
+    return gt.StudyResult("closed_loop", table, text, figures, not failures, failures)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="results/closed_loop")
+    parser.add_argument("--seeds", type=int, default=None)
+    parser.add_argument("--turbulence", help="comma-separated intensities, e.g. light,moderate")
+    parser.add_argument("--cases", help="comma-separated: orbit,towin")
+    parser.add_argument("--laps", type=float, default=LAPS)
+    parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--quick", action="store_true", help="one case, one seed, four steps")
+    args = parser.parse_args(argv)
+    intensities = args.turbulence.split(",") if args.turbulence else None
+    names = args.cases.split(",") if args.cases else None
+    result = run(args.out, quick=args.quick, jobs=args.jobs, seeds=args.seeds, intensities=intensities,
+                 names=names, laps=args.laps)
+    print(result.markdown)
+    return 0 if result.ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
