@@ -22,7 +22,8 @@ def test_bad_fly_input_is_one_line_and_exit_2(argv, message, capsys, tmp_path):
 
 
 def test_reproduce_finds_the_closed_loop_study_after_the_papers():
-    studies = cli.available_studies()
-    assert list(studies)[-1] == "closed_loop"
+    names = list(cli.available_studies())
+    assert "closed_loop" in names
+    assert names.index("closed_loop") > max(i for i, n in enumerate(names) if n.startswith("sec"))
     study = cli.load_study("closed_loop")
     assert study.TITLE and callable(study.run)
