@@ -1,7 +1,8 @@
 """Receding-horizon MPC: the trajectory optimiser re-solved every control step, flying a plant.
 
-The controller is the trajectory-generation model of :mod:`.trajectory` (2 links, one-sided
-spring, the paper's CV dead-bands with DCOST/DMAX on a_m) over a short horizon, **built once**
+The controller is the trajectory-generation model of :mod:`gekko_tow.optimisation.trajectory`
+(2 links, one-sided spring, the paper's CV dead-bands with DCOST/DMAX on a_m) over a short
+horizon, **built once**
 in GEKKO (IMODE 6) and re-solved every control step Δ (the horizon's step) with GEKKO's own
 MPC machinery:
 
@@ -228,14 +229,36 @@ class RecedingHorizonController:
         return np.concatenate([tail, np.full(values.size - tail.size, values[-1])])
 
     def command(self, step: int) -> tuple[np.ndarray, np.ndarray]:
-        """a_m at the start and end of control step ``step`` from the newest plan (shifted)."""
+        """a_m at the start and end of control step ``step`` from the newest plan (shifted).
+
+        Parameters
+        ----------
+        step : int
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray)
+            m/s², each (3,).
+        """
         shift = step - self.plan_step
         plan = np.array([self._shifted(a, shift) for a in self.plan])
         return plan[:, 0], plan[:, 1]
 
     def update(self, step: int, measurement: Measurement, wind=None) -> StepRecord:
-        """Re-solve at control step ``step`` (t_k = ``measurement.time``) from ``measurement``;
-        ``wind`` is the estimate when the settings ask for one."""
+        """Re-solve at control step ``step`` (t_k = ``measurement.time``) from ``measurement``.
+
+        Parameters
+        ----------
+        step : int
+        measurement : Measurement
+        wind : array_like (3,), optional
+            The wind estimate, when the settings ask for one; else the problem's wind.
+
+        Returns
+        -------
+        StepRecord
+            The command to fly (from this plan, or the previous one shifted on a fallback).
+        """
         m, settings = self.m, self.settings
         shift = step - self.plan_step
         model_wind = np.asarray(self.problem.wind if wind is None else wind, dtype=float)
@@ -295,12 +318,19 @@ START_MODES = ("free", "given")
 
 @dataclass(frozen=True)
 class FlightStart:
-    """Where every flight of a case starts: the plant's state at t = 0, the controller's guess
-    (its first row the state as the controller measures it) and, for a ``"free"`` start, the
-    open-loop plan over the whole flight that the start was taken from.
+    """Where every flight of a case starts.
 
-    ``plan_note`` says if that plan breaks a limit in its own calm replay (it is still the
-    best plan open loop has, and is flown as such).
+    Parameters
+    ----------
+    plant_state : PlantState
+        The plant at t = 0.
+    guess : Guess
+        The controller's guess, its first row the state as the controller measures it.
+    plan : TrajectoryResult or None
+        For a ``"free"`` start, the open-loop plan over the whole flight the start was taken from.
+    plan_note : str
+        Says if that plan breaks a limit in its own calm replay (it is still the best plan
+        open loop has, and is flown as such).
     """
 
     plant_state: PlantState
@@ -403,11 +433,25 @@ def plant_bands(problem: TrackingProblem, plant: Plant) -> dict[str, Band]:
 class FlightResult:
     """A flight through the plant (closed or open loop) and how it went.
 
-    ``flight`` is the plant on a 0.1 s grid (SI columns of the trajectory table plus the
-    desired drogue position and ``tracking_error_m``); ``steps`` has one row per control step
-    (``time_s``, ``solve_time_s``, ``iterations``, ``status``, ``fallback``,
-    ``tracking_error_m`` at t_k, the command flown, the wind the controller's model used).
-    ``stopped`` is the reason the plant went non-physical, None if it flew the whole duration.
+    Parameters
+    ----------
+    label : str
+        ``"closed loop"`` or ``"open loop"``.
+    flight : pandas.DataFrame
+        The plant on a 0.1 s grid: SI columns of the trajectory table plus the desired drogue
+        position and ``tracking_error_m``.
+    steps : pandas.DataFrame
+        One row per control step: ``time_s``, ``solve_time_s``, ``iterations``, ``status``,
+        ``fallback``, ``tracking_error_m`` at t_k, the command flown, the wind the
+        controller's model used.
+    bands : dict
+        The limits checked in the plant.
+    step : float
+        Control step, s.
+    stopped : str or None
+        Why the plant went non-physical; None if it flew the whole duration.
+    info : dict
+        Settings and first-solve figures, copied into :meth:`summary`.
     """
 
     label: str
@@ -420,10 +464,17 @@ class FlightResult:
 
     @property
     def errors(self) -> np.ndarray:
+        """‖p_dr - p_dr^d‖ on the 0.1 s grid, m."""
         return self.flight["tracking_error_m"].to_numpy()
 
     def excursions_pct(self) -> dict[str, float]:
-        """Largest excursion of each limit outside its band on the 0.1 s grid, % of its width."""
+        """Largest excursion of each limit outside its band on the 0.1 s grid.
+
+        Returns
+        -------
+        dict
+            Limit name → % of its band's width (0 when inside).
+        """
         out = {}
         for name, band in self.bands.items():
             y = self.flight[cv_column(name)].to_numpy()
@@ -432,8 +483,15 @@ class FlightResult:
         return out
 
     def summary(self) -> dict:
-        """RMS/max error (and RMS from :data:`SETTLE_TIME` on), worst limit excursion, solve times,
-        iterations per re-solve, real-time factor (solve time / control step), fallbacks."""
+        """The flight in one row.
+
+        Returns
+        -------
+        dict
+            RMS/max error (and RMS from :data:`SETTLE_TIME` on), worst limit excursion, solve
+            times, iterations per re-solve, real-time factor (solve time / control step),
+            fallbacks, and ``info``.
+        """
         errors = self.errors
         settled = errors[self.flight[TIME].to_numpy() >= SETTLE_TIME] if errors.size else errors
         excursions = self.excursions_pct()

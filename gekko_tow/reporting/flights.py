@@ -19,7 +19,17 @@ FLIGHT_HEADERS = {
 
 
 def flight_table(flights: dict) -> pd.DataFrame:
-    """One summary row per flight (label → FlightResult), the label in ``flight``."""
+    """One summary row per flight, the label in ``flight``.
+
+    Parameters
+    ----------
+    flights : dict
+        Label → FlightResult.
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
     return pd.DataFrame([{"flight": label, **result.summary()} for label, result in flights.items()])
 
 

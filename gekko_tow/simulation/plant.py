@@ -45,8 +45,17 @@ OUTPUT_STEP = 0.1       # s: the plant's sample grid
 
 @dataclass(frozen=True)
 class PlantState:
-    """The plant at one instant: mothership position, *inertial* velocity and actual acceleration
-    (NED, SI), and the cable's joints."""
+    """The plant at one instant.
+
+    Parameters
+    ----------
+    time : float
+        s.
+    mothership_position, mothership_velocity, mothership_acceleration : numpy.ndarray (3,)
+        NED; velocity and acceleration inertial (the acceleration is the actual one).
+    cable : CableState
+        The plant's joints.
+    """
 
     time: float
     mothership_position: np.ndarray
@@ -160,21 +169,56 @@ class Plant:
 
     @property
     def links(self) -> int:
+        """Links of the plant's cable."""
         return self.system.cable.links
 
     def wind_at(self, points, t) -> np.ndarray:
-        """Wind (mean + gust) at ``points`` (..., 3) at time ``t``."""
+        """Wind (mean + gust) at ``points`` at time ``t``.
+
+        Parameters
+        ----------
+        points : array_like (..., 3)
+            NED positions, m.
+        t : float or array_like
+            s.
+
+        Returns
+        -------
+        numpy.ndarray (..., 3)
+        """
         if self.turbulence is None:
             return np.broadcast_to(np.asarray(self.mean_wind), np.shape(points)).copy()
         return self.turbulence.wind(points, t)
 
     def air_velocity(self, state: PlantState) -> np.ndarray:
-        """The mothership's true air-relative velocity (what its air data measure)."""
+        """The mothership's true air-relative velocity (what its air data measure).
+
+        Parameters
+        ----------
+        state : PlantState
+
+        Returns
+        -------
+        numpy.ndarray (3,)
+            m/s.
+        """
         return state.mothership_velocity - self.wind_at(state.mothership_position, state.time)
 
     def start(self, time: float, mothership_position, mothership_velocity, mothership_acceleration,
               cable: CableState) -> PlantState:
-        """A state of this plant, checked for shape and finiteness."""
+        """A state of this plant, checked for shape and finiteness.
+
+        Parameters
+        ----------
+        time : float
+        mothership_position, mothership_velocity, mothership_acceleration : array_like (3,)
+            Velocity inertial.
+        cable : CableState
+
+        Returns
+        -------
+        PlantState
+        """
         arrays = [np.array(x, dtype=float) for x in (mothership_position, mothership_velocity,
                                                        mothership_acceleration)]
         if any(a.shape != (3,) for a in arrays) or cable.positions.shape != (self.links, 3):

@@ -62,7 +62,15 @@ def _finite(name: str, value, unit: str, positive: bool = True) -> float:
 
 @dataclass(frozen=True)
 class DrydenScales:
-    """Standard deviations (m/s) and length scales (m) of the u, v, w gust components."""
+    """Standard deviations (m/s) and length scales (m) of the u, v, w gust components.
+
+    Parameters
+    ----------
+    sigma_u, sigma_v, sigma_w : float
+        m/s.
+    length_u, length_v, length_w : float
+        m.
+    """
 
     sigma_u: float
     sigma_v: float
@@ -116,9 +124,31 @@ class DrydenScales:
         return cls(sigma_u, sigma_u, sigma_w, length_u, length_u, h_m)
 
     def sigma(self, component: str) -> float:
+        """σ of ``component``.
+
+        Parameters
+        ----------
+        component : {"u", "v", "w"}
+
+        Returns
+        -------
+        float
+            m/s.
+        """
         return getattr(self, f"sigma_{_component(component)}")
 
     def length(self, component: str) -> float:
+        """L of ``component``.
+
+        Parameters
+        ----------
+        component : {"u", "v", "w"}
+
+        Returns
+        -------
+        float
+            m.
+        """
         return getattr(self, f"length_{_component(component)}")
 
 
@@ -246,14 +276,38 @@ class DrydenTurbulence:
         object.__setattr__(self, "_fields", (waves, amplitudes, np.concatenate([horizontal[2], vertical[2]])))
 
     def gust(self, points, t) -> np.ndarray:
-        """The gust (N, E, D, m/s) at ``points`` (..., 3) NED m at time ``t`` (s, scalar or (...))."""
+        """The gust (N, E, D, m/s) at ``points`` at time ``t``.
+
+        Parameters
+        ----------
+        points : array_like (..., 3)
+            NED positions, m.
+        t : float or array_like (...)
+            Time, s.
+
+        Returns
+        -------
+        numpy.ndarray (..., 3)
+        """
         waves, amplitudes, phases = self._fields
         p = np.asarray(points, dtype=float)
         advected = p - np.asarray(t, dtype=float)[..., None] * np.asarray(self.mean_wind)
         return np.cos(advected @ waves.T + phases) @ amplitudes
 
     def wind(self, points, t) -> np.ndarray:
-        """Mean wind plus gust at ``points`` (..., 3) at time ``t``."""
+        """Mean wind plus gust at ``points`` at time ``t``.
+
+        Parameters
+        ----------
+        points : array_like (..., 3)
+            NED positions, m.
+        t : float or array_like (...)
+            Time, s.
+
+        Returns
+        -------
+        numpy.ndarray (..., 3)
+        """
         return np.asarray(self.mean_wind) + self.gust(points, t)
 
 
@@ -299,7 +353,19 @@ class DiscreteGust:
         object.__setattr__(self, "direction", tuple(d / norm for d in self.direction))
 
     def gust(self, points, t) -> np.ndarray:
-        """The gust (N, E, D, m/s) at ``points`` (..., 3) at time ``t``."""
+        """The gust (N, E, D, m/s) at ``points`` at time ``t``.
+
+        Parameters
+        ----------
+        points : array_like (..., 3)
+            NED positions, m.
+        t : float or array_like (...)
+            Time, s.
+
+        Returns
+        -------
+        numpy.ndarray (..., 3)
+        """
         p = np.asarray(points, dtype=float)
         advected = p - np.asarray(t, dtype=float)[..., None] * np.asarray(self.mean_wind)
         x = (advected - np.asarray(self.start)) @ np.asarray(self.direction)
@@ -307,5 +373,17 @@ class DiscreteGust:
         return shape[..., None] * np.asarray(self.amplitude)
 
     def wind(self, points, t) -> np.ndarray:
-        """Mean wind plus gust at ``points`` (..., 3) at time ``t``."""
+        """Mean wind plus gust at ``points`` at time ``t``.
+
+        Parameters
+        ----------
+        points : array_like (..., 3)
+            NED positions, m.
+        t : float or array_like (...)
+            Time, s.
+
+        Returns
+        -------
+        numpy.ndarray (..., 3)
+        """
         return np.asarray(self.mean_wind) + self.gust(points, t)
