@@ -6,6 +6,7 @@ import pandas as pd
 import pytest
 
 import gekko_tow as gt
+from gekko_tow.interface.scenario import scenarios_dir
 from gekko_tow.optimisation import archive
 from gekko_tow.optimisation.extensions import extension_violations
 
@@ -29,6 +30,17 @@ def plain():
 @pytest.fixture(scope="module")
 def floored():
     return gt.solve_trajectory(PROBLEM, extend=FLOOR)
+
+
+def test_scenario_files_set_the_solver_options(tmp_path):
+    base = (scenarios_dir() / "sec5a_wind0_free.toml").read_text(encoding="utf-8")
+    path = tmp_path / "x.toml"
+    path.write_text(base + '\n[tuning]\nsolver_options = ["mu_strategy monotone", "tol 1e-7"]\nmv_dcost_slope = 0.1\n')
+    tuning = gt.load_scenario(str(path)).tuning
+    assert tuning.solver_options == ("mu_strategy monotone", "tol 1e-7") and tuning.mv_dcost_slope == 0.1
+    path.write_text(base + '\n[tuning]\nsolver_options = "tol 1e-7"\n')
+    with pytest.raises(gt.ScenarioError, match="tuning.solver_options = 'tol 1e-7' is not a list"):
+        gt.load_scenario(str(path))
 
 
 def test_bad_extensions_are_rejected_before_any_work():
