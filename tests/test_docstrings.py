@@ -4,7 +4,7 @@ Every function, class and public method reachable from ``gekko_tow.__all__`` (an
 has a docstring; one that takes parameters has a ``Parameters`` section naming each of them, one
 that returns something has a ``Returns`` (or, for a generator, ``Yields``) section.  A class documents
 its constructor's parameters (a dataclass: its fields).  Cross-references (``:func:`…```, a dotted
-``gekko_tow.…`` name) in the package's sources must resolve, so a renamed module cannot leave a
+``gekko_tow.…`` name) in the package's sources and the README must resolve, so a renamed module cannot leave a
 docstring pointing at nothing.  The checker is itself tested on small undocumented examples.
 """
 from __future__ import annotations
@@ -322,3 +322,8 @@ def test_docstrings_name_only_modules_and_objects_that_exist():
                                   ":mod:`..simulation.plant`"])
 def test_a_stale_reference_is_caught(text):
     assert dangling_references(text, gekko_tow.simulation.integrator)
+
+
+def test_the_readme_names_only_modules_and_objects_that_exist():
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    assert not dangling_references(readme, gekko_tow)
