@@ -1,48 +1,239 @@
-"""Benchmark: solve the paper's trajectory-generation cases and print time, iterations and Φ.
+"""Benchmark: solve the paper's trajectory-generation cases and print where the time goes.
 
-Not a test: it measures.  Each case is a shipped scenario (``models/scenarios``);
-every one is replayed (the replay's time is part of the wall time) and its
-drift printed, so a fast but dishonest solution shows.  Usage:
-
-    python benchmarks/mpc_cases.py [SCENARIO ...]     # default: the paper's eight cases
+Not a test: it measures.  Each case is a shipped scenario (``models/scenarios``), solved and
+replayed.  Per case it prints the wall time of each phase (guess = forward-simulated fly-in,
+build = GEKKO model, pre = COLDSTART pass, opt = the optimisation, replay = the independent
+integrator) with IPOPT iterations; the CPU time of Python (guess, build, replay) and of APM
+(both solves) and APM CPU per IPOPT iteration, which other jobs on the machine disturb far
+less than wall times; wall seconds per optimisation iteration; the share of the
+optimisation's solve time APM spends evaluating residuals and derivatives (its DIAGLEVEL=1
+timers; the rest is IPOPT's linear algebra and bookkeeping); Φ_tracking (∫‖e‖²dt, m²s);
+replay drift (m) and the worst limit excursion (% of the band's width, optimiser nodes and
+replay).  A fast but dishonest solution shows.
 """
 from __future__ import annotations
 
 import argparse
+import inspect
+import json
 import os
 import platform
+import re
+import resource
+import shutil
+import statistics
+import subprocess
 import sys
-
-import gekko_tow as gt
+import tempfile
+import time
+from pathlib import Path
 
 PAPER_CASES = ("sec5a_wind0_free", "sec5a_wind5_free", "sec5a_wind10_free",
                "sec5b_wind5_free", "sec5b_wind10_free",
                "sec5c_towin_wind0", "sec5c_towin_wind5", "sec5c_towin_wind10")
 
 
+def _options(**options):
+    """A model hook that sets APM options after the model is built."""
+    def hook(m):
+        for key, value in options.items():
+            setattr(m.options, key, value)
+    return hook
+
+
+def _ipopt(*lines):
+    """A tuning change: these lines as IPOPT's option file."""
+    return lambda p, t: (p, _replace(t, solver_options=tuple(lines)))
+
+
+# A lever: (what it changes, (problem, tuning) -> (problem, tuning) or None, model hook or None).
+# Model hooks run on the GEKKO model right after it is built (a measurement harness only: a
+# setting that wins becomes a tuning field or code).
+LEVERS: dict = {
+    "nodes3": ("NODES = 3 instead of the scenario's", lambda p, t: (p, _replace(t, nodes=3)), None),
+    "tol1e-4": ("APM OTOL = RTOL = 1e-4 (default 1e-6)", None, _options(OTOL=1e-4, RTOL=1e-4)),
+    "monotone": ("IPOPT mu_strategy monotone (the tuning's default: adaptive)", _ipopt("mu_strategy monotone"), None),
+    "ma27": ("IPOPT linear_solver ma27 (default ma57)", _ipopt("mu_strategy adaptive", "linear_solver ma27"), None),
+    "probing": ("IPOPT adaptive barrier with mu_oracle probing (default quality-function)",
+                _ipopt("mu_strategy adaptive", "mu_oracle probing"), None),
+}
+
+
+def _install_hook(hook) -> None:
+    from gekko_tow.optimisation import trajectory
+
+    build = trajectory._build
+
+    def hooked(m, *args, **kwargs):
+        built = build(m, *args, **kwargs)
+        hook(m)
+        return built
+    trajectory._build = hooked
+
+_TIMER = re.compile(r"^\s*Timer #\s*\d+\s+([\d.]+)/\s*\d+\s*=\s*[\d.]+\s+(.*?)\s*$", re.MULTILINE)
+
+
+def _replace(obj, **changes):
+    import dataclasses
+    return dataclasses.replace(obj, **changes)
+
+
+def apm_timers(log: str) -> dict:
+    """APM's DIAGLEVEL=1 timer table: name -> seconds (the ``apm_node_res`` cases summed as ``eval``)."""
+    timers = {name: float(seconds) for seconds, name in _TIMER.findall(log)}
+    timers["eval"] = sum(v for k, v in timers.items() if "apm_node_res" in k)
+    return timers
+
+
+def measure(name: str, lever: str | None = None) -> dict:
+    """Solve one scenario in this process and return its row."""
+    import gekko_tow as gt
+
+    scenario = gt.load_scenario(name)
+    problem, tuning = scenario.problem, scenario.tuning
+    if lever:
+        _, change, hook = LEVERS[lever]
+        if change:
+            problem, tuning = change(problem, tuning)
+        if hook:
+            _install_hook(hook)
+    start = time.perf_counter()
+    guess = gt.initial_guess(problem)
+    guessed = time.perf_counter()
+    # An older revision (``--against``) may lack the timers.
+    timers = {"timers": True} if "timers" in inspect.signature(gt.solve_trajectory).parameters else {}
+    try:
+        result = gt.solve_trajectory(problem, tuning, guess=guess, **timers)
+    except gt.SolveError as err:
+        return {"case": name, "failed": str(err)}
+    wall = time.perf_counter() - start
+    python_cpu = resource.getrusage(resource.RUSAGE_SELF)
+    apm_cpu = resource.getrusage(resource.RUSAGE_CHILDREN)
+    timings = getattr(result, "timings", None) or {}
+    solves = result.presolve.wall_time_s + result.report.wall_time_s
+    timers = apm_timers(getattr(result.report, "log", ""))
+    total_solve = timers.get("Total solve time", 0.0)
+    row = gt.summarize(result)
+    return {
+        "case": name, "guess_s": guessed - start, "build_s": timings.get("build", float("nan")),
+        "presolve_s": result.presolve.wall_time_s, "presolve_it": result.presolve.iterations,
+        "opt_s": result.report.wall_time_s, "opt_it": result.report.iterations,
+        "replay_s": timings.get("replay", result.wall_time_s - solves),
+        "wall_s": wall, "py_cpu_s": python_cpu.ru_utime + python_cpu.ru_stime,
+        "apm_cpu_s": apm_cpu.ru_utime + apm_cpu.ru_stime,
+        "cpu_per_it": (apm_cpu.ru_utime + apm_cpu.ru_stime) / max(1, result.iterations),
+        "s_per_it": result.report.wall_time_s / max(1, result.report.iterations),
+        "eval_pct": 100 * timers["eval"] / total_solve if total_solve else float("nan"),
+        "tracking_m2s": row["tracking_m2s"], "drift_m": row["replay_drift_m"],
+        "worst_pct": max(v for k, v in row.items() if "_excursion_" in k),
+    }
+
+
+COLUMNS = (  # (key, heading, width, format) of a row; a ratio row divides the numeric keys
+    ("guess_s", "guess", 6, ".1f"), ("build_s", "build", 6, ".1f"), ("presolve_s", "pre s", 7, ".1f"),
+    ("presolve_it", "it", 5, "d"), ("opt_s", "opt s", 7, ".1f"), ("opt_it", "it", 5, "d"),
+    ("replay_s", "replay", 7, ".1f"), ("wall_s", "wall s", 7, ".1f"), ("py_cpu_s", "py cpu", 7, ".1f"),
+    ("apm_cpu_s", "apm cpu", 8, ".1f"), ("cpu_per_it", "cpu/it", 7, ".3f"), ("s_per_it", "s/it", 6, ".2f"),
+    ("eval_pct", "eval%", 6, ".0f"), ("tracking_m2s", "Φ_track", 10, ".4g"), ("drift_m", "drift", 7, ".3f"),
+    ("worst_pct", "worst%", 7, ".2f"),
+)
+HEADER = f"{'scenario':<21}{'variant':<9}" + "".join(f"{head:>{w}}" for _, head, w, _ in COLUMNS)
+
+
+def format_row(row: dict, variant: str) -> str:
+    if "failed" in row:
+        return f"{row['case']:<21}{variant:<9}FAILED: {row['failed']}"
+    return f"{row['case']:<21}{variant:<9}" + "".join(f"{row[k]:>{w}{f}}" for k, _, w, f in COLUMNS)
+
+
+def format_ratio(new: dict, old: dict, variant: str) -> str:
+    if "failed" in new or "failed" in old:
+        return f"{new['case']:<21}{variant:<9}(no ratio: a variant failed)"
+    cells = []
+    for key, _, width, _ in COLUMNS:
+        ratio = new[key] / old[key] if key not in ("eval_pct", "drift_m", "worst_pct") and old[key] else None
+        cells.append(f"{ratio:>{width}.2f}" if ratio is not None else " " * width)
+    return f"{new['case']:<21}{variant:<9}" + "".join(cells)
+
+
+def run_isolated(name: str, lever: str | None = None, pythonpath: str | None = None) -> dict:
+    """:func:`measure` in a fresh ``nice -n 5`` process (optionally importing another checkout)."""
+    env = dict(os.environ)
+    if pythonpath:
+        env["PYTHONPATH"] = pythonpath
+    command = ["nice", "-n", "5", sys.executable, __file__, "--worker", name]
+    if lever:
+        command += ["--lever", lever]
+    done = subprocess.run(command, env=env, capture_output=True, text=True)
+    for line in done.stdout.splitlines():
+        if line.startswith("RESULT "):
+            return json.loads(line[len("RESULT "):])
+    return {"case": name, "failed": (done.stderr.strip().splitlines() or ["no output"])[-1]}
+
+
+def checkout(revision: str, into: str) -> str:
+    """The package of ``revision`` laid out as installed (models/ and studies/ inside gekko_tow/)."""
+    repo = Path(__file__).resolve().parent.parent
+    os.makedirs(into)
+    archive = subprocess.run(["git", "-C", str(repo), "archive", revision, "gekko_tow", "models", "studies"],
+                             capture_output=True, check=True).stdout
+    subprocess.run(["tar", "-x", "-C", into], input=archive, check=True)
+    for sub in ("models", "studies"):
+        shutil.move(os.path.join(into, sub), os.path.join(into, "gekko_tow", sub))
+    return into
+
+
+def summary(rows: list[dict], variant: str) -> str:
+    ok = [r for r in rows if "failed" not in r]
+    if not ok:
+        return f"{variant}: every case failed"
+    walls = [r["wall_s"] for r in ok]
+    cpus = [r["py_cpu_s"] + r["apm_cpu_s"] for r in ok]
+    return (f"{variant}: {len(ok)}/{len(rows)} solved, wall median {statistics.median(walls):.1f} s, "
+            f"worst {max(walls):.1f} s, total {sum(walls):.0f} s; CPU median {statistics.median(cpus):.1f} s, "
+            f"worst {max(cpus):.1f} s; worst drift {max(r['drift_m'] for r in ok):.3f} m, "
+            f"worst excursion {max(r['worst_pct'] for r in ok):.2f} %")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenarios", nargs="*", default=PAPER_CASES)
+    parser.add_argument("--lever", choices=sorted(LEVERS), help="run the baseline and this lever")
+    parser.add_argument("--against", metavar="REV", help="run git revision REV as the baseline")
+    parser.add_argument("--this", metavar="REV", help="with --against: run revision REV instead of this tree")
+    parser.add_argument("--list", action="store_true", help="list the levers")
+    parser.add_argument("--worker", metavar="SCENARIO", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.worker:
+        print("RESULT " + json.dumps(measure(args.worker, args.lever)), flush=True)
+        return 0
+    if args.list:
+        for name, (what, _, _) in sorted(LEVERS.items()):
+            print(f"{name:<12}{what}")
+        return 0
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.platform()}, "
-          f"Python {platform.python_version()}")
-    print(f"{'scenario':<22}{'wall s':>8}{'solve s':>9}{'iter':>6}{'objective':>13}{'∫e²dt':>11}"
-          f"{'drift m':>9}{'worst CV %':>11}")
-    failed = 0
-    for name in args.scenarios:
-        scenario = gt.load_scenario(name)
-        try:
-            result = gt.solve_trajectory(scenario.problem, scenario.tuning)
-        except gt.SolveError as err:
-            print(f"{name:<22}FAILED: {err}", flush=True)
-            failed += 1
-            continue
-        row = gt.summarize(result)
-        worst = max(row["worst_excursion_opt_pct"], row["worst_excursion_replay_pct"])
-        print(f"{name:<22}{row['wall_time_s']:>8.1f}{row['solve_time_s']:>9.1f}{row['iterations']:>6d}"
-              f"{row['objective']:>13.5g}{row['tracking_m2s']:>11.4g}{row['replay_drift_m']:>9.3f}"
-              f"{worst:>11.2f}", flush=True)
-    return 1 if failed else 0
+          f"Python {platform.python_version()}, load average {os.getloadavg()[0]:.1f}")
+    print(HEADER, flush=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.against:
+            this = (args.this[:8], None, checkout(args.this, os.path.join(tmp, "this"))) if args.this else \
+                ("this", None, None)
+            variants = [(args.against[:8], None, checkout(args.against, os.path.join(tmp, "base"))), this]
+        elif args.lever:
+            variants = [("base", None, None), (args.lever[:8], args.lever, None)]
+        else:
+            variants = [("this", None, None)]
+        rows: dict = {v[0]: [] for v in variants}
+        for name in args.scenarios:
+            for label, lever, path in variants:
+                row = run_isolated(name, lever, path)
+                rows[label].append(row)
+                print(format_row(row, label), flush=True)
+            if len(variants) == 2:
+                print(format_ratio(rows[variants[1][0]][-1], rows[variants[0][0]][-1], "ratio"), flush=True)
+    for label, _, _ in variants:
+        print(summary(rows[label], label))
+    return 1 if any("failed" in r for v in rows.values() for r in v) else 0
 
 
 if __name__ == "__main__":

@@ -112,7 +112,11 @@ def guarded_model(name: str, keep_folder: bool = False) -> Iterator[GEKKO]:
 
 @dataclass(frozen=True)
 class SolveReport:
-    """Outcome of a successful solve; run_folder is None once the folder has been removed."""
+    """Outcome of a successful solve; run_folder is None once the folder has been removed.
+
+    ``log`` is APM's and IPOPT's printed output (with ``DIAGLEVEL >= 1`` it ends with
+    APM's timer table).
+    """
 
     iterations: int
     wall_time_s: float
@@ -120,6 +124,7 @@ class SolveReport:
     objective: float
     status: str
     run_folder: str | None
+    log: str = ""
 
 
 def solve(m: GEKKO, *, keep_folder: bool = False, max_time: float | None = None,
@@ -174,6 +179,7 @@ def solve(m: GEKKO, *, keep_folder: bool = False, max_time: float | None = None,
             objective=float(m.options.OBJFCNVAL),
             status=exits[-1] if exits else "Successful solution",
             run_folder=folder if keep_folder else None,
+            log=text,
         )
     finally:
         if not keep_folder:

@@ -148,7 +148,10 @@ class TrajectoryResult:
     penalty per CV (Σ W·excess over the true limits, initial node excluded
     as in APM) and ``moves`` (Σ DCOST·|Δa_m|); terms an ``extend`` function
     added are in ``objective`` only.  ``extension`` describes that function
-    (its repr), or is None.
+    (its repr), or is None.  ``timings`` holds the wall time of each phase in
+    seconds: ``guess`` (forward simulation, or the warm start), ``build`` (the
+    GEKKO model), ``presolve`` and ``optimisation`` (the two solves, files and
+    APM start-up included) and ``replay``.
 
     :meth:`save` writes the result as CSV tables and a JSON of everything
     else, :meth:`load` reads it back: a loaded result plots, summarises and
@@ -178,6 +181,9 @@ class TrajectoryResult:
         The replay, unless ``check_replay=False``.
     extension : str or None
         The ``extend`` function's repr.
+    timings : dict of str to float
+        Wall time of each phase, s: ``guess``, ``build``, ``presolve``,
+        ``optimisation``, ``replay``.
     """
 
     problem: TrackingProblem
@@ -192,6 +198,7 @@ class TrajectoryResult:
     wall_time_s: float
     replay: ReplayReport | None = None
     extension: str | None = None
+    timings: dict = dataclasses.field(default_factory=dict)
 
     @property
     def iterations(self) -> int:
@@ -264,7 +271,7 @@ class TrajectoryResult:
                 "initial": archive.state_to_dict(self.initial), "start": archive.state_to_dict(self.start),
                 "objective": self.objective, "objective_parts": dict(self.objective_parts),
                 "presolve": archive.report_to_dict(self.presolve), "report": archive.report_to_dict(self.report),
-                "wall_time_s": self.wall_time_s,
+                "wall_time_s": self.wall_time_s, "timings": dict(self.timings),
                 "replay": None if self.replay is None else archive.replay_to_dict(self.replay),
                 "extension": self.extension}
         (folder / _RESULT_JSON).write_text(json.dumps(data, indent=1, ensure_ascii=False), encoding="utf-8")
@@ -299,7 +306,8 @@ class TrajectoryResult:
             return cls(archive.problem_from_dict(data["problem"]), archive.tuning_from_dict(data["tuning"]),
                        frame, archive.state_from_dict(data["initial"]), archive.state_from_dict(data["start"]),
                        data["objective"], data["objective_parts"], archive.report_from_dict(data["presolve"]),
-                       archive.report_from_dict(data["report"]), data["wall_time_s"], replayed, data["extension"])
+                       archive.report_from_dict(data["report"]), data["wall_time_s"], replayed, data["extension"],
+                       data.get("timings", {}))
         except (KeyError, TypeError, ValueError, OSError) as err:
             raise ScenarioError(f"{path}: damaged saved result: {type(err).__name__}: {err}") from None
 
@@ -363,7 +371,8 @@ def _released(err: SolveError, keep_folder: bool) -> SolveError:
 
 def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), *,
                      guess: Guess | TrajectoryResult | None = None, keep_folder: bool = False,
-                     check_replay: bool = True, extend: Extension | None = None) -> TrajectoryResult:
+                     check_replay: bool = True, extend: Extension | None = None,
+                     timers: bool = False) -> TrajectoryResult:
     """Optimise the mothership trajectory; raise :class:`SolveError` if IPOPT fails, and its
     subclass :class:`LimitsViolated` (carrying the result) if the trajectory breaks its limits.
 
@@ -392,11 +401,15 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
         solves, to add equations, CVs or objective terms (e.g.
         :func:`~gekko_tow.optimisation.extensions.altitude_floor`); if it has a
         method ``violations(frame, where)``, the limits it sets are checked too.
+    timers : bool
+        Ask APM for its timer table (``DIAGLEVEL=1``), printed at the end of
+        each solve's ``log``.
 
     Returns
     -------
     TrajectoryResult
-        The optimised trajectory, its objective and solve reports, and its replay.
+        The optimised trajectory, its objective and solve reports, its replay
+        and ``timings``, the wall time of each phase.
     """
     if extend is not None and not callable(extend):
         raise ScenarioError(f"extend = {extend!r}: must be a function fn(m, variables) or None")
@@ -405,9 +418,12 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
         guess = warm_start(problem, guess.frame)
     elif guess is None:
         guess = initial_guess(problem)
+    timings = {"guess": time.perf_counter() - start}
     with guarded_model("tow_mpc", keep_folder) as m:
+        built_at = time.perf_counter()
         built = _build(m, problem, tuning, guess, extend)
-        m.options.COLDSTART = 1
+        timings["build"] = time.perf_counter() - built_at
+        m.options.COLDSTART, m.options.DIAGLEVEL = 1, int(timers)
         try:
             presolve = solve(m, keep_folder=True, max_time=tuning.max_time)
         except SolveError as err:
@@ -419,10 +435,14 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
     frame = _result_frame(problem, built)
     links = problem.system.cable.links
     zero = int(np.argmin(np.abs(frame[TIME].to_numpy())))
+    timings.update(presolve=presolve.wall_time_s, optimisation=report.wall_time_s, replay=0.0)
+    replay_at = time.perf_counter()
     replayed = _replay(problem, tuning, frame, guess.start) if check_replay else None
+    timings["replay"] = time.perf_counter() - replay_at
     result = TrajectoryResult(problem, tuning, frame, InitialState.from_frame(frame, zero, problem.wind, links),
                               guess.start, report.objective, _objective_parts(problem, tuning, frame), presolve,
-                              report, time.perf_counter() - start, replayed, None if extend is None else repr(extend))
+                              report, time.perf_counter() - start, replayed, None if extend is None else repr(extend),
+                              timings)
     violations = limit_violations(frame, problem.cv_bands, links, replayed)
     violations += extension_violations(extend, frame, replayed)
     if violations:
