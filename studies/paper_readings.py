@@ -139,7 +139,11 @@ def _solve(job: Job, guess) -> Solved:
 
 
 def solve_all(jobs: list[Job], workers: int = 1, out=sys.stdout) -> dict[str, Solved]:
-    """Solve every job, each warm start after the job it starts from, ``workers`` at a time."""
+    """Solve every job, each warm start after the job it starts from, ``workers`` at a time.
+
+    Jobs start in list order as soon as what they start from is solved: a warm start listed
+    early runs early.
+    """
     start, done, pending = time.perf_counter(), {}, list(jobs)
 
     def report(s: Solved) -> None:
@@ -149,28 +153,29 @@ def solve_all(jobs: list[Job], workers: int = 1, out=sys.stdout) -> dict[str, So
              f"{r.iterations} it., {r.wall_time_s:.0f} s" + (" — limits violated" if s.violations else ""))
         print(f"[{time.perf_counter() - start:6.1f} s] {s.job.name}: {status}", file=out, flush=True)
 
-    def ready():
-        now = [j for j in pending if j.warm is None or j.warm in done]
-        for j in now:
-            pending.remove(j)
-        return [(j, done[j.warm].result if j.warm else None) for j in now]
+    def next_ready():
+        job = next((j for j in pending if j.warm is None or j.warm in done), None)
+        if job is not None:
+            pending.remove(job)
+        return job
 
     if workers <= 1:
         while pending:
-            for job, guess in ready():
-                done[job.name] = _solve(job, guess)
-                report(done[job.name])
+            job = next_ready()
+            done[job.name] = _solve(job, done[job.warm].result if job.warm else None)
+            report(done[job.name])
         return done
     with concurrent.futures.ProcessPoolExecutor(workers) as pool:
-        running = {pool.submit(_solve, job, guess): job for job, guess in ready()}
-        while running:
+        running = {}
+        while pending or running:
+            while len(running) < workers and (job := next_ready()) is not None:
+                running[pool.submit(_solve, job, done[job.warm].result if job.warm else None)] = job
             finished, _ = concurrent.futures.wait(running, return_when=concurrent.futures.FIRST_COMPLETED)
             for future in finished:
                 solved = future.result()
                 del running[future]
                 done[solved.job.name] = solved
                 report(solved)
-            running.update({pool.submit(_solve, job, guess): job for job, guess in ready()})
     return done
 
 
@@ -291,8 +296,12 @@ def run(out_dir="results/paper_readings", *, quick: bool = False, jobs: int = 1,
     """Solve every (case, reading) pair (``quick``: the calm case, printed and GEKKO's defaults),
     write the table, verdicts and best honest Φ into ``out_dir``, and return the study's result."""
     pairs = list(pairs) if pairs is not None else list(QUICK) if quick else \
-        [(case, reading) for case in CASES for reading in READINGS if reading != "continued" or case in CONTINUE_FROM]
-    solved = solve_all(jobs_for(pairs), jobs)
+        [(case, reading) for case in CASES for reading in READINGS if reading != "continued" or case in CONTINUE_FROM
+         if not (reading == "ground" and CASES[case][1] == 0.0)]  # in still air, ground is printed
+    # Cheapest horizons first; within a case the continuation chain first (its first step is
+    # another solve), so the printed reading's best honest Φ of each case comes early.
+    order = sorted(pairs, key=lambda p: (CASES[p[0]][2], p[1] != "continued"))
+    solved = solve_all(jobs_for(order), jobs)
     table = pd.DataFrame([row(case, reading, solved.get(f"{case}_{reading}")) for case, reading in pairs])
     best = best_honest(table)
     notes = ["Φ_tracking is ∫‖p_dr − p_dr^d‖² dt over [0, t1] from GEKKO's solution; every solution is "

@@ -5,7 +5,10 @@ The drogue is to fly a clockwise circle of radius 100 m at 100 m altitude and
 the west.  Each wind is solved with the library's given initial state (the
 mothership flown into the orbit in forward simulation) and with a free one
 (chosen by the optimiser after a lead-in), replayed through the integrator,
-and compared with the paper's Table 2.
+and compared with the paper's Table 2.  The windy free cases are solved twice:
+from the library's fly-in and by wind continuation (warm-started from the best
+free solution of the calmer wind); the table marks the lower honest Φ_tracking
+per wind and mode as ``best``, and the claims use it.
 
     python studies/sec5a_constant_ground_speed.py [--out results/sec5a] [--winds 0,5,10]
         [--initial given,free] [--jobs 2] [--quick]
@@ -40,10 +43,48 @@ def cases(winds=WINDS, modes=MODES) -> list:
             for mode in modes for w in winds]
 
 
+CONTINUED = "_continued"
+
+
+def continued(outcomes, winds) -> list:
+    """The free windy cases again by continuation in the wind (0 → 5 → 10 m/s): each
+    warm-started from the continued solution of the wind before it in ``winds``, the first from
+    the calmest wind's own free solution (as ``studies/paper_readings`` does)."""
+    out, system = list(outcomes), gt.load_system("flight_test")
+    for calm, windy in zip(sorted(winds), sorted(winds)[1:]):
+        solved = {o.case.name: o for o in out if o.ok}
+        source = solved.get(case_name(calm, "free") + CONTINUED, solved.get(case_name(calm, "free")))
+        if source is None:
+            continue
+        problem = gt.TrackingProblem(system, PATH, (0.0, windy, 0.0), DURATION, initial="free")
+        out += gt.run_cases([gt.Case(case_name(windy, "free") + CONTINUED, problem, guess=source.result)])
+    return out[len(outcomes):]
+
+
+def best(outcomes, wind_e: float, mode: str):
+    """The solved case of ``mode`` in ``wind_e`` with the lowest Φ_tracking (None if none)."""
+    solved = [o for o in outcomes if o.ok and o.case.problem.wind[1] == wind_e and o.case.problem.initial == mode]
+    return min(solved, key=lambda o: o.result.objective_parts["tracking"], default=None)
+
+
+def mark_best(table: pd.DataFrame, outcomes) -> pd.DataFrame:
+    """``found_by`` (fly-in or continuation) and ``best`` (✓: the lowest honest Φ_tracking of its
+    wind and mode) columns."""
+    chosen = {best(outcomes, o.case.problem.wind[1], o.case.problem.initial).case.name
+              for o in outcomes if o.ok}
+    table = table.copy()
+    table["found_by"] = ["wind continuation" if name.endswith(CONTINUED) else "fly-in" for name in table["case"]]
+    table["best"] = ["✓" if name in chosen else "" for name in table["case"]]
+    return table
+
+
+HEADERS = {**gt.TABLE_HEADERS, "found_by": "started from", "best": "best"}
+
+
 def claims(table: pd.DataFrame, outcomes) -> list:
-    """The paper's Section V.A claims, each checked against our numbers."""
+    """The paper's Section V.A claims, each checked against our numbers (the best per wind)."""
     lines = gt.honesty_claims(table)
-    ok = table[table["status"] == "ok"]
+    ok = table[(table["status"] == "ok") & (table["best"] == "✓")]
 
     def claim(text: str, holds: bool, evidence: str) -> None:
         lines.append(gt.claim(text, holds, evidence))
@@ -59,8 +100,9 @@ def claims(table: pd.DataFrame, outcomes) -> list:
             ratio = rows.loc[10.0, "tracking_m2s"] / max(rows.loc[5.0, "tracking_m2s"], 1e-12)
             claim(f"{mode}: at 10 m/s the limits stop the drogue being placed (Φ far larger: paper 7965)",
                   ratio > 10, f"Φ_tracking {rows.loc[10.0, 'tracking_m2s']:.4g} = {ratio:.3g} × the 5 m/s value")
+    chosen = set(ok["case"])
     for o in outcomes:
-        if not o.ok or o.case.problem.wind[1] != 5.0:
+        if not o.ok or o.case.problem.wind[1] != 5.0 or o.case.name not in chosen:
             continue
         orbit = gt.orbit_metrics(o.result.horizon, "mothership")
         drogue = gt.orbit_metrics(o.result.horizon, "drogue")
@@ -80,8 +122,10 @@ def run(out_dir="results/sec5a", *, quick: bool = False, jobs: int = 1, winds=No
     winds = winds if winds is not None else QUICK_WINDS if quick else WINDS
     modes = modes if modes is not None else QUICK_MODES if quick else MODES
     outcomes = gt.run_cases(cases(winds, modes), jobs=jobs)
-    table = gt.comparison_table(outcomes, "table2")
-    return gt.write_study("sec5a", TITLE, outcomes, table, gt.TABLE_HEADERS,
+    if "free" in modes:
+        outcomes += continued(outcomes, winds)
+    table = mark_best(gt.comparison_table(outcomes, "table2"), outcomes)
+    return gt.write_study("sec5a", TITLE, outcomes, table, HEADERS,
                           claims(table, outcomes), out_dir, "V.A constant ground speed")
 
 

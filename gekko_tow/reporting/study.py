@@ -38,11 +38,15 @@ class Case:
         What to solve.
     tuning : MPCTuning
         How to discretise and weight it.
+    guess : TrajectoryResult or None
+        A neighbouring problem's solution to warm-start from (``solve_trajectory``'s
+        ``guess``); None: the library's fly-in.
     """
 
     name: str
     problem: TrackingProblem
     tuning: MPCTuning = MPCTuning()
+    guess: TrajectoryResult | None = None
 
 
 @dataclass(frozen=True)
@@ -71,7 +75,7 @@ class Outcome:
 
 def _solve(case: Case) -> Outcome:
     try:
-        return Outcome(case, solve_trajectory(case.problem, case.tuning))
+        return Outcome(case, solve_trajectory(case.problem, case.tuning, guess=case.guess))
     except SolveError as err:
         return Outcome(case, None, str(err))
 
