@@ -9,8 +9,11 @@ about one particular start (from the fly-in's state, 20 s left even 5 m/s of win
 A wind counts only if every lower wind of the grid counts too; the first wind that fails
 brackets the envelope from above.
 
-    python studies/envelope.py [--out results/envelope] [--jobs 2] [--quick]
+    python studies/envelope.py [--out results/envelope] [--jobs 2] [--quick | --full]
         [--radii 60,100,160] [--speeds 12] [--winds 0,4,8]
+
+``gekko-tow reproduce`` runs the standard grid (3 radii, 12 m/s, 3 winds) or, with --quick, two
+short cases; the full grid (6 radii × 3 ground speeds × 6 winds) runs on demand with --full.
 """
 from __future__ import annotations
 
@@ -25,7 +28,10 @@ import gekko_tow as gt
 TITLE = "Beyond the paper: wind envelope of the constant-ground-speed orbit"
 RMS_LIMIT = 1.0  # m: "flown" means the RMS tracking error over the horizon is at most this
 BASE = "sec5a_wind0_free"  # the paper's orbit: r = 100 m, v_g = 12 m/s, h = 100 m, free initial state
-# lead_in None: the path's period (one lap), the library's default
+# lead_in None: the path's period (one lap), the library's default.  FULL is run on demand only
+# (python studies/envelope.py --full: 108 cases, hours on two cores); reproduce runs STANDARD.
+STANDARD = {"horizon.duration": 40.0, "lead_in": None, "radii": [60.0, 100.0, 160.0], "ground_speeds": [12.0],
+            "winds": [0.0, 4.0, 8.0]}
 FULL = {"horizon.duration": 40.0, "lead_in": None, "radii": [60.0, 80.0, 100.0, 120.0, 140.0, 160.0],
         "ground_speeds": [10.0, 12.0, 14.0], "winds": [0.0, 2.0, 4.0, 6.0, 8.0, 10.0]}
 QUICK = {"horizon.duration": 6.0, "lead_in": 10.0, "radii": [100.0], "ground_speeds": [12.0], "winds": [0.0, 4.0]}
@@ -75,8 +81,8 @@ CASE_HEADERS = {RADIUS: "radius (m)", SPEED: "v_g (m/s)", WIND: "wind (m/s)", "s
                 "iterations": "IPOPT it.", "wall_time_s": "wall (s)"}
 
 
-def run(out_dir="results/envelope", *, quick: bool = False, jobs: int = 1, radii=None, ground_speeds=None,
-        winds=None) -> gt.StudyResult:
+def run(out_dir="results/envelope", *, quick: bool = False, jobs: int = 1, full: bool = False, radii=None,
+        ground_speeds=None, winds=None) -> gt.StudyResult:
     """Run the sweep (resuming a table already in ``out_dir``/sweep), then write the envelope.
 
     Parameters
@@ -87,6 +93,8 @@ def run(out_dir="results/envelope", *, quick: bool = False, jobs: int = 1, radii
         Two short cases (100 m, 12 m/s, calm and 4 m/s; 6 s after a 10 s lead-in): a smoke test.
     jobs : int
         Local dask workers.
+    full : bool
+        The whole grid (6 radii × 3 ground speeds × 6 winds) instead of the standard 3 × 1 × 3.
     radii, ground_speeds, winds : sequence of float, optional
         A subset of the grid (m, m/s, m/s) instead of the full (or quick) one's.
 
@@ -97,7 +105,7 @@ def run(out_dir="results/envelope", *, quick: bool = False, jobs: int = 1, radii
     """
     from pathlib import Path
 
-    plan = dict(QUICK if quick else FULL)
+    plan = dict(QUICK if quick else FULL if full else STANDARD)
     for key, values in (("radii", radii), ("ground_speeds", ground_speeds), ("winds", winds)):
         if values is not None:
             plan[key] = [float(v) for v in values]
@@ -136,12 +144,13 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default="results/envelope")
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--quick", action="store_true", help="two short cases")
+    parser.add_argument("--full", action="store_true", help="the whole 108-case grid (hours)")
     parser.add_argument("--radii", type=_floats, help="orbit radii, m, e.g. 60,100,160")
     parser.add_argument("--speeds", type=_floats, help="ground speeds, m/s, e.g. 12")
     parser.add_argument("--winds", type=_floats, help="wind speeds from the west, m/s, e.g. 0,4,8")
     args = parser.parse_args(argv)
-    result = run(args.out, quick=args.quick, jobs=args.jobs, radii=args.radii, ground_speeds=args.speeds,
-                 winds=args.winds)
+    result = run(args.out, quick=args.quick, jobs=args.jobs, full=args.full, radii=args.radii,
+                 ground_speeds=args.speeds, winds=args.winds)
     print(result.markdown)
     return 0 if result.ok else 1
 

@@ -175,6 +175,8 @@ def test_the_envelope_study_is_found_and_reads_a_sweep_table():
     study = cli.load_study("envelope")
     quick = study.sweep(study.QUICK)
     assert len(quick.cases) == 2 and all(c.scenario.problem.duration == 6.0 for c in quick.cases)
+    assert len(study.FULL["radii"]) * len(study.FULL["ground_speeds"]) * len(study.FULL["winds"]) == 108
+    assert study.FULL["radii"][0] == 60.0 and study.FULL["radii"][-1] == 160.0
     rows = [(100.0, 12.0, 0.0, "ok", 0.2), (100.0, 12.0, 4.0, "ok", 0.8), (100.0, 12.0, 8.0, "ok", 1.5),
             (60.0, 12.0, 0.0, "ok", 0.3), (60.0, 12.0, 4.0, "limits_violated", 0.4), (60.0, 12.0, 8.0, "ok", 0.5)]
     table = pd.DataFrame(rows, columns=[study.RADIUS, study.SPEED, study.WIND, "status", "tracking_rms_m"])
