@@ -64,7 +64,6 @@ CABLE_LENGTH = "cable.length"  # m: the system's cable cut to this length (its m
 VIRTUAL = (WIND_SPEED, WIND_FROM, CABLE_LENGTH)  # keys a sweep understands beyond the scenario file's
 DEFAULT_WIND_FROM = 270.0  # deg: the paper's winds blow from the west
 TABLE, DEFINITION = "table.csv", "sweep.json"
-STATUSES = ("ok", "limits_violated", "solve_failed", "rejected", "worker_died", "error")
 RETRIED = ("worker_died",)  # statuses a resumed sweep solves again: the case was not at fault
 BINDING_SLACK = 0.005  # a CV binds when it comes this fraction of its band beyond the optimiser's narrowed band
 RESULT_COLUMNS = ("status", "error", "tracking_m2s", "tracking_rms_m", "tracking_max_m", "binding_limits",
