@@ -25,9 +25,11 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import pickle
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -84,8 +86,12 @@ def problem(case: str, reading: str) -> gt.TrackingProblem:
                               limits_on="ground" if reading == "ground" else "air")
 
 
+MAX_TIME = 3600.0  # s per solve: the 150 s horizon took > 600 s on the shared 2-core machine
+
+
 def tuning(reading: str) -> gt.MPCTuning:
-    return gt.MPCTuning.paper_defaults() if reading == "gekko_defaults" else gt.MPCTuning()
+    return gt.MPCTuning.paper_defaults(max_time=MAX_TIME) if reading == "gekko_defaults" else \
+        gt.MPCTuning(max_time=MAX_TIME)
 
 
 @dataclass(frozen=True)
@@ -129,22 +135,31 @@ def jobs_for(pairs) -> list[Job]:
     return list(jobs.values())
 
 
-def _solve(job: Job, guess) -> Solved:
+def _solve(job: Job, guess: Solved | None) -> Solved:
+    if guess is not None and guess.result is None:
+        return Solved(job, None, error=f"its warm start {guess.job.name} failed")
     try:
-        return Solved(job, gt.solve_trajectory(job.problem, job.tuning, guess=guess))
+        return Solved(job, gt.solve_trajectory(job.problem, job.tuning, guess=guess and guess.result))
     except gt.LimitsViolated as err:
         return Solved(job, err.result, violations="; ".join(map(str, err.violations)))
     except gt.SolveError as err:
         return Solved(job, None, error=str(err))
 
 
-def solve_all(jobs: list[Job], workers: int = 1, out=sys.stdout) -> dict[str, Solved]:
+def solve_all(jobs: list[Job], workers: int = 1, out=sys.stdout, cache: Path | None = None) -> dict[str, Solved]:
     """Solve every job, each warm start after the job it starts from, ``workers`` at a time.
 
     Jobs start in list order as soon as what they start from is solved: a warm start listed
-    early runs early.
+    early runs early.  With ``cache`` (a folder) each solve is kept there as it finishes and
+    an interrupted run resumes from what it holds (empty it when the code or the cases change).
     """
     start, done, pending = time.perf_counter(), {}, list(jobs)
+    kept = (lambda job: cache / f"{job.name}.pickle") if cache is not None else None
+    if cache is not None:
+        cache.mkdir(parents=True, exist_ok=True)
+        for job in [j for j in pending if kept(j).is_file()]:
+            done[job.name] = pickle.loads(kept(job).read_bytes())
+            pending.remove(job)
 
     def report(s: Solved) -> None:
         r = s.result
@@ -152,6 +167,8 @@ def solve_all(jobs: list[Job], workers: int = 1, out=sys.stdout) -> dict[str, So
             (f"Φ_tracking {r.objective_parts['tracking']:.4g} m²s, drift {r.replay.drift_m:.3f} m, "
              f"{r.iterations} it., {r.wall_time_s:.0f} s" + (" — limits violated" if s.violations else ""))
         print(f"[{time.perf_counter() - start:6.1f} s] {s.job.name}: {status}", file=out, flush=True)
+        if kept is not None:
+            kept(s.job).write_bytes(pickle.dumps(s))
 
     def next_ready():
         job = next((j for j in pending if j.warm is None or j.warm in done), None)
@@ -162,14 +179,14 @@ def solve_all(jobs: list[Job], workers: int = 1, out=sys.stdout) -> dict[str, So
     if workers <= 1:
         while pending:
             job = next_ready()
-            done[job.name] = _solve(job, done[job.warm].result if job.warm else None)
+            done[job.name] = _solve(job, done.get(job.warm))
             report(done[job.name])
         return done
     with concurrent.futures.ProcessPoolExecutor(workers) as pool:
         running = {}
         while pending or running:
             while len(running) < workers and (job := next_ready()) is not None:
-                running[pool.submit(_solve, job, done[job.warm].result if job.warm else None)] = job
+                running[pool.submit(_solve, job, done.get(job.warm))] = job
             finished, _ = concurrent.futures.wait(running, return_when=concurrent.futures.FIRST_COMPLETED)
             for future in finished:
                 solved = future.result()
@@ -292,16 +309,17 @@ BEST_HEADERS = {"case": "case", "paper_objective": "paper Φ", "best_tracking_m2
                 "best_how": "found by", "candidates": "honest printed-reading solutions"}
 
 
-def run(out_dir="results/paper_readings", *, quick: bool = False, jobs: int = 1, pairs=None) -> gt.StudyResult:
+def run(out_dir="results/paper_readings", *, quick: bool = False, jobs: int = 1, pairs=None,
+        cache=None) -> gt.StudyResult:
     """Solve every (case, reading) pair (``quick``: the calm case, printed and GEKKO's defaults),
-    write the table, verdicts and best honest Φ into ``out_dir``, and return the study's result."""
+    write the table, verdicts and best honest Φ into ``out_dir``, and return the study's result
+    (``cache``: a folder to keep solves in and resume from, see :func:`solve_all`)."""
     pairs = list(pairs) if pairs is not None else list(QUICK) if quick else \
         [(case, reading) for case in CASES for reading in READINGS if reading != "continued" or case in CONTINUE_FROM
          if not (reading == "ground" and CASES[case][1] == 0.0)]  # in still air, ground is printed
-    # Cheapest horizons first; within a case the continuation chain first (its first step is
-    # another solve), so the printed reading's best honest Φ of each case comes early.
-    order = sorted(pairs, key=lambda p: (CASES[p[0]][2], p[1] != "continued"))
-    solved = solve_all(jobs_for(order), jobs)
+    # Cheapest horizons first, the continuations (each a chain of solves) after the readings.
+    order = sorted(pairs, key=lambda p: (CASES[p[0]][2], p[1] == "continued"))
+    solved = solve_all(jobs_for(order), jobs, cache=Path(cache) if cache is not None else None)
     table = pd.DataFrame([row(case, reading, solved.get(f"{case}_{reading}")) for case, reading in pairs])
     best = best_honest(table)
     notes = ["Φ_tracking is ∫‖p_dr − p_dr^d‖² dt over [0, t1] from GEKKO's solution; every solution is "
@@ -334,13 +352,14 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true", help="the calm Table 2 case, printed and GEKKO's defaults")
     parser.add_argument("--cases", help="comma-separated cases, e.g. t2_wind5,t3_wind10 (default: all)")
     parser.add_argument("--readings", help=f"comma-separated readings of {', '.join(READINGS)} (default: all)")
+    parser.add_argument("--cache", help="folder that keeps each solve, to resume an interrupted run")
     args = parser.parse_args(argv)
     pairs = None
     if args.cases or args.readings:
         cases = args.cases.split(",") if args.cases else list(CASES)
         readings = args.readings.split(",") if args.readings else list(READINGS)
         pairs = [(c, r) for c in cases for r in readings if r != "continued" or c in CONTINUE_FROM]
-    result = run(args.out, quick=args.quick, jobs=args.jobs, pairs=pairs)
+    result = run(args.out, quick=args.quick, jobs=args.jobs, pairs=pairs, cache=args.cache)
     print(result.markdown)
     return 0 if result.ok else 1
 

@@ -11,6 +11,29 @@ def test_reproduce_finds_the_study_after_the_sections():
     assert studies.index("paper_readings") > max(i for i, name in enumerate(studies) if name.startswith("sec"))
 
 
+def test_a_failed_warm_start_fails_its_continuation_and_solves_resume_from_the_cache(tmp_path, monkeypatch):
+    study = cli.load_study("paper_readings")
+    problem = study.problem("t2_wind5", "printed")
+    first = study.Job("first", problem, study.tuning("printed"))
+    second = study.Job("second", problem, study.tuning("printed"), warm="first")
+    calls = []
+
+    def failing(job, guess):
+        calls.append(job.name)
+        return study.Solved(job, None, error="no convergence") if job.name == "first" else real(job, guess)
+    real = study._solve
+    monkeypatch.setattr(study, "_solve", failing)
+    done = study.solve_all([first, second], cache=tmp_path / "cache", out=open(tmp_path / "log", "w"))
+    assert calls == ["first", "second"]
+    assert done["second"].result is None and done["second"].error == "its warm start first failed"
+
+    def unexpected(job, guess):
+        raise AssertionError(f"{job.name} solved again")
+    monkeypatch.setattr(study, "_solve", unexpected)
+    again = study.solve_all([first, second], cache=tmp_path / "cache", out=open(tmp_path / "log", "w"))
+    assert again["second"].error == done["second"].error
+
+
 @pytest.mark.slow
 def test_quick_study_tells_the_honest_reading_from_the_dishonest_one(tmp_path):
     study = cli.load_study("paper_readings")
