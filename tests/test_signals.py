@@ -91,7 +91,7 @@ def test_a_killed_python_takes_its_apm_with_it(tmp_path):
     """SIGKILL cannot be handled, so the kernel must end the child: PR_SET_PDEATHSIG."""
     script = ("import sys, time\nfrom gekko_tow.optimisation.runner import ApmProcess\n"
               "child = ApmProcess(['sleep', '60'])\nprint(child.pid, flush=True)\ntime.sleep(60)\n")
-    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    parent = subprocess.Popen([sys.executable, "-c", script], cwd=tmp_path, stdout=subprocess.PIPE, text=True)
     child = int(parent.stdout.readline())
     assert running([child]) == [child]
     parent.kill()

@@ -139,7 +139,8 @@ def test_a_real_sweep_is_interrupted_and_resumed(tmp_path):
                                    '[[case]]\n"path.radius" = 5.0\n"tuning.max_iter" = 1000\n')
     out = tmp_path / "out"
     command = [sys.executable, "-m", "gekko_tow", "sweep", str(file), "--workers", "2", "--out", str(out)]
-    first = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    # From tmp_path: the repository root on sys.path would shadow the installed package (see conftest.py).
+    first = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and first.poll() is None:
         if (_rows(out / "table.csv")["status"] != "rejected").any():
@@ -150,7 +151,7 @@ def test_a_real_sweep_is_interrupted_and_resumed(tmp_path):
     assert first.returncode == 130, output
     before = _rows(out / "table.csv")
     assert 2 <= len(before) < 4, output  # the rejected row and at least one solved; not all
-    second = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    second = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert second.returncode == 0, second.stdout + second.stderr
     assert f"{len(before)} already in" in second.stdout and "0 rejected by the checks" in second.stdout
     after = pd.read_csv(out / "table.csv")
