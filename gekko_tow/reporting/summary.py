@@ -72,7 +72,6 @@ def summarize(result: TrajectoryResult) -> dict:
     if result.replay:
         row["replay_drift_m"] = result.replay.drift_m
         row["replay_tracking_m2s"] = result.replay.tracking_integral
-        row["replay_mach_max"] = result.replay.max_mach
     return row
 
 

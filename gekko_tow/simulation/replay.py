@@ -17,7 +17,7 @@ from ..model.forces import CableModel
 from ..model.mothership import flight_variables, ground_flight_variables, held_acceleration
 from ..model.state import CableState
 from ..model.system import Band, Limits, TowSystem
-from ..model.table import MACH, TIME, cv_column, cv_limit, joint_name, position_columns, vector_columns
+from ..model.table import TIME, cv_column, cv_limit, joint_name, position_columns, vector_columns
 from .integrator import simulate
 
 DRIFT_LIMIT_M = 0.5  # m: a replay whose drogue drifts further from the optimised one is not trusted
@@ -63,10 +63,6 @@ class ReplayReport:
         Each CV's largest distance outside its band on the fine grid, in its own unit.
     tracking_integral : float
         ∫ ‖p_dr − p_dr^d‖² dt over t ≥ 0 of the replay, m²·s.
-    max_mach : float
-        The largest link axial Mach number M_p in the replay (the model's C_f holds below
-        :data:`~gekko_tow.model.forces.FRICTION_MACH_LIMIT`; the integrator refuses more);
-        NaN if not recorded.
     """
 
     frame: pd.DataFrame
@@ -75,7 +71,6 @@ class ReplayReport:
     drift_time_s: float
     excursions: dict
     tracking_integral: float
-    max_mach: float = float("nan")
 
     def passed(self, tolerance_m: float = DRIFT_LIMIT_M) -> bool:
         """Whether the optimiser's drogue is trusted: the replay lands within ``tolerance_m``.
@@ -156,7 +151,7 @@ def replay(system: TowSystem, model: CableModel, wind, optimised: pd.DataFrame,
              for body in ("drogue", "mothership")}
     return ReplayReport(frame, float(drift["drogue"].max()), float(drift["mothership"].max()),
                         float(times[np.argmax(drift["drogue"])]), excursions(frame, bands),
-                        tracking_integral(frame[frame[TIME] >= -1e-9]), float(frame[MACH].max()))
+                        tracking_integral(frame[frame[TIME] >= -1e-9]))
 
 
 def limit_violations(frame: pd.DataFrame, bands: dict[str, Band], links: int,
