@@ -6,7 +6,6 @@ relative velocity of the paper's eqs. 11-12 is ``velocity - wind``.
 """
 from __future__ import annotations
 
-import bisect
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,8 +16,6 @@ from ..errors import ScenarioValueError
 from .paths import check_wind_margin
 
 _VECTOR = Vector(3, Real(), "(north, east, down)")
-
-LOITER_THETA_TOLERANCE = 1e-10  # rad: the loiter's θ(t) spline against the integrated θ̇ (2e-8 m at 150 m)
 
 
 def as_vector(name: str, value) -> np.ndarray:
@@ -96,17 +93,8 @@ class LoiterCircle:
         hit.terminal = True
         sol = solve_ivp(lambda t, th: self._rate(th)[0], (0.0, 1e6), [self.theta0],
                         method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True, events=hit)
-        period = float(sol.t_events[0][0])
-        object.__setattr__(self, "period", period)
-        # θ over one lap as a cubic Hermite spline through θ and the exact θ̇ (cheap to evaluate,
-        # for the integrator's one-time-at-a-time calls), refined until it matches the dense output.
-        for knots in 2 ** np.arange(7, 16):
-            t = np.linspace(0.0, period, knots + 1)
-            theta = sol.sol(t)[0]
-            object.__setattr__(self, "_theta", (period / knots, theta, self._rate(theta)[0]))
-            mid = (t[:-1] + t[1:]) / 2
-            if np.max(np.abs(self._lap_theta(mid) - sol.sol(mid)[0])) < LOITER_THETA_TOLERANCE:
-                break
+        object.__setattr__(self, "period", float(sol.t_events[0][0]))
+        object.__setattr__(self, "_theta", sol.sol)
 
     @property
     def _sense(self) -> float:
@@ -125,14 +113,6 @@ class LoiterCircle:
         rate = sense * (u + root) / self.radius
         return rate, sense * du * (1 + u / root) / self.radius
 
-    def _lap_theta(self, phase):
-        """θ at ``phase`` ∈ [0, period] (float or array) from the Hermite spline."""
-        h, theta, rate = self._theta
-        k = np.minimum((np.asarray(phase) / h).astype(int), theta.size - 2)
-        x = phase / h - k
-        return ((1 + 2 * x) * (1 - x) ** 2 * theta[k] + x * x * (3 - 2 * x) * theta[k + 1]
-                + h * x * (1 - x) * ((1 - x) * rate[k] - x * rate[k + 1]))
-
     def theta(self, t):
         """The phase θ(t) on the circle, continued over whole laps.
 
@@ -146,8 +126,9 @@ class LoiterCircle:
         numpy.ndarray
             θ, rad, from North, of ``t``'s shape.
         """
+        t = np.asarray(t, dtype=float)
         laps, phase = np.divmod(t, self.period)
-        return self._lap_theta(phase) + self._sense * 2 * np.pi * laps
+        return self._theta(phase.ravel())[0].reshape(phase.shape) + self._sense * 2 * np.pi * laps
 
     def state(self, t):
         """Position and inertial velocity on the circle.
@@ -245,11 +226,6 @@ class PiecewiseLinearAcceleration:
         dp = (v[:-1] + self.wind) * h + a[:-1] * h ** 2 / 2 + slope * h ** 3 / 6
         p = self.position0 + np.vstack([np.zeros(3), np.cumsum(dp, axis=0)])
         object.__setattr__(self, "_nodes", (v, p, slope))
-        object.__setattr__(self, "_breaks", t.tolist())
-        # per segment, the coefficients of τ⁰..τ³ of position and τ⁰..τ² of inertial velocity
-        ground = v[:-1] + self.wind
-        object.__setattr__(self, "_polynomials", (np.stack([p[:-1], ground, a[:-1] / 2, slope / 6], axis=1),
-                                                  np.stack([ground, a[:-1], slope / 2], axis=1)))
 
     def _segment(self, t):
         t = np.asarray(t, dtype=float)
@@ -270,12 +246,6 @@ class PiecewiseLinearAcceleration:
             Position (m) and *inertial* velocity (m/s), each (3,) + ``t``'s shape, NED.
         """
         v, p, slope = self._nodes
-        if np.ndim(t) == 0:  # the integrator's hot path: numpy's array machinery costs more than the sums
-            k = min(max(bisect.bisect_right(self._breaks, t) - 1, 0), len(self._breaks) - 2)
-            tau = t - self._breaks[k]
-            powers = np.array((1.0, tau, tau * tau, tau * tau * tau))
-            position, velocity = self._polynomials
-            return powers @ position[k], powers[:3] @ velocity[k]
         k, tau = self._segment(t)
         a = self.accelerations[k]
         air = v[k] + a * tau + slope[k] * tau ** 2 / 2
