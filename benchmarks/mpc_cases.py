@@ -51,6 +51,8 @@ def _ipopt(*lines):
 # setting that wins becomes a tuning field or code).
 LEVERS: dict = {
     "nodes3": ("NODES = 3 instead of the scenario's", lambda p, t: (p, _replace(t, nodes=3)), None),
+    "links5": ("N = 5 cable links instead of the scenario's",
+               lambda p, t: (_replace(p, system=p.system.with_links(5)), t), None),
     "tol1e-4": ("APM OTOL = RTOL = 1e-4 (default 1e-6)", None, _options(OTOL=1e-4, RTOL=1e-4)),
     "monotone": ("IPOPT mu_strategy monotone (the tuning's default: adaptive)", _ipopt("mu_strategy monotone"), None),
     "ma27": ("IPOPT linear_solver ma27 (default ma57)", _ipopt("mu_strategy adaptive", "linear_solver ma27"), None),
