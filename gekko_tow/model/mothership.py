@@ -175,6 +175,20 @@ class LoiterCircle:
                          np.zeros_like(th)])
 
 
+def _checked_nodes(trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """Validate and store a piecewise acceleration's node times, accelerations and start state."""
+    cls = type(trajectory).__name__
+    t = _array(f"{cls}.times", trajectory.times, (None,))
+    if t.size < 2 or np.any(np.diff(t) <= 0):
+        raise ScenarioValueError(f"{cls}.times", trajectory.times, "is not at least two strictly increasing times")
+    a = _array(f"{cls}.accelerations", trajectory.accelerations, (t.size, 3))
+    for name in ("position0", "air_velocity0", "wind"):
+        object.__setattr__(trajectory, name, as_vector(f"{cls}.{name}", getattr(trajectory, name)))
+    object.__setattr__(trajectory, "times", t)
+    object.__setattr__(trajectory, "accelerations", a)
+    return t, a
+
+
 @dataclass(frozen=True)
 class PiecewiseLinearAcceleration:
     """Mothership driven by an acceleration linear between nodes (eqs. 11-12).
@@ -210,15 +224,7 @@ class PiecewiseLinearAcceleration:
     wind: np.ndarray
 
     def __post_init__(self):
-        t = _array("PiecewiseLinearAcceleration.times", self.times, (None,))
-        if t.size < 2 or np.any(np.diff(t) <= 0):
-            raise ScenarioValueError("PiecewiseLinearAcceleration.times", self.times,
-                                     "is not at least two strictly increasing times")
-        a = _array("PiecewiseLinearAcceleration.accelerations", self.accelerations, (t.size, 3))
-        for name in ("position0", "air_velocity0", "wind"):
-            object.__setattr__(self, name, as_vector(f"PiecewiseLinearAcceleration.{name}", getattr(self, name)))
-        object.__setattr__(self, "times", t)
-        object.__setattr__(self, "accelerations", a)
+        t, a = _checked_nodes(self)
         h = np.diff(t)[:, None]
         slope = np.diff(a, axis=0) / h
         dv = a[:-1] * h + slope * h ** 2 / 2
@@ -324,15 +330,7 @@ class PiecewiseConstantAcceleration:
     wind: np.ndarray
 
     def __post_init__(self):
-        t = _array("PiecewiseConstantAcceleration.times", self.times, (None,))
-        if t.size < 2 or np.any(np.diff(t) <= 0):
-            raise ScenarioValueError("PiecewiseConstantAcceleration.times", self.times,
-                                     "is not at least two strictly increasing times")
-        a = _array("PiecewiseConstantAcceleration.accelerations", self.accelerations, (t.size, 3))
-        for name in ("position0", "air_velocity0", "wind"):
-            object.__setattr__(self, name, as_vector(f"PiecewiseConstantAcceleration.{name}", getattr(self, name)))
-        object.__setattr__(self, "times", t)
-        object.__setattr__(self, "accelerations", a)
+        t, a = _checked_nodes(self)
         h = np.diff(t)[:, None]
         held = a[1:]
         v = self.air_velocity0 + np.vstack([np.zeros(3), np.cumsum(held * h, axis=0)])
