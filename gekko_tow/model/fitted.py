@@ -23,7 +23,8 @@ from scipy.interpolate import CubicSpline
 
 from ..checks import FIT, HORIZON, SPEED, Flag, Instance, OrNone, Real, Text, Vector, check_fields, checked
 from ..errors import ScenarioError, ScenarioValueError
-from .mathns import NUMPY, Vec
+from .mathns import Vec
+from .paths import DelegatingPath, DesiredPath, documented_as, sample
 from .system import Band
 
 FIT_TOLERANCE = 0.01  # m: default largest miss of a fitted closed path at its waypoints
@@ -74,21 +75,8 @@ class FourierPath:
         """K, the number of harmonics kept."""
         return len(self.cos[0]) if self.cos else 0
 
+    @documented_as(DesiredPath.position)
     def position(self, ns, t) -> Vec:
-        """Desired drogue position at ``t``, written once for numpy and GEKKO.
-
-        Parameters
-        ----------
-        ns : NumpyMath or GekkoMath
-            The math namespace (:mod:`gekko_tow.model.mathns`).
-        t : float, numpy.ndarray or GEKKO variable
-            Time, s; in GEKKO the clock state (ṫ = 1).
-
-        Returns
-        -------
-        tuple
-            (north, east, down), m: floats, arrays of ``t``'s shape, or GEKKO expressions.
-        """
         omega = 2 * np.pi / self.period
         axes = [m + 0 * t for m in self.mean]
         for k in range(1, self.harmonics + 1):
@@ -102,19 +90,8 @@ class FourierPath:
                 axes = [p + bk * s if bk else p for p, bk in zip(axes, b)]
         return tuple(axes)
 
+    @documented_as(DesiredPath.velocity)
     def velocity(self, t) -> np.ndarray:
-        """Desired drogue (inertial) velocity at ``t``, the exact derivative of the position.
-
-        Parameters
-        ----------
-        t : float or numpy.ndarray
-            Time(s), s.
-
-        Returns
-        -------
-        numpy.ndarray
-            (3,) + ``t``'s shape, m/s, NED.
-        """
         t = np.asarray(t, dtype=float)
         omega = 2 * np.pi / self.period
         k = np.arange(1, self.harmonics + 1)
@@ -245,21 +222,8 @@ class SplinePath:
         object.__setattr__(self, "start_velocity", tuple(float(x) for x in spline(t[0], 1)))
         object.__setattr__(self, "jumps", _as_tuples(np.diff(third, axis=0) / 6))
 
+    @documented_as(DesiredPath.position)
     def position(self, ns, t) -> Vec:
-        """Desired drogue position at ``t``, written once for numpy and GEKKO.
-
-        Parameters
-        ----------
-        ns : NumpyMath or GekkoMath
-            The math namespace (:mod:`gekko_tow.model.mathns`).
-        t : float, numpy.ndarray or GEKKO variable
-            Time, s; in GEKKO the clock state (ṫ = 1).
-
-        Returns
-        -------
-        tuple
-            (north, east, down), m: floats, arrays of ``t``'s shape, or GEKKO expressions.
-        """
         t0 = self.knots[0]
         axes = [p + v * (t - t0) for p, v in zip(self.start, self.start_velocity)]
         for ti, c in zip(self.knots, self.jumps):
@@ -270,19 +234,8 @@ class SplinePath:
             axes = [p + ck * cube if ck else p for p, ck in zip(axes, c)]
         return tuple(axes)
 
+    @documented_as(DesiredPath.velocity)
     def velocity(self, t) -> np.ndarray:
-        """Desired drogue (inertial) velocity at ``t``, the exact derivative of the position.
-
-        Parameters
-        ----------
-        t : float or numpy.ndarray
-            Time(s), s.
-
-        Returns
-        -------
-        numpy.ndarray
-            (3,) + ``t``'s shape, m/s, NED.
-        """
         t = np.asarray(t, dtype=float)
         x = np.subtract.outer(t, np.array(self.knots))  # (..., N)
         root = np.sqrt(x * x + KNOT_SMOOTHING ** 2)
@@ -353,7 +306,7 @@ def read_waypoints(file: str | Path) -> tuple[np.ndarray | None, np.ndarray, lis
 
 
 @dataclass(frozen=True)
-class WaypointPath:
+class WaypointPath(DelegatingPath):
     """A desired path through the waypoints of a CSV file (columns ``time_s, n_m, e_m, d_m``).
 
     Without a ``time_s`` column, ``ground_speed`` (m/s) gives the times: the first waypoint at
@@ -443,7 +396,7 @@ class WaypointPath:
                     f"tolerance = {self.tolerance:g} m — add waypoints or raise the tolerance")
         else:
             curve = SplinePath(times, points)
-            miss = float(np.linalg.norm(_sample(curve, times) - points.T, axis=0).max())
+            miss = float(np.linalg.norm(sample(curve, times) - points.T, axis=0).max())
         object.__setattr__(self, "_curve", curve)
         object.__setattr__(self, "_lines", tuple(lines))
         object.__setattr__(self, "_times", tuple(float(t) for t in times))
@@ -458,38 +411,6 @@ class WaypointPath:
     def harmonics(self) -> int | None:
         """Harmonics of a closed path's series; None for an open one."""
         return self._curve.harmonics if self.closed else None
-
-    def position(self, ns, t) -> Vec:
-        """Desired drogue position at ``t``, written once for numpy and GEKKO.
-
-        Parameters
-        ----------
-        ns : NumpyMath or GekkoMath
-            The math namespace (:mod:`gekko_tow.model.mathns`).
-        t : float, numpy.ndarray or GEKKO variable
-            Time, s; in GEKKO the clock state (ṫ = 1).
-
-        Returns
-        -------
-        tuple
-            (north, east, down), m: floats, arrays of ``t``'s shape, or GEKKO expressions.
-        """
-        return self._curve.position(ns, t)
-
-    def velocity(self, t) -> np.ndarray:
-        """Desired drogue (inertial) velocity at ``t``, the exact derivative of the position.
-
-        Parameters
-        ----------
-        t : float or numpy.ndarray
-            Time(s), s.
-
-        Returns
-        -------
-        numpy.ndarray
-            (3,) + ``t``'s shape, m/s, NED.
-        """
-        return self._curve.velocity(t)
 
     def check_flyable(self, wind, airspeed: Band) -> None:
         """Reject a path the drogue cannot fly: more airspeed ‖ṗ - w‖ than the mothership may fly.
@@ -523,8 +444,3 @@ class WaypointPath:
 
 def _shown(point) -> tuple:
     return tuple(float(x) for x in point)
-
-
-def _sample(path, t) -> np.ndarray:
-    t = np.asarray(t, dtype=float)
-    return np.array([np.broadcast_to(c, t.shape) for c in path.position(NUMPY, t)], dtype=float)

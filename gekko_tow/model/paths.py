@@ -65,7 +65,8 @@ class DesiredPath(Protocol):
         """
 
     def velocity(self, t) -> np.ndarray:
-        """Desired drogue (inertial) velocity at ``t``.
+        """Desired drogue (inertial) velocity at ``t``, the derivative of ``position`` (exactly, unless the
+        class says otherwise).
 
         Parameters
         ----------
@@ -79,6 +80,39 @@ class DesiredPath(Protocol):
         """
 
 
+def documented_as(original):
+    """Decorator giving a method the docstring of the method it implements again (one of
+    :class:`DesiredPath`'s, a circle's ``theta``), so each docstring is written once.
+
+    Parameters
+    ----------
+    original : function
+        The method whose docstring is shared, e.g. ``DesiredPath.position``.
+
+    Returns
+    -------
+    function
+        The decorator: it sets the method's ``__doc__`` and returns the method.
+    """
+    def document(method):
+        method.__doc__ = original.__doc__
+        return method
+    return document
+
+
+class DelegatingPath:
+    """A desired path flown along the curve it holds in ``_curve`` (a transition's joined pieces,
+    a pattern's or a waypoint file's fitted series): position and velocity are the curve's."""
+
+    @documented_as(DesiredPath.position)
+    def position(self, ns, t) -> Vec:
+        return self._curve.position(ns, t)
+
+    @documented_as(DesiredPath.velocity)
+    def velocity(self, t) -> np.ndarray:
+        return self._curve.velocity(t)
+
+
 def check_wind_margin(circle, speed: str) -> None:
     """A circle flown at constant airspeed (its field ``speed``) must beat ``circle.wind`` by WIND_MARGIN."""
     airspeed, magnitude = getattr(circle, speed), float(np.linalg.norm(circle.wind))
@@ -90,8 +124,45 @@ def check_wind_margin(circle, speed: str) -> None:
             f"{WIND_MARGIN * airspeed:.4g} m/s", "m/s")
 
 
+class _Circle:
+    """The circle of eqs. 18-19 about ``center_ne``, level at p_d = -h0, at the phase θ(t) of
+    ``_theta(ns, t)``, travelled at the ground speed ``_speed(θ)`` = r θ̇ (m/s)."""
+
+    _named_theta = False  # θ(t) is a GEKKO Intermediate in ``position`` (worth it for a long series)
+
+    def theta(self, t):
+        """Phase on the circle, rad from North.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            θ(t), of ``t``'s shape.
+        """
+        return self._theta(NUMPY, np.asarray(t, dtype=float))
+
+    @documented_as(DesiredPath.position)
+    def position(self, ns, t) -> Vec:
+        theta = self._theta(ns, t)
+        if self._named_theta:
+            theta = ns.named(theta)
+        return (self.center_ne[0] + self.radius * ns.cos(theta),  # eq. 18
+                self.center_ne[1] + self.radius * ns.sin(theta),  # eq. 19
+                -self.altitude + 0 * t)
+
+    @documented_as(DesiredPath.velocity)
+    def velocity(self, t) -> np.ndarray:
+        theta = self.theta(t)
+        v = self._speed(theta)
+        return np.array([-v * np.sin(theta), v * np.cos(theta), np.zeros_like(theta)])
+
+
 @dataclass(frozen=True)
-class ConstantGroundSpeedCircle:
+class ConstantGroundSpeedCircle(_Circle):
     """Eqs. 18-20: p_n = c_n + r cos θ, p_e = c_e + r sin θ, p_d = -h0, θ = θ0 + v_g t / r.
 
     Clockwise seen from above (θ from North towards East) unless ``clockwise`` is False.
@@ -137,61 +208,15 @@ class ConstantGroundSpeedCircle:
         """Time for one lap, s."""
         return 2 * np.pi * self.radius / self.ground_speed
 
-    def theta(self, t):
-        """Phase on the circle, rad from North.
-
-        Parameters
-        ----------
-        t : float or numpy.ndarray
-            Time(s), s.
-
-        Returns
-        -------
-        float or numpy.ndarray
-            θ(t), of ``t``'s shape.
-        """
+    def _theta(self, ns, t):
         return self.theta0 + self.rate * t
 
-    def position(self, ns, t) -> Vec:
-        """Desired drogue position at ``t``, written once for numpy and GEKKO.
-
-        Parameters
-        ----------
-        ns : NumpyMath or GekkoMath
-            The math namespace (:mod:`gekko_tow.model.mathns`).
-        t : float, numpy.ndarray or GEKKO variable
-            Time, s; in GEKKO the clock state (ṫ = 1), so the reference is exact at every node.
-
-        Returns
-        -------
-        tuple
-            (north, east, down), m: floats, arrays of ``t``'s shape, or GEKKO expressions.
-        """
-        theta = self.theta(t)
-        return (self.center_ne[0] + self.radius * ns.cos(theta),
-                self.center_ne[1] + self.radius * ns.sin(theta),
-                -self.altitude + 0 * t)
-
-    def velocity(self, t) -> np.ndarray:
-        """Desired drogue (inertial) velocity at ``t``.
-
-        Parameters
-        ----------
-        t : float or numpy.ndarray
-            Time(s), s.
-
-        Returns
-        -------
-        numpy.ndarray
-            (3,) + ``t``'s shape, m/s, NED.
-        """
-        theta = self.theta(np.asarray(t, dtype=float))
-        v = self.radius * self.rate
-        return np.array([-v * np.sin(theta), v * np.cos(theta), np.zeros_like(theta)])
+    def _speed(self, theta):
+        return self.radius * self.rate
 
 
 @dataclass(frozen=True)
-class ConstantAirspeedCircle:
+class ConstantAirspeedCircle(_Circle):
     """Eqs. 21-23: the circle of eqs. 18-19 flown at drogue airspeed v_a in a constant wind.
 
     θ̇(θ) of eq. 22 has no elementary inverse, yet ``position`` must be written
@@ -203,7 +228,8 @@ class ConstantAirspeedCircle:
     everywhere, so the airspeed GEKKO sees in ``position`` is v_a too.  For
     r = 100 m, v_a = 12 m/s: 14 terms in a 5 m/s wind, 49 in 10 m/s (θ alone
     would need 12 and 41); terms grow like 1/(1 - ‖w‖/v_a).  ``period`` (T_p, s) is
-    computed on construction.
+    computed on construction.  ``velocity`` is r θ̇ (-sin θ, cos θ) with θ̇ of eq. 22 at the series'
+    θ, so ‖ṗ - w‖ = v_a exactly (eq. 21); it differs from d/dt ``position`` by at most SPEED_TOLERANCE.
 
     Parameters
     ----------
@@ -238,6 +264,7 @@ class ConstantAirspeedCircle:
     clockwise: bool = checked(Flag(), True)
     period: float = field(init=False)
     _series: tuple = field(init=False, repr=False, compare=False)
+    _named_theta = True
 
     def __post_init__(self):
         check_fields(self)
@@ -300,58 +327,9 @@ class ConstantAirspeedCircle:
             theta = theta + float(ak) * ns.cos(k * omega * t) + float(bk) * ns.sin(k * omega * t)
         return theta
 
-    def theta(self, t):
-        """Phase on the circle, rad from North.
-
-        Parameters
-        ----------
-        t : float or numpy.ndarray
-            Time(s), s.
-
-        Returns
-        -------
-        float or numpy.ndarray
-            θ(t), of ``t``'s shape.
-        """
-        return self._theta(NUMPY, np.asarray(t, dtype=float))
-
-    def position(self, ns, t) -> Vec:
-        """Desired drogue position at ``t``, written once for numpy and GEKKO.
-
-        Parameters
-        ----------
-        ns : NumpyMath or GekkoMath
-            The math namespace (:mod:`gekko_tow.model.mathns`).
-        t : float, numpy.ndarray or GEKKO variable
-            Time, s; in GEKKO the clock state (ṫ = 1), so the reference is exact at every node.
-
-        Returns
-        -------
-        tuple
-            (north, east, down), m: floats, arrays of ``t``'s shape, or GEKKO expressions.
-        """
-        theta = ns.named(self._theta(ns, t))
-        return (self.center_ne[0] + self.radius * ns.cos(theta),  # eq. 18
-                self.center_ne[1] + self.radius * ns.sin(theta),  # eq. 19
-                -self.altitude + 0 * t)
-
-    def velocity(self, t) -> np.ndarray:
-        """ṗ = r θ̇(θ) (-sin θ, cos θ) with θ̇ of eq. 22 at the series' θ, so ‖ṗ - w‖ = v_a
-        exactly (eq. 21); it differs from d/dt ``position`` by at most SPEED_TOLERANCE.
-
-        Parameters
-        ----------
-        t : float or numpy.ndarray
-            Time(s), s.
-
-        Returns
-        -------
-        numpy.ndarray
-            (3,) + ``t``'s shape, m/s, NED.
-        """
-        theta = self.theta(t)
-        v = self.radius * self._rate(theta)
-        return np.array([-v * np.sin(theta), v * np.cos(theta), np.zeros_like(theta)])
+    def _speed(self, theta):
+        """r θ̇(θ) with θ̇ of eq. 22 at the series' θ, so ‖ṗ - w‖ = v_a exactly (eq. 21)."""
+        return self.radius * self._rate(theta)
 
 
 def _switch(ns, t, t_switch):
@@ -411,55 +389,13 @@ class _Joined:
         return np.concatenate([horizontal, np.zeros((1,) + t.shape)])
 
 
-class _JoinedPath:
-    """A transition path: a straight piece and a circle joined by :class:`_Joined`."""
+class _JoinedPath(DelegatingPath):
+    """A transition path: a straight piece and a circle joined by :class:`_Joined` (``theta``, the
+    phase on the circle, is meaningful while on it)."""
 
+    @documented_as(_Circle.theta)
     def theta(self, t):
-        """Phase on the circle, rad from North (meaningful while on it).
-
-        Parameters
-        ----------
-        t : float or numpy.ndarray
-            Time(s), s.
-
-        Returns
-        -------
-        float or numpy.ndarray
-            θ(t), of ``t``'s shape.
-        """
-        return self._joined.theta(t)
-
-    def position(self, ns, t) -> Vec:
-        """Desired drogue position at ``t``, written once for numpy and GEKKO.
-
-        Parameters
-        ----------
-        ns : NumpyMath or GekkoMath
-            The math namespace (:mod:`gekko_tow.model.mathns`).
-        t : float, numpy.ndarray or GEKKO variable
-            Time, s; in GEKKO the clock state (ṫ = 1), so the reference is exact at every node.
-
-        Returns
-        -------
-        tuple
-            (north, east, down), m: floats, arrays of ``t``'s shape, or GEKKO expressions.
-        """
-        return self._joined.position(ns, t)
-
-    def velocity(self, t) -> np.ndarray:
-        """Desired drogue (inertial) velocity, the exact derivative of :meth:`position`.
-
-        Parameters
-        ----------
-        t : float or numpy.ndarray
-            Time(s), s.
-
-        Returns
-        -------
-        numpy.ndarray
-            (3,) + ``t``'s shape, m/s, NED.
-        """
-        return self._joined.velocity(t)
+        return self._curve.theta(t)
 
 
 @dataclass(frozen=True)
@@ -491,7 +427,7 @@ class StraightToOrbit(_JoinedPath):
     altitude: float = checked(ALTITUDE, 100.0)
     t_a: float = checked(HORIZON, 20.0)
     start_ne: tuple | None = checked(OrNone(PLACE), None)
-    _joined: _Joined = field(init=False, repr=False, compare=False)
+    _curve: _Joined = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         check_fields(self)
@@ -499,14 +435,13 @@ class StraightToOrbit(_JoinedPath):
             object.__setattr__(self, "start_ne", (0.0, self.radius))
         start = self.start_ne
         center = (start[0] - self.ground_speed * self.t_a, start[1] - self.radius)
-        object.__setattr__(self, "_joined", _Joined(self.radius, self.ground_speed, self.altitude,
-                                                    self.t_a, center, np.pi / 2, True))
+        object.__setattr__(self, "_curve", _Joined(self.radius, self.ground_speed, self.altitude,
+                                                   self.t_a, center, np.pi / 2, True))
 
     @property
     def center_ne(self) -> tuple:
         """Centre of the circle (north, east), m."""
-        return self._joined.center_ne
-
+        return self._curve.center_ne
 
 
 @dataclass(frozen=True)
@@ -540,14 +475,12 @@ class OrbitToStraight(_JoinedPath):
     t_b: float = checked(HORIZON, 60.0)
     center_ne: tuple = checked(PLACE, (0.0, 0.0))
     exit_theta: float = checked(ANGLE, np.pi / 2)
-    _joined: _Joined = field(init=False, repr=False, compare=False)
+    _curve: _Joined = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         check_fields(self)
-        object.__setattr__(self, "_joined", _Joined(self.radius, self.ground_speed, self.altitude,
-                                                    self.t_b, self.center_ne, self.exit_theta, False))
-
-
+        object.__setattr__(self, "_curve", _Joined(self.radius, self.ground_speed, self.altitude,
+                                                   self.t_b, self.center_ne, self.exit_theta, False))
 
 
 def sample(path: DesiredPath, t) -> np.ndarray:

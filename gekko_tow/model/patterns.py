@@ -17,7 +17,7 @@ from scipy.integrate import quad, solve_ivp
 from ..checks import ALTITUDE, ANGLE, PLACE, RADIUS, SIZE, SPEED, STRAIGHT, Flag, OrNone, check_fields, checked
 from ..errors import ScenarioValueError
 from .fitted import FourierPath, series_from_samples
-from .mathns import Vec
+from .paths import DelegatingPath
 
 PATTERN_TOLERANCE = 1e-3  # m: largest distance of a pattern's series from the exact pattern
 _SAMPLES = 4096           # per lap: the series is fitted to half of them and judged on all
@@ -39,45 +39,20 @@ def _placed(local: np.ndarray, heading: float, center: tuple, altitude: float, m
     return np.vstack([north, east, np.full_like(north, -altitude)])
 
 
-class _Pattern:
-    """Delegates the path protocol to the fitted series."""
-
-    def position(self, ns, t) -> Vec:
-        """Desired drogue position at ``t``, written once for numpy and GEKKO.
-
-        Parameters
-        ----------
-        ns : NumpyMath or GekkoMath
-            The math namespace (:mod:`gekko_tow.model.mathns`).
-        t : float, numpy.ndarray or GEKKO variable
-            Time, s; in GEKKO the clock state (ṫ = 1).
-
-        Returns
-        -------
-        tuple
-            (north, east, down), m: floats, arrays of ``t``'s shape, or GEKKO expressions.
-        """
-        return self._series.position(ns, t)
-
-    def velocity(self, t) -> np.ndarray:
-        """Desired drogue (inertial) velocity at ``t``, the exact derivative of the position.
-
-        Parameters
-        ----------
-        t : float or numpy.ndarray
-            Time(s), s.
-
-        Returns
-        -------
-        numpy.ndarray
-            (3,) + ``t``'s shape, m/s, NED.
-        """
-        return self._series.velocity(t)
+class _Pattern(DelegatingPath):
+    """A pattern flown along the shortest series within PATTERN_TOLERANCE of its exact shape."""
 
     @property
     def harmonics(self) -> int:
         """Number of harmonics of the fitted series."""
-        return self._series.harmonics
+        return self._curve.harmonics
+
+    def _fit(self, positions: np.ndarray, period: float) -> None:
+        """Fit the series to one lap's ``positions`` (3, 2M), sampled evenly over ``period`` (s)."""
+        series, miss = series_from_samples(positions, period, PATTERN_TOLERANCE)
+        object.__setattr__(self, "period", period)
+        object.__setattr__(self, "_curve", series)
+        object.__setattr__(self, "fit_error_m", miss)
 
 
 @dataclass(frozen=True)
@@ -130,7 +105,7 @@ class Racetrack(_Pattern):
     period: float = field(init=False)
     width: float = field(init=False)
     fit_error_m: float = field(init=False, compare=False)
-    _series: FourierPath = field(init=False, repr=False, compare=False)
+    _curve: FourierPath = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         check_fields(self)
@@ -154,12 +129,7 @@ class Racetrack(_Pattern):
         width = float(local[1, np.argmin(np.abs(s - lap / 2))])  # across from t = 0, half a lap on
         local[1] -= width / 2
         object.__setattr__(self, "width", width)
-        object.__setattr__(self, "period", lap / speed)
-        series, miss = series_from_samples(
-            _placed(local, self.heading, self.center_ne, self.altitude, not self.clockwise), lap / speed,
-            PATTERN_TOLERANCE)
-        object.__setattr__(self, "_series", series)
-        object.__setattr__(self, "fit_error_m", miss)
+        self._fit(_placed(local, self.heading, self.center_ne, self.altitude, not self.clockwise), lap / speed)
 
 
 def _integrate_curvature(pieces: list, s: np.ndarray) -> np.ndarray:
@@ -222,7 +192,7 @@ class FigureEight(_Pattern):
     period: float = field(init=False)
     min_turn_radius: float = field(init=False)
     fit_error_m: float = field(init=False, compare=False)
-    _series: FourierPath = field(init=False, repr=False, compare=False)
+    _curve: FourierPath = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         check_fields(self)
@@ -238,9 +208,4 @@ class FigureEight(_Pattern):
         curvature = np.abs(x1 * y2 - y1 * x2) / np.hypot(x1, y1) ** 3
         object.__setattr__(self, "min_turn_radius", float(1 / curvature.max()))
         # Gerono's first lobe (x > 0) turns from y towards -x: anticlockwise unless mirrored.
-        series, miss = series_from_samples(
-            _placed(local, self.heading, self.center_ne, self.altitude, self.clockwise), period,
-            PATTERN_TOLERANCE)
-        object.__setattr__(self, "period", period)
-        object.__setattr__(self, "_series", series)
-        object.__setattr__(self, "fit_error_m", miss)
+        self._fit(_placed(local, self.heading, self.center_ne, self.altitude, self.clockwise), period)
