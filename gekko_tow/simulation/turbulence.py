@@ -225,8 +225,47 @@ def _isotropic_modes(rng: np.random.Generator, modes: int, sigma: float, length:
     return k[:, None] * direction, amplitude, phases
 
 
+class FrozenGust:
+    """A gust pattern G frozen in the air mass and advected by ``mean_wind`` W (Taylor's
+    hypothesis): the gust at p and t is g(p, t) = G(p - W t), G given by ``_gust_in_air``."""
+
+    def gust(self, points, t) -> np.ndarray:
+        """The gust (N, E, D, m/s) at ``points`` at time ``t``.
+
+        Parameters
+        ----------
+        points : array_like (..., 3)
+            NED positions, m.
+        t : float or array_like (...)
+            Time, s.
+
+        Returns
+        -------
+        numpy.ndarray (..., 3)
+        """
+        p = np.asarray(points, dtype=float)
+        in_air = p - np.asarray(t, dtype=float)[..., None] * np.asarray(self.mean_wind)
+        return self._gust_in_air(in_air)
+
+    def wind(self, points, t) -> np.ndarray:
+        """Mean wind plus gust at ``points`` at time ``t``.
+
+        Parameters
+        ----------
+        points : array_like (..., 3)
+            NED positions, m.
+        t : float or array_like (...)
+            Time, s.
+
+        Returns
+        -------
+        numpy.ndarray (..., 3)
+        """
+        return np.asarray(self.mean_wind) + self.gust(points, t)
+
+
 @dataclass(frozen=True)
-class DrydenTurbulence:
+class DrydenTurbulence(FrozenGust):
     """A seeded Dryden gust field frozen in the air mass and advected by ``mean_wind``.
 
     ``gust(points, t)`` is G(p - W t) (see the module docstring); the same seed gives the same
@@ -275,44 +314,13 @@ class DrydenTurbulence:
         amplitudes[self.modes:, 2] = vertical[1][:, 2]
         object.__setattr__(self, "_fields", (waves, amplitudes, np.concatenate([horizontal[2], vertical[2]])))
 
-    def gust(self, points, t) -> np.ndarray:
-        """The gust (N, E, D, m/s) at ``points`` at time ``t``.
-
-        Parameters
-        ----------
-        points : array_like (..., 3)
-            NED positions, m.
-        t : float or array_like (...)
-            Time, s.
-
-        Returns
-        -------
-        numpy.ndarray (..., 3)
-        """
+    def _gust_in_air(self, x: np.ndarray) -> np.ndarray:
         waves, amplitudes, phases = self._fields
-        p = np.asarray(points, dtype=float)
-        advected = p - np.asarray(t, dtype=float)[..., None] * np.asarray(self.mean_wind)
-        return np.cos(advected @ waves.T + phases) @ amplitudes
-
-    def wind(self, points, t) -> np.ndarray:
-        """Mean wind plus gust at ``points`` at time ``t``.
-
-        Parameters
-        ----------
-        points : array_like (..., 3)
-            NED positions, m.
-        t : float or array_like (...)
-            Time, s.
-
-        Returns
-        -------
-        numpy.ndarray (..., 3)
-        """
-        return np.asarray(self.mean_wind) + self.gust(points, t)
+        return np.cos(x @ waves.T + phases) @ amplitudes
 
 
 @dataclass(frozen=True)
-class DiscreteGust:
+class DiscreteGust(FrozenGust):
     """The MIL-F-8785C discrete gust, 1 - cos shaped, frozen in the air mass like the Dryden field.
 
     A front normal to ``direction`` (horizontal or not) sits at ``start`` (NED, m) at t = 0 and
@@ -352,38 +360,8 @@ class DiscreteGust:
             raise ScenarioError(f"discrete gust direction = {self.direction!r}: must not be zero")
         object.__setattr__(self, "direction", tuple(d / norm for d in self.direction))
 
-    def gust(self, points, t) -> np.ndarray:
-        """The gust (N, E, D, m/s) at ``points`` at time ``t``.
-
-        Parameters
-        ----------
-        points : array_like (..., 3)
-            NED positions, m.
-        t : float or array_like (...)
-            Time, s.
-
-        Returns
-        -------
-        numpy.ndarray (..., 3)
-        """
-        p = np.asarray(points, dtype=float)
-        advected = p - np.asarray(t, dtype=float)[..., None] * np.asarray(self.mean_wind)
-        x = (advected - np.asarray(self.start)) @ np.asarray(self.direction)
-        shape = np.where((x >= 0) & (x <= 2 * self.length), 0.5 * (1 - np.cos(np.pi * x / self.length)), 0.0)
+    def _gust_in_air(self, x: np.ndarray) -> np.ndarray:
+        past = (x - np.asarray(self.start)) @ np.asarray(self.direction)  # distance past the front
+        shape = np.where((past >= 0) & (past <= 2 * self.length),
+                         0.5 * (1 - np.cos(np.pi * past / self.length)), 0.0)
         return shape[..., None] * np.asarray(self.amplitude)
-
-    def wind(self, points, t) -> np.ndarray:
-        """Mean wind plus gust at ``points`` at time ``t``.
-
-        Parameters
-        ----------
-        points : array_like (..., 3)
-            NED positions, m.
-        t : float or array_like (...)
-            Time, s.
-
-        Returns
-        -------
-        numpy.ndarray (..., 3)
-        """
-        return np.asarray(self.mean_wind) + self.gust(points, t)
