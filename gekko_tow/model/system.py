@@ -71,26 +71,28 @@ class Atmosphere(_Checked):
 
 
 @dataclass(frozen=True)
-class Mothership(_Checked):
-    """The towing UAV (paper Table 1)."""
+class _Body(_Checked):
+    """What the mothership and the drogue share in Table 1: mass and wing (lift, drag, area)."""
 
-    _section: ClassVar[str] = "mothership"
     mass: float = checked(MASS)
     lift_coefficient: float = checked(COEFFICIENT)
     drag_coefficient: float = checked(DRAG)
     wing_area: float = checked(AREA)
+
+
+@dataclass(frozen=True)
+class Mothership(_Body):
+    """The towing UAV (paper Table 1)."""
+
+    _section: ClassVar[str] = "mothership"
     wing_span: float = checked(SPAN)
 
 
 @dataclass(frozen=True)
-class Drogue(_Checked):
+class Drogue(_Body):
     """The towed body at the cable's end (paper Table 1)."""
 
     _section: ClassVar[str] = "drogue"
-    mass: float = checked(MASS)
-    lift_coefficient: float = checked(COEFFICIENT)
-    drag_coefficient: float = checked(DRAG)
-    wing_area: float = checked(AREA)
     diameter: float = checked(SPAN)
 
 
