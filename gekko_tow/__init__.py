@@ -77,10 +77,11 @@ from .reporting.study import (
     honesty_claims,
     outcome_table,
     run_cases,
+    unsolved_status,
     write_study,
     write_trajectories,
 )
-from .reporting.summary import paper_results, summarize
+from .reporting.summary import integer_counts, paper_results, summarize
 from .simulation.equilibrium import SteadyOrbit, design_steady_orbit, quasi_static_cable, steady_tow
 from .simulation.integrator import SimulationResult, simulate
 from .simulation.orbit import OrbitNotPeriodic, fit_circle, orbit_metrics, simulate_until_periodic
@@ -112,6 +113,7 @@ __all__ += [
     "NonPhysicalPlant", "Plant", "PlantState", "RecedingHorizonController", "flight_start", "flight_table",
     "fly_closed_loop", "fly_open_loop", "resample_cable", "write_flights",
 ]
+__all__ += ["integer_counts", "unsolved_status"]
 
 
 def __getattr__(name):

@@ -44,6 +44,10 @@ CASES = {  # name -> (paper table, east wind m/s, horizon t1 s)
     "t3_wind5": ("table3", 5.0, 70.0), "t3_wind10": ("table3", 10.0, 150.0),
 }
 READINGS = ("printed", "ground", "gekko_defaults", "paper_start", "continued")
+# The problem as printed (the library's): a case under it that does not solve honestly is a
+# failure of the study.  Under another reading, not solving (infeasible) or not honestly is a
+# finding, reported in the table.
+MUST_SOLVE = ("printed", "continued")
 QUICK = (("t2_wind0", "printed"), ("t2_wind0", "gekko_defaults"))  # --quick: the calm case, two readings
 # Continuation: the case a windy case is warm-started from, or the fraction of its own wind to
 # solve first on its own grid (a path that depends on the wind follows it).
@@ -106,12 +110,14 @@ class Job:
 
 @dataclass(frozen=True)
 class Solved:
-    """A job's result (also when it breaks its limits: then ``violations`` says how) or error."""
+    """A job's result (also when it breaks its limits: then ``violations`` says how) or error
+    (``status``: IPOPT's or APM's reason, ``gekko_tow.SolveError.status``)."""
 
     job: Job
     result: gt.TrajectoryResult | None
     violations: str = ""
     error: str = ""
+    status: str = ""
 
 
 def jobs_for(pairs) -> list[Job]:
@@ -137,13 +143,14 @@ def jobs_for(pairs) -> list[Job]:
 
 def _solve(job: Job, guess: Solved | None) -> Solved:
     if guess is not None and guess.result is None:
-        return Solved(job, None, error=f"its warm start {guess.job.name} failed")
+        return Solved(job, None, error=f"its warm start {guess.job.name} failed ({guess.error})",
+                      status=guess.status)
     try:
         return Solved(job, gt.solve_trajectory(job.problem, job.tuning, guess=guess and guess.result))
     except gt.LimitsViolated as err:
         return Solved(job, err.result, violations="; ".join(map(str, err.violations)))
     except gt.SolveError as err:
-        return Solved(job, None, error=str(err))
+        return Solved(job, None, error=str(err), status=err.status)
 
 
 def solve_all(jobs: list[Job], workers: int = 1, out=sys.stdout, cache: Path | None = None) -> dict[str, Solved]:
@@ -220,7 +227,9 @@ def row(case: str, reading: str, solved: Solved) -> dict:
     paper = paper_row(case)
     out = {"case": case, "reading": reading, "wind_e_m_s": CASES[case][1], "paper_objective": paper["paper_objective"]}
     if solved is None or solved.result is None:
-        return {**out, "status": "failed", "error": solved.error if solved else "not run"}
+        error = solved.error if solved else "not run"
+        status = "failed" if reading in MUST_SOLVE else gt.unsolved_status(solved and solved.status or error)
+        return {**out, "status": status, "tracking_m2s": np.nan, "error": error}
     r = solved.result
     summary = gt.summarize(r)
     horizon = r.replay.frame[r.replay.frame[gt.TIME] >= -1e-9]
@@ -246,7 +255,7 @@ def verdicts(table: pd.DataFrame) -> list[str]:
     """Per paper number: the readings that reproduce it, and whether each is honest."""
     lines = []
     for case in dict.fromkeys(table["case"]):
-        rows = table[(table["case"] == case) & (table["status"] != "failed")]
+        rows = table[(table["case"] == case) & table["tracking_m2s"].notna()]
         paper = float(table[table["case"] == case]["paper_objective"].iloc[0])
         table_name, wind_e, _ = CASES[case]
         label = f"Table {table_name[-1]}, {wind_e:g} m/s (paper Φ = {paper:g})"
@@ -255,13 +264,34 @@ def verdicts(table: pd.DataFrame) -> list[str]:
             closest = min(rows.itertuples(), key=lambda r: abs(np.log(max(r.tracking_m2s, 1e-12) / paper)),
                           default=None)
             near = f"; closest: {closest.reading} ({closest.tracking_m2s:.3g}, {closest.status})" if closest else ""
-            lines.append(f"- **{label}**: no reading reproduces it within ×{FACTOR:g}{near}.")
+            lines.append(f"- **{label}**: no reading reproduces it within ×{FACTOR:g}{near}"
+                         f"{unsolved(table[table['case'] == case])}.")
             continue
         said = ", ".join(f"{r.reading} (Φ {r.tracking_m2s:.3g}, {r.status}"
                          + (f": drift {r.replay_drift_m:.2g} m, excursion {r.worst_excursion_pct:.2g} %"
                             if r.status != "honest" else "") + ")" for r in hits)
-        lines.append(f"- **{label}**: reproduced by {said}.")
+        lines.append(f"- **{label}**: reproduced by {said}{unsolved(table[table['case'] == case])}.")
     return lines
+
+
+def unsolved(rows: pd.DataFrame) -> str:
+    """"; not solved: reading (status), …" for the rows without a solution, if any."""
+    missing = rows[rows["tracking_m2s"].isna()]
+    return "; not solved: " + ", ".join(f"{r.reading} ({r.status})" for r in missing.itertuples()) \
+        if len(missing) else ""
+
+
+def failures_and_findings(table: pd.DataFrame) -> tuple[list[str], list[str]]:
+    """The study's failures — a case under a :data:`MUST_SOLVE` reading that did not solve, or not
+    honestly — and its findings: a case under another reading that did not (reported in the
+    table, the study still succeeds)."""
+    failures, findings = [], []
+    for r in table[table["status"] != "honest"].itertuples():
+        why = r.status if r.status != "failed" else r.error
+        if r.status == "NOT honest" and getattr(r, "violations", ""):
+            why += f": {r.violations}"
+        (failures if r.reading in MUST_SOLVE else findings).append(f"{r.case} {r.reading}: {why}")
+    return failures, findings
 
 
 def figure_claims(table: pd.DataFrame) -> list[str]:
@@ -320,7 +350,8 @@ def run(out_dir="results/paper_readings", *, quick: bool = False, jobs: int = 1,
     # Cheapest horizons first, the continuations (each a chain of solves) after the readings.
     order = sorted(pairs, key=lambda p: (CASES[p[0]][2], p[1] == "continued"))
     solved = solve_all(jobs_for(order), jobs, cache=Path(cache) if cache is not None else None)
-    table = pd.DataFrame([row(case, reading, solved.get(f"{case}_{reading}")) for case, reading in pairs])
+    table = gt.integer_counts(pd.DataFrame([row(case, reading, solved.get(f"{case}_{reading}"))
+                                            for case, reading in pairs]))
     best = best_honest(table)
     notes = ["Φ_tracking is ∫‖p_dr − p_dr^d‖² dt over [0, t1] from GEKKO's solution; every solution is "
              "replayed by the integrator (a_m flown as the optimiser applied it: linear in a step, or held for "
@@ -331,7 +362,7 @@ def run(out_dir="results/paper_readings", *, quick: bool = False, jobs: int = 1,
              "## Verdict per paper number", "", *verdicts(table), "",
              "## Best honest Φ under the printed reading", "", gt.markdown_table(best, {
                  k: v for k, v in BEST_HEADERS.items() if k in best.columns}, digits=3), ""]
-    failures = [f"{name}: {s.error}" for name, s in solved.items() if s.result is None]
+    failures, findings = failures_and_findings(table)
     headers = {k: v for k, v in HEADERS.items() if k in table.columns}
     text = "\n".join([f"# {TITLE}", "", gt.markdown_table(table, headers, digits=3), "", *notes,
                       "## The paper's figure claims", "", *figure_claims(table), ""])
@@ -342,7 +373,7 @@ def run(out_dir="results/paper_readings", *, quick: bool = False, jobs: int = 1,
             if s.result is not None:
                 s.result.frame.to_csv(scratch / f"paper_readings_{name}.csv", index=False)
         (scratch / "paper_readings_table.md").write_text(text, encoding="utf-8")
-    return gt.StudyResult("paper_readings", table, text, [], not failures, failures)
+    return gt.StudyResult("paper_readings", table, text, [], not failures, failures, findings)
 
 
 def main(argv=None) -> int:

@@ -25,7 +25,7 @@ def test_a_failed_warm_start_fails_its_continuation_and_solves_resume_from_the_c
     monkeypatch.setattr(study, "_solve", failing)
     done = study.solve_all([first, second], cache=tmp_path / "cache", out=open(tmp_path / "log", "w"))
     assert calls == ["first", "second"]
-    assert done["second"].result is None and done["second"].error == "its warm start first failed"
+    assert done["second"].result is None and done["second"].error == "its warm start first failed (no convergence)"
 
     def unexpected(job, guess):
         raise AssertionError(f"{job.name} solved again")
@@ -47,3 +47,27 @@ def test_quick_study_tells_the_honest_reading_from_the_dishonest_one(tmp_path):
     assert rows.loc["gekko_defaults", "status"] == "NOT honest" and rows.loc["gekko_defaults", "replay_drift_m"] > 5
     assert "reproduced by printed" in result.markdown
     assert (tmp_path / "readings" / "paper_readings_table.md").is_file()
+
+
+def _unsolved(study, status):
+    def solve(job, guess):
+        return study.Solved(job, None, error=f"solve failed: {status} (iterations: 40)", status=status)
+    return solve
+
+
+def test_an_infeasible_reading_is_a_finding_and_a_printed_failure_fails_the_study(tmp_path, monkeypatch):
+    """The paper's tabulated start may be infeasible: the table says so and the study succeeds;
+    the printed problem must solve, and the study fails when it does not."""
+    study = cli.load_study("paper_readings")
+    infeasible = "Converged to a point of local infeasibility. Problem may be infeasible"
+    monkeypatch.setattr(study, "_solve", _unsolved(study, infeasible))
+    result = study.run(tmp_path / "a", pairs=[("t3_wind5", "paper_start")])
+    assert result.ok and not result.failures, result.failures
+    assert result.findings == [f"t3_wind5 paper_start: infeasible (IPOPT: {infeasible})"]
+    assert result.table.loc[0, "status"] == f"infeasible (IPOPT: {infeasible})"
+    assert "| t3_wind5 | paper_start | 17.900 | — |" in result.markdown
+    assert f"not solved: paper_start (infeasible (IPOPT: {infeasible}))" in result.markdown
+
+    result = study.run(tmp_path / "b", pairs=[("t3_wind5", "printed")])
+    assert not result.ok and result.failures[0].startswith("t3_wind5 printed: solve failed: " + infeasible)
+    assert result.table.loc[0, "status"] == "failed"

@@ -310,6 +310,10 @@ def _report(entries: list, args) -> str:
     failures = [f"- {name}: {line}" for name, _, r, _ in entries for line in r.failures]
     if failures:
         lines += ["Failures:", "", *failures, ""]
+    findings = [f"- {name}: {line}" for name, _, r, _ in entries for line in r.findings]
+    if findings:
+        lines += ["Findings (cases whose not solving, or not honestly, is a result reported in their "
+                  "study's table; not failures):", "", *findings, ""]
     lines += [_section(name, title, r) for name, title, r, _ in entries]
     return "\n".join(lines)
 

@@ -56,7 +56,7 @@ from ..errors import LimitsViolated, ModelError, ScenarioError, SolveError
 from ..model.system import check_keys, is_shipped_name, read_toml
 from ..model.table import cv_column
 from ..optimisation.trajectory import TrajectoryResult, solve_trajectory
-from ..reporting.summary import summarize
+from ..reporting.summary import integer_counts, summarize
 from .scenario import TrackingScenario, scenario_from_dict, scenarios_dir
 
 WIND_SPEED, WIND_FROM = "wind_speed", "wind_from_deg"
@@ -519,7 +519,7 @@ class Table:
                 frame[column] = pd.to_numeric(frame[column].replace("", np.nan))
             except (TypeError, ValueError):  # a list-valued axis such as wind stays text
                 pass
-        return frame
+        return integer_counts(frame)
 
     def latest(self) -> pd.DataFrame:
         """The last row of each case (a case whose worker died has a later row once resumed)."""

@@ -10,8 +10,12 @@ from typing import Iterator, Mapping
 import numpy as np
 import pandas as pd
 
+MISSING = "—"  # a cell with no value (a failed case's iterations, a paper number that does not exist)
+
 
 def _cell(value, digits: int) -> str:
+    if value is None or value is pd.NA or (isinstance(value, (float, np.floating)) and np.isnan(value)):
+        return MISSING
     if isinstance(value, (float, np.floating)):
         if not np.isfinite(value):
             return str(value)
@@ -29,7 +33,8 @@ def markdown_table(table: pd.DataFrame, headers: Mapping[str, str] | None = None
     """A GitHub Markdown table of ``table``.
 
     Floats get ``digits`` decimals (general format for the very large and very small, so no
-    number prints as 0.00 or as a row of digits); tuples print as rounded vectors.
+    number prints as 0.00 or as a row of digits); integers (also nullable ``Int64``) print as
+    integers; tuples print as rounded vectors; a missing value (NaN, None, ``pd.NA``) as ``—``.
 
     Parameters
     ----------
@@ -47,8 +52,9 @@ def markdown_table(table: pd.DataFrame, headers: Mapping[str, str] | None = None
     """
     headers = dict(headers) if headers else {c: c for c in table.columns}
     lines = ["| " + " | ".join(headers.values()) + " |", "|" + "---|" * len(headers)]
-    for _, row in table.iterrows():
-        lines.append("| " + " | ".join(_cell(row[c], digits) for c in headers) + " |")
+    # Column by column: a row of an all-numeric table would turn its integers into floats.
+    for row in zip(*(table[c] for c in headers)):
+        lines.append("| " + " | ".join(_cell(value, digits) for value in row) + " |")
     return "\n".join(lines)
 
 

@@ -23,7 +23,7 @@ from ..optimisation.problem import MPCTuning, TrackingProblem
 from ..optimisation.trajectory import TrajectoryResult, solve_trajectory
 from ..simulation.replay import BAND_TOLERANCE, DRIFT_LIMIT_M
 from .markdown import markdown_table, staged_output
-from .summary import paper_results, summarize
+from .summary import integer_counts, paper_results, summarize
 
 
 @dataclass(frozen=True)
@@ -198,7 +198,8 @@ def outcome_table(outcomes: list[Outcome]) -> pd.DataFrame:
     Returns
     -------
     pandas.DataFrame
-        :func:`summarize`'s columns, plus ``case``, ``status`` and (failed cases) ``error``.
+        :func:`summarize`'s columns (:func:`integer_counts`: counts as integers), plus ``case``,
+        ``status`` and (failed cases) ``error``.
     """
     rows = []
     for o in outcomes:
@@ -210,7 +211,7 @@ def outcome_table(outcomes: list[Outcome]) -> pd.DataFrame:
             row.update(wind_n_m_s=wind[0], wind_e_m_s=wind[1], wind_d_m_s=wind[2],
                        initial=o.case.problem.initial, error=o.error)
         rows.append(row)
-    return pd.DataFrame(rows)
+    return integer_counts(pd.DataFrame(rows))
 
 
 TABLE_HEADERS = {
@@ -247,6 +248,29 @@ def comparison_table(outcomes: list[Outcome], paper_table: str) -> pd.DataFrame:
         table["p_m0"] = rounded(["p_m0_n_m", "p_m0_e_m", "p_m0_d_m"], 0)
         table["v_m0"] = rounded(["v_m0_n_m_s", "v_m0_e_m_s", "v_m0_d_m_s"], 1)
     return table.merge(paper_results(paper_table), on="wind_e_m_s", how="left")
+
+
+def unsolved_status(reason: str) -> str:
+    """The table status of a case whose not solving is a finding of its study, not a failure.
+
+    Some cases are *expected* to be able to fail: a reading of the paper other than the one
+    the library stands behind, say, whose infeasibility is the answer to the study's
+    question.  Their rows say why they did not solve, and the study still succeeds
+    (``StudyResult.findings``); a case that must solve and does not is a failure
+    (``StudyResult.failures``).
+
+    Parameters
+    ----------
+    reason : str
+        Why it did not solve: IPOPT's or APM's status (``SolveError.status``) or the
+        error's message.
+
+    Returns
+    -------
+    str
+        ``"infeasible (IPOPT: …)"`` for a point of local infeasibility, else ``"not solved (…)"``.
+    """
+    return f"infeasible (IPOPT: {reason})" if "infeasib" in reason.lower() else f"not solved ({reason})"
 
 
 def claim(text: str, holds: bool, evidence: str) -> str:
@@ -407,7 +431,10 @@ class StudyResult:
     ``markdown`` is the study's report section; it links its figures by bare
     file name (relative to the study's output folder), and ``figures`` lists
     those names so the combined report can re-root the links.  ``ok`` is
-    False when a case failed; ``failures`` says which, with the solver status.
+    False when a case that must solve failed; ``failures`` says which, with the
+    solver status.  ``findings`` lists the cases whose not solving (or not
+    honestly) is a result the study reports in its table (:func:`unsolved_status`),
+    which do not make it fail.
 
     Parameters
     ----------
@@ -423,6 +450,8 @@ class StudyResult:
         Whether every case was solved.
     failures : list of str
         ``"case: status"`` per failed case.
+    findings : list of str
+        ``"case: status"`` per case whose failure is a finding, not a failure of the study.
     """
 
     name: str
@@ -431,3 +460,4 @@ class StudyResult:
     figures: list[str] = field(default_factory=list)
     ok: bool = True
     failures: list[str] = field(default_factory=list)
+    findings: list[str] = field(default_factory=list)

@@ -75,6 +75,29 @@ def summarize(result: TrajectoryResult) -> dict:
     return row
 
 
+INTEGER_COLUMNS = ("iterations",)  # counts among summarize()'s columns
+
+
+def integer_counts(table: pd.DataFrame) -> pd.DataFrame:
+    """``table`` with its :data:`INTEGER_COLUMNS` (those present) as nullable integers ``Int64``.
+
+    A failed case's row has no iteration count, and the NaN pandas fills in (or reads from a
+    CSV) turns the whole column to float (``49.0``); as ``Int64`` the counts stay integers.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A table whose counts may have been read or filled in as floats.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A copy, counts as ``Int64`` (missing ones ``pd.NA``).
+    """
+    counts = [c for c in INTEGER_COLUMNS if c in table.columns]
+    return table.astype({c: "Int64" for c in counts}) if counts else table
+
+
 def paper_results(table: str) -> pd.DataFrame:
     """The paper's Table 2, 3 or 4 (``"table2"`` …) from ``models/paper/results.toml``.
 
