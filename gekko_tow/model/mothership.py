@@ -7,6 +7,7 @@ relative velocity of the paper's eqs. 11-12 is ``velocity - wind``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -175,22 +176,73 @@ class LoiterCircle:
                          np.zeros_like(th)])
 
 
-def _checked_nodes(trajectory) -> tuple[np.ndarray, np.ndarray]:
-    """Validate and store a piecewise acceleration's node times, accelerations and start state."""
-    cls = type(trajectory).__name__
-    t = _array(f"{cls}.times", trajectory.times, (None,))
-    if t.size < 2 or np.any(np.diff(t) <= 0):
-        raise ScenarioValueError(f"{cls}.times", trajectory.times, "is not at least two strictly increasing times")
-    a = _array(f"{cls}.accelerations", trajectory.accelerations, (t.size, 3))
-    for name in ("position0", "air_velocity0", "wind"):
-        object.__setattr__(trajectory, name, as_vector(f"{cls}.{name}", getattr(trajectory, name)))
-    object.__setattr__(trajectory, "times", t)
-    object.__setattr__(trajectory, "accelerations", a)
-    return t, a
+@dataclass(frozen=True)
+class _NodeAcceleration:
+    """A mothership driven by an acceleration given at node times, as GEKKO flies an MV (eqs. 11-12).
+
+    ``_closed_form`` integrates the steps from the start state once, on construction, into
+    ``_nodes``; ``_flown`` and ``_acceleration`` give the state and acceleration ``tau`` into step k.
+    Outside [times[0], times[-1]] the first or last step is extended.
+    """
+
+    times: np.ndarray
+    accelerations: np.ndarray
+    position0: np.ndarray
+    air_velocity0: np.ndarray
+    wind: np.ndarray
+    _node_side: ClassVar[str]  # searchsorted side: a node time is in the step it starts ("right") or ends ("left")
+
+    def __post_init__(self):
+        cls = type(self).__name__
+        t = _array(f"{cls}.times", self.times, (None,))
+        if t.size < 2 or np.any(np.diff(t) <= 0):
+            raise ScenarioValueError(f"{cls}.times", self.times, "is not at least two strictly increasing times")
+        a = _array(f"{cls}.accelerations", self.accelerations, (t.size, 3))
+        for name in ("position0", "air_velocity0", "wind"):
+            object.__setattr__(self, name, as_vector(f"{cls}.{name}", getattr(self, name)))
+        object.__setattr__(self, "times", t)
+        object.__setattr__(self, "accelerations", a)
+        object.__setattr__(self, "_nodes", self._closed_form(t, a))
+
+    def _segment(self, t):
+        t = np.asarray(t, dtype=float)
+        k = np.clip(np.searchsorted(self.times, t, side=self._node_side) - 1, 0, self.times.size - 2)
+        return k, (t - self.times[k])[..., None]
+
+    def state(self, t):
+        """Position and inertial velocity, in closed form.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        position, velocity : numpy.ndarray
+            Position (m) and *inertial* velocity (m/s), each (3,) + ``t``'s shape, NED.
+        """
+        pos, air = self._flown(*self._segment(t))
+        return np.moveaxis(pos, -1, 0), np.moveaxis(air + self.wind, -1, 0)
+
+    def acceleration(self, t):
+        """The acceleration, linear between nodes or held at each step's end-node value (as the class says).
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        numpy.ndarray
+            a_m, (3,) + ``t``'s shape, m/s².
+        """
+        return np.moveaxis(self._acceleration(*self._segment(t)), -1, 0)
 
 
 @dataclass(frozen=True)
-class PiecewiseLinearAcceleration:
+class PiecewiseLinearAcceleration(_NodeAcceleration):
     """Mothership driven by an acceleration linear between nodes (eqs. 11-12).
 
     This is how GEKKO represents an MV with ``MV_TYPE=1``, so a trajectory
@@ -217,63 +269,26 @@ class PiecewiseLinearAcceleration:
         For fewer than two or non-increasing times, or mismatched shapes.
     """
 
-    times: np.ndarray
-    accelerations: np.ndarray
-    position0: np.ndarray
-    air_velocity0: np.ndarray
-    wind: np.ndarray
+    _node_side: ClassVar[str] = "right"
 
-    def __post_init__(self):
-        t, a = _checked_nodes(self)
+    def _closed_form(self, t, a):
         h = np.diff(t)[:, None]
         slope = np.diff(a, axis=0) / h
         dv = a[:-1] * h + slope * h ** 2 / 2
         v = self.air_velocity0 + np.vstack([np.zeros(3), np.cumsum(dv, axis=0)])
         dp = (v[:-1] + self.wind) * h + a[:-1] * h ** 2 / 2 + slope * h ** 3 / 6
         p = self.position0 + np.vstack([np.zeros(3), np.cumsum(dp, axis=0)])
-        object.__setattr__(self, "_nodes", (v, p, slope))
+        return v, p, slope
 
-    def _segment(self, t):
-        t = np.asarray(t, dtype=float)
-        k = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, self.times.size - 2)
-        return k, (t - self.times[k])[..., None]
-
-    def state(self, t):
-        """Position and inertial velocity, in closed form.
-
-        Parameters
-        ----------
-        t : float or numpy.ndarray
-            Time(s), s.
-
-        Returns
-        -------
-        position, velocity : numpy.ndarray
-            Position (m) and *inertial* velocity (m/s), each (3,) + ``t``'s shape, NED.
-        """
+    def _flown(self, k, tau):
         v, p, slope = self._nodes
-        k, tau = self._segment(t)
         a = self.accelerations[k]
         air = v[k] + a * tau + slope[k] * tau ** 2 / 2
         pos = p[k] + (v[k] + self.wind) * tau + a * tau ** 2 / 2 + slope[k] * tau ** 3 / 6
-        return np.moveaxis(pos, -1, 0), np.moveaxis(air + self.wind, -1, 0)
+        return pos, air
 
-    def acceleration(self, t):
-        """The acceleration, linear between nodes.
-
-        Parameters
-        ----------
-        t : float or numpy.ndarray
-            Time(s), s.
-
-        Returns
-        -------
-        numpy.ndarray
-            a_m, (3,) + ``t``'s shape, m/s².
-        """
-        _, _, slope = self._nodes
-        k, tau = self._segment(t)
-        return np.moveaxis(self.accelerations[k] + slope[k] * tau, -1, 0)
+    def _acceleration(self, k, tau):
+        return self.accelerations[k] + self._nodes[2][k] * tau
 
     @classmethod
     def sampled(cls, path, times) -> PiecewiseLinearAcceleration:
@@ -297,7 +312,7 @@ class PiecewiseLinearAcceleration:
 
 
 @dataclass(frozen=True)
-class PiecewiseConstantAcceleration:
+class PiecewiseConstantAcceleration(_NodeAcceleration):
     """Mothership driven by an acceleration held constant within each step (eqs. 11-12).
 
     This is GEKKO's ``MV_TYPE=0``: the step (t_{k-1}, t_k] flies a_m = u_k, the
@@ -323,61 +338,25 @@ class PiecewiseConstantAcceleration:
         For fewer than two or non-increasing times, or mismatched shapes.
     """
 
-    times: np.ndarray
-    accelerations: np.ndarray
-    position0: np.ndarray
-    air_velocity0: np.ndarray
-    wind: np.ndarray
+    _node_side: ClassVar[str] = "left"
 
-    def __post_init__(self):
-        t, a = _checked_nodes(self)
+    def _closed_form(self, t, a):
         h = np.diff(t)[:, None]
         held = a[1:]
         v = self.air_velocity0 + np.vstack([np.zeros(3), np.cumsum(held * h, axis=0)])
         dp = (v[:-1] + self.wind) * h + held * h ** 2 / 2
         p = self.position0 + np.vstack([np.zeros(3), np.cumsum(dp, axis=0)])
-        object.__setattr__(self, "_nodes", (v, p))
+        return v, p
 
-    def _segment(self, t):
-        t = np.asarray(t, dtype=float)
-        k = np.clip(np.searchsorted(self.times, t, side="left") - 1, 0, self.times.size - 2)
-        return k, (t - self.times[k])[..., None]
-
-    def state(self, t):
-        """Position and inertial velocity, in closed form.
-
-        Parameters
-        ----------
-        t : float or numpy.ndarray
-            Time(s), s.
-
-        Returns
-        -------
-        position, velocity : numpy.ndarray
-            Position (m) and *inertial* velocity (m/s), each (3,) + ``t``'s shape, NED.
-        """
+    def _flown(self, k, tau):
         v, p = self._nodes
-        k, tau = self._segment(t)
         a = self.accelerations[k + 1]
         air = v[k] + a * tau
         pos = p[k] + (v[k] + self.wind) * tau + a * tau ** 2 / 2
-        return np.moveaxis(pos, -1, 0), np.moveaxis(air + self.wind, -1, 0)
+        return pos, air
 
-    def acceleration(self, t):
-        """The acceleration, held at each step's end-node value.
-
-        Parameters
-        ----------
-        t : float or numpy.ndarray
-            Time(s), s.
-
-        Returns
-        -------
-        numpy.ndarray
-            a_m, (3,) + ``t``'s shape, m/s².
-        """
-        k, _ = self._segment(t)
-        return np.moveaxis(self.accelerations[k + 1], -1, 0)
+    def _acceleration(self, k, tau):
+        return self.accelerations[k + 1]
 
 
 def held_acceleration(mv_type: int):
