@@ -8,8 +8,11 @@ integrator) with IPOPT iterations; the CPU time of Python (guess, build, replay)
 less than wall times; wall seconds per optimisation iteration; the share of the
 optimisation's solve time APM spends evaluating residuals and derivatives (its DIAGLEVEL=1
 timers; the rest is IPOPT's linear algebra and bookkeeping); Φ_tracking (∫‖e‖²dt, m²s);
-replay drift (m) and the worst limit excursion (% of the band's width, optimiser nodes and
-replay).  A fast but dishonest solution shows.
+Φ over the reported horizon [0, t1] in the replay (Φ_t1: the periodic lever's Φ_track covers one
+lap, its Φ_t1 the paper's 70 s of the repeated lap); replay drift (m, every lap of a periodic
+replay), the largest lap-to-lap difference of the replayed drogue (lapdif, periodic only) and the
+worst limit excursion (% of the band's width, optimiser nodes and replay).  A fast but dishonest
+solution shows.
 """
 from __future__ import annotations
 
@@ -58,6 +61,8 @@ LEVERS: dict = {
     "ma27": ("IPOPT linear_solver ma27 (default ma57)", _ipopt("mu_strategy adaptive", "linear_solver ma27"), None),
     "probing": ("IPOPT adaptive barrier with mu_oracle probing (default quality-function)",
                 _ipopt("mu_strategy adaptive", "mu_oracle probing"), None),
+    "periodic": ("initial = 'periodic' (one lap, every state and a_m periodic) instead of the scenario's "
+                 "lead-in; closed paths only", lambda p, t: (_replace(p, initial="periodic", lead_in=None), t), None),
 }
 
 
@@ -126,7 +131,8 @@ def measure(name: str, lever: str | None = None) -> dict:
         "cpu_per_it": (apm_cpu.ru_utime + apm_cpu.ru_stime) / max(1, result.iterations),
         "s_per_it": result.report.wall_time_s / max(1, result.report.iterations),
         "eval_pct": 100 * timers["eval"] / total_solve if total_solve else float("nan"),
-        "tracking_m2s": row["tracking_m2s"], "drift_m": row["replay_drift_m"],
+        "tracking_m2s": row["tracking_m2s"], "replay_tracking_m2s": row.get("replay_tracking_m2s", float("nan")),
+        "drift_m": row["replay_drift_m"], "lap_difference_m": row.get("replay_lap_difference_m", float("nan")),
         "worst_pct": max(v for k, v in row.items() if "_excursion_" in k),
     }
 
@@ -136,8 +142,9 @@ COLUMNS = (  # (key, heading, width, format) of a row; a ratio row divides the n
     ("presolve_it", "it", 5, "d"), ("opt_s", "opt s", 7, ".1f"), ("opt_it", "it", 5, "d"),
     ("replay_s", "replay", 7, ".1f"), ("wall_s", "wall s", 7, ".1f"), ("py_cpu_s", "py cpu", 7, ".1f"),
     ("apm_cpu_s", "apm cpu", 8, ".1f"), ("cpu_per_it", "cpu/it", 7, ".3f"), ("s_per_it", "s/it", 6, ".2f"),
-    ("eval_pct", "eval%", 6, ".0f"), ("tracking_m2s", "Φ_track", 10, ".4g"), ("drift_m", "drift", 7, ".3f"),
-    ("worst_pct", "worst%", 7, ".2f"),
+    ("eval_pct", "eval%", 6, ".0f"), ("tracking_m2s", "Φ_track", 10, ".4g"),
+    ("replay_tracking_m2s", "Φ_t1", 10, ".4g"), ("drift_m", "drift", 7, ".3f"),
+    ("lap_difference_m", "lapdif", 7, ".3f"), ("worst_pct", "worst%", 7, ".2f"),
 )
 HEADER = f"{'scenario':<21}{'variant':<9}" + "".join(f"{head:>{w}}" for _, head, w, _ in COLUMNS)
 
@@ -153,7 +160,8 @@ def format_ratio(new: dict, old: dict, variant: str) -> str:
         return f"{new['case']:<21}{variant:<9}(no ratio: a variant failed)"
     cells = []
     for key, _, width, _ in COLUMNS:
-        ratio = new[key] / old[key] if key not in ("eval_pct", "drift_m", "worst_pct") and old[key] else None
+        ratio = new[key] / old[key] if key not in ("eval_pct", "drift_m", "lap_difference_m", "worst_pct") \
+            and old.get(key) and new.get(key) == new.get(key) else None
         cells.append(f"{ratio:>{width}.2f}" if ratio is not None else " " * width)
     return f"{new['case']:<21}{variant:<9}" + "".join(cells)
 

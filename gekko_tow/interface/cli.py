@@ -137,7 +137,9 @@ def _parser() -> _Parser:
                     f"Exit code 1 if the solve fails or the trajectory breaks its limits (a CV "
                     f"more than {100 * BAND_TOLERANCE:g} % of its band outside it, at the time "
                     f"points or in the replay; the mothership or the cable below ground; replay "
-                    f"drift over {DRIFT_LIMIT_M:g} m): it is then written for diagnosis only, as "
+                    f"drift over {DRIFT_LIMIT_M:g} m, on every lap of a periodic scenario "
+                    f"(initial.mode = 'periodic'), whose laps must also repeat within it): it is "
+                    f"then written for diagnosis only, as "
                     f"<scenario>{FAILED_TAG}_*.",
         epilog=f"Shipped scenarios (give the name instead of a path): {shipped}")
     solve.add_argument("scenario", metavar="SCENARIO", help="a .toml path or a shipped scenario name")
@@ -389,8 +391,10 @@ def _write_solution(result, scenario, scratch: Path, name: str, note: str) -> di
 def _solve(args) -> int:
     scenario, out = _scenario(args, TrackingScenario)
     problem = scenario.problem
-    print(f"solving {scenario.name} ({scenario.title}): {problem.duration:g} s in steps of "
-          f"{problem.step:g} s, {problem.initial} initial state, wind {problem.wind} m/s", flush=True)
+    span = f"one lap of {problem.period:.4g} s in {len(problem.solve_times) - 1} steps of {problem.solve_step:.4g} s" \
+        if problem.initial == "periodic" else f"{problem.duration:g} s in steps of {problem.step:g} s"
+    print(f"solving {scenario.name} ({scenario.title}): {span}, {problem.initial} initial state, "
+          f"wind {problem.wind} m/s", flush=True)
     try:
         result = solve_trajectory(problem, scenario.tuning, keep_folder=args.keep_folder)
     except LimitsViolated as err:
@@ -410,6 +414,11 @@ def _solve(args) -> int:
           f"objective {result.objective:.6g} (tracking {row['tracking_m2s']:.4g} m²s)")
     print(f"replay drift {result.replay.drift_m:.3f} m; worst CV excursion {row['worst_excursion_opt_pct']:.2f} % "
           f"of its band at the time points, {row['worst_excursion_replay_pct']:.2f} % in the replay")
+    if result.replay.laps > 1:
+        print(f"periodic: one lap of {problem.period:.4g} s, replayed {result.replay.laps} times: drift per lap "
+              f"{', '.join(f'{d:.3f}' for d in result.replay.lap_drift_m)} m, lap-to-lap difference "
+              f"{', '.join(f'{d:.3f}' for d in result.replay.lap_difference_m)} m; tracking over [0, "
+              f"{problem.duration:g}] s in the replay {result.replay.tracking_integral:.4g} m²s")
     if args.keep_folder:
         print(f"GEKKO run folder kept: {result.report.run_folder}")
     print(f"wrote {out}/")

@@ -283,8 +283,8 @@ def _tracking(data: Mapping, name: str, title: str, wind: tuple, base: Path) -> 
     kwargs.update({key: initial[key] for key in ("p_m0", "v_m0") if key in initial})
     if "lead_in" in initial:
         if initial["mode"] != "free":
-            raise ScenarioError("initial.lead_in applies only to mode = 'free' (a given initial "
-                                "state is reached by the fly-in, not optimised)")
+            raise ScenarioError(f"initial.lead_in applies only to mode = 'free', not {initial['mode']!r} (a given "
+                                f"initial state is reached by the fly-in, a periodic one needs no lead-in)")
         kwargs["lead_in"] = initial["lead_in"]
     if "cable_model" in data:
         kwargs["cable_model"] = _cable_model(data["cable_model"], _TRACKING_CABLE_MODEL)

@@ -142,4 +142,4 @@ def replay_to_dict(report: ReplayReport) -> dict:
 
 def replay_from_dict(data: Mapping, frame: pd.DataFrame) -> ReplayReport:
     """Inverse of :func:`replay_to_dict`, given the replay's table."""
-    return ReplayReport(frame=frame, **data)
+    return ReplayReport(frame=frame, **{k: _tuples(v) for k, v in data.items()})

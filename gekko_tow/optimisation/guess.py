@@ -74,8 +74,8 @@ def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
         A problem whose path is a :class:`ConstantGroundSpeedCircle` or
         :class:`ConstantAirspeedCircle`.
     corrections : int or None
-        Re-flights to correct the miss; ``None``: 2 for ``initial="given"``, 0 for ``"free"``
-        (where the optimiser moves the start anyway).
+        Re-flights to correct the miss; ``None``: 2 for ``initial="given"``, 0 for ``"free"`` and
+        ``"periodic"`` (where the optimiser moves the start anyway).
 
     Returns
     -------
@@ -103,14 +103,14 @@ def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
         loiter = LoiterCircle(tuple(center), orbit.mothership_radius, altitude,
                               orbit.mothership_airspeed, np.array(problem.wind), "air", path.clockwise,
                               float(path.theta(0.0)) + sense * orbit.drogue_lag)
-        settle = problem.step * np.ceil(loiter.period / problem.step)
+        settle = problem.solve_step * np.ceil(loiter.period / problem.solve_step)
         t_start = times[0] - settle
         phase = float(loiter.theta(t_start))
         cable = CableState(np.array([*center, 0.0]) + _rotate(phase, orbit.cable.positions),
                            _rotate(phase, orbit.cable.velocities))
         # A guess, not a verdict: 1e-6 keeps it quick; the state it reaches is physical at any tolerance.
         frame = simulate(system, loiter, times[-1] - t_start, model=model, initial=cable,
-                         output_step=problem.step, t0=t_start, rtol=1e-6, atol=1e-6).frame
+                         output_step=problem.solve_step, t0=t_start, rtol=1e-6, atol=1e-6).frame
         frame = frame[frame[TIME] >= times[0] - 1e-9].reset_index(drop=True)
         miss = frame[position_columns("drogue")].iloc[zero].to_numpy() - target
         if best is None or np.linalg.norm(miss) < best[0]:
@@ -203,7 +203,7 @@ def fly_along(problem: TrackingProblem) -> Guess:
                                              start.mothership_air_velocity, wind)
     # A guess, not a verdict: 1e-6 keeps it quick; the state it reaches is physical at any tolerance.
     frame = simulate(system, mothership, times[-1] - t0, model=model, initial=start.cable,
-                     output_step=problem.step, t0=t0, rtol=1e-6, atol=1e-6).frame
+                     output_step=problem.solve_step, t0=t0, rtol=1e-6, atol=1e-6).frame
     frame[TIME] = times
     return Guess(start, frame, mothership.accelerations.T)
 
@@ -251,7 +251,7 @@ def fly_onto(problem: TrackingProblem, start: InitialState, track: pd.DataFrame)
                                              start.mothership_air_velocity, wind)
     # A guess, not a verdict: 1e-6 keeps it quick; the state it reaches is physical at any tolerance.
     frame = simulate(problem.system, mothership, times[-1] - times[0], model=problem.cable_model,
-                     initial=start.cable, output_step=problem.step, t0=times[0], rtol=1e-6, atol=1e-6).frame
+                     initial=start.cable, output_step=problem.solve_step, t0=times[0], rtol=1e-6, atol=1e-6).frame
     frame[TIME] = times
     return Guess(start, frame, mothership.accelerations.T)
 

@@ -49,6 +49,8 @@ CV_NAMES = ("airspeed", "flight_path_angle", "heading_rate")
 GROUND_CV_NAMES = tuple(GROUND_CVS)
 LIMITS_ON = ("air", "ground")
 CIRCLES = (ConstantGroundSpeedCircle, ConstantAirspeedCircle)  # flown into by the fly-in (guess.fly_in)
+INITIAL_MODES = ("given", "free", "periodic")
+REPLAY_LAPS = 3  # a periodic solution is replayed over at least this many laps to show that it repeats
 
 _PATH = Instance(DesiredPath, "a desired path: an object with position(ns, t) and velocity(t) such as "
                               "ConstantGroundSpeedCircle")
@@ -99,6 +101,18 @@ class TrackingProblem:
     speed, its flight-path angle, the course rate) — a reading of the paper
     that its 5 m/s numbers fit, kept to compare (``studies/paper_readings``).
 
+    ``initial = "periodic"`` (a closed desired path only: one with a
+    ``period``) solves over exactly one period T of the path, with every
+    state of the mothership and the cable and every a_m periodic (GEKKO's
+    ``m.periodic`` with ``m.free_initial``): the optimiser picks the orbit
+    that repeats lap after lap, with no lead-in.  One lap is the whole
+    answer, so the solve horizon is one period whatever ``duration`` is:
+    T divided into the whole number of steps nearest to T / ``step``
+    (``solve_step``: 2.014 s for the 52.4 s lap of the paper's 100 m, 12 m/s
+    circle).  ``duration`` is then the span the periodic extension is judged
+    over: the replay flies ``laps`` laps (at least REPLAY_LAPS, enough to
+    cover ``duration``) and reports ∫‖e‖²dt over [0, ``duration``].
+
     ``p_m0``, ``v_m0`` (initial = "given" only, both or neither): the
     mothership's position (m) and air-relative velocity (m/s, NED) at t = 0,
     e.g. the paper's Tables 2-3, instead of the library's fly-in; the cable
@@ -113,12 +127,13 @@ class TrackingProblem:
     wind : tuple of float
         Constant wind w (north, east, down), m/s.
     duration : float
-        Reported horizon t1, s: a whole number of steps.
+        Reported horizon t1, s: a whole number of steps (periodic: the span the laps are judged over).
     step : float
         Time step, s (the paper's 2 s).
-    initial : {"given", "free"}
+    initial : {"given", "free", "periodic"}
         ``"given"``: the library's fly-in (or ``p_m0``/``v_m0``) fixes the state at t = 0;
-        ``"free"``: the optimiser chooses it, among states reachable during ``lead_in``.
+        ``"free"``: the optimiser chooses it, among states reachable during ``lead_in``;
+        ``"periodic"``: the optimiser chooses the state that repeats after one period of the path.
     tension_limits : bool
         Also make every link's tension a CV in ``system.limits.tension`` (Section V.C).
     cable_model : CableModel
@@ -143,7 +158,7 @@ class TrackingProblem:
     wind: tuple = checked(WIND)
     duration: float = checked(HORIZON)
     step: float = checked(STEP, 2.0)
-    initial: str = checked(Choice(("given", "free")), "given")
+    initial: str = checked(Choice(INITIAL_MODES), "given")
     tension_limits: bool = checked(Flag(), False)
     cable_model: CableModel = checked(Instance(CableModel, "a CableModel"), CableModel(slack="tension_only"))
     lead_in: float | None = checked(OrNone(HORIZON), None)
@@ -166,6 +181,8 @@ class TrackingProblem:
             raise ScenarioValueError("TrackingProblem.wind", list(self.wind),
                                      f"differs from the wind the path is flown in, path.wind = {list(path_wind)}")
         steps = _whole_steps("duration", self.duration, self.step, 2)
+        if self.initial == "periodic":
+            steps = self._period_steps()
         check = getattr(self.path, "check_flyable", None)  # paths from data check their speeds
         if check is not None:
             check(self.wind, self.system.limits.airspeed)
@@ -176,12 +193,25 @@ class TrackingProblem:
             steps += _whole_steps("lead_in", self.lead_in, self.step, 1)
         if steps > MAX_STEPS:
             lead = f" and lead_in = {self.lead_in:g} s before t = 0" if self.initial == "free" else ""
+            if self.initial == "periodic":
+                raise ScenarioValueError("TrackingProblem.step", self.step,
+                                         f"is out of range: the path's period {self.period:g} s takes {steps} "
+                                         f"steps, at most {MAX_STEPS}", "s")
             raise ScenarioValueError("TrackingProblem.duration", self.duration,
                                      f"is out of range: in steps of step = {self.step:g} s{lead} the solve has "
                                      f"{steps} steps, at most {MAX_STEPS}", "s")
         self._check_wind_can_be_flown()
         if isinstance(self.path, CIRCLES):
             self._check_fly_in()
+
+    def _period_steps(self) -> int:
+        """Steps of one period for ``initial = "periodic"``; a path without a period is refused."""
+        if not self.period:
+            raise ScenarioValueError(
+                "TrackingProblem.initial", self.initial,
+                f"needs a closed desired path (one with a period), and {type(self.path).__name__} is open; "
+                f"allowed for it: 'given' or 'free'")
+        return max(2, int(round(self.period / self.step)))
 
     def _check_wind_can_be_flown(self) -> None:
         """Over [t0, t] and [t, t1] the mothership's air track is the drogue's ground track less the
@@ -235,10 +265,32 @@ class TrackingProblem:
         return np.linspace(0.0, self.duration, int(round(self.duration / self.step)) + 1)
 
     @property
+    def period(self) -> float | None:
+        """The desired path's period T, s; None for an open path."""
+        period = getattr(self.path, "period", None)
+        return None if period is None else float(period)
+
+    @property
+    def laps(self) -> int:
+        """How many laps the replay of a periodic solution flies (1 for the other modes)."""
+        if self.initial != "periodic":
+            return 1
+        return max(REPLAY_LAPS, int(np.ceil(self.duration / self.period - 1e-9)))
+
+    @property
     def solve_times(self) -> np.ndarray:
-        """The optimised horizon: [0, t1], preceded by the lead-in for a free initial state."""
+        """The optimised horizon: [0, t1], preceded by the lead-in for a free initial state;
+        one period [0, T] for a periodic one."""
+        if self.initial == "periodic":
+            return np.linspace(0.0, self.period, self._period_steps() + 1)
         start = -self.lead_in if self.initial == "free" else 0.0
         return np.linspace(start, self.duration, int(round((self.duration - start) / self.step)) + 1)
+
+    @property
+    def solve_step(self) -> float:
+        """The solve grid's step, s: ``step``, or the period's nearest whole division (periodic)."""
+        times = self.solve_times
+        return float(times[1] - times[0])
 
     @property
     def cv_names(self) -> tuple:

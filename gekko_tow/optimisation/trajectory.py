@@ -12,7 +12,11 @@ in forward simulation and the optimisation starts from the state reached at
 t = 0.  ``"free"``: the optimiser chooses the state at t = 0 itself, but only
 among states it can reach by flying (within the limits, from that same kind of
 fly-in) during a lead-in before t = 0 whose tracking error is not counted —
-so the chosen state is one the real system can be in.
+so the chosen state is one the real system can be in.  ``"periodic"`` (a
+closed path): the horizon is one period of the path and every state and a_m
+repeats after it (GEKKO's ``m.periodic`` with ``m.free_initial``); the replay
+flies the lap several times from the optimised state at t = 0 and checks that
+it repeats, so a periodic orbit whose cable state is not physical fails.
 """
 from __future__ import annotations
 
@@ -90,7 +94,7 @@ def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend:
 
     desired = problem.path.position(GekkoMath(m), clock)
     drogue = cable.positions[-1]
-    weight = tuning.tracking_weight * problem.step / (tuning.nodes - 1)
+    weight = tuning.tracking_weight * problem.solve_step / (tuning.nodes - 1)
     error = sum((drogue[i] - desired[i]) ** 2 for i in range(3))
     if problem.initial == "free":
         # A Param holds the previous time point's value at internal nodes, so
@@ -134,14 +138,25 @@ def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend:
     return _Model(m, ms, cable, cvs, clock)
 
 
+def _make_periodic(m, built: _Model) -> None:
+    """Every state of the mothership and the cable, and every a_m, ends the horizon (one period)
+    where it starts, and that start is the optimiser's: ``m.periodic`` alone keeps x(0) fixed."""
+    ms, cable = built.mothership, built.cable
+    joints = [x for joint in (*cable.positions, *cable.velocities) for x in joint]
+    for x in (*ms.position, *ms.air_velocity, *joints, *ms.acceleration):
+        m.free_initial(x)
+        m.periodic(x)
+
+
 @dataclass(frozen=True)
 class TrajectoryResult:
     """An optimised trajectory and everything needed to judge it.
 
     ``frame`` covers the solved horizon (a free initial state's lead-in has
-    negative times); ``initial`` is the state at t = 0 and ``start`` the
-    fixed state at the first solve time, from which the replay integrates
-    (the same for a given initial state).  ``objective`` is
+    negative times; a periodic one's covers one lap); ``initial`` is the state
+    at t = 0 and ``start`` the fixed state at the first solve time, from which
+    the replay integrates (the same for a given initial state; for a periodic
+    one the optimised state at t = 0, so the replay tests it).  ``objective`` is
     GEKKO's OBJFCNVAL — the sum APM minimised, internal collocation nodes
     included.  ``objective_parts`` evaluates each term on the time points
     from t = 0: ``tracking`` = ∫‖p_dr - p_dr^d‖² dt (trapezoid, m²s), one
@@ -168,7 +183,7 @@ class TrajectoryResult:
     initial : InitialState
         The state at t = 0.
     start : InitialState
-        The fixed state at the first solve time, where the replay starts.
+        The fixed (periodic: optimised) state at the first solve time, where the replay starts.
     objective : float
         GEKKO's OBJFCNVAL.
     objective_parts : dict of str to float
@@ -207,7 +222,7 @@ class TrajectoryResult:
 
     @property
     def horizon(self) -> pd.DataFrame:
-        """The rows of [0, t1]."""
+        """The rows of [0, t1] (of the one lap [0, T] for a periodic problem)."""
         return self.frame[self.frame[TIME] >= -1e-9]
 
     @property
@@ -323,8 +338,10 @@ def _read_table(path: Path) -> pd.DataFrame:
 
 def _replay(problem: TrackingProblem, tuning: MPCTuning, frame: pd.DataFrame, start: InitialState,
             output_step: float = 0.1, rtol: float = 1e-8) -> ReplayReport:
+    periodic = problem.initial == "periodic"  # one lap, flown problem.laps times, judged over [0, t1]
     return replay(problem.system, problem.cable_model, problem.wind, frame, start.cable, problem.cv_bands,
-                  lambda t: sample(problem.path, t), output_step, rtol, mv_type=tuning.mv_type)
+                  lambda t: sample(problem.path, t), output_step, rtol, mv_type=tuning.mv_type,
+                  laps=problem.laps, until=problem.duration if periodic else None)
 
 
 def _values(var) -> np.ndarray:
@@ -378,7 +395,10 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
 
     Two solves on one model: a COLDSTART=1 pass (MVs fixed at the guess, i.e.
     a simulation that fills every collocation node, which GEKKO would
-    otherwise start at 1.0), then the optimisation warm-started from it.
+    otherwise start at 1.0), then the optimisation warm-started from it.  For
+    ``initial="periodic"`` the pass simulates one period from the guess's
+    start; only then are the states and MVs made periodic and their initial
+    values freed (with MVs fixed, v(T) = v(0) would ask ∫a_m = 0 of the guess).
 
     Parameters
     ----------
@@ -431,18 +451,21 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
         for a, values in zip(built.mothership.acceleration, guess.accelerations):
             a.value = values  # after a solve u[0] would otherwise silently become 1.0
         m.options.COLDSTART, m.options.TIME_SHIFT = 0, 0
+        if problem.initial == "periodic":
+            _make_periodic(m, built)
         report = solve(m, keep_folder=keep_folder, max_time=tuning.max_time)
     frame = _result_frame(problem, built)
     links = problem.system.cable.links
     zero = int(np.argmin(np.abs(frame[TIME].to_numpy())))
     timings.update(presolve=presolve.wall_time_s, optimisation=report.wall_time_s, replay=0.0)
+    initial = InitialState.from_frame(frame, zero, problem.wind, links)
+    start_state = initial if problem.initial == "periodic" else guess.start
     replay_at = time.perf_counter()
-    replayed = _replay(problem, tuning, frame, guess.start) if check_replay else None
+    replayed = _replay(problem, tuning, frame, start_state) if check_replay else None
     timings["replay"] = time.perf_counter() - replay_at
-    result = TrajectoryResult(problem, tuning, frame, InitialState.from_frame(frame, zero, problem.wind, links),
-                              guess.start, report.objective, _objective_parts(problem, tuning, frame), presolve,
-                              report, time.perf_counter() - start, replayed, None if extend is None else repr(extend),
-                              timings)
+    result = TrajectoryResult(problem, tuning, frame, initial, start_state, report.objective,
+                              _objective_parts(problem, tuning, frame), presolve, report,
+                              time.perf_counter() - start, replayed, None if extend is None else repr(extend), timings)
     violations = limit_violations(frame, problem.cv_bands, links, replayed)
     violations += extension_violations(extend, frame, replayed)
     if violations:

@@ -41,7 +41,9 @@ def summarize(result: TrajectoryResult) -> dict:
     dict
         One table row: wind, initial mode and state, wall and solve time, IPOPT iterations,
         Φ (``objective``) and its parts, RMS and max tracking error, excursions, link tensions
-        (from the replay when there is one), replay drift and replayed tracking integral.
+        (from the replay when there is one), replay drift and replayed tracking integral; for a
+        periodic problem (``tracking_m2s`` over one lap, ``replay_tracking_m2s`` over [0, duration])
+        also the laps replayed and the largest lap-to-lap difference of the drogue.
     """
     problem = result.problem
     bands = problem.cv_bands
@@ -72,6 +74,9 @@ def summarize(result: TrajectoryResult) -> dict:
     if result.replay:
         row["replay_drift_m"] = result.replay.drift_m
         row["replay_tracking_m2s"] = result.replay.tracking_integral
+    if result.replay and result.replay.laps > 1:
+        row["replay_laps"] = result.replay.laps
+        row["replay_lap_difference_m"] = max(result.replay.lap_difference_m)
     return row
 
 

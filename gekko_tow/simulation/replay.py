@@ -62,7 +62,15 @@ class ReplayReport:
     excursions : dict of str to float
         Each CV's largest distance outside its band on the fine grid, in its own unit.
     tracking_integral : float
-        ∫ ‖p_dr − p_dr^d‖² dt over t ≥ 0 of the replay, m²·s.
+        ∫ ‖p_dr − p_dr^d‖² dt over t ≥ 0 of the replay (up to ``until`` if given), m²·s.
+    laps : int
+        How many laps of a periodic trajectory were flown (1: the trajectory once).
+    lap_drift_m : tuple of float
+        ``drift_m`` within each lap (empty for 1 lap), m.
+    lap_difference_m : tuple of float
+        max ‖drogue(t + T) − drogue(t)‖ of the replay over the optimiser's time points, between
+        each lap and the one before (``laps`` − 1 values; empty for 1 lap), m: a trajectory that
+        repeats keeps them small.
     """
 
     frame: pd.DataFrame
@@ -71,6 +79,9 @@ class ReplayReport:
     drift_time_s: float
     excursions: dict
     tracking_integral: float
+    laps: int = 1
+    lap_drift_m: tuple = ()
+    lap_difference_m: tuple = ()
 
     def passed(self, tolerance_m: float = DRIFT_LIMIT_M) -> bool:
         """Whether the optimiser's drogue is trusted: the replay lands within ``tolerance_m``.
@@ -88,14 +99,38 @@ class ReplayReport:
         return self.drift_m <= tolerance_m
 
 
+def periodic_laps(frame: pd.DataFrame, laps: int) -> pd.DataFrame:
+    """A periodic trajectory's table over ``laps`` laps: one lap (its last row equal to its
+    first, times [t0, t0 + T]) repeated, each repeat shifted by the period T.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        One lap of a trajectory table.
+    laps : int
+        How many laps, >= 1.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``laps`` × (rows − 1) + 1 rows, times [t0, t0 + laps T].
+    """
+    t = frame[TIME].to_numpy()
+    period = t[-1] - t[0]
+    repeats = [frame.iloc[1:].assign(**{TIME: t[1:] + k * period}) for k in range(1, laps)]
+    return pd.concat([frame, *repeats], ignore_index=True)
+
+
 def replay(system: TowSystem, model: CableModel, wind, optimised: pd.DataFrame,
            initial_cable: CableState, bands: dict[str, Band], desired, output_step: float = 0.1,
-           rtol: float = 1e-8, mv_type: int = 1) -> ReplayReport:
+           rtol: float = 1e-8, mv_type: int = 1, laps: int = 1, until: float | None = None) -> ReplayReport:
     """Drive the integrator with ``optimised``'s accelerations and compare.
 
     The replay carries the air-relative flight variables and their
     ground-referenced counterparts (:func:`ground_flight_variables`), whichever
-    of them ``bands`` limits.
+    of them ``bands`` limits.  With ``laps`` > 1, ``optimised`` is one lap of a
+    periodic trajectory: the replay flies it ``laps`` times (:func:`periodic_laps`)
+    from the one initial state and compares every lap with it and with the lap before.
 
     Parameters
     ----------
@@ -115,26 +150,36 @@ def replay(system: TowSystem, model: CableModel, wind, optimised: pd.DataFrame,
     desired : callable
         ``desired(t)`` → the desired drogue positions (3, T), m.
     output_step : float
-        Spacing of the fine grid, s.
+        Largest spacing of the fine grid, s (it is made to divide the first step).
     rtol : float
         The integrator's relative (and absolute) tolerance.
     mv_type : int
         How the optimiser applied a_m within a step (GEKKO MV_TYPE): 1 linear,
         0 held at the step's end value.
+    laps : int
+        Laps of a periodic ``optimised`` to fly (1: fly it once).
+    until : float or None
+        End of the span the tracking integral covers, s (None: the whole replay).
 
     Returns
     -------
     ReplayReport
         The replayed table, drifts, CV excursions and tracking integral.
     """
+    lap_nodes = len(optimised) - 1
+    if laps > 1:
+        optimised = periodic_laps(optimised, laps)
     times = optimised[TIME].to_numpy()
     wind = np.asarray(wind, dtype=float)
     accel = optimised[vector_columns("mothership_acc", "m_s2")].to_numpy()
     air0 = optimised[vector_columns("mothership_air_vel", "m_s")].iloc[0].to_numpy()
     p0 = optimised[position_columns("mothership")].iloc[0].to_numpy()
     mothership = held_acceleration(mv_type)(times, accel, p0, air0, wind)
+    # The fine grid divides the first step, so that it holds every time point of a uniform grid
+    # (a periodic lap's step, the period's whole division, is no multiple of 0.1 s).
+    grid = (times[1] - times[0]) / np.ceil((times[1] - times[0]) / output_step - 1e-9)
     frame = simulate(system, mothership, times[-1] - times[0], model=model, initial=initial_cable,
-                     output_step=output_step, t0=times[0], rtol=rtol, atol=rtol).frame
+                     output_step=grid, t0=times[0], rtol=rtol, atol=rtol).frame
     t = frame[TIME].to_numpy()
     _, velocity = mothership.state(t)
     accel_t, gravity = mothership.acceleration(t), system.atmosphere.gravity
@@ -149,9 +194,16 @@ def replay(system: TowSystem, model: CableModel, wind, optimised: pd.DataFrame,
     drift = {body: np.linalg.norm(replayed[position_columns(body)].to_numpy()
                                   - optimised[position_columns(body)].to_numpy(), axis=1)
              for body in ("drogue", "mothership")}
+    span = (t >= -1e-9) & (t <= (np.inf if until is None else until + 1e-9))
+    lap_drift, lap_difference = (), ()
+    if laps > 1:
+        drogue = replayed[position_columns("drogue")].to_numpy()
+        lap_drift = tuple(float(drift["drogue"][k * lap_nodes:(k + 1) * lap_nodes + 1].max()) for k in range(laps))
+        change = np.linalg.norm(drogue[lap_nodes:] - drogue[:-lap_nodes], axis=1)
+        lap_difference = tuple(float(change[k * lap_nodes:(k + 1) * lap_nodes + 1].max()) for k in range(laps - 1))
     return ReplayReport(frame, float(drift["drogue"].max()), float(drift["mothership"].max()),
                         float(times[np.argmax(drift["drogue"])]), excursions(frame, bands),
-                        tracking_integral(frame[frame[TIME] >= -1e-9]))
+                        tracking_integral(frame[span]), laps, lap_drift, lap_difference)
 
 
 def limit_violations(frame: pd.DataFrame, bands: dict[str, Band], links: int,
@@ -161,7 +213,8 @@ def limit_violations(frame: pd.DataFrame, bands: dict[str, Band], links: int,
     Checked on ``frame`` (the time points, lead-in included) and on the replay's grid: each
     CV may leave its band by at most :data:`BAND_TOLERANCE` of the band's width; the
     mothership and every cable joint must stay at or above the ground (altitude ≥ 0); the
-    replayed drogue must stay within :data:`DRIFT_LIMIT_M` of the optimised one.
+    replayed drogue must stay within :data:`DRIFT_LIMIT_M` of the optimised one, on every lap
+    of a periodic replay, and each lap within :data:`DRIFT_LIMIT_M` of the lap before.
     """
     found = []
     sources = [("nodes", frame)] + ([("replay", replayed.frame)] if replayed is not None else [])
@@ -184,4 +237,12 @@ def limit_violations(frame: pd.DataFrame, bands: dict[str, Band], links: int,
     if replayed is not None and replayed.drift_m > DRIFT_LIMIT_M:
         found.append(LimitViolation("drogue replay drift", replayed.drift_m - DRIFT_LIMIT_M, "m",
                                     f"over its {DRIFT_LIMIT_M:g} m limit", replayed.drift_time_s, "replay"))
+    if replayed is not None and replayed.lap_difference_m and max(replayed.lap_difference_m) > DRIFT_LIMIT_M:
+        k = int(np.argmax(replayed.lap_difference_m))
+        t = replayed.frame[TIME].to_numpy()
+        lap_end = t[0] + (k + 2) * (t[-1] - t[0]) / replayed.laps
+        found.append(LimitViolation("drogue lap-to-lap difference", replayed.lap_difference_m[k] - DRIFT_LIMIT_M,
+                                    "m", f"over its {DRIFT_LIMIT_M:g} m limit: the periodic trajectory does not "
+                                    f"repeat (lap {k + 2} against lap {k + 1})",
+                                    float(lap_end), "replay"))
     return found
