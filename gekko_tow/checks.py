@@ -10,12 +10,17 @@ the Python API and the files accept exactly the same values.  bool is never a nu
 from __future__ import annotations
 
 import dataclasses
+import functools
+import inspect
 import math
 import numbers
+import types
+import typing
 from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
+import pandas as pd
 
 from .errors import ScenarioValueError
 
@@ -279,3 +284,66 @@ SLACK_SMOOTHING = Real("", 0.0, 0.1, open="both")
 JOBS = Integer(1, 64)                         # reproduce --jobs: solver processes at a time
 # ---- Files ----
 FILE_BYTES = 1 << 20                          # a scenario or model file is at most 1 MiB
+
+
+# ---- The package's own objects passed to its public functions ----
+def _package_kinds(annotation: Any) -> tuple | None:
+    """The classes an annotation allows when every one of them is the package's (or a DataFrame),
+    ``None`` among them; ``None`` (not checked) when any other kind is allowed too."""
+    members = typing.get_args(annotation) if isinstance(annotation, types.UnionType) \
+        or typing.get_origin(annotation) is typing.Union else (annotation,)
+    kinds = []
+    for kind in members:
+        if kind is type(None):
+            kinds.append(kind)
+        elif isinstance(kind, type) and (kind.__module__.startswith("gekko_tow.") or kind is pd.DataFrame) \
+                and (not getattr(kind, "_is_protocol", False) or getattr(kind, "_is_runtime_protocol", False)):
+            kinds.append(kind)
+        else:
+            return None
+    return tuple(kinds)
+
+
+def typed_arguments(func: Callable) -> Callable:
+    """Check, before any work, each argument of ``func`` annotated with the package's own classes.
+
+    A string where a ``TrackingProblem`` belongs then fails in one line naming the argument
+    (``solve_trajectory.problem = 'x' is not a TrackingProblem``), not with an AttributeError
+    somewhere inside the solve.  Annotations are resolved at the first call, so a module may
+    annotate with classes it imports late.
+    """
+    signature = inspect.signature(func)
+    kinds: dict[str, tuple] = {}
+
+    @functools.wraps(func)
+    def checked_call(*args, **kwargs):
+        if not kinds:
+            kinds.update(_argument_kinds(func, signature))
+        for name, value in signature.bind(*args, **kwargs).arguments.items():
+            allowed = kinds.get(name)
+            if allowed and not isinstance(value, allowed):
+                names = " or ".join("None" if k is type(None) else k.__name__ for k in allowed)
+                raise ScenarioValueError(f"{func.__name__}.{name}", value, f"is not {_article(names)}")
+        return func(*args, **kwargs)
+
+    checked_call.__wrapped_arguments__ = True
+    return checked_call
+
+
+def _argument_kinds(func: Callable, signature: inspect.Signature) -> dict[str, tuple]:
+    """Each checked parameter's allowed classes (an annotation that names nothing importable is not checked)."""
+    kinds: dict[str, tuple] = {"": ()}  # resolved, even when nothing is checked
+    for name, parameter in signature.parameters.items():
+        annotation = parameter.annotation
+        if isinstance(annotation, str):
+            try:
+                annotation = eval(annotation, func.__globals__)  # noqa: S307 - the module's own annotation
+            except (NameError, AttributeError, TypeError):
+                continue
+        if annotation is not inspect.Parameter.empty and (allowed := _package_kinds(annotation)):
+            kinds[name] = allowed
+    return kinds
+
+
+def _article(names: str) -> str:
+    return ("an " if names[0] in "AEIOU" else "a ") + names

@@ -52,6 +52,7 @@ from typing import Any, Callable
 import numpy as np
 import pandas as pd
 
+from ..checks import typed_arguments
 from ..errors import LimitsViolated, ModelError, ScenarioError, SolveError
 from ..model.system import check_keys, is_shipped_name, read_toml
 from ..model.table import cv_column
@@ -434,6 +435,7 @@ def _private_tempdir() -> Path | None:
     return folder
 
 
+@typed_arguments
 def solve_case(case: SweepCase) -> dict:
     """Solve and replay one case; its table row (without the axes).
 
@@ -581,6 +583,7 @@ class _Progress:
               f"({detail}{float(row['wall_time_s']):.1f} s)", file=self.out, flush=True)
 
 
+@typed_arguments
 def run_sweep(sweep: Sweep, out_dir: str | os.PathLike, *, scheduler: str | None = None,
               workers: int | None = None, solve: Callable[[SweepCase], dict] = solve_case,
               out=sys.stdout) -> pd.DataFrame:

@@ -25,6 +25,7 @@ from ..checks import (
     OrNone,
     check_fields,
     checked,
+    typed_arguments,
 )
 from ..errors import ScenarioValueError
 from .mathns import NUMPY, Vec
@@ -483,6 +484,7 @@ class OrbitToStraight(_JoinedPath):
                                                    self.t_b, self.center_ne, self.exit_theta, False))
 
 
+@typed_arguments
 def sample(path: DesiredPath, t) -> np.ndarray:
     """A path's desired positions at times ``t``, evaluated with numpy.
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from ..checks import typed_arguments
 from .cable import joint_forces
 from .forces import CableModel
 from .mathns import NUMPY
@@ -78,6 +79,7 @@ def stretch_column(j: int) -> str:
     return f"stretch{j}_m"
 
 
+@typed_arguments
 def links_in(frame: pd.DataFrame) -> int:
     """Number of cable links N a trajectory table describes (its joints 1..N).
 

@@ -49,6 +49,7 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
+from ..checks import typed_arguments
 from ..errors import LimitsViolated, NonPhysicalPlant, ScenarioError, SolveError
 from ..model.paths import sample
 from ..model.state import CableState, InitialState
@@ -362,6 +363,7 @@ def _measured_guess(guess: Guess, problem: TrackingProblem, state: PlantState) -
     return Guess(start, frame, guess.accelerations)
 
 
+@typed_arguments
 def flight_start(problem: TrackingProblem, plant: Plant, horizon: float, tuning: MPCTuning = MPCTuning(),
                  initial: str = "free") -> FlightStart:
     """The state every flight of a case starts from, and the controller's first guess.
@@ -567,6 +569,7 @@ def _fly(plant: Plant, state: PlantState, steps: int, step: float, path, decide:
     return FlightResult(label, flight, table, bands, step, stopped)
 
 
+@typed_arguments
 def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning = MPCTuning(),
                     settings: ClosedLoopSettings = ClosedLoopSettings(), start: FlightStart | None = None,
                     progress: Callable[[StepRecord], None] | None = None) -> FlightResult:
@@ -628,6 +631,7 @@ def _whole_steps(value: float, step: float, name: str) -> int:
     return steps
 
 
+@typed_arguments
 def fly_open_loop(problem: TrackingProblem, plant: Plant, start: FlightStart,
                   progress: Callable[[StepRecord], None] | None = None) -> FlightResult:
     """Fly the open-loop plan of a ``"free"`` :class:`FlightStart` — its a_m, linear between

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from ..checks import typed_arguments
 from ..errors import ScenarioError
 from ..model.forces import CableModel
 from ..model.mothership import PiecewiseLinearAcceleration
@@ -51,6 +52,7 @@ class GekkoSimulation:
         return self.frame
 
 
+@typed_arguments
 def simulate_gekko(system: TowSystem, mothership: PiecewiseLinearAcceleration, *,
                    model: CableModel = CableModel(), initial: CableState | None = None,
                    nodes: int = 4, imode: int = 7, keep_folder: bool = False) -> GekkoSimulation:

@@ -18,6 +18,7 @@ import pandas as pd
 from scipy.interpolate import CubicSpline
 from scipy.ndimage import gaussian_filter1d
 
+from ..checks import typed_arguments
 from ..errors import ScenarioError
 from ..model.mothership import LoiterCircle, PiecewiseLinearAcceleration
 from ..model.paths import sample
@@ -55,6 +56,7 @@ def _rotate(phi: float, vectors: np.ndarray) -> np.ndarray:
     return vectors @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T
 
 
+@typed_arguments
 def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
     """Fly the mothership into the orbit in forward simulation.
 
@@ -130,6 +132,7 @@ def _ramp(x):
     return x ** 3 * (10 - 15 * x + 6 * x ** 2)
 
 
+@typed_arguments
 def fly_along(problem: TrackingProblem) -> Guess:
     """Fly the mothership ahead of the desired drogue path in forward simulation.
 
@@ -211,6 +214,7 @@ def fly_along(problem: TrackingProblem) -> Guess:
 BLEND = 20.0  # s: how long fly_onto takes to merge from its start onto the track
 
 
+@typed_arguments
 def fly_onto(problem: TrackingProblem, start: InitialState, track: pd.DataFrame) -> Guess:
     """Fly from ``start`` onto the mothership track of ``track`` in forward simulation.
 
@@ -260,6 +264,7 @@ def _library_guess(problem: TrackingProblem) -> Guess:
     return fly_in(problem) if isinstance(problem.path, CIRCLES) else fly_along(problem)
 
 
+@typed_arguments
 def prescribed_start(problem: TrackingProblem) -> InitialState:
     """The start ``p_m0``, ``v_m0`` prescribe, the cable quasi-static behind the mothership.
 
@@ -278,6 +283,7 @@ def prescribed_start(problem: TrackingProblem) -> InitialState:
     return InitialState(p0, air0, cable)
 
 
+@typed_arguments
 def initial_guess(problem: TrackingProblem) -> Guess:
     """:func:`fly_in` for a circular orbit, :func:`fly_along` for any other path; from a
     prescribed start (:func:`prescribed_start`), :func:`fly_onto` that track.
@@ -298,6 +304,7 @@ def initial_guess(problem: TrackingProblem) -> Guess:
     return fly_onto(problem, prescribed_start(problem), guess.frame)
 
 
+@typed_arguments
 def warm_start(problem: TrackingProblem, solution: pd.DataFrame) -> Guess:
     """A guess for ``problem`` from a neighbouring problem's solution (another wind, say).
 

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..checks import typed_arguments
 from ..errors import LimitsViolated, ScenarioError, SolveError
 from ..model.mathns import GekkoMath
 from ..model.mothership import flight_variables, ground_flight_variables
@@ -386,6 +387,7 @@ def _released(err: SolveError, keep_folder: bool) -> SolveError:
     return type(err)(err.status, err.iterations, err.run_folder, False, err.objective, err.log)
 
 
+@typed_arguments
 def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), *,
                      guess: Guess | TrajectoryResult | None = None, keep_folder: bool = False,
                      check_replay: bool = True, extend: Extension | None = None,
@@ -473,6 +475,7 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
     return result
 
 
+@typed_arguments
 def with_wind(problem: TrackingProblem, wind) -> TrackingProblem:
     """The same problem in another wind: a path that depends on the wind (the
     constant-airspeed circle) follows it; the solve grid (lead-in included) is kept.
@@ -495,6 +498,7 @@ def with_wind(problem: TrackingProblem, wind) -> TrackingProblem:
     return dataclasses.replace(problem, path=path, wind=tuple(wind))
 
 
+@typed_arguments
 def wind_continuation(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), *,
                       fractions=(0.0, 0.5), check_replay: bool = True) -> list[TrajectoryResult]:
     """Solve ``problem`` by continuation in the wind speed.

@@ -10,6 +10,8 @@ from typing import Iterator, Mapping
 import numpy as np
 import pandas as pd
 
+from ..checks import typed_arguments
+
 MISSING = "—"  # a cell with no value (a failed case's iterations, a paper number that does not exist)
 
 
@@ -28,6 +30,7 @@ def _cell(value, digits: int) -> str:
     return str(value)
 
 
+@typed_arguments
 def markdown_table(table: pd.DataFrame, headers: Mapping[str, str] | None = None,
                    digits: int = 2) -> str:
     """A GitHub Markdown table of ``table``.

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..checks import typed_arguments
 from ..errors import SolveError, Terminated
 from ..optimisation.problem import MPCTuning, TrackingProblem
 from ..optimisation.trajectory import TrajectoryResult, solve_trajectory
@@ -293,6 +294,7 @@ def claim(text: str, holds: bool, evidence: str) -> str:
     return f"- {'✅ holds' if holds else '❌ does not hold'}: {text} — {evidence}"
 
 
+@typed_arguments
 def honesty_claims(table: pd.DataFrame) -> list[str]:
     """Per solved case: every CV within its limits at the nodes and in the replay; replay drift.
 
@@ -378,6 +380,7 @@ def write_trajectories(outcomes: list[Outcome], folder: Path, prefix: str) -> No
                 o.result.replay.frame.to_csv(folder / f"{prefix}_{o.case.name}_replay.csv", index=False)
 
 
+@typed_arguments
 def write_study(name: str, title: str, outcomes: list[Outcome], table: pd.DataFrame,
                 headers: dict, claims: list[str], out_dir, figure_title: str,
                 notes: tuple[str, ...] = ()) -> StudyResult:

@@ -6,6 +6,7 @@ import sys
 import numpy as np
 import pandas as pd
 
+from ..checks import typed_arguments
 from ..model.system import models_dir
 from ..model.table import tension_column
 from ..optimisation.trajectory import TrajectoryResult
@@ -23,6 +24,7 @@ def excursions_pct(frame: pd.DataFrame, bands: dict) -> dict[str, float]:
             for name, excess in excursions(frame, bands).items()}
 
 
+@typed_arguments
 def summarize(result: TrajectoryResult) -> dict:
     """Solve figures, Φ and its parts, limit excursions and replay verdict of one case.
 

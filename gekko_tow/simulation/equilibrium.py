@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
+from ..checks import typed_arguments
 from ..errors import SimulationError
 from ..model.cable import joint_accelerations, joint_forces, joint_masses
 from ..model.forces import CableModel
@@ -151,6 +152,7 @@ class SteadyOrbit:
         return abs(self.rate) * self.mothership_radius
 
 
+@typed_arguments
 def design_steady_orbit(system: TowSystem, model: CableModel, drogue_radius: float,
                         drogue_altitude: float, drogue_speed: float, clockwise: bool = True) -> SteadyOrbit:
     """The mothership circle whose still-air relative equilibrium puts the drogue on
@@ -204,6 +206,7 @@ def design_steady_orbit(system: TowSystem, model: CableModel, drogue_radius: flo
                        float(-d[2]), float(lag), cable)
 
 
+@typed_arguments
 def quasi_static_cable(system: TowSystem, model: CableModel, mothership_position,
                        mothership_velocity, wind) -> CableState:
     """The cable at rest relative to a mothership in steady straight flight.
@@ -250,6 +253,7 @@ def quasi_static_cable(system: TowSystem, model: CableModel, mothership_position
     return CableState(positions, velocities)
 
 
+@typed_arguments
 def steady_tow(system: TowSystem, model: CableModel, drogue_position, drogue_ground_velocity,
                wind) -> InitialState:
     """The system in steady straight flight with the drogue at ``drogue_position``.

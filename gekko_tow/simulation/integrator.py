@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
 
+from ..checks import typed_arguments
 from ..errors import ScenarioError, SimulationError
 from ..model.cable import joint_accelerations
 from ..model.forces import CableModel
@@ -64,6 +65,7 @@ class SimulationResult:
         return self.frame
 
 
+@typed_arguments
 def simulate(system: TowSystem, mothership, duration: float, *, model: CableModel = CableModel(),
              initial: CableState | None = None, output_step: float = 0.1, t0: float = 0.0,
              rtol: float = 1e-8, atol: float = 1e-8, method: str = "LSODA") -> SimulationResult:

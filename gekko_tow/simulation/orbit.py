@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
+from ..checks import typed_arguments
 from ..errors import ScenarioError, SimulationError
 from ..model.forces import CableModel
 from ..model.mothership import LoiterCircle
@@ -52,6 +53,7 @@ class OrbitNotPeriodic(SimulationError):
             f"(after each lap: {history} m)")
 
 
+@typed_arguments
 def simulate_until_periodic(system: TowSystem, loiter: LoiterCircle, *,
                             model: CableModel = CableModel(), tolerance: float = 0.05,
                             max_laps: int = 8, output_step: float = 0.1,
@@ -159,6 +161,7 @@ def fit_circle(north, east, *, refine: bool = True) -> tuple[float, float, float
     return float(circle[0] + x0), float(circle[1] + y0), float(abs(circle[2]))
 
 
+@typed_arguments
 def orbit_metrics(frame: pd.DataFrame, body: str = "drogue") -> dict:
     """Shape of ``body``'s orbit and the link tensions over the frame.
 

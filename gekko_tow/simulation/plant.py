@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
 
+from ..checks import typed_arguments
 from ..errors import NonPhysicalPlant, ScenarioError
 from ..model.cable import joint_accelerations
 from ..model.forces import CableModel
@@ -64,6 +65,7 @@ class PlantState:
     cable: CableState
 
 
+@typed_arguments
 def resample_cable(mothership_position, mothership_velocity, cable: CableState, links: int) -> CableState:
     """The cable's points at the joints of a ``links``-link cable: joint j at link index
     j·N/links of the N-link cable (0 = the mothership), interpolated linearly between its

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from ..checks import typed_arguments
 from ..errors import LimitViolation
 from ..model.forces import CableModel
 from ..model.mothership import flight_variables, ground_flight_variables, held_acceleration
@@ -121,6 +122,7 @@ def periodic_laps(frame: pd.DataFrame, laps: int) -> pd.DataFrame:
     return pd.concat([frame, *repeats], ignore_index=True)
 
 
+@typed_arguments
 def replay(system: TowSystem, model: CableModel, wind, optimised: pd.DataFrame,
            initial_cable: CableState, bands: dict[str, Band], desired, output_step: float = 0.1,
            rtol: float = 1e-8, mv_type: int = 1, laps: int = 1, until: float | None = None) -> ReplayReport:
