@@ -85,6 +85,7 @@ def summarize(result: TrajectoryResult) -> dict:
 INTEGER_COLUMNS = ("iterations",)  # counts among summarize()'s columns
 
 
+@typed_arguments
 def integer_counts(table: pd.DataFrame) -> pd.DataFrame:
     """``table`` with its :data:`INTEGER_COLUMNS` (those present) as nullable integers ``Int64``.
 
