@@ -25,6 +25,7 @@ from ..checks import FIT, HORIZON, SPEED, Flag, Instance, OrNone, Real, Text, Ve
 from ..errors import ScenarioError, ScenarioValueError
 from .mathns import Vec
 from .paths import DelegatingPath, DesiredPath, documented_as, sample
+from .series import half_spectrum
 from .system import Band
 
 FIT_TOLERANCE = 0.01  # m: default largest miss of a fitted closed path at its waypoints
@@ -170,15 +171,13 @@ def series_from_samples(positions, period: float, tolerance: float) -> tuple[Fou
     """
     p = np.asarray(positions, dtype=float)
     samples = p.shape[1] // 2
-    fitted = p[:, ::2]
-    c = np.fft.rfft(fitted, axis=1) / samples
-    a, b = 2 * c.real[:, 1:samples // 2], -2 * c.imag[:, 1:samples // 2]
+    mean, a, b = half_spectrum(p)
     phase = 2 * np.pi * np.arange(2 * samples) / (2 * samples)
-    series = np.repeat(c.real[:, :1], 2 * samples, axis=1)
+    series = np.repeat(mean[:, None], 2 * samples, axis=1)
     for harmonics in range(a.shape[1] + 1):
         miss = float(np.linalg.norm(series - p, axis=0).max())
         if miss <= tolerance or harmonics == a.shape[1]:
-            coefficients = np.vstack([c.real[:, 0], a[:, :harmonics].T, b[:, :harmonics].T])
+            coefficients = np.vstack([mean, a[:, :harmonics].T, b[:, :harmonics].T])
             return _series(coefficients, period, harmonics), miss
         k = harmonics + 1
         series = series + np.outer(a[:, harmonics], np.cos(k * phase)) + np.outer(b[:, harmonics], np.sin(k * phase))

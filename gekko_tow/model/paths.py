@@ -29,6 +29,7 @@ from ..checks import (
 )
 from ..errors import ScenarioValueError
 from .mathns import NUMPY, Vec
+from .series import half_spectrum
 
 THETA_TOLERANCE = 1e-7  # rad: the Fourier series of θ(t) matches the integrated eq. 22 this closely,
 SPEED_TOLERANCE = 1e-6  # m/s: and r·θ̇ of the series matches eq. 22 this closely
@@ -296,20 +297,19 @@ class ConstantAirspeedCircle(_Circle):
             sol = solve_ivp(lambda _, th: self._rate(th), (0.0, self.period), [self.theta0],
                             method="DOP853", rtol=1e-12, atol=1e-12, t_eval=t)
             residual = sol.y[0] - self.theta0 - self._sense * omega * t
-            c = np.fft.rfft(residual[::2]) / samples  # fitted to every other point: the rest judge it
-            a, b = 2 * c.real[1:samples // 2], -2 * c.imag[1:samples // 2]
+            a0, a, b = half_spectrum(residual)  # fitted to every other point: the rest judge it
             # Resolved when the upper half of the spectrum is down at the integration's noise:
             # the harmonics beyond it, which alias into the kept ones, are smaller still.
             if np.hypot(a, b)[samples // 4:].max() < 1e-4 * THETA_TOLERANCE:
                 break
             samples *= 2
         phases = omega * t
-        series = np.full_like(t, c.real[0])
+        series = np.full_like(t, a0)
         rate_error = self._sense * omega - self._rate(sol.y[0])  # d/dt of series - residual
         for terms in range(len(a) + 1):
             if (np.max(np.abs(series - residual)) <= THETA_TOLERANCE
                     and self.radius * np.max(np.abs(rate_error)) <= SPEED_TOLERANCE):
-                return float(c.real[0]), a[:terms], b[:terms]
+                return float(a0), a[:terms], b[:terms]
             k = terms + 1
             series += a[terms] * np.cos(k * phases) + b[terms] * np.sin(k * phases)
             rate_error += k * omega * (b[terms] * np.cos(k * phases) - a[terms] * np.sin(k * phases))
