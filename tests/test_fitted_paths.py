@@ -4,11 +4,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from gekko_paths import gekko_miss
 
 from gekko_tow.errors import ScenarioError
 from gekko_tow.interface.scenario import load_scenario
 from gekko_tow.model.fitted import WaypointPath
-from gekko_tow.model.mathns import GekkoMath
 from gekko_tow.model.paths import ConstantGroundSpeedCircle, sample
 from gekko_tow.model.patterns import FigureEight, Racetrack
 from gekko_tow.model.system import load_system
@@ -196,24 +196,10 @@ def test_figure_eight_crosses_itself_at_its_centre():
 
 @pytest.mark.slow
 def test_gekko_evaluates_the_fitted_paths(tmp_path):
-    from gekko_tow.optimisation.runner import new_model, solve
-
     rows = [(0, 0, 0, -100), (10, 120, 10, -100), (20, 230, 60, -95), (30, 300, 150, -100)]
     for path in (Racetrack(radius=100.0, straight_length=200.0, ground_speed=12.0, altitude=100.0),
                  WaypointPath(str(_write(tmp_path, rows)))):
-        m = new_model("fitted_check")
-        times = np.linspace(-10.0, 40.0, 26)
-        m.time = times
-        clock = m.Var(value=times)
-        m.Equation(clock.dt() == 1)
-        coordinates = [m.Var() for _ in range(3)]
-        for x, p in zip(coordinates, path.position(GekkoMath(m), clock)):
-            m.Equation(x == p)
-        m.options.IMODE, m.options.NODES = 4, 3
-        solve(m)
-        got = np.array([list(x.value) for x in coordinates], dtype=float)
-        expected = sample(path, np.array(list(clock.value), dtype=float))
-        assert np.abs(got - expected)[:, 1:].max() < 1e-6
+        assert gekko_miss(path, np.linspace(-10.0, 40.0, 26), "fitted_check") < 1e-6
 
 
 def _readme_block(heading: str) -> str:

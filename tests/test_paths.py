@@ -3,10 +3,10 @@ import time
 
 import numpy as np
 import pytest
+from gekko_paths import gekko_miss
 from scipy.integrate import solve_ivp
 
 from gekko_tow.errors import ScenarioError
-from gekko_tow.model.mathns import GekkoMath
 from gekko_tow.model.paths import SWITCH_WIDTH, ConstantAirspeedCircle, OrbitToStraight, StraightToOrbit, sample
 
 
@@ -172,19 +172,4 @@ def test_bad_transitions_are_rejected(cls, kwargs, field):
 @pytest.mark.parametrize("path", [_airspeed_circle((0.0, 10.0, 0.0)), StraightToOrbit(), OrbitToStraight()])
 def test_gekko_evaluates_the_same_path(path):
     """APM sees the 49-term series and the tanh switch (arguments up to 6e4) as numpy does."""
-    from gekko_tow.optimisation.runner import new_model, solve
-
-    m = new_model("path_check")
-    times = np.linspace(0.0, 80.0, 41)
-    m.time = times
-    clock = m.Var(value=times)
-    m.Equation(clock.dt() == 1)
-    coordinates = [m.Var() for _ in range(3)]
-    for x, p in zip(coordinates, path.position(GekkoMath(m), clock)):
-        m.Equation(x == p)
-    m.options.IMODE, m.options.NODES = 4, 3
-    solve(m)
-    got = np.array([list(x.value) for x in coordinates], dtype=float)
-    # Compared at APM's own clock values: its ṫ = 1 holds only to the solver's tolerance.
-    expected = sample(path, np.array(list(clock.value), dtype=float))
-    assert np.abs(got - expected)[:, 1:].max() < 1e-6  # the first point is APM's initial guess
+    assert gekko_miss(path, np.linspace(0.0, 80.0, 41), "path_check") < 1e-6
