@@ -248,18 +248,17 @@ class FrozenGust:
         return self._gust_in_air(in_air)
 
     def wind(self, points, t) -> np.ndarray:
-        """Mean wind plus gust at ``points`` at time ``t``.
+        """Mean wind plus gust, W + g(p, t), at ``points`` at time ``t``.
 
         Parameters
         ----------
-        points : array_like (..., 3)
-            NED positions, m.
-        t : float or array_like (...)
-            Time, s.
+        points, t : array_like
+            As for :meth:`gust`.
 
         Returns
         -------
         numpy.ndarray (..., 3)
+            N, E, D, m/s.
         """
         return np.asarray(self.mean_wind) + self.gust(points, t)
 
