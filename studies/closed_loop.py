@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import dataclasses
 import sys
 import time
 
@@ -32,7 +33,10 @@ LAPS = 2
 INTENSITIES = ("light", "moderate")
 SEEDS = 5
 PLANT_LINKS = 5
-SETTINGS = gt.ClosedLoopSettings()  # 30 s horizon, mean wind
+# 30 s horizon; the wind the mothership measures, low-passed over 5 s: the gust field is frozen and
+# advected by the mean wind over an orbit of 100 m, so what the mothership meets lasts for tens of
+# seconds — with the mean wind the controller cannot see it (measured: README, closed loop).
+SETTINGS = gt.ClosedLoopSettings(wind="estimate", wind_filter=5.0)
 QUICK_STEPS, QUICK_HORIZON = 4, 12.0  # --quick: the orbit, moderate, one seed, four steps
 
 HEADERS = {
@@ -53,6 +57,12 @@ def _laps_duration(path, laps: float = LAPS) -> float:
     laps = laps * 2 * np.pi * ORBIT.radius / ORBIT.ground_speed
     lead = getattr(path, "t_a", 0.0)
     return STEP * np.ceil((lead + laps) / STEP - 1e-9)
+
+
+def _wind_note(settings) -> str:
+    if settings.wind == "estimate":
+        return f"wind estimated at the mothership (ground minus air velocity, {settings.wind_filter:g} s low-pass)"
+    return "mean wind"
 
 
 def cases(quick: bool = False, laps: float = LAPS) -> dict:
@@ -148,7 +158,7 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, se
     """
     seeds = (1 if quick else SEEDS) if seeds is None else seeds
     intensities = (("moderate",) if quick else INTENSITIES) if intensities is None else tuple(intensities)
-    settings = gt.ClosedLoopSettings(horizon=QUICK_HORIZON) if quick else SETTINGS
+    settings = dataclasses.replace(SETTINGS, horizon=QUICK_HORIZON) if quick else SETTINGS
     failures, jobs_list, starts = [], [], {}
     for name, problem in cases(quick, laps).items():
         if names is not None and name not in names:
@@ -200,7 +210,7 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, se
                                         f"{name}, {intensity} turbulence, seed 0")
         notes = [f"Plant: {PLANT_LINKS}-link cable, pushing spring, Dryden gusts at every joint (frozen field, "
                  f"MIL-F-8785C scales at the drogue's altitude); controller: 2 links, horizon "
-                 f"{settings.horizon:g} s, step {STEP:g} s, mean wind; {seeds} seed(s) per intensity, "
+                 f"{settings.horizon:g} s, step {STEP:g} s, {_wind_note(settings)}; {seeds} seed(s) per intensity, "
                  f"{'a few steps' if quick else f'{laps:g} lap(s)'}.  RMS "
                  f"errors are means over the seeds, maxima and excursions the worst; 'from 20 s' leaves out "
                  f"the start transient.  Solve times are wall times of each re-solve on this machine (shared).",
