@@ -67,14 +67,21 @@ from .optimisation.trajectory import TrajectoryResult, solve_trajectory, wind_co
 from .reporting.flights import flight_table, write_flights
 from .reporting.markdown import markdown_table, staged_output
 from .reporting.study import (
+    BEST_HEADERS,
+    CONTINUED,
     TABLE_HEADERS,
     Case,
     Outcome,
     StudyResult,
+    base_case,
+    best_honest,
+    best_section,
     case_figures,
     claim,
     comparison_table,
+    continue_in_wind,
     honesty_claims,
+    mark_best,
     outcome_table,
     run_cases,
     unsolved_status,
@@ -113,7 +120,8 @@ __all__ += [
     "NonPhysicalPlant", "Plant", "PlantState", "RecedingHorizonController", "flight_start", "flight_table",
     "fly_closed_loop", "fly_open_loop", "resample_cable", "write_flights",
 ]
-__all__ += ["integer_counts", "unsolved_status"]
+__all__ += ["BEST_HEADERS", "CONTINUED", "base_case", "best_honest", "best_section", "continue_in_wind",
+            "integer_counts", "mark_best", "unsolved_status"]
 
 
 def __getattr__(name):

@@ -6,9 +6,10 @@ the west.  Each wind is solved with the library's given initial state (the
 mothership flown into the orbit in forward simulation) and with a free one
 (chosen by the optimiser after a lead-in), replayed through the integrator,
 and compared with the paper's Table 2.  The windy free cases are solved twice:
-from the library's fly-in and by wind continuation (warm-started from the best
+from the library's fly-in and by wind continuation (warm-started from the continued
 free solution of the calmer wind); the table marks the lower honest Φ_tracking
-per wind and mode as ``best``, and the claims use it.
+of each case as ``best``, the claims use it, and the best honest Φ per paper
+number follows the table.
 
     python studies/sec5a_constant_ground_speed.py [--out results/sec5a] [--winds 0,5,10]
         [--initial given,free] [--jobs 2] [--quick]
@@ -43,42 +44,14 @@ def cases(winds=WINDS, modes=MODES) -> list:
             for mode in modes for w in winds]
 
 
-CONTINUED = "_continued"
-
-
 def continued(outcomes, winds) -> list:
     """The free windy cases again by continuation in the wind (0 → 5 → 10 m/s): each
     warm-started from the continued solution of the wind before it in ``winds``, the first from
-    the calmest wind's own free solution (as ``studies/paper_readings`` does)."""
-    out, system = list(outcomes), gt.load_system("flight_test")
-    for calm, windy in zip(sorted(winds), sorted(winds)[1:]):
-        solved = {o.case.name: o for o in out if o.ok}
-        source = solved.get(case_name(calm, "free") + CONTINUED, solved.get(case_name(calm, "free")))
-        if source is None:
-            continue
-        problem = gt.TrackingProblem(system, PATH, (0.0, windy, 0.0), DURATION, initial="free")
-        out += gt.run_cases([gt.Case(case_name(windy, "free") + CONTINUED, problem, guess=source.result)])
-    return out[len(outcomes):]
-
-
-def best(outcomes, wind_e: float, mode: str):
-    """The solved case of ``mode`` in ``wind_e`` with the lowest Φ_tracking (None if none)."""
-    solved = [o for o in outcomes if o.ok and o.case.problem.wind[1] == wind_e and o.case.problem.initial == mode]
-    return min(solved, key=lambda o: o.result.objective_parts["tracking"], default=None)
-
-
-def mark_best(table: pd.DataFrame, outcomes) -> pd.DataFrame:
-    """``found_by`` (fly-in or continuation) and ``best`` (✓: the lowest honest Φ_tracking of its
-    wind and mode) columns."""
-    chosen = {best(outcomes, o.case.problem.wind[1], o.case.problem.initial).case.name
-              for o in outcomes if o.ok}
-    table = table.copy()
-    table["found_by"] = ["wind continuation" if name.endswith(CONTINUED) else "fly-in" for name in table["case"]]
-    table["best"] = ["✓" if name in chosen else "" for name in table["case"]]
-    return table
-
-
-HEADERS = {**gt.TABLE_HEADERS, "found_by": "started from", "best": "best"}
+    the calmest wind's own free solution (:func:`gekko_tow.continue_in_wind`)."""
+    names = {o.case.name for o in outcomes}
+    order = [case_name(w, "free") for w in sorted(winds)]
+    return gt.continue_in_wind(outcomes, {windy: calm for calm, windy in zip(order, order[1:])
+                                          if {calm, windy} <= names})
 
 
 def claims(table: pd.DataFrame, outcomes) -> list:
@@ -124,9 +97,9 @@ def run(out_dir="results/sec5a", *, quick: bool = False, jobs: int = 1, winds=No
     outcomes = gt.run_cases(cases(winds, modes), jobs=jobs)
     if "free" in modes:
         outcomes += continued(outcomes, winds)
-    table = mark_best(gt.comparison_table(outcomes, "table2"), outcomes)
-    return gt.write_study("sec5a", TITLE, outcomes, table, HEADERS,
-                          claims(table, outcomes), out_dir, "V.A constant ground speed")
+    table = gt.mark_best(gt.comparison_table(outcomes, "table2"))
+    return gt.write_study("sec5a", TITLE, outcomes, table, gt.TABLE_HEADERS, claims(table, outcomes), out_dir,
+                          "V.A constant ground speed", notes=gt.best_section(table, "table2"))
 
 
 def _floats(text: str) -> tuple:

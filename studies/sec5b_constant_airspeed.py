@@ -4,7 +4,11 @@ The drogue is to fly a clockwise circle of radius 100 m at 100 m altitude with
 its *airspeed* held at 12 m/s (θ̇ of eq. 22, period of eq. 23) in winds of 5 m/s
 (70 s) and 10 m/s (150 s) from the west.  Solved with the library's given and
 free initial states, replayed, and compared with the paper's Table 3 and with
-the constant-ground-speed orbit of Section V.A in the same wind.
+the constant-ground-speed orbit of Section V.A in the same wind.  The free cases
+are solved twice: from the library's fly-in and by wind continuation (the same
+path first in a fraction of the wind, on the case's own grid: CONTINUE_FROM);
+the table marks each case's lower honest Φ_tracking as ``best``, the claims use
+it, and the best honest Φ per paper number follows the table.
 
     python studies/sec5b_constant_airspeed.py [--out results/sec5b] [--initial given,free]
         [--jobs 2] [--quick]
@@ -25,6 +29,9 @@ HORIZONS = {5.0: 70.0, 10.0: 150.0}   # wind east (m/s) -> t1 (s), as in the pap
 MODES = ("given", "free")
 QUICK_WINDS, QUICK_MODES = (5.0,), ("free",)
 CV_REACHED = 0.03  # a CV within 3 % of the band's width from a limit has reached it
+# Wind continuation: the fraction of its own wind a free case is first solved in (its path
+# depends on the wind, and 70 s and 150 s horizons differ, so not the other paper case).
+CONTINUE_FROM = {5.0: 0.0, 10.0: 0.5}
 
 
 def case_name(wind_e: float, mode: str) -> str:
@@ -54,15 +61,25 @@ def _reached(frame, bands) -> list[str]:
     return names
 
 
+def continued(outcomes) -> list:
+    """The free cases again by wind continuation from CONTINUE_FROM's fraction of their wind
+    (:func:`gekko_tow.continue_in_wind`)."""
+    names = {o.case.name for o in outcomes}
+    return gt.continue_in_wind(outcomes, {case_name(w, "free"): f for w, f in CONTINUE_FROM.items()
+                                          if case_name(w, "free") in names})
+
+
 def claims(table, outcomes) -> list[str]:
+    """The paper's Section V.B claims, each checked against our numbers (each case's best start)."""
     lines = gt.honesty_claims(table)
+    chosen = set(table.loc[table["best"] == "✓", "case"])
     # Eq. 23 periods (the paper: 60.51 s and 135.8 s).
     for w, expected, decimals in ((5.0, 60.51, 2), (10.0, 135.8, 1)):
         period = gt.ConstantAirspeedCircle(RADIUS, AIRSPEED, ALTITUDE, (0.0, w, 0.0)).period
         lines.append(gt.claim(f"orbital period at {w:g} m/s is {expected} s (eq. 23, to the printed digits)",
                               round(period, decimals) == expected, f"{period:.3f} s"))
     for o in outcomes:
-        if not o.ok:
+        if not o.ok or o.case.name not in chosen:
             continue
         r, w = o.result, o.case.problem.wind[1]
         horizon = r.horizon
@@ -98,9 +115,11 @@ def run(out_dir="results/sec5b", *, quick: bool = False, jobs: int = 1, winds=No
     winds = winds if winds is not None else QUICK_WINDS if quick else tuple(HORIZONS)
     modes = modes if modes is not None else QUICK_MODES if quick else MODES
     outcomes = gt.run_cases(cases(winds, modes), jobs=jobs)
-    table = gt.comparison_table(outcomes, "table3")
-    return gt.write_study("sec5b", TITLE, outcomes, table, gt.TABLE_HEADERS,
-                          claims(table, outcomes), out_dir, "V.B constant airspeed")
+    if not quick:
+        outcomes += continued(outcomes)
+    table = gt.mark_best(gt.comparison_table(outcomes, "table3"))
+    return gt.write_study("sec5b", TITLE, outcomes, table, gt.TABLE_HEADERS, claims(table, outcomes), out_dir,
+                          "V.B constant airspeed", notes=gt.best_section(table, "table3"))
 
 
 def main(argv=None) -> int:

@@ -7,7 +7,11 @@ the west.  The link tensions are CVs kept in [0, 10] N by the same L1
 dead-band as the mothership's limits.  The system starts in steady straight
 and level tow at the start of the path (found by the library).  The reverse
 manoeuvre (orbit → straight, "tow-out"), which the paper mentions but does not
-show, is solved too.
+show, is solved too.  The windy tow-ins are solved twice: from the library's
+guess and by wind continuation (0 → 5 → 10 m/s, each warm-started from the
+calmer tow-in's continued solution); the table marks each case's lower honest
+Φ_tracking as ``best``, the claims use it, and the best honest Φ per paper
+number follows the table.
 
     python studies/sec5c_transition.py [--out results/sec5c] [--winds 0,5,10] [--jobs 2] [--quick]
 """
@@ -40,6 +44,14 @@ def cases(winds=WINDS, tow_out: bool = True) -> list:
     return out
 
 
+def continued(outcomes, winds) -> list:
+    """The windy tow-ins again by wind continuation, 0 → 5 → 10 m/s (:func:`gekko_tow.continue_in_wind`)."""
+    names = {o.case.name for o in outcomes}
+    order = [f"towin_wind{w:g}" for w in sorted(winds)]
+    return gt.continue_in_wind(outcomes, {windy: calm for calm, windy in zip(order, order[1:])
+                                          if {calm, windy} <= names})
+
+
 def transition_metrics(result) -> dict:
     """Mothership altitude oscillation and tension oscillation after t_a, and how far along
     the circle the mothership's turn has settled: from then on its heading rate stays within
@@ -62,8 +74,9 @@ def transition_metrics(result) -> dict:
 
 def claims(table, outcomes) -> list[str]:
     lines = gt.honesty_claims(table)
+    chosen = set(table.loc[table["best"] == "✓", "case"])
     tow_in = {o.case.problem.wind[1]: (o, transition_metrics(o.result))
-              for o in outcomes if o.ok and o.case.problem.path is TOW_IN}
+              for o in outcomes if o.ok and o.case.problem.path is TOW_IN and o.case.name in chosen}
     for w, (o, m) in sorted(tow_in.items()):
         if w == 0.0:
             lines.append(gt.claim(f"{o.case.name}: the mothership takes about a quarter circle to transition",
@@ -95,6 +108,7 @@ def claims(table, outcomes) -> list[str]:
 def run(out_dir="results/sec5c", *, quick: bool = False, jobs: int = 1, winds=None) -> StudyResult:
     winds = winds if winds is not None else QUICK_WINDS if quick else WINDS
     outcomes = gt.run_cases(cases(winds, tow_out=not quick), jobs=jobs)
+    outcomes += continued(outcomes, winds)
     table = gt.comparison_table(outcomes, "table4")
     for o, index in zip(outcomes, table.index):
         if o.ok:
@@ -102,12 +116,14 @@ def run(out_dir="results/sec5c", *, quick: bool = False, jobs: int = 1, winds=No
                 table.loc[index, key] = value
     table.loc[table["case"].str.startswith("towout"), ["paper_p_m0_m", "paper_solve_time_s",
                                                        "paper_objective"]] = np.nan
+    table = gt.mark_best(table)
     headers = dict(gt.TABLE_HEADERS)
     headers.update({f"tension{j}_{end}_N": f"T{j} {end} (N)" for j in (1, 2) for end in ("min", "max")})
     headers["mothership_altitude_oscillation_m"] = "mothership alt. osc. (m)"
     return gt.write_study("sec5c", TITLE, outcomes, table, headers, claims(table, outcomes), out_dir,
                           "V.C transition", notes=("Tensions are from the replay. The tow-out case has "
-                                                   "no counterpart in the paper.", ""))
+                                                   "no counterpart in the paper.", "",
+                                                   *gt.best_section(table, "table4")))
 
 
 def _floats(text: str) -> tuple:

@@ -20,6 +20,12 @@ def solved():
     return {o.case.name: o for o in outcomes}
 
 
+def _best(solved, case):
+    """The start of ``case`` the study's table marks best (the lower honest Φ_tracking)."""
+    table = gt.mark_best(gt.outcome_table(list(solved.values())))
+    return table.loc[(table["case"].map(gt.base_case) == case) & (table["best"] == "✓"), "case"].item()
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["free_wind0", "free_wind5", "free_wind10", "given_wind0",
                                   "free_wind5_continued", "free_wind10_continued"])
@@ -45,17 +51,15 @@ def test_still_air_orbit_is_tracked_closely(solved):
 def test_wind_continuation_finds_the_better_optimum_at_10_m_s(solved):
     """Warm-started 0 → 5 → 10 m/s the optimiser reaches a far lower Φ_tracking at 10 m/s than
     from the fly-in (measured 4203 against 14817 m²s), and the study reports that one."""
-    study = load_study("sec5a")
     cold, warm = (solved[n].result.objective_parts["tracking"] for n in ("free_wind10", "free_wind10_continued"))
     assert warm < 0.5 * cold
-    assert study.best(list(solved.values()), 10.0, "free").case.name == "free_wind10_continued"
+    assert _best(solved, "free_wind10") == "free_wind10_continued"
 
 
 @pytest.mark.slow
 def test_strong_wind_binds_the_limits(solved):
     """10 m/s: the limits stop the drogue being placed; the CVs reach but do not exceed them."""
-    study = load_study("sec5a")
-    calm, strong = (gt.summarize(study.best(list(solved.values()), w, "free").result) for w in (5.0, 10.0))
+    calm, strong = (gt.summarize(solved[_best(solved, f"free_wind{w}")].result) for w in (5, 10))
     assert strong["tracking_m2s"] > 10 * calm["tracking_m2s"]
     frame = solved["free_wind10"].result.frame
     limits = solved["free_wind10"].result.problem.cv_bands

@@ -19,7 +19,7 @@ from pathlib import Path
 import pandas as pd
 
 from ..checks import typed_arguments
-from ..errors import SolveError, Terminated
+from ..errors import ScenarioError, SolveError, Terminated
 from ..optimisation.problem import MPCTuning, TrackingProblem
 from ..optimisation.trajectory import TrajectoryResult, solve_trajectory
 from ..simulation.replay import BAND_TOLERANCE, DRIFT_LIMIT_M
@@ -42,12 +42,16 @@ class Case:
     guess : TrajectoryResult or None
         A neighbouring problem's solution to warm-start from (``solve_trajectory``'s
         ``guess``); None: the library's fly-in.
+    started_from : str
+        How that guess was found, for the study's table (``"fly-in"``, or the wind
+        continuation it came from: :func:`continue_in_wind`).
     """
 
     name: str
     problem: TrackingProblem
     tuning: MPCTuning = MPCTuning()
     guess: TrajectoryResult | None = None
+    started_from: str = "fly-in"
 
 
 @dataclass(frozen=True)
@@ -200,11 +204,11 @@ def outcome_table(outcomes: list[Outcome]) -> pd.DataFrame:
     -------
     pandas.DataFrame
         :func:`summarize`'s columns (:func:`integer_counts`: counts as integers), plus ``case``,
-        ``status`` and (failed cases) ``error``.
+        ``status``, ``started_from`` and (failed cases) ``error``.
     """
     rows = []
     for o in outcomes:
-        row = {"case": o.case.name, "status": "ok" if o.ok else "failed"}
+        row = {"case": o.case.name, "status": "ok" if o.ok else "failed", "started_from": o.case.started_from}
         if o.ok:
             row.update(summarize(o.result))
         else:
@@ -216,7 +220,8 @@ def outcome_table(outcomes: list[Outcome]) -> pd.DataFrame:
 
 
 TABLE_HEADERS = {
-    "case": "case", "status": "status", "p_m0": "p_m^0 (m)", "v_m0": "v_m^0 (m/s)",
+    "case": "case", "status": "status", "started_from": "started from", "best": "best",
+    "p_m0": "p_m^0 (m)", "v_m0": "v_m^0 (m/s)",
     "wall_time_s": "wall (s)", "iterations": "IPOPT it.", "objective": "Φ (OBJFCNVAL)",
     "tracking_m2s": "∫‖e‖²dt (m²s)", "tracking_rms_m": "RMS err (m)", "tracking_max_m": "max err (m)",
     "worst_excursion_opt_pct": "worst CV excursion, nodes (%)",
@@ -224,6 +229,175 @@ TABLE_HEADERS = {
     "replay_drift_m": "replay drift (m)", "paper_p_m0_m": "paper p_m^0 (m)",
     "paper_solve_time_s": "paper time (s)", "paper_objective": "paper Φ",
 }
+
+
+CONTINUED = "_continued"  # name suffix of a case solved again by wind continuation
+
+
+def continue_in_wind(outcomes: list[Outcome], sources: dict, out=sys.stdout) -> list[Outcome]:
+    """Cases of a study solved again by continuation in the wind, each warm-started from a calmer
+    solution: in the windy cases the fly-in can stop in a far worse local optimum.
+
+    ``sources`` maps a case's name to where its continuation starts, in the order to solve them:
+
+    * another case's name (a calmer wind on the same path and grid): that case's continued
+      solution if it has one by then, else its own — so ``{"w5": "w0", "w10": "w5"}`` follows
+      0 → 5 → 10 m/s;
+    * a fraction of the case's own wind: its problem in that wind (:func:`with_wind`, the same
+      grid; a path that depends on the wind follows it) solved first from the fly-in.
+
+    A continuation whose start did not solve fails too (it is not solved cold under its name).
+
+    Parameters
+    ----------
+    outcomes : list of Outcome
+        The study's cases as solved from the fly-in.
+    sources : dict of str to str or float
+        Case name → the case or the fraction of its wind its continuation starts from.
+    out : file-like
+        Where progress lines go.
+
+    Returns
+    -------
+    list of Outcome
+        One per entry of ``sources``, named ``case + CONTINUED``, with ``started_from`` saying
+        how it was started.
+    """
+    from ..optimisation.trajectory import with_wind
+
+    cases = {o.case.name: o for o in outcomes}
+    unknown = sorted(({*sources} | {v for v in sources.values() if isinstance(v, str)}) - set(cases))
+    if unknown:
+        raise ScenarioError(f"sources: {', '.join(unknown)} not among the cases ({', '.join(cases) or 'none'})")
+    continued: dict[str, Outcome] = {}
+    for name, source in sources.items():
+        case = cases[name].case
+        if isinstance(source, str):
+            start = continued.get(source)
+            start = start if start is not None and start.ok else cases[source]
+            how = f"wind continuation from {start.case.name}"
+        else:
+            step = Case(f"{name}_step{source:g}", with_wind(case.problem, [source * w for w in case.problem.wind]),
+                        case.tuning)
+            start = run_cases([step], out=out)[0]
+            how = f"wind continuation from its path in {source:g} × its wind"
+        target = Case(name + CONTINUED, case.problem, case.tuning, start.result, how)
+        continued[name] = run_cases([target], out=out)[0] if start.ok else \
+            Outcome(target, None, f"its warm start {start.case.name} did not solve: {start.error}")
+    return list(continued.values())
+
+
+def base_case(name: str) -> str:
+    """The case a (possibly continued) case's name belongs to: ``"free_wind5_continued"`` →
+    ``"free_wind5"``.
+
+    Parameters
+    ----------
+    name : str
+        A case's name.
+
+    Returns
+    -------
+    str
+        ``name`` without :data:`CONTINUED`.
+    """
+    return name.removesuffix(CONTINUED)
+
+
+@typed_arguments
+def mark_best(table: pd.DataFrame) -> pd.DataFrame:
+    """``best`` (✓) on the solved row with the lowest Φ_tracking of each case among its starts
+    (fly-in or wind continuation: :func:`base_case`).
+
+    Every solved case of a study is honest: a trajectory that breaks its limits or drifts from
+    its replay is a failed case (:class:`~gekko_tow.errors.LimitsViolated`).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        An :func:`outcome_table` (or :func:`comparison_table`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        A copy with a ``best`` column.
+    """
+    table = table.copy()
+    table["best"] = ""
+    solved = table[table["status"] == "ok"]
+    if len(solved):
+        chosen = solved.groupby(solved["case"].map(base_case))["tracking_m2s"].idxmin()
+        table.loc[chosen.to_numpy(), "best"] = "✓"
+    return table
+
+
+BEST_HEADERS = {"paper_case": "paper case", "paper_objective": "paper Φ",
+                "best_tracking_m2s": "best honest Φ_tracking (m²s)", "ratio": "÷ paper", "best_case": "our case",
+                "found_by": "found by", "candidates": "honest solutions (case: Φ_tracking)"}
+
+
+@typed_arguments
+def best_honest(table: pd.DataFrame, paper_table: str) -> pd.DataFrame:
+    """Per number of the paper's table: our lowest honest Φ_tracking, which case and start found it,
+    and every honest solution it was chosen from.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A :func:`comparison_table`; rows without a paper Φ are left out.
+    paper_table : {"table2", "table3", "table4"}
+        The paper's table, for the row labels.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per paper wind: ``paper_case``, ``paper_objective``, ``best_tracking_m2s``, ``ratio``
+        (ours ÷ the paper's), ``best_case``, ``found_by`` (initial state and start) and ``candidates``;
+        ``found_by`` is ``"no honest solution"`` when none solved.
+    """
+    rows = []
+    for wind, cases in table[table["paper_objective"].notna()].groupby("wind_e_m_s", sort=True):
+        paper = float(cases["paper_objective"].iloc[0])
+        row = {"paper_case": f"Table {paper_table[-1]}, {wind:g} m/s", "paper_objective": paper}
+        solved = cases[cases["status"] == "ok"]
+        if solved.empty:
+            rows.append({**row, "found_by": "no honest solution"})
+            continue
+        best = solved.loc[solved["tracking_m2s"].idxmin()]
+        start = f"{best['initial']} initial state, {best['started_from']}" if "initial" in best \
+            else best["started_from"]
+        rows.append({**row, "best_tracking_m2s": best["tracking_m2s"], "ratio": best["tracking_m2s"] / paper,
+                     "best_case": best["case"], "found_by": start,
+                     "candidates": ", ".join(f"{r.case}: {r.tracking_m2s:.4g}" for r in solved.itertuples())})
+    return pd.DataFrame(rows)
+
+
+@typed_arguments
+def best_section(table: pd.DataFrame, paper_table: str) -> tuple[str, ...]:
+    """The Markdown section of :func:`best_honest`, to go after a study's table (``notes``).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A :func:`comparison_table`.
+    paper_table : {"table2", "table3", "table4"}
+        The paper's table.
+
+    Returns
+    -------
+    tuple of str
+        Markdown lines.
+    """
+    best = best_honest(table, paper_table)
+    for column in ("paper_objective", "best_tracking_m2s", "ratio"):  # 4 significant digits, 0.007 or 4203
+        if column in best:
+            best[column] = [f"{v:.4g}" if pd.notna(v) else v for v in best[column]]
+    return ("## Best honest Φ per paper number", "",
+            "The lowest Φ_tracking = ∫‖p_dr − p_dr^d‖² dt over [0, t1] among this study's honest solutions "
+            "(every CV within its limits at the nodes and in the replay, replay drift ≤ "
+            f"{DRIFT_LIMIT_M:g} m) of the paper's case, over initial states and starts (fly-in, wind "
+            "continuation); ✓ in the table above marks each case's best start.", "",
+            markdown_table(best, {k: v for k, v in BEST_HEADERS.items() if k in best.columns}), "")
 
 
 def comparison_table(outcomes: list[Outcome], paper_table: str) -> pd.DataFrame:
