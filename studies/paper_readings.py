@@ -238,6 +238,7 @@ def row(case: str, reading: str, solved: Solved) -> dict:
     honest = summary["replay_drift_m"] <= gt.DRIFT_LIMIT_M and max(
         summary["worst_excursion_opt_pct"], summary["worst_excursion_replay_pct"]) <= 1.0
     return {**out, "status": "honest" if honest else "NOT honest",
+            "verdict": verdict(summary["tracking_m2s"], paper["paper_objective"], honest),
             "tracking_m2s": summary["tracking_m2s"], "ratio": summary["tracking_m2s"] / paper["paper_objective"],
             "binds": ", ".join(SHORT[n] for n in binding(horizon, r.problem.cv_bands)) or "none",
             "replay_drift_m": summary["replay_drift_m"],
@@ -249,6 +250,14 @@ def row(case: str, reading: str, solved: Solved) -> dict:
 def reproduces(phi: float, paper: float) -> bool:
     """Within FACTOR of the paper's Φ, or both below SMALL_PHI (the paper's "Φ < 0.5")."""
     return (paper / FACTOR <= phi <= paper * FACTOR) or (paper < SMALL_PHI and phi < SMALL_PHI)
+
+
+def verdict(phi: float, paper: float, honest: bool) -> str:
+    """One solution against the paper's number: whether it reproduces it (:func:`reproduces`) and
+    whether it is honest."""
+    if not reproduces(phi, paper):
+        return "✗ not reproduced"
+    return "✓ reproduced, honest" if honest else "✓ reproduced, NOT honest"
 
 
 def verdicts(table: pd.DataFrame) -> list[str]:
@@ -333,7 +342,8 @@ def best_honest(table: pd.DataFrame) -> pd.DataFrame:
 HEADERS = {"case": "case", "reading": "reading", "paper_objective": "paper Φ", "tracking_m2s": "Φ_tracking (m²s)",
            "ratio": "÷ paper", "binds": "limits that bind", "replay_drift_m": "replay drift (m)",
            "worst_excursion_pct": "worst excursion (%)", "printed_excursion_pct": "printed-limit excursion (%)",
-           "drogue_start_miss_m": "drogue off path at t=0 (m)", "status": "status", "iterations": "IPOPT it.",
+           "drogue_start_miss_m": "drogue off path at t=0 (m)", "status": "status",
+           "verdict": f"paper Φ within ×{FACTOR:g}?", "iterations": "IPOPT it.",
            "wall_time_s": "wall (s)"}
 BEST_HEADERS = {"case": "case", "paper_objective": "paper Φ", "best_tracking_m2s": "best honest Φ_tracking (m²s)",
                 "best_how": "found by", "candidates": "honest printed-reading solutions"}

@@ -1,5 +1,6 @@
 """The paper-readings study on the real solver (--quick: the calm Table 2 case under the printed
 reading and GEKKO's default discretisation), and its place in ``gekko-tow reproduce``."""
+import pandas as pd
 import pytest
 
 from gekko_tow.interface import cli
@@ -71,3 +72,25 @@ def test_an_infeasible_reading_is_a_finding_and_a_printed_failure_fails_the_stud
     result = study.run(tmp_path / "b", pairs=[("t3_wind5", "printed")])
     assert not result.ok and result.failures[0].startswith("t3_wind5 printed: solve failed: " + infeasible)
     assert result.table.loc[0, "status"] == "failed"
+
+
+def test_the_verdict_per_paper_number_says_which_reading_reproduces_it_and_whether_honestly():
+    study = cli.load_study("paper_readings")
+    assert study.verdict(0.02, 0.2, True) == "✓ reproduced, honest"          # the paper's "Φ < 0.5"
+    assert study.verdict(4203.0, 7965.1, True) == "✓ reproduced, honest"     # within ×3
+    assert study.verdict(1.0e4, 7965.1, False) == "✓ reproduced, NOT honest"
+    assert study.verdict(294.3, 0.2, True) == "✗ not reproduced"
+    assert study.verdict(2000.0, 7965.1, True) == "✗ not reproduced"         # below a third
+    table = pd.DataFrame([
+        {"case": "t2_wind10", "reading": "printed", "paper_objective": 7965.1, "status": "honest",
+         "tracking_m2s": 14817.0, "replay_drift_m": 0.05, "worst_excursion_pct": 0.0},
+        {"case": "t2_wind10", "reading": "gekko_defaults", "paper_objective": 7965.1, "status": "NOT honest",
+         "tracking_m2s": 1.0e4, "replay_drift_m": 27.0, "worst_excursion_pct": 0.5},
+        {"case": "t2_wind10", "reading": "paper_start", "paper_objective": 7965.1, "status": "infeasible (IPOPT: x)",
+         "tracking_m2s": float("nan")},
+        {"case": "t2_wind5", "reading": "printed", "paper_objective": 0.2, "status": "honest",
+         "tracking_m2s": 294.3, "replay_drift_m": 0.07, "worst_excursion_pct": 0.0}])
+    assert study.verdicts(table) == [
+        "- **Table 2, 10 m/s (paper Φ = 7965.1)**: reproduced by printed (Φ 1.48e+04, honest), gekko_defaults "
+        "(Φ 1e+04, NOT honest: drift 27 m, excursion 0.5 %); not solved: paper_start (infeasible (IPOPT: x)).",
+        "- **Table 2, 5 m/s (paper Φ = 0.2)**: no reading reproduces it within ×3; closest: printed (294, honest)."]
