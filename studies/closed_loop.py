@@ -150,11 +150,12 @@ def claims(table: pd.DataFrame) -> list[str]:
 
 
 def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, seeds: int | None = None,
-        intensities=None, names=None, laps: float = LAPS) -> gt.StudyResult:
+        intensities=None, names=None, laps: float = LAPS, first_seed: int = 0) -> gt.StudyResult:
     """Fly every case, intensity and seed closed and open loop; write the tables and figures.
 
     ``quick``: the orbit in moderate turbulence, one seed, four steps with a 12 s horizon.
-    ``seeds``, ``intensities``, ``names`` (cases) and ``laps`` narrow the full study.
+    ``seeds``, ``intensities``, ``names`` (cases) and ``laps`` narrow the full study; the seeds are
+    ``first_seed`` … ``first_seed + seeds - 1``.
     """
     seeds = (1 if quick else SEEDS) if seeds is None else seeds
     intensities = (("moderate",) if quick else INTENSITIES) if intensities is None else tuple(intensities)
@@ -173,7 +174,8 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, se
         if starts[name].plan_note:
             failures.append(f"{name}: {starts[name].plan_note}")
         jobs_list += [(name, problem, intensity, seed, starts[name], settings)
-                      for intensity in intensities for seed in range(seeds)]
+                      for intensity in intensities
+                      for seed in range(first_seed, first_seed + seeds)]
     flown = []
 
     def done(item) -> None:
@@ -203,14 +205,15 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, se
         table.to_csv(scratch / "closed_loop_table.csv", index=False)
         figures = []
         for name, intensity, seed, closed, opened, _ in flown:
-            if seed != 0:
+            if seed != first_seed:
                 continue
             shown = {"closed_loop": closed, **({"open_loop": opened} if opened is not None else {})}
             figures += gt.write_flights(shown, scratch, f"closed_loop_{name}_{intensity}",
-                                        f"{name}, {intensity} turbulence, seed 0")
+                                        f"{name}, {intensity} turbulence, seed {seed}")
         notes = [f"Plant: {PLANT_LINKS}-link cable, pushing spring, Dryden gusts at every joint (frozen field, "
                  f"MIL-F-8785C scales at the drogue's altitude); controller: 2 links, horizon "
-                 f"{settings.horizon:g} s, step {STEP:g} s, {_wind_note(settings)}; {seeds} seed(s) per intensity, "
+                 f"{settings.horizon:g} s, step {STEP:g} s, {_wind_note(settings)}; {seeds} seed(s) per intensity "
+                 f"(from {first_seed}), "
                  f"{'a few steps' if quick else f'{laps:g} lap(s)'}.  RMS "
                  f"errors are means over the seeds, maxima and excursions the worst; 'from 20 s' leaves out "
                  f"the start transient.  Solve times are wall times of each re-solve on this machine (shared).",
@@ -226,6 +229,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="results/closed_loop")
     parser.add_argument("--seeds", type=int, default=None)
+    parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--turbulence", help="comma-separated intensities, e.g. light,moderate")
     parser.add_argument("--cases", help="comma-separated: orbit,towin")
     parser.add_argument("--laps", type=float, default=LAPS)
@@ -235,7 +239,7 @@ def main(argv=None) -> int:
     intensities = args.turbulence.split(",") if args.turbulence else None
     names = args.cases.split(",") if args.cases else None
     result = run(args.out, quick=args.quick, jobs=args.jobs, seeds=args.seeds, intensities=intensities,
-                 names=names, laps=args.laps)
+                 names=names, laps=args.laps, first_seed=args.first_seed)
     print(result.markdown)
     return 0 if result.ok else 1
 
