@@ -8,8 +8,9 @@ integrator) with IPOPT iterations; the CPU time of Python (guess, build, replay)
 less than wall times; wall seconds per optimisation iteration; the share of the
 optimisation's solve time APM spends evaluating residuals and derivatives (its DIAGLEVEL=1
 timers; the rest is IPOPT's linear algebra and bookkeeping); Φ_tracking (∫‖e‖²dt, m²s);
-Φ over the reported horizon [0, t1] in the replay (Φ_t1: the periodic lever's Φ_track covers one
-lap, its Φ_t1 the paper's 70 s of the repeated lap); replay drift (m, every lap of a periodic
+Φ over the reported horizon [0, t1] (the periodic lever's Φ_track covers one lap; Φ_t1 is the
+optimiser's over [0, t1], for a periodic solution the lap repeated, and Φ_t1 rep the replay's);
+replay drift (m, every lap of a periodic
 replay), the largest lap-to-lap difference of the replayed drogue (lapdif, periodic only) and the
 worst limit excursion (% of the band's width, optimiser nodes and replay).  A fast but dishonest
 solution shows.
@@ -92,6 +93,26 @@ def apm_timers(log: str) -> dict:
     return timers
 
 
+def tracking_over_horizon(result) -> float:
+    """The optimiser's ∫‖e‖²dt over the reported horizon [0, t1]: its own Φ_tracking, or for a periodic
+    solution (one lap) that of the lap repeated to t1 (trapezoid on the time points, the last
+    interval cut at t1 by linear interpolation)."""
+    import numpy as np
+
+    from gekko_tow.model.table import TIME, position_columns
+    from gekko_tow.simulation.replay import periodic_laps
+
+    problem = result.problem
+    if problem.initial != "periodic":
+        return result.objective_parts["tracking"]
+    laps = periodic_laps(result.frame, problem.laps)
+    error = laps[position_columns("drogue")].to_numpy() - laps[position_columns("desired")].to_numpy()
+    t, e2 = laps[TIME].to_numpy(), (error ** 2).sum(axis=1)
+    keep = t < problem.duration
+    t = np.append(t[keep], problem.duration)
+    return float(np.trapezoid(np.append(e2[keep], np.interp(problem.duration, laps[TIME], e2)), t))
+
+
 def measure(name: str, lever: str | None = None) -> dict:
     """Solve one scenario in this process and return its row."""
     import gekko_tow as gt
@@ -131,7 +152,8 @@ def measure(name: str, lever: str | None = None) -> dict:
         "cpu_per_it": (apm_cpu.ru_utime + apm_cpu.ru_stime) / max(1, result.iterations),
         "s_per_it": result.report.wall_time_s / max(1, result.report.iterations),
         "eval_pct": 100 * timers["eval"] / total_solve if total_solve else float("nan"),
-        "tracking_m2s": row["tracking_m2s"], "replay_tracking_m2s": row.get("replay_tracking_m2s", float("nan")),
+        "tracking_m2s": row["tracking_m2s"], "tracking_t1_m2s": tracking_over_horizon(result),
+        "replay_tracking_m2s": row.get("replay_tracking_m2s", float("nan")),
         "drift_m": row["replay_drift_m"], "lap_difference_m": row.get("replay_lap_difference_m", float("nan")),
         "worst_pct": max(v for k, v in row.items() if "_excursion_" in k),
     }
@@ -143,7 +165,8 @@ COLUMNS = (  # (key, heading, width, format) of a row; a ratio row divides the n
     ("replay_s", "replay", 7, ".1f"), ("wall_s", "wall s", 7, ".1f"), ("py_cpu_s", "py cpu", 7, ".1f"),
     ("apm_cpu_s", "apm cpu", 8, ".1f"), ("cpu_per_it", "cpu/it", 7, ".3f"), ("s_per_it", "s/it", 6, ".2f"),
     ("eval_pct", "eval%", 6, ".0f"), ("tracking_m2s", "Φ_track", 10, ".4g"),
-    ("replay_tracking_m2s", "Φ_t1", 10, ".4g"), ("drift_m", "drift", 7, ".3f"),
+    ("tracking_t1_m2s", "Φ_t1", 10, ".4g"), ("replay_tracking_m2s", "Φ_t1 rep", 10, ".4g"),
+    ("drift_m", "drift", 7, ".3f"),
     ("lap_difference_m", "lapdif", 7, ".3f"), ("worst_pct", "worst%", 7, ".2f"),
 )
 HEADER = f"{'scenario':<21}{'variant':<9}" + "".join(f"{head:>{w}}" for _, head, w, _ in COLUMNS)
