@@ -2,12 +2,16 @@
 import numpy as np
 import pytest
 
+from gekko_tow.errors import SimulationError
 from gekko_tow.model.cable import joint_accelerations, joint_forces, joint_masses
 from gekko_tow.model.forces import CableModel
 from gekko_tow.model.mathns import GekkoMath
+from gekko_tow.model.mothership import PiecewiseLinearAcceleration
 from gekko_tow.model.system import load_system
+from gekko_tow.model.table import MACH
 from gekko_tow.optimisation.runner import new_model, solve
 from gekko_tow.simulation.equilibrium import quasi_static_cable
+from gekko_tow.simulation.integrator import simulate
 
 
 @pytest.mark.parametrize("links", [1, 2, 5])
@@ -71,3 +75,16 @@ def test_gekko_and_numpy_accelerations_agree(lift, slack):
         y = np.concatenate([positions.ravel(), velocities.ravel()])
         expected = joint_accelerations(system, model, wind, pm, vm, y)
         assert gekko == pytest.approx(expected, rel=1e-7, abs=1e-7)
+
+
+def test_simulation_refuses_mach_numbers_beyond_the_friction_model():
+    """C_f is eq. 5's low-Mach branch: a flight that reaches M_p = 0.4 is an error, not a result."""
+    system = load_system("flight_test").with_links(1)
+    fast = PiecewiseLinearAcceleration(np.array([0.0, 1.0]), np.zeros((2, 3)), np.array([0.0, 0.0, -100.0]),
+                                       np.array([150.0, 0.0, 0.0]), np.zeros(3))
+    with pytest.raises(SimulationError, match="Mach"):
+        simulate(system, fast, 0.2, model=CableModel(slack="tension_only"), output_step=0.1)
+    slow = PiecewiseLinearAcceleration(np.array([0.0, 1.0]), np.zeros((2, 3)), np.array([0.0, 0.0, -100.0]),
+                                       np.array([12.0, 0.0, 0.0]), np.zeros(3))
+    frame = simulate(system, slow, 0.2, model=CableModel(slack="tension_only"), output_step=0.1).frame
+    assert 0.02 < frame[MACH].max() < 0.04  # M_p ≈ 12 m/s / 340 m/s along a trailing cable

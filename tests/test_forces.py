@@ -7,9 +7,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gekko_tow.model.forces import (
+    FRICTION_MACH_LIMIT,
     CableModel,
     drogue_aerodynamics,
-    friction_coefficient,
+    friction_length,
     link_aerodynamics,
     link_tension,
     normal_coefficient,
@@ -20,9 +21,10 @@ RHO, D, A = 1.225, 0.46e-3, 340.3
 
 
 def hand_link_force(alpha, length, speed, lift_up=True):
-    """Drag (along -v) and lift magnitude straight from eqs. 3-6, 9-10."""
+    """Drag (along -v) and lift magnitude straight from eqs. 3-6, 9-10 (C_f: M_p < 0.4)."""
     mp, mn = speed * abs(math.cos(alpha)) / A, speed * math.sin(alpha) / A
-    cf = 0.038 - 0.0425 * mp if mp < 0.4 else 0.013 + 0.0395 * (mp - 0.85) ** 2
+    assert mp < 0.4
+    cf = 0.038 - 0.0425 * mp
     cn = 1.17 + mn / 40 - mn ** 2 / 4 + 5 * mn ** 3 / 8
     q = 0.5 * RHO * length * D * speed ** 2
     return q * (cf + cn * math.sin(alpha) ** 3), q * cn * math.sin(alpha) ** 2 * math.cos(alpha)
@@ -34,7 +36,7 @@ def aero(l, v, lift="crossflow"):
 
 
 @pytest.mark.parametrize("alpha_deg", [90.0, 45.0, 30.0, 0.0])
-@pytest.mark.parametrize("speed", [14.0, 250.0])
+@pytest.mark.parametrize("speed", [14.0, 130.0])
 def test_link_force_matches_hand_values(alpha_deg, speed):
     # Flow along +North; link from the lower joint up and forward at alpha.
     alpha, length = math.radians(alpha_deg), 42.5
@@ -53,12 +55,12 @@ def test_printed_lift_points_down():
     assert up[0] == pytest.approx(down[0])
 
 
-def test_friction_coefficient_both_mach_branches():
+def test_friction_is_eq5_low_mach_branch():
+    assert FRICTION_MACH_LIMIT == 0.4
     for mach in (0.0, 0.05, 0.2, 0.38):
-        assert friction_coefficient(NUMPY, mach) == pytest.approx(0.038 - 0.0425 * mach, abs=1e-12)
-    for mach in (0.42, 0.6, 0.85, 1.2):
-        assert friction_coefficient(NUMPY, mach) == pytest.approx(
-            0.013 + 0.0395 * (mach - 0.85) ** 2, abs=1e-12)
+        for length in (1.0, 42.5):
+            assert friction_length(mach * length, length) / length == pytest.approx(
+                0.038 - 0.0425 * mach, abs=1e-12)
 
 
 def test_normal_coefficient():

@@ -11,18 +11,27 @@ from typing import List, Sequence
 
 import numpy as np
 
-from .forces import LENGTH_EPS, CableModel, drogue_aerodynamics, link_aerodynamics, link_tension, tension_magnitude
-from .mathns import NUMPY, SCALAR, Vec, add, scale, smooth_norm, sub
+from .forces import (
+    LENGTH_EPS,
+    CableModel,
+    drogue_aerodynamics,
+    link_aerodynamics,
+    link_tension,
+    parallel_mach,
+    tension_magnitude,
+)
+from .mathns import NUMPY, SCALAR, Vec, add, named_vec, scale, smooth_norm, sub
 from .system import TowSystem
 
 
 @dataclass(frozen=True)
 class CableForces:
-    """Net force on each joint 1..N and the signed tension magnitude of each link."""
+    """Net force on each joint 1..N; signed tension magnitude, length and M_p of each link."""
 
     joint: List[Vec]
     tension: list
     length: list
+    mach_parallel: list
 
 
 def joint_masses(system: TowSystem) -> List[float]:
@@ -51,16 +60,17 @@ def joint_forces(ns, system: TowSystem, model: CableModel, mothership_position: 
     link_wind = [wind] * (n + 1) if joint_wind is None else \
         [wind] + [scale(0.5, add(joint_wind[j - 1], joint_wind[j])) for j in range(1, n + 1)]
     drogue_wind = wind if joint_wind is None else joint_wind[n]
-    tensions, aero, magnitudes, lengths = [], [], [], []
+    tensions, aero, magnitudes, lengths, machs = [], [], [], [], []
     for j in range(1, n + 1):
         l = tuple(ns.named(c) for c in sub(p[j - 1], p[j]))
         length = ns.named(smooth_norm(ns, l, LENGTH_EPS))
         v_rel = sub(scale(0.5, add(pdot[j - 1], pdot[j])), link_wind[j])  # link air-relative velocity
         magnitudes.append(tension_magnitude(ns, length, cable.link_length, cable.link_stiffness, model))
         lengths.append(length)
+        machs.append(parallel_mach(ns, l, length, v_rel, atmosphere.speed_of_sound))
         tensions.append(link_tension(ns, l, length, cable.link_length, cable.link_stiffness, model))
-        aero.append(link_aerodynamics(ns, l, length, v_rel, atmosphere.air_density, cable.diameter,
-                                      atmosphere.speed_of_sound, model))
+        aero.append(named_vec(ns, link_aerodynamics(ns, l, length, v_rel, atmosphere.air_density,
+                                                    cable.diameter, atmosphere.speed_of_sound, model)))
     g = atmosphere.gravity
     masses = joint_masses(system)
     forces = []
@@ -77,7 +87,7 @@ def joint_forces(ns, system: TowSystem, model: CableModel, mothership_position: 
                                            system.drogue.drag_coefficient,
                                            system.drogue.wing_area))
         forces.append(f)
-    return CableForces(joint=forces, tension=magnitudes, length=lengths)
+    return CableForces(joint=forces, tension=magnitudes, length=lengths, mach_parallel=machs)
 
 
 def joint_accelerations(system, model, wind, pm, vm, y, joint_wind=None):

@@ -65,7 +65,7 @@ def link_tension(ns, l: Vec, length, rest_length: float, stiffness: float, model
     ``length`` is the (smooth) stretched length ‖l‖.
     """
     magnitude = tension_magnitude(ns, length, rest_length, stiffness, model)
-    return scale(magnitude / length, l)
+    return scale(ns.named(magnitude / length), l)
 
 
 def tension_magnitude(ns, length, rest_length: float, stiffness: float, model: CableModel):
@@ -76,21 +76,29 @@ def tension_magnitude(ns, length, rest_length: float, stiffness: float, model: C
     return stiffness * rest_length * strain
 
 
-def friction_coefficient(ns, mach_parallel):
-    """C_f of eq. 5, both Mach branches joined by a steep smooth step at 0.4.
+# C_f of eq. 5 switches branch at M_p = 0.4; the low-Mach branch is the model below it.
+# These vehicles fly below M ≈ 0.07, so the model keeps only that branch, and every
+# simulation (hence every replay) checks the limit (:func:`gekko_tow.simulate`).
+FRICTION_MACH_LIMIT = 0.4
 
-    The branches meet at M = 0.4 (0.0210 and 0.0210), so the step only
-    removes the kink; away from |M - 0.4| > 0.02 it is exact to machine precision.
+
+def friction_length(mach_parallel_length, length):
+    """ℓ C_f, eq. 5's low-Mach branch (M_p < :data:`FRICTION_MACH_LIMIT`), from M_p ℓ = |v·l|/a.
+
+    0.038 ℓ - 0.0425 M_p ℓ: the same line as C_f = 0.038 - 0.0425 M_p, without the quotient.
     """
-    low = 0.038 - 0.0425 * mach_parallel
-    high = 0.013 + 0.0395 * (mach_parallel - 0.85) ** 2
-    step = 0.5 * (1 + ns.tanh((mach_parallel - 0.4) / 0.002))
-    return low + (high - low) * step
+    return 0.038 * length - 0.0425 * mach_parallel_length
 
 
 def normal_coefficient(mach_normal):
     """C_n of eq. 6."""
     return 1.17 + mach_normal / 40 - mach_normal ** 2 / 4 + 5 * mach_normal ** 3 / 8
+
+
+def parallel_mach(ns, l: Vec, length, v: Vec, speed_of_sound: float):
+    """M_p = |v·l| / (ℓ a): the link's Mach number along its axis."""
+    c = dot(v, l)
+    return ns.sqrt(c * c + (SPEED_EPS * LENGTH_EPS) ** 2) / (length * speed_of_sound)
 
 
 def link_aerodynamics(ns, l: Vec, length, v: Vec, air_density: float, diameter: float,
@@ -101,21 +109,24 @@ def link_aerodynamics(ns, l: Vec, length, v: Vec, air_density: float, diameter: 
       D = -½ρd [C_f ℓ V v + C_n s³ v / (V² ℓ²)]
       L = ±½ρd C_n s c ((v×l)×v) / (V² ℓ²)
     The lift is invariant to the link's orientation sign (c and (v×l)×v flip
-    together).  ``length`` is the smooth ‖l‖.
+    together).  ``length`` is the smooth ‖l‖.  Shared sub-expressions are named
+    (GEKKO Intermediates), which makes APM's derivatives much cheaper (measured
+    with the low-Mach C_f: 0.66-0.84× APM's CPU time per IPOPT iteration).
     """
-    s = ns.named(smooth_norm(ns, cross(v, l), AREA_RATE_EPS))
-    c = dot(v, l)
-    vv = dot(v, v) + SPEED_EPS ** 2
-    ll = length * length
-    speed = ns.sqrt(vv)
-    mach_parallel = ns.sqrt(c * c + (SPEED_EPS * LENGTH_EPS) ** 2) / (length * speed_of_sound)
-    mach_normal = s / (length * speed_of_sound)
-    cf = friction_coefficient(ns, mach_parallel)
-    cn = ns.named(normal_coefficient(mach_normal))
+    v = tuple(ns.named(x) for x in v)
+    vxl = tuple(ns.named(x) for x in cross(v, l))
+    s = ns.named(smooth_norm(ns, vxl, AREA_RATE_EPS))
+    c = ns.named(dot(v, l))
+    vv = ns.named(dot(v, v) + SPEED_EPS ** 2)
+    speed = ns.named(ns.sqrt(vv))
+    inverse = ns.named(1 / (vv * length * length))  # 1 / (V² ℓ²)
+    mach_parallel_length = ns.sqrt(c * c + (SPEED_EPS * LENGTH_EPS) ** 2) / speed_of_sound  # M_p ℓ
+    cn = ns.named(normal_coefficient(s / (length * speed_of_sound)))
     q = 0.5 * air_density * diameter
-    drag_factor = ns.named(-q * (cf * length * speed + cn * s ** 3 / (vv * ll)))
-    lift_factor = ns.named(model.lift_sign * q * cn * s * c / (vv * ll))
-    lift_dir = cross(cross(v, l), v)
+    drag_factor = ns.named(-q * (friction_length(mach_parallel_length, length) * speed
+                                 + cn * s ** 3 * inverse))
+    lift_factor = ns.named(model.lift_sign * q * cn * s * c * inverse)
+    lift_dir = cross(vxl, v)
     return tuple(drag_factor * v[i] + lift_factor * lift_dir[i] for i in range(3))
 
 
@@ -127,10 +138,9 @@ def drogue_aerodynamics(ns, v: Vec, air_density: float, lift_coefficient: float,
       L = ½ρ C_L S ‖v‖ (v_n v_d, v_e v_d, -‖v_h‖²) / ‖v_h‖
     """
     vv = dot(v, v) + SPEED_EPS ** 2
-    speed = ns.sqrt(vv)
-    hh = v[0] * v[0] + v[1] * v[1]
+    hh = ns.named(v[0] * v[0] + v[1] * v[1])
     horizontal = ns.sqrt(hh + SPEED_EPS ** 2)
-    q = 0.5 * air_density * wing_area * speed
+    q = ns.named(0.5 * air_density * wing_area * ns.sqrt(vv))
     lift_factor = ns.named(q * lift_coefficient / horizontal)
     drag_factor = -q * drag_coefficient
     lift_dir = (v[0] * v[2], v[1] * v[2], -hh)

@@ -55,6 +55,9 @@ def velocity_columns(body: str) -> list[str]:
     return vector_columns(f"{body}_vel", "m_s")
 
 
+MACH = "mach_parallel_max"  # the largest link Mach number along its axis, M_p (eq. 5)
+
+
 def joint_name(j: int) -> str:
     return f"joint{j}"
 
@@ -174,6 +177,7 @@ def trajectory_frame(system: TowSystem, model: CableModel, wind, times, mothersh
     for j in range(1, n + 1):
         data[tension_column(j)] = np.asarray(forces.tension[j - 1]) * np.ones_like(times)
         data[stretch_column(j)] = np.asarray(forces.length[j - 1]) - system.cable.link_length
+    data[MACH] = np.max(np.broadcast_arrays(*forces.mach_parallel), axis=0) * np.ones_like(times)
     data.update(zip(position_columns("drogue"), pj[-1]))
     air = vj[-1] - np.asarray(wind)[:, None]
     data["drogue_airspeed_m_s"] = np.sqrt((air ** 2).sum(axis=0))

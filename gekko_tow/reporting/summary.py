@@ -76,6 +76,7 @@ def summarize(result: TrajectoryResult) -> dict:
     if result.replay:
         row["replay_drift_m"] = result.replay.drift_m
         row["replay_tracking_m2s"] = result.replay.tracking_integral
+        row["replay_mach_max"] = result.replay.max_mach
     if result.replay and result.replay.laps > 1:
         row["replay_laps"] = result.replay.laps
         row["replay_lap_difference_m"] = max(result.replay.lap_difference_m)

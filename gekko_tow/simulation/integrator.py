@@ -19,10 +19,10 @@ from scipy.integrate import solve_ivp
 from ..checks import typed_arguments
 from ..errors import ScenarioError, SimulationError
 from ..model.cable import joint_accelerations
-from ..model.forces import CableModel
+from ..model.forces import FRICTION_MACH_LIMIT, CableModel
 from ..model.state import CableState
 from ..model.system import TowSystem
-from ..model.table import trajectory_frame
+from ..model.table import MACH, TIME, trajectory_frame
 from .equilibrium import quasi_static_cable
 
 
@@ -98,6 +98,13 @@ def simulate(system: TowSystem, mothership, duration: float, *, model: CableMode
     SimulationResult
         The trajectory table (``.frame``) with the initial and final cable
         state, the wall time and the right-hand-side evaluations.
+
+    Raises
+    ------
+    SimulationError
+        If the integration fails, or a link's axial Mach number reaches
+        :data:`~gekko_tow.model.forces.FRICTION_MACH_LIMIT`, where the model's
+        friction coefficient (eq. 5's low-Mach branch) stops being valid.
     """
     if not (np.isfinite(duration) and duration > 0):
         raise ScenarioError(f"duration = {duration!r} s: must be > 0")
@@ -134,4 +141,9 @@ def simulate(system: TowSystem, mothership, duration: float, *, model: CableMode
     pm, vm = mothership.state(sol.t)
     frame = trajectory_frame(system, model, wind, sol.t, pm, vm,
                              y[:3 * n].reshape(n, 3, -1), y[3 * n:].reshape(n, 3, -1))
+    if frame[MACH].max() >= FRICTION_MACH_LIMIT:
+        at = frame[TIME].iloc[int(np.argmax(frame[MACH].to_numpy()))]
+        raise SimulationError(f"link Mach number M_p = {frame[MACH].max():.3f} at t = {at:.2f} s reaches "
+                              f"{FRICTION_MACH_LIMIT}: the friction coefficient (eq. 5, low-Mach branch) "
+                              "is not valid there")
     return SimulationResult(frame, initial, CableState.from_vector(y[:, -1], n), wall, int(sol.nfev))

@@ -18,7 +18,7 @@ from ..model.forces import CableModel
 from ..model.mothership import flight_variables, ground_flight_variables, held_acceleration
 from ..model.state import CableState
 from ..model.system import Band, Limits, TowSystem
-from ..model.table import TIME, cv_column, cv_limit, joint_name, position_columns, vector_columns
+from ..model.table import MACH, TIME, cv_column, cv_limit, joint_name, position_columns, vector_columns
 from .integrator import simulate
 
 DRIFT_LIMIT_M = 0.5  # m: a replay whose drogue drifts further from the optimised one is not trusted
@@ -72,6 +72,10 @@ class ReplayReport:
         max ‖drogue(t + T) − drogue(t)‖ of the replay over the optimiser's time points, between
         each lap and the one before (``laps`` − 1 values; empty for 1 lap), m: a trajectory that
         repeats keeps them small.
+    max_mach : float
+        The largest link axial Mach number M_p in the replay (the model's C_f holds below
+        :data:`~gekko_tow.model.forces.FRICTION_MACH_LIMIT`; the integrator refuses more);
+        NaN if not recorded.
     """
 
     frame: pd.DataFrame
@@ -83,6 +87,7 @@ class ReplayReport:
     laps: int = 1
     lap_drift_m: tuple = ()
     lap_difference_m: tuple = ()
+    max_mach: float = float("nan")
 
     def passed(self, tolerance_m: float = DRIFT_LIMIT_M) -> bool:
         """Whether the optimiser's drogue is trusted: the replay lands within ``tolerance_m``.
@@ -205,7 +210,8 @@ def replay(system: TowSystem, model: CableModel, wind, optimised: pd.DataFrame,
         lap_difference = tuple(float(change[k * lap_nodes:(k + 1) * lap_nodes + 1].max()) for k in range(laps - 1))
     return ReplayReport(frame, float(drift["drogue"].max()), float(drift["mothership"].max()),
                         float(times[np.argmax(drift["drogue"])]), excursions(frame, bands),
-                        tracking_integral(frame[span]), laps, lap_drift, lap_difference)
+                        tracking_integral(frame[span]), laps, lap_drift, lap_difference,
+                        float(frame[MACH].max()))
 
 
 def limit_violations(frame: pd.DataFrame, bands: dict[str, Band], links: int,
