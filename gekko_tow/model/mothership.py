@@ -18,6 +18,8 @@ from .paths import check_wind_margin
 
 _VECTOR = Vector(3, Real(), "(north, east, down)")
 
+LOITER_THETA_TOLERANCE = 1e-10  # rad: the loiter's θ(t) spline against the integrated θ̇ (2e-8 m at 150 m)
+
 
 def as_vector(name: str, value) -> np.ndarray:
     """``value`` as a finite 3-vector (north, east, down), or a ScenarioError naming ``name``."""
@@ -94,8 +96,17 @@ class LoiterCircle:
         hit.terminal = True
         sol = solve_ivp(lambda t, th: self._rate(th)[0], (0.0, 1e6), [self.theta0],
                         method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True, events=hit)
-        object.__setattr__(self, "period", float(sol.t_events[0][0]))
-        object.__setattr__(self, "_theta", sol.sol)
+        period = float(sol.t_events[0][0])
+        object.__setattr__(self, "period", period)
+        # θ over one lap as a cubic Hermite spline through θ and the exact θ̇ (cheap to evaluate,
+        # for the integrator's one-time-at-a-time calls), refined until it matches the dense output.
+        for knots in 2 ** np.arange(7, 16):
+            t = np.linspace(0.0, period, knots + 1)
+            theta = sol.sol(t)[0]
+            object.__setattr__(self, "_theta", (period / knots, theta, self._rate(theta)[0]))
+            mid = (t[:-1] + t[1:]) / 2
+            if np.max(np.abs(self._lap_theta(mid) - sol.sol(mid)[0])) < LOITER_THETA_TOLERANCE:
+                break
 
     @property
     def _sense(self) -> float:
@@ -114,6 +125,14 @@ class LoiterCircle:
         rate = sense * (u + root) / self.radius
         return rate, sense * du * (1 + u / root) / self.radius
 
+    def _lap_theta(self, phase):
+        """θ at ``phase`` ∈ [0, period] (float or array) from the Hermite spline."""
+        h, theta, rate = self._theta
+        k = np.minimum((np.asarray(phase) / h).astype(int), theta.size - 2)
+        x = phase / h - k
+        return ((1 + 2 * x) * (1 - x) ** 2 * theta[k] + x * x * (3 - 2 * x) * theta[k + 1]
+                + h * x * (1 - x) * ((1 - x) * rate[k] - x * rate[k + 1]))
+
     def theta(self, t):
         """The phase θ(t) on the circle, continued over whole laps.
 
@@ -127,9 +146,8 @@ class LoiterCircle:
         numpy.ndarray
             θ, rad, from North, of ``t``'s shape.
         """
-        t = np.asarray(t, dtype=float)
         laps, phase = np.divmod(t, self.period)
-        return self._theta(phase.ravel())[0].reshape(phase.shape) + self._sense * 2 * np.pi * laps
+        return self._lap_theta(phase) + self._sense * 2 * np.pi * laps
 
     def state(self, t):
         """Position and inertial velocity on the circle.

@@ -6,6 +6,10 @@ are integrated with error control by LSODA (switching between Adams and BDF as
 the cable's axial modes, periods of hundredths to tenths of a second, make the
 problem stiff) or, on request, Radau IIA.  Measured on the Section III loiter
 (N = 2, 60 s): rtol 1e-8 reproduces an rtol-1e-10 run to 1e-8 m, rtol 1e-6 to 1e-6 m.
+
+The stiff methods' Jacobian is the exact one, by complex step: every column in one
+vectorised numpy call of the same physics, instead of one finite-difference call per
+state (half of LSODA's right-hand-side calls were its Jacobian's).
 """
 from __future__ import annotations
 
@@ -24,6 +28,8 @@ from ..model.state import CableState
 from ..model.system import TowSystem
 from ..model.table import MACH, TIME, trajectory_frame
 from .equilibrium import quasi_static_cable
+
+COMPLEX_STEP = 1e-30  # the imaginary step of the Jacobian; any tiny value is exact (no cancellation)
 
 
 @dataclass(frozen=True)
@@ -126,6 +132,11 @@ def simulate(system: TowSystem, mothership, duration: float, *, model: CableMode
             pm, vm = pm[:, None], vm[:, None]
         return np.concatenate([y[3 * n:], joint_accelerations(system, model, wind, pm, vm, y)])
 
+    def jacobian(t, y):
+        """∂f/∂y = Im f(y + ih e_k) / h for all k at once: exact to rounding for an analytic f."""
+        batch = y[:, None] + 1j * COMPLEX_STEP * np.eye(y.size)
+        return rhs(t, batch).imag / COMPLEX_STEP
+
     steps = int(np.floor(duration / output_step + 1e-9))
     times = t0 + output_step * np.arange(steps + 1)
     if t0 + duration - times[-1] > 1e-9 * max(1.0, duration):
@@ -133,7 +144,7 @@ def simulate(system: TowSystem, mothership, duration: float, *, model: CableMode
     times[-1] = t0 + duration
     start = time.perf_counter()
     sol = solve_ivp(rhs, (t0, t0 + duration), initial.as_vector(), method=method,
-                    t_eval=times, rtol=rtol, atol=atol, vectorized=method != "LSODA")
+                    t_eval=times, rtol=rtol, atol=atol, jac=jacobian)
     wall = time.perf_counter() - start
     if not sol.success:
         raise SimulationError(f"integration failed at t = {sol.t[-1]:.3f} s: {sol.message}")
