@@ -76,8 +76,11 @@ def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
         A problem whose path is a :class:`ConstantGroundSpeedCircle` or
         :class:`ConstantAirspeedCircle`.
     corrections : int or None
-        Re-flights to correct the miss; ``None``: 2 for ``initial="given"``, 0 for ``"free"`` and
-        ``"periodic"`` (where the optimiser moves the start anyway).
+        Re-flights to correct the miss; ``None``: 2 for ``initial="given"`` and ``"free"``, 0 for
+        ``"periodic"``.  A free start moves anyway, but the corrected flight is a better start in
+        wind: from the uncorrected one, the 10 m/s Table 3 case (``sec5b_wind10_free``) lands in a
+        far worse local optimum with the model's faster equation form (Φ_tracking 2·10⁵ m²s
+        against 251, measured).
 
     Returns
     -------
@@ -100,7 +103,7 @@ def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
     center, altitude = np.array(path.center_ne, dtype=float), orbit.mothership_altitude
     best = None
     if corrections is None:
-        corrections = 2 if problem.initial == "given" else 0
+        corrections = 0 if problem.initial == "periodic" else 2
     for _ in range(corrections + 1):
         loiter = LoiterCircle(tuple(center), orbit.mothership_radius, altitude,
                               orbit.mothership_airspeed, np.array(problem.wind), "air", path.clockwise,
