@@ -111,7 +111,7 @@ class Job:
 @dataclass(frozen=True)
 class Solved:
     """A job's result (also when it breaks its limits: then ``violations`` says how) or error
-    (``status``: IPOPT's or APM's reason, ``gekko_tow.SolveError.status``)."""
+    (``status``: IPOPT's or APM's reason, the ``status`` of a ``gekko_tow.SolveError``)."""
 
     job: Job
     result: gt.TrajectoryResult | None
