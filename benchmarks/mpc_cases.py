@@ -100,11 +100,12 @@ def tracking_over_horizon(result) -> float:
     import numpy as np
 
     from gekko_tow.model.table import TIME, position_columns
-    from gekko_tow.simulation.replay import periodic_laps
 
     problem = result.problem
     if problem.initial != "periodic":
         return result.objective_parts["tracking"]
+    from gekko_tow.simulation.replay import periodic_laps  # here: a revision before it (--against) has no periodic mode
+
     laps = periodic_laps(result.frame, problem.laps)
     error = laps[position_columns("drogue")].to_numpy() - laps[position_columns("desired")].to_numpy()
     t, e2 = laps[TIME].to_numpy(), (error ** 2).sum(axis=1)
