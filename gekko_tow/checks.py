@@ -313,14 +313,12 @@ def typed_arguments(func: Callable) -> Callable:
     annotate with classes it imports late.
     """
     signature = inspect.signature(func)
-    kinds: dict[str, tuple] = {}
+    kinds = functools.cache(lambda: _argument_kinds(func, signature))
 
     @functools.wraps(func)
     def checked_call(*args, **kwargs):
-        if not kinds:
-            kinds.update(_argument_kinds(func, signature))
         for name, value in signature.bind(*args, **kwargs).arguments.items():
-            allowed = kinds.get(name)
+            allowed = kinds().get(name)
             if allowed and not isinstance(value, allowed):
                 names = " or ".join("None" if k is type(None) else k.__name__ for k in allowed)
                 raise ScenarioValueError(f"{func.__name__}.{name}", value, f"is not {_article(names)}")
@@ -332,7 +330,7 @@ def typed_arguments(func: Callable) -> Callable:
 
 def _argument_kinds(func: Callable, signature: inspect.Signature) -> dict[str, tuple]:
     """Each checked parameter's allowed classes (an annotation that names nothing importable is not checked)."""
-    kinds: dict[str, tuple] = {"": ()}  # resolved, even when nothing is checked
+    kinds: dict[str, tuple] = {}
     for name, parameter in signature.parameters.items():
         annotation = parameter.annotation
         if isinstance(annotation, str):

@@ -17,9 +17,7 @@ def _public_functions():
 
 
 def _checked_parameters(func):
-    kinds = _argument_kinds(inspect.unwrap(func), inspect.signature(func))
-    kinds.pop("")
-    return kinds
+    return _argument_kinds(inspect.unwrap(func), inspect.signature(func))
 
 
 TYPED = [f for f in _public_functions() if _checked_parameters(f)]
