@@ -17,7 +17,7 @@ from gekko_tow.optimisation.closed_loop import (
 from gekko_tow.optimisation.problem import TrackingProblem
 from gekko_tow.simulation.equilibrium import quasi_static_cable
 from gekko_tow.simulation.plant import Plant
-from gekko_tow.simulation.turbulence import DiscreteGust
+from gekko_tow.simulation.turbulence import DiscreteGust, DrydenScales, DrydenTurbulence
 
 SYSTEM = load_system("flight_test")
 WIND = (0.0, 5.0, 0.0)
@@ -64,6 +64,33 @@ def test_a_few_steps_through_a_known_gust(start):
     summary = result.summary()
     assert summary["fallbacks"] == 0 and summary["real_time_factor_median"] > 0
     assert set(plant_bands(PROBLEM, plant)) == {"airspeed", "flight_path_angle", "heading_rate"}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["air_data", "true"])
+def test_the_controllers_wind_at_the_mothership_and_the_drogue(start, mode):
+    """air_data: the low-passed wind at each end, as the plant's air data read it; true: the
+    plant's wind at t_k.  (A budget no re-solve meets keeps this cheap: the wind is still set.)"""
+    field = DrydenTurbulence(DrydenScales.low_altitude(100.0, "moderate"), WIND, seed=3)
+    plant = Plant(SYSTEM.with_links(5), WIND, field)
+    settings = ClosedLoopSettings(horizon=HORIZON, wind=mode, wind_filter=1.0, time_budget=0.01)
+    result = fly_closed_loop(PROBLEM, plant, settings=settings, start=start)
+    flight, steps = result.flight, result.steps
+    truth = {end: flight[[f"{prefix}_{c}_m_s" for c in "ned"]].to_numpy()
+             for end, prefix in (("mothership", "wind"), ("drogue", "drogue_wind"))}
+    assert np.abs(truth["mothership"] - truth["drogue"]).max() > 0.3  # the two ends see different gusts
+    rows = [int(round(t / 0.1)) for t in steps["time_s"].iloc[1:]]
+    for end, prefix in (("mothership", "model_wind"), ("drogue", "model_drogue_wind")):
+        used = steps[[f"{prefix}_{c}_m_s" for c in "ned"]].to_numpy()[1:]
+        if mode == "true":
+            expected = truth[end][rows]
+        else:  # the first-order low-pass, implicit Euler per 0.1 s sample, from the mean wind
+            alpha, estimate, expected = 0.1 / 1.1, np.array(WIND), []
+            for k, w in enumerate(truth[end][1:], start=1):
+                estimate = estimate + alpha * (w - estimate)
+                if k in rows:
+                    expected.append(estimate)
+        assert used == pytest.approx(np.array(expected), abs=1e-9)
 
 
 @pytest.mark.slow

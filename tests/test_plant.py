@@ -60,6 +60,10 @@ def test_gusts_are_read_at_the_mothership_and_every_joint(towed):
     pm = f_gust[position_columns("mothership")].to_numpy()
     t = f_gust["time_s"].to_numpy()
     assert f_gust[["wind_n_m_s", "wind_e_m_s", "wind_d_m_s"]].to_numpy() == pytest.approx(field.wind(pm, t))
+    drogue = f_gust[position_columns("drogue")].to_numpy()
+    wind_d = f_gust[["drogue_wind_n_m_s", "drogue_wind_e_m_s", "drogue_wind_d_m_s"]].to_numpy()
+    assert wind_d == pytest.approx(field.wind(drogue, t))  # what air data on the drogue would read
+    assert np.abs(wind_d - f_gust[["wind_n_m_s", "wind_e_m_s", "wind_d_m_s"]].to_numpy()).max() > 0.1
     air = f_gust[["mothership_air_vel_n_m_s", "mothership_air_vel_e_m_s", "mothership_air_vel_d_m_s"]].to_numpy()
     assert np.linalg.norm(air, axis=1) == pytest.approx(f_gust["airspeed_m_s"].to_numpy())
     moved = np.linalg.norm(f_gust[position_columns("joint2")].to_numpy()

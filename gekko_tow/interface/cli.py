@@ -36,6 +36,7 @@ import pandas as pd
 
 from ..checks import JOBS
 from ..errors import LimitsViolated, ModelError, ScenarioError, SimulationError, SolveError, Terminated, statement
+from ..optimisation.closed_loop import WIND_MODES
 from ..optimisation.trajectory import solve_trajectory
 from ..reporting.markdown import markdown_table, staged_output
 from ..reporting.study import StudyResult
@@ -191,9 +192,10 @@ def _parser() -> _Parser:
                      help="seconds to fly (default: the scenario's horizon)")
     fly.add_argument("--horizon", metavar="S", type=_seconds, default=30.0,
                      help="the controller's prediction horizon, s (default: %(default)s)")
-    fly.add_argument("--wind", choices=("mean", "estimate"), default="mean",
-                     help="the controller's wind: the scenario's mean wind or the mothership's filtered "
-                          "estimate (default: %(default)s)")
+    fly.add_argument("--wind", choices=WIND_MODES, default="mean",
+                     help="the controller's wind: the scenario's mean wind, the mothership's filtered "
+                          "air-data estimate, that and the drogue's (air_data), or the plant's true wind "
+                          "(a bound, not a measurement) (default: %(default)s)")
     fly.add_argument("--no-open-loop", action="store_true",
                      help="do not solve and fly the open-loop comparison (the flight then starts from the "
                           "library's fly-in instead of the open-loop trajectory's state at t = 0)")

@@ -69,18 +69,21 @@ def add_mothership(m, wind, position, air_velocity, acceleration) -> MothershipV
 
 
 def add_cable(m, system: TowSystem, model: CableModel, wind, mothership_position: Vec,
-              mothership_velocity: Vec, positions, velocities) -> CableVars:
+              mothership_velocity: Vec, positions, velocities, joint_wind=None) -> CableVars:
     """Joints 1..N as states with ṗ_j = v_j and m_j v̇_j = F_j.
 
     ``positions`` and ``velocities`` are (N, 3, T) guesses (first column: the
     initial state); ``mothership_velocity`` is the inertial velocity expression.
+    ``joint_wind``, if given, is the wind at joints 0..N (numbers or GEKKO Params)
+    in place of the one ``wind``.
     """
     size = len(m.time)
     n = system.cable.links
     p = [tuple(m.Var(value=_series(positions[j][i], size)) for i in range(3)) for j in range(n)]
     v = [tuple(m.Var(value=_series(velocities[j][i], size)) for i in range(3)) for j in range(n)]
     forces = joint_forces(GekkoMath(m), system, model, mothership_position, mothership_velocity,
-                          p, v, tuple(_constant(w) for w in wind))
+                          p, v, tuple(_constant(w) for w in wind),
+                          None if joint_wind is None else [tuple(_constant(w) for w in jw) for jw in joint_wind])
     for j, mass in enumerate(joint_masses(system)):
         for i in range(3):
             m.Equation(p[j][i].dt() == v[j][i])

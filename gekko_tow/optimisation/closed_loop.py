@@ -24,10 +24,20 @@ MPC machinery:
 * The first move of a_m from the value being flown is limited by DMAX, so the applied
   command is continuous; it is linear over each step (MV_TYPE=1).
 
-What the controller knows of the wind: ``"mean"`` (default), the mean wind of the scenario;
-or ``"estimate"``, the mothership's ground velocity minus its air velocity (true wind at
-the mothership) through a first-order low-pass of time constant ``wind_filter``, sampled
-every 0.1 s; it enters the model as three GEKKO Params updated before each solve.
+What the controller knows of the wind (``ClosedLoopSettings.wind``), held over the horizon:
+
+* ``"mean"`` (default): the mean wind of the scenario.
+* ``"estimate"``: the mothership's ground velocity minus its air velocity (the true wind at
+  the mothership) through a first-order low-pass of time constant ``wind_filter``, sampled
+  every 0.1 s, taken as the wind all along the cable.
+* ``"air_data"``: the same at the mothership and, from air data on the drogue (its ground
+  velocity minus its air-relative velocity), at the drogue; the joints between take the
+  blend of the two by their place along the cable.
+* ``"true"``: the plant's true wind at each of the controller's joints at t_k, unfiltered.
+  No vehicle measures this; it is the bound on what knowing the present wind can give.
+
+Except for ``"mean"`` the wind enters the model as GEKKO Params, three per joint 0..N (joint
+0 = the mothership, eqs. 11 and the cable's drag), updated before each solve.
 
 Faults: a solve that fails, or takes longer than ``time_budget`` (GEKKO's MAX_TIME kills it,
 or it returns late), is not used: the previous plan is flown on, shifted by the steps since
@@ -62,7 +72,7 @@ from .problem import MPCTuning, TrackingProblem
 from .runner import new_model, solve
 from .trajectory import TrajectoryResult, _build, solve_trajectory
 
-WIND_MODES = ("mean", "estimate")
+WIND_MODES = ("mean", "estimate", "air_data", "true")
 SETTLE_TIME = 20.0  # s: the start transient (a fly-in state is not on the path's velocity) is over by then
 MEASURED_CVS = ("airspeed", "flight_path_angle")
 
@@ -75,7 +85,7 @@ class ClosedLoopSettings:
     ----------
     horizon : float
         Prediction horizon, s (a whole number of control steps ≥ 2).
-    wind : {"mean", "estimate"}
+    wind : {"mean", "estimate", "air_data", "true"}
         What the controller's model takes as the wind (see the module docstring).
     wind_filter : float
         Time constant of the wind estimate's low-pass, s.
@@ -142,7 +152,7 @@ class StepRecord:
     tracking_error_m: float
     command_start: np.ndarray
     command_end: np.ndarray
-    wind: np.ndarray | None = None  # the wind the controller's model used, NED m/s
+    wind: np.ndarray | None = None  # the wind the controller's model used at its joints 0..N, (N+1, 3) NED m/s
 
 
 class RecedingHorizonController:
@@ -172,8 +182,9 @@ class RecedingHorizonController:
         try:
             m = self.m
             self.wind_params = None
-            if settings.wind == "estimate":
-                self.wind_params = tuple(m.Param(value=w) for w in problem.wind)
+            if settings.wind != "mean":
+                self.wind_params = [tuple(m.Param(value=w) for w in problem.wind)
+                                    for _ in range(problem.system.cable.links + 1)]
             self.built = _build(m, problem, tuning, guess, None, self.wind_params)
             for name in MEASURED_CVS:
                 self.built.cvs[name].FSTATUS = 0  # no measurement before the first re-solve
@@ -222,7 +233,7 @@ class RecedingHorizonController:
         m.solver_options = list(self.settings.solver_options)
         self.plan_step = 0
         return StepRecord(0.0, time.perf_counter() - start, iterations, status, fallback, np.nan,
-                          self.plan[:, 0], self.plan[:, 1], np.asarray(self.problem.wind, dtype=float))
+                          self.plan[:, 0], self.plan[:, 1], self._joint_wind(None))
 
     # -- one control step -------------------------------------------------------------------
     def _shifted(self, values: np.ndarray, shift: int) -> np.ndarray:
@@ -245,6 +256,11 @@ class RecedingHorizonController:
         plan = np.array([self._shifted(a, shift) for a in self.plan])
         return plan[:, 0], plan[:, 1]
 
+    def _joint_wind(self, wind) -> np.ndarray:
+        joints = self.problem.system.cable.links + 1
+        return np.broadcast_to(np.asarray(self.problem.wind if wind is None else wind, dtype=float),
+                               (joints, 3)).copy()
+
     def update(self, step: int, measurement: Measurement, wind=None) -> StepRecord:
         """Re-solve at control step ``step`` (t_k = ``measurement.time``) from ``measurement``.
 
@@ -252,8 +268,9 @@ class RecedingHorizonController:
         ----------
         step : int
         measurement : Measurement
-        wind : array_like (3,), optional
-            The wind estimate, when the settings ask for one; else the problem's wind.
+        wind : array_like (3,) or (N+1, 3), optional
+            The wind at the controller's joints 0..N (one vector: the same at all), when
+            the settings ask for one; else the problem's wind.
 
         Returns
         -------
@@ -262,12 +279,13 @@ class RecedingHorizonController:
         """
         m, settings = self.m, self.settings
         shift = step - self.plan_step
-        model_wind = np.asarray(self.problem.wind if wind is None else wind, dtype=float)
+        model_wind = self._joint_wind(wind)
         if self.wind_params is not None:
-            for param, w in zip(self.wind_params, model_wind):
-                param.value = float(w)
+            for params, joint in zip(self.wind_params, model_wind):
+                for param, w in zip(params, joint):
+                    param.value = float(w)
         first = {f"p{i}": measurement.mothership_position[i] for i in range(3)}
-        air_model = measurement.mothership_velocity - model_wind
+        air_model = measurement.mothership_velocity - model_wind[0]
         first.update({f"v{i}": air_model[i] for i in range(3)})
         for j in range(measurement.cable.positions.shape[0]):
             first.update({f"j{j}p{i}": measurement.cable.positions[j, i] for i in range(3)})
@@ -445,7 +463,8 @@ class FlightResult:
     steps : pandas.DataFrame
         One row per control step: ``time_s``, ``solve_time_s``, ``iterations``, ``status``,
         ``fallback``, ``tracking_error_m`` at t_k, the command flown, the wind the
-        controller's model used.
+        controller's model used at the mothership (``model_wind_*``) and the drogue
+        (``model_drogue_wind_*``).
     bands : dict
         The limits checked in the plant.
     step : float
@@ -564,7 +583,9 @@ def _fly(plant: Plant, state: PlantState, steps: int, step: float, path, decide:
         "fallback": r.fallback, "tracking_error_m": r.tracking_error_m,
         **dict(zip(vector_columns("command_start", "m_s2"), r.command_start)),
         **dict(zip(vector_columns("command_end", "m_s2"), r.command_end)),
-        **dict(zip(vector_columns("model_wind", "m_s"), r.wind if r.wind is not None else [np.nan] * 3)),
+        **dict(zip(vector_columns("model_wind", "m_s"), r.wind[0] if r.wind is not None else [np.nan] * 3)),
+        **dict(zip(vector_columns("model_drogue_wind", "m_s"),
+                   r.wind[-1] if r.wind is not None else [np.nan] * 3)),
     } for r in records])
     return FlightResult(label, flight, table, bands, step, stopped)
 
@@ -600,20 +621,33 @@ def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning
     rows = len(horizon.solve_times)
     guess = _guess_slice(start.guess, rows)
     links = problem.system.cable.links
-    estimate = np.asarray(problem.wind, dtype=float)
+    estimate = np.tile(np.asarray(problem.wind, dtype=float), (2, 1))  # at the mothership, at the drogue
     alpha = OUTPUT_STEP / (settings.wind_filter + OUTPUT_STEP)  # implicit-Euler low-pass per sample
+    place = np.linspace(0.0, 1.0, links + 1)[:, None]  # joint j's place along the cable, j/N
 
     def filtered(chunk: pd.DataFrame) -> None:
         nonlocal estimate
-        for w in chunk[vector_columns("wind", "m_s")].to_numpy()[1:]:
+        measured = np.stack([chunk[vector_columns(name, "m_s")].to_numpy()[1:]
+                             for name in ("wind", "drogue_wind")], axis=1)
+        for w in measured:
             estimate = estimate + alpha * (w - estimate)
+
+    def model_wind(measurement: Measurement):
+        if settings.wind == "estimate":
+            return estimate[0]
+        if settings.wind == "air_data":
+            return (1 - place) * estimate[0] + place * estimate[1]
+        if settings.wind == "true":
+            points = np.vstack([measurement.mothership_position, measurement.cable.positions])
+            return plant.wind_at(points, measurement.time)
+        return None
 
     with RecedingHorizonController(horizon, tuning, settings, guess) as controller:
         def decide(k: int, state: PlantState) -> StepRecord:
             if k == 0:
                 return controller.first
-            wind = estimate if settings.wind == "estimate" else None
-            return controller.update(k, Measurement.of(plant, state, links), wind)
+            measurement = Measurement.of(plant, state, links)
+            return controller.update(k, measurement, model_wind(measurement))
 
         result = _fly(plant, start.plant_state, steps, problem.step, problem.path, decide, progress,
                       "closed loop", plant_bands(problem, plant), filtered)

@@ -66,11 +66,12 @@ class _Model:
 
 
 def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend: Extension | None,
-           model_wind=None) -> _Model:
-    """The IMODE 6 model; ``model_wind`` (e.g. three GEKKO Params) replaces ``problem.wind``
-    in the equations, which the guess is still read with."""
+           joint_wind=None) -> _Model:
+    """The IMODE 6 model; ``joint_wind`` (the wind at joints 0 = the mothership .. N, e.g.
+    GEKKO Params a controller re-estimates) replaces ``problem.wind`` in the equations, which
+    the guess is still read with."""
     system, wind = problem.system, problem.wind
-    model_wind = wind if model_wind is None else model_wind
+    model_wind = wind if joint_wind is None else joint_wind[0]
     times = problem.solve_times
     frame = guess.frame
     m.time = times
@@ -91,7 +92,7 @@ def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend:
         a.LOWER, a.UPPER = -tuning.max_acceleration, tuning.max_acceleration
     positions, velocities = joint_arrays(frame, system.cable.links)
     cable = add_cable(m, system, problem.cable_model, model_wind, ms.position, ms.inertial_velocity,
-                      positions, velocities)
+                      positions, velocities, joint_wind)
 
     desired = problem.path.position(GekkoMath(m), clock)
     drogue = cable.positions[-1]

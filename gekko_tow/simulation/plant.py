@@ -320,11 +320,13 @@ class Plant:
             frame = trajectory_frame(self.system, self.model, self.mean_wind, t, pm, vg, pos, vel)
             wind_m = self.wind_at(pm.T, t)
             air = vg - wind_m.T
-            drogue_air = vel[-1] - self.wind_at(pos[-1].T, t).T
+            wind_d = self.wind_at(pos[-1].T, t).T
+            drogue_air = vel[-1] - wind_d
             extra = dict(zip(vector_columns("mothership_air_vel", "m_s"), air))
             extra.update(zip(vector_columns("mothership_acc", "m_s2"), acceleration))
             extra.update(zip(vector_columns("command_acc", "m_s2"), command))
             extra.update(zip(vector_columns("wind", "m_s"), wind_m.T))
+            extra.update(zip(vector_columns("drogue_wind", "m_s"), wind_d))
             extra.update(flight_variables(air, acceleration, self.system.atmosphere.gravity))
             frame["drogue_airspeed_m_s"] = np.sqrt((drogue_air ** 2).sum(axis=0))
         return pd.concat([frame, pd.DataFrame(extra)], axis=1)
