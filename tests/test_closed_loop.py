@@ -8,13 +8,17 @@ from gekko_tow.model.paths import ConstantGroundSpeedCircle
 from gekko_tow.model.system import load_system
 from gekko_tow.optimisation.closed_loop import (
     ClosedLoopSettings,
+    Measurement,
+    RecedingHorizonController,
     StepRecord,
     _fly,
+    _guess_slice,
+    _horizon_problem,
     flight_start,
     fly_closed_loop,
     plant_bands,
 )
-from gekko_tow.optimisation.problem import TrackingProblem
+from gekko_tow.optimisation.problem import MPCTuning, TrackingProblem
 from gekko_tow.simulation.equilibrium import quasi_static_cable
 from gekko_tow.simulation.plant import Plant
 from gekko_tow.simulation.turbulence import DiscreteGust, DrydenScales, DrydenTurbulence
@@ -91,6 +95,33 @@ def test_the_controllers_wind_at_the_mothership_and_the_drogue(start, mode):
                 if k in rows:
                     expected.append(estimate)
         assert used == pytest.approx(np.array(expected), abs=1e-9)
+
+
+@pytest.mark.slow
+def test_the_gust_forecast_decays_over_the_horizon(start):
+    """gust_memory = T: the model's wind is mean + g·d(τ) with T ḋ = -d, d(0) = 1, re-started at
+    every t_k; the mothership's predicted ground track moves with that wind."""
+    settings = ClosedLoopSettings(horizon=HORIZON, wind="true", gust_memory=4.0)
+    horizon = _horizon_problem(PROBLEM, HORIZON)
+    plant = Plant(SYSTEM.with_links(5), WIND)
+    with RecedingHorizonController(horizon, MPCTuning(), settings, _guess_slice(start.guess, 7)) as controller:
+        state, _ = plant.step(start.plant_state, *controller.command(0), 2.0)
+        gust = np.array([0.0, 2.0, -1.0])
+        record = controller.update(1, Measurement.of(plant, state, 2), np.array(WIND) + gust)
+        assert not record.fallback
+        times = horizon.solve_times
+        decay = np.array(list(controller.decay.value))
+        assert decay == pytest.approx(np.exp(-times / 4.0), abs=1e-4)
+        ms = controller.built.mothership
+        ground, air, accel = (np.array([list(x.value) for x in xs]).T
+                              for xs in (ms.position, ms.air_velocity, ms.acceleration))
+        # ṗ = v_a + w + g·d(τ), v̇_a = a_m linear per step: v_a is quadratic, so the corrected
+        # trapezoid rule integrates it exactly; the gust part integrates to g·T(1 - e^(-t/T)).
+        h = np.diff(times)[:, None]
+        steps = h * (air[1:] + air[:-1]) / 2 + h ** 2 * (accel[:-1] - accel[1:]) / 12
+        flown = np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])
+        expected = ground[0] + flown + np.outer(times, WIND) + np.outer(4.0 * (1 - np.exp(-times / 4.0)), gust)
+        assert ground == pytest.approx(expected, abs=0.02)  # the gust alone moves it 7.6 m over the horizon
 
 
 @pytest.mark.slow

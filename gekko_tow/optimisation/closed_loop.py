@@ -24,7 +24,7 @@ MPC machinery:
 * The first move of a_m from the value being flown is limited by DMAX, so the applied
   command is continuous; it is linear over each step (MV_TYPE=1).
 
-What the controller knows of the wind (``ClosedLoopSettings.wind``), held over the horizon:
+What the controller knows of the wind (``ClosedLoopSettings.wind``):
 
 * ``"mean"`` (default): the mean wind of the scenario.
 * ``"estimate"``: the mothership's ground velocity minus its air velocity (the true wind at
@@ -36,8 +36,12 @@ What the controller knows of the wind (``ClosedLoopSettings.wind``), held over t
 * ``"true"``: the plant's true wind at each of the controller's joints at t_k, unfiltered.
   No vehicle measures this; it is the bound on what knowing the present wind can give.
 
-Except for ``"mean"`` the wind enters the model as GEKKO Params, three per joint 0..N (joint
-0 = the mothership, eqs. 11 and the cable's drag), updated before each solve.
+Except for ``"mean"`` the wind at joint j (0 = the mothership, eq. 11 and the cable's drag) is
+the mean wind plus the measured gust g_j (three GEKKO Params per joint, set before each solve)
+times a decay d(τ) over the horizon: d = 1 holds the gust (``gust_memory=None``), or
+T ḋ = -d, d(0) = 1 (``gust_memory=T``) forecasts it as a Gauss–Markov gust's expected value,
+which falls off over the time the vehicle takes to cross the gust's scale (Dryden:
+L/V ≈ 7 s vertically and 19 s along track for 14 m/s at 100 m).
 
 Faults: a solve that fails, or takes longer than ``time_budget`` (GEKKO's MAX_TIME kills it,
 or it returns late), is not used: the previous plan is flown on, shifted by the steps since
@@ -95,6 +99,9 @@ class ClosedLoopSettings:
         IPOPT iterations per re-solve.
     feedback : float
         FSTATUS of the measured CVs (0: no bias feedback, 1: full).
+    gust_memory : float or None
+        Time constant, s, over which the model expects the measured gust to die out over the
+        horizon; None holds it (see the module docstring).
     solver_options : tuple of str
         IPOPT options of the re-solves (the first solve keeps the optimiser's).
     """
@@ -105,6 +112,7 @@ class ClosedLoopSettings:
     time_budget: float = 60.0
     max_iter: int = 200
     feedback: float = 1.0
+    gust_memory: float | None = None
     solver_options: tuple = ("mu_strategy adaptive",)
 
     def __post_init__(self):
@@ -120,6 +128,11 @@ class ClosedLoopSettings:
         if isinstance(self.feedback, bool) or not isinstance(self.feedback, (int, float)) \
                 or not 0 <= self.feedback <= 1:
             raise ScenarioError(f"closed-loop feedback = {self.feedback!r}: must be in [0, 1]")
+        memory = self.gust_memory
+        if memory is not None and (isinstance(memory, bool) or not isinstance(memory, (int, float))
+                                   or not (np.isfinite(memory) and memory > 0)):
+            raise ScenarioError(f"closed-loop gust_memory = {memory!r} s: must be None (hold the gust) "
+                                f"or a finite number > 0")
 
 
 @dataclass(frozen=True)
@@ -181,11 +194,17 @@ class RecedingHorizonController:
         self.m = new_model("tow_closed_loop")
         try:
             m = self.m
-            self.wind_params = None
+            self.gusts, self.decay, joint_wind = None, None, None
             if settings.wind != "mean":
-                self.wind_params = [tuple(m.Param(value=w) for w in problem.wind)
-                                    for _ in range(problem.system.cable.links + 1)]
-            self.built = _build(m, problem, tuning, guess, None, self.wind_params)
+                self.gusts = [tuple(m.Param(value=0.0) for _ in range(3))
+                              for _ in range(problem.system.cable.links + 1)]
+                if settings.gust_memory is not None:
+                    self.decay = m.Var(value=self._decay_profile())
+                    m.Equation(settings.gust_memory * self.decay.dt() == -self.decay)
+                decay = 1.0 if self.decay is None else self.decay
+                joint_wind = [tuple(m.Intermediate(w + g * decay) for w, g in zip(problem.wind, gust))
+                              for gust in self.gusts]
+            self.built = _build(m, problem, tuning, guess, None, joint_wind)
             for name in MEASURED_CVS:
                 self.built.cvs[name].FSTATUS = 0  # no measurement before the first re-solve
             self._states = self._state_vars()
@@ -256,6 +275,9 @@ class RecedingHorizonController:
         plan = np.array([self._shifted(a, shift) for a in self.plan])
         return plan[:, 0], plan[:, 1]
 
+    def _decay_profile(self) -> np.ndarray:
+        return np.exp(-self.times / self.settings.gust_memory)
+
     def _joint_wind(self, wind) -> np.ndarray:
         joints = self.problem.system.cable.links + 1
         return np.broadcast_to(np.asarray(self.problem.wind if wind is None else wind, dtype=float),
@@ -280,10 +302,12 @@ class RecedingHorizonController:
         m, settings = self.m, self.settings
         shift = step - self.plan_step
         model_wind = self._joint_wind(wind)
-        if self.wind_params is not None:
-            for params, joint in zip(self.wind_params, model_wind):
-                for param, w in zip(params, joint):
-                    param.value = float(w)
+        if self.gusts is not None:
+            for params, joint in zip(self.gusts, model_wind - np.asarray(self.problem.wind)):
+                for param, g in zip(params, joint):
+                    param.value = float(g)
+        if self.decay is not None:
+            self.decay.value = self._decay_profile()  # d(0) = 1 at every t_k (TIME_SHIFT moved it)
         first = {f"p{i}": measurement.mothership_position[i] for i in range(3)}
         air_model = measurement.mothership_velocity - model_wind[0]
         first.update({f"v{i}": air_model[i] for i in range(3)})
