@@ -50,6 +50,7 @@ from .model.patterns import FigureEight, Racetrack
 from .model.state import CableState, InitialState
 from .model.system import TowSystem, available_systems, load_system
 from .model.table import TIME, cv_column, links_in, position_columns, tension_column, velocity_columns
+from .optimisation.closed_loop import WIND_MODES as CLOSED_LOOP_WIND_MODES
 from .optimisation.closed_loop import (
     ClosedLoopSettings,
     FlightResult,
@@ -116,7 +117,8 @@ __all__ = [
 
 
 __all__ += [
-    "ClosedLoopSettings", "DiscreteGust", "DrydenScales", "DrydenTurbulence", "FlightResult", "FlightStart",
+    "CLOSED_LOOP_WIND_MODES", "ClosedLoopSettings", "DiscreteGust", "DrydenScales", "DrydenTurbulence",
+    "FlightResult", "FlightStart",
     "NonPhysicalPlant", "Plant", "PlantState", "RecedingHorizonController", "flight_start", "flight_table",
     "fly_closed_loop", "fly_open_loop", "resample_cable", "write_flights",
 ]

@@ -37,6 +37,7 @@ PLANT_LINKS = 5
 # advected by the mean wind over an orbit of 100 m, so what the mothership meets lasts for tens of
 # seconds — with the mean wind the controller cannot see it (measured: README, closed loop).
 SETTINGS = gt.ClosedLoopSettings(wind="estimate", wind_filter=5.0)
+TUNING = gt.MPCTuning()
 QUICK_STEPS, QUICK_HORIZON = 4, 12.0  # --quick: the orbit, moderate, one seed, four steps
 
 HEADERS = {
@@ -59,10 +60,19 @@ def _laps_duration(path, laps: float = LAPS) -> float:
     return STEP * np.ceil((lead + laps) / STEP - 1e-9)
 
 
-def _wind_note(settings) -> str:
-    if settings.wind == "estimate":
-        return f"wind estimated at the mothership (ground minus air velocity, {settings.wind_filter:g} s low-pass)"
-    return "mean wind"
+def _controller_note(settings, tuning) -> str:
+    """What the controller knows of the wind and how it treats its limits, in words."""
+    wind = {"mean": "the mean wind",
+            "estimate": f"the wind measured at the mothership ({settings.wind_filter:g} s low-pass)",
+            "air_data": f"the wind measured at the mothership and the drogue ({settings.wind_filter:g} s "
+                        f"low-pass), blended along the cable",
+            "true": "the plant's true wind at its joints (a bound, not a measurement)"}[settings.wind]
+    if settings.wind != "mean":
+        wind += (", held over the horizon" if settings.gust_memory is None
+                 else f", its gust forecast to decay over {settings.gust_memory:g} s")
+    limits = (f"CV reference trajectories from the measured value, TAU {tuning.tau:g} s" if tuning.tr_init
+              else "the full dead-band from t_k")
+    return f"{wind}; FSTATUS {settings.feedback:g} on V_a and γ_a; {limits}"
 
 
 def cases(quick: bool = False, laps: float = LAPS) -> dict:
@@ -82,10 +92,10 @@ def _plant(problem, intensity: str, seed: int):
 
 def _fly(job):
     """One (case, intensity, seed): the closed loop and the open-loop plan through the same gusts."""
-    name, problem, intensity, seed, start, settings = job
+    name, problem, intensity, seed, start, settings, tuning = job
     plant = _plant(problem, intensity, seed)
     began = time.perf_counter()
-    closed = gt.fly_closed_loop(problem, plant, settings=settings, start=start)
+    closed = gt.fly_closed_loop(problem, plant, tuning=tuning, settings=settings, start=start)
     opened = gt.fly_open_loop(problem, plant, start) if start.plan is not None else None
     return name, intensity, seed, closed, opened, time.perf_counter() - began
 
@@ -150,16 +160,20 @@ def claims(table: pd.DataFrame) -> list[str]:
 
 
 def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, seeds: int | None = None,
-        intensities=None, names=None, laps: float = LAPS, first_seed: int = 0) -> gt.StudyResult:
+        intensities=None, names=None, laps: float = LAPS, first_seed: int = 0, settings=None,
+        tuning=None) -> gt.StudyResult:
     """Fly every case, intensity and seed closed and open loop; write the tables and figures.
 
     ``quick``: the orbit in moderate turbulence, one seed, four steps with a 12 s horizon.
     ``seeds``, ``intensities``, ``names`` (cases) and ``laps`` narrow the full study; the seeds are
-    ``first_seed`` … ``first_seed + seeds - 1``.
+    ``first_seed`` … ``first_seed + seeds - 1``.  ``settings`` and ``tuning`` replace the
+    controller's (:data:`SETTINGS`, :data:`TUNING`), e.g. to compare what it knows of the wind.
     """
     seeds = (1 if quick else SEEDS) if seeds is None else seeds
     intensities = (("moderate",) if quick else INTENSITIES) if intensities is None else tuple(intensities)
-    settings = dataclasses.replace(SETTINGS, horizon=QUICK_HORIZON) if quick else SETTINGS
+    settings = SETTINGS if settings is None else settings
+    tuning = TUNING if tuning is None else tuning
+    settings = dataclasses.replace(settings, horizon=QUICK_HORIZON) if quick else settings
     failures, jobs_list, starts = [], [], {}
     for name, problem in cases(quick, laps).items():
         if names is not None and name not in names:
@@ -173,7 +187,7 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, se
             starts[name] = gt.flight_start(problem, calm, settings.horizon, initial="given")
         if starts[name].plan_note:
             failures.append(f"{name}: {starts[name].plan_note}")
-        jobs_list += [(name, problem, intensity, seed, starts[name], settings)
+        jobs_list += [(name, problem, intensity, seed, starts[name], settings, tuning)
                       for intensity in intensities
                       for seed in range(first_seed, first_seed + seeds)]
     flown = []
@@ -212,7 +226,8 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, se
                                         f"{name}, {intensity} turbulence, seed {seed}")
         notes = [f"Plant: {PLANT_LINKS}-link cable, pushing spring, Dryden gusts at every joint (frozen field, "
                  f"MIL-F-8785C scales at the drogue's altitude); controller: 2 links, horizon "
-                 f"{settings.horizon:g} s, step {STEP:g} s, {_wind_note(settings)}; {seeds} seed(s) per intensity "
+                 f"{settings.horizon:g} s, step {STEP:g} s, {_controller_note(settings, tuning)}; "
+                 f"{seeds} seed(s) per intensity "
                  f"(from {first_seed}), "
                  f"{'a few steps' if quick else f'{laps:g} lap(s)'}.  RMS "
                  f"errors are means over the seeds, maxima and excursions the worst; 'from 20 s' leaves out "
@@ -235,11 +250,27 @@ def main(argv=None) -> int:
     parser.add_argument("--laps", type=float, default=LAPS)
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--quick", action="store_true", help="one case, one seed, four steps")
+    parser.add_argument("--wind", choices=gt.CLOSED_LOOP_WIND_MODES, default=SETTINGS.wind,
+                        help="what the controller knows of the wind (default: %(default)s)")
+    parser.add_argument("--gust-memory", type=float, default=SETTINGS.gust_memory,
+                        help="s over which the model expects a measured gust to die out (default: %(default)s)")
+    parser.add_argument("--feedback", type=float, default=SETTINGS.feedback,
+                        help="FSTATUS of the measured airspeed and flight-path angle (default: %(default)s)")
+    parser.add_argument("--tau", type=float, default=TUNING.tau if TUNING.tr_init else None,
+                        help="TAU of the CVs' reference trajectory, re-centred on the measurement at every "
+                             "solve (TR_INIT=2); omitted: the full band from t_k (TR_INIT=0)")
     args = parser.parse_args(argv)
+    try:
+        settings = dataclasses.replace(SETTINGS, wind=args.wind, gust_memory=args.gust_memory,
+                                       feedback=args.feedback)
+        tuning = dataclasses.replace(TUNING, tr_init=0 if args.tau is None else 2,
+                                     tau=TUNING.tau if args.tau is None else args.tau)
+    except gt.ScenarioError as err:
+        parser.error(str(err))
     intensities = args.turbulence.split(",") if args.turbulence else None
     names = args.cases.split(",") if args.cases else None
     result = run(args.out, quick=args.quick, jobs=args.jobs, seeds=args.seeds, intensities=intensities,
-                 names=names, laps=args.laps, first_seed=args.first_seed)
+                 names=names, laps=args.laps, first_seed=args.first_seed, settings=settings, tuning=tuning)
     print(result.markdown)
     return 0 if result.ok else 1
 
