@@ -50,8 +50,8 @@ from .model.patterns import FigureEight, Racetrack
 from .model.state import CableState, InitialState
 from .model.system import TowSystem, available_systems, load_system
 from .model.table import TIME, cv_column, links_in, position_columns, tension_column, velocity_columns
-from .optimisation.closed_loop import WIND_MODES as CLOSED_LOOP_WIND_MODES
 from .optimisation.closed_loop import (
+    CONTROLLER_TUNING,
     ClosedLoopSettings,
     FlightResult,
     FlightStart,
@@ -60,6 +60,7 @@ from .optimisation.closed_loop import (
     fly_closed_loop,
     fly_open_loop,
 )
+from .optimisation.closed_loop import WIND_MODES as CLOSED_LOOP_WIND_MODES
 from .optimisation.extensions import AltitudeFloor, ModelVariables, altitude_floor
 from .optimisation.gekko_sim import GekkoSimulation, simulate_gekko
 from .optimisation.guess import Guess, fly_along, fly_in, fly_onto, initial_guess, prescribed_start, warm_start
@@ -117,7 +118,8 @@ __all__ = [
 
 
 __all__ += [
-    "CLOSED_LOOP_WIND_MODES", "ClosedLoopSettings", "DiscreteGust", "DrydenScales", "DrydenTurbulence",
+    "CLOSED_LOOP_WIND_MODES", "CONTROLLER_TUNING", "ClosedLoopSettings", "DiscreteGust", "DrydenScales",
+    "DrydenTurbulence",
     "FlightResult", "FlightStart",
     "NonPhysicalPlant", "Plant", "PlantState", "RecedingHorizonController", "flight_start", "flight_table",
     "fly_closed_loop", "fly_open_loop", "resample_cable", "write_flights",

@@ -33,13 +33,10 @@ LAPS = 2
 INTENSITIES = ("light", "moderate")
 SEEDS = 5
 PLANT_LINKS = 5
-# 30 s horizon; the wind the mothership measures, low-passed over 5 s, held over the horizon.  The CVs'
-# reference trajectories start from the measured V_a, γ_a (TR_INIT=2) and close onto the band with
-# TAU = 5 s: with the full band from t_k (TR_INIT=0) a gust that takes V_a or γ_a out of it makes the
-# 10⁵-weighted penalty outweigh tracking and the controller chases the gust — the closed loop was no
-# better than the open loop, whatever it knew of the wind (measured: README, closed loop).
+# 30 s horizon; the wind the mothership measures, low-passed over 5 s, held over the horizon; the
+# library's controller tuning (CV reference trajectories from the measured V_a, γ_a, TAU = 5 s).
 SETTINGS = gt.ClosedLoopSettings(wind="estimate", wind_filter=5.0)
-TUNING = gt.MPCTuning(tr_init=2, tau=5.0)
+TUNING = gt.CONTROLLER_TUNING
 QUICK_STEPS, QUICK_HORIZON = 4, 12.0  # --quick: the orbit, moderate, one seed, four steps
 
 HEADERS = {

@@ -11,6 +11,7 @@ from gekko_tow.interface import cli
     (["fly", "sec5a_wind5_given", "--duration", "5"], "--duration: "),
     (["fly", "sec5a_wind5_given", "--horizon", "13"], "--horizon: "),
     (["fly", "sec5a_wind5_given", "--duration", "nan"], "--duration: 'nan' must be in (0, 1e6) s"),
+    (["fly", "sec5a_wind5_given", "--tau", "-1"], "--tau: '-1' must be 0 or in (0, 10000] s"),
     (["fly", "sec3_loiter"], "is a simulation scenario"),
     (["fly", "nope"], "no shipped scenario named 'nope'"),
 ])
@@ -27,3 +28,18 @@ def test_reproduce_finds_the_closed_loop_study_after_the_papers():
     assert names.index("closed_loop") > max(i for i, n in enumerate(names) if n.startswith("sec"))
     study = cli.load_study("closed_loop")
     assert study.TITLE and callable(study.run)
+
+
+@pytest.mark.slow
+def test_fly_end_to_end_prints_each_step_and_writes_the_flight(capsys, tmp_path):
+    out = tmp_path / "out"
+    code = cli.main(["fly", "sec5a_wind5_given", "--turbulence", "none", "--duration", "4", "--horizon", "8",
+                     "--no-open-loop", "--wind", "estimate", "--out", str(out)])
+    printed = capsys.readouterr().out
+    assert code == 0, printed
+    assert printed.count(" it  error ") == 2 and "t =    2.0 s" in printed  # one progress line per step
+    assert "closed_loop: RMS error" in printed and "real-time factor median" in printed
+    written = {p.name for p in out.iterdir()}
+    assert {"sec5a_wind5_given_fly_closed_loop_flight.csv", "sec5a_wind5_given_fly_closed_loop_steps.csv",
+            "sec5a_wind5_given_fly_summary.csv"} <= written
+    assert sum(name.endswith(".png") for name in written) == 3

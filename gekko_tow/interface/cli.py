@@ -34,9 +34,9 @@ from typing import Iterator
 
 import pandas as pd
 
-from ..checks import JOBS
+from ..checks import JOBS, TAU
 from ..errors import LimitsViolated, ModelError, ScenarioError, SimulationError, SolveError, Terminated, statement
-from ..optimisation.closed_loop import WIND_MODES
+from ..optimisation.closed_loop import CONTROLLER_TUNING, WIND_MODES
 from ..optimisation.trajectory import solve_trajectory
 from ..reporting.markdown import markdown_table, staged_output
 from ..reporting.study import StudyResult
@@ -196,6 +196,10 @@ def _parser() -> _Parser:
                      help="the controller's wind: the scenario's mean wind, the mothership's filtered "
                           "air-data estimate, that and the drogue's (air_data), or the plant's true wind "
                           "(a bound, not a measurement) (default: %(default)s)")
+    fly.add_argument("--tau", metavar="S", type=_tau, default=CONTROLLER_TUNING.tau,
+                     help="the CVs' reference trajectories start from the measured value at every solve "
+                          "(TR_INIT=2) and close onto the band with this time constant, s; 0: the full "
+                          "band from each t_k (TR_INIT=0) (default: %(default)s)")
     fly.add_argument("--no-open-loop", action="store_true",
                      help="do not solve and fly the open-loop comparison (the flight then starts from the "
                           "library's fly-in instead of the open-loop trajectory's state at t = 0)")
@@ -228,6 +232,17 @@ def _seconds(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
     if not (value > 0 and value < 1e6):
         raise argparse.ArgumentTypeError(f"{text!r} must be in (0, 1e6) s")
+    return value
+
+
+def _tau(text: str) -> float:
+    """0 (the full band from t_k) or a CV TAU in the range MPCTuning accepts."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value == 0 or TAU.contains(value)):
+        raise argparse.ArgumentTypeError(f"{text!r} must be 0 or {TAU.allowed()}")
     return value
 
 
@@ -564,7 +579,9 @@ def _fly(args) -> int:
         print(f"  t = {r.time_s:6.1f} s  solve {r.solve_time_s:6.2f} s  {it:>3} it  "
               f"error {r.tracking_error_m:6.2f} m{note}", flush=True)
 
-    flights = {"closed_loop": fly_closed_loop(problem, plant, tuning=scenario.tuning, settings=settings,
+    tuning = dataclasses.replace(scenario.tuning, tr_init=CONTROLLER_TUNING.tr_init if args.tau > 0 else 0,
+                                 tau=args.tau if args.tau > 0 else scenario.tuning.tau)
+    flights = {"closed_loop": fly_closed_loop(problem, plant, tuning=tuning, settings=settings,
                                               start=start, progress=progress)}
     if start.plan is not None:
         flights["open_loop"] = fly_open_loop(problem, plant, start)

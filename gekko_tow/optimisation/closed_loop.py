@@ -77,6 +77,12 @@ from .runner import new_model, solve
 from .trajectory import TrajectoryResult, _build, solve_trajectory
 
 WIND_MODES = ("mean", "estimate", "air_data", "true")
+CONTROLLER_TUNING = MPCTuning(tr_init=2, tau=5.0)
+"""The controller's default tuning: the optimiser's, except that the CVs' reference trajectories
+start at every solve from the value measured (TR_INIT=2) and close onto the band with TAU = 5 s.
+With the full band from t_k (TR_INIT=0) a gust that takes V_a or γ_a out of its band makes the
+10⁵-weighted penalty outweigh tracking, and the controller chases the gust: in moderate
+turbulence it tracked no better than the open-loop plan (README, closed loop)."""
 SETTLE_TIME = 20.0  # s: the start transient (a fly-in state is not on the path's velocity) is over by then
 MEASURED_CVS = ("airspeed", "flight_path_angle")
 
@@ -615,7 +621,7 @@ def _fly(plant: Plant, state: PlantState, steps: int, step: float, path, decide:
 
 
 @typed_arguments
-def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning = MPCTuning(),
+def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning = CONTROLLER_TUNING,
                     settings: ClosedLoopSettings = ClosedLoopSettings(), start: FlightStart | None = None,
                     progress: Callable[[StepRecord], None] | None = None) -> FlightResult:
     """Fly ``problem.duration`` seconds of ``problem.path`` through ``plant`` under MPC.
@@ -627,9 +633,11 @@ def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning
         cable model; ``duration`` is how long to fly.
     plant : Plant
     tuning : MPCTuning
+        The controller's (default :data:`CONTROLLER_TUNING`).
     settings : ClosedLoopSettings
     start : FlightStart, optional
-        From :func:`flight_start` (computed if not given; share it between flights of a case).
+        From :func:`flight_start` (computed if not given, with the optimiser's default tuning;
+        share it between flights of a case).
     progress : callable, optional
         Called with each step's :class:`StepRecord` before it is flown.
 
@@ -640,7 +648,7 @@ def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning
     steps = _whole_steps(problem.duration, problem.step, "duration")
     _whole_steps(settings.horizon, problem.step, "horizon")
     if start is None:
-        start = flight_start(problem, plant, settings.horizon, tuning)
+        start = flight_start(problem, plant, settings.horizon)  # the optimiser's own tuning
     horizon = _horizon_problem(problem, settings.horizon)
     rows = len(horizon.solve_times)
     guess = _guess_slice(start.guess, rows)
