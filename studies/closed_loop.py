@@ -46,6 +46,8 @@ HEADERS = {
     "closed_max_m": "closed max (m)", "open_max_m": "open max (m)",
     "closed_worst_excursion_pct": "closed worst excursion (% band)",
     "open_worst_excursion_pct": "open worst excursion (% band)",
+    "closed_time_outside_pct": "closed time outside a limit (%)",
+    "open_time_outside_pct": "open time outside a limit (%)",
     "solve_median_s": "solve median (s)", "solve_max_s": "solve max (s)", "iterations_median": "it./step median",
     "rtf_median": "real-time factor median", "rtf_max": "real-time factor max", "fallbacks": "fallbacks",
     "stopped": "plant stopped",
@@ -120,6 +122,7 @@ def summary_table(flights: pd.DataFrame) -> pd.DataFrame:
                "closed_rms_settled_m": g["closed_rms_error_settled_m"].mean(),
                "closed_max_m": g["closed_max_error_m"].max(),
                "closed_worst_excursion_pct": g["closed_worst_excursion_pct"].max(),
+               "closed_time_outside_pct": g["closed_time_outside_limits_pct"].mean(),
                "solve_median_s": g["closed_solve_time_median_s"].median(),
                "solve_max_s": g["closed_solve_time_max_s"].max(),
                "iterations_median": g["closed_iterations_median"].median(),
@@ -130,7 +133,8 @@ def summary_table(flights: pd.DataFrame) -> pd.DataFrame:
         if has_open:
             row.update(open_rms_m=g["open_rms_error_m"].mean(), open_rms_settled_m=g["open_rms_error_settled_m"].mean(),
                        open_max_m=g["open_max_error_m"].max(),
-                       open_worst_excursion_pct=g["open_worst_excursion_pct"].max())
+                       open_worst_excursion_pct=g["open_worst_excursion_pct"].max(),
+                       open_time_outside_pct=g["open_time_outside_limits_pct"].mean())
             row["rms_ratio"] = row["closed_rms_m"] / row["open_rms_m"]
         out.append(row)
     return pd.DataFrame(out)
@@ -152,8 +156,10 @@ def claims(table: pd.DataFrame) -> list[str]:
                               f"(solve median {row.solve_median_s:.2f} s, max {row.solve_max_s:.2f} s)"))
         lines.append(gt.claim(f"{row.case}, {row.turbulence}: no limit exceeded by more than 1 % of its band in the "
                               f"plant (closed loop, 0.1 s grid)", row.closed_worst_excursion_pct <= 1.0,
-                              f"worst {row.closed_worst_excursion_pct:.2f} %"
-                              + (f"; open loop {row.open_worst_excursion_pct:.2f} %"
+                              f"worst {row.closed_worst_excursion_pct:.2f} %, outside a limit "
+                              f"{row.closed_time_outside_pct:.1f} % of the time"
+                              + (f"; open loop {row.open_worst_excursion_pct:.2f} %, "
+                                 f"{row.open_time_outside_pct:.1f} % of the time"
                                  if "open_worst_excursion_pct" in table else "")))
     return lines
 

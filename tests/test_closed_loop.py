@@ -1,6 +1,7 @@
 """Receding-horizon MPC on the real solver: a few steps through a known gust, forced fallbacks,
 and a plant that breaks mid-flight."""
 import numpy as np
+import pandas as pd
 import pytest
 
 from gekko_tow.errors import ScenarioError
@@ -168,3 +169,17 @@ def test_horizon_must_be_whole_steps():
     plant = Plant(SYSTEM.with_links(5), WIND)
     with pytest.raises(ScenarioError, match="horizon"):
         fly_closed_loop(PROBLEM, plant, settings=ClosedLoopSettings(horizon=13.0))  # before any solve
+
+
+def test_time_outside_counts_samples_beyond_the_tolerance_of_any_band():
+    from gekko_tow.model.system import Band
+    from gekko_tow.optimisation.closed_loop import FlightResult
+
+    frame = pd.DataFrame({"time_s": np.arange(10) * 0.1,
+                          "airspeed_m_s": [15, 15, 20.05, 20.2, 15, 15, 9.5, 15, 15, 15],
+                          "heading_rate_rad_s": [0, 0, 0, 0, 0, 0.5, 0, 0, 0, 0]})
+    bands = {"airspeed": Band(10.0, 20.0), "heading_rate": Band(-0.35, 0.35)}
+    result = FlightResult("test", frame, pd.DataFrame(), bands, 2.0)
+    # 20.05 is within 1 % of the width (0.1 m/s); 20.2, 0.5 rad/s and 9.5 are not
+    assert result.time_outside_pct() == pytest.approx(30.0)
+    assert result.excursions_pct()["airspeed"] == pytest.approx(5.0)

@@ -533,13 +533,31 @@ class FlightResult:
             out[name] = 100 * excess / (band.high - band.low)
         return out
 
+    def time_outside_pct(self) -> float:
+        """Share of the 0.1 s samples at which some limit is outside its band by more than
+        :data:`~gekko_tow.simulation.replay.BAND_TOLERANCE` of its width, %.
+
+        Returns
+        -------
+        float
+        """
+        if not len(self.flight) or not self.bands:
+            return 0.0
+        outside = np.zeros(len(self.flight), dtype=bool)
+        for name, band in self.bands.items():
+            y = self.flight[cv_column(name)].to_numpy()
+            margin = BAND_TOLERANCE * (band.high - band.low)
+            outside |= (y > band.high + margin) | (y < band.low - margin)
+        return 100 * float(outside.mean())
+
     def summary(self) -> dict:
         """The flight in one row.
 
         Returns
         -------
         dict
-            RMS/max error (and RMS from :data:`SETTLE_TIME` on), worst limit excursion, solve
+            RMS/max error (and RMS from :data:`SETTLE_TIME` on), worst limit excursion and the
+            share of the flight spent outside a limit, solve
             times, iterations per re-solve, real-time factor (solve time / control step),
             fallbacks, and ``info``.
         """
@@ -562,6 +580,7 @@ class FlightResult:
             "worst_excursion_pct": excursions.get(worst, 0.0),
             "worst_limit": worst if excursions.get(worst, 0.0) > 0 else "",
             "limits_held": all(v <= 100 * BAND_TOLERANCE for v in excursions.values()),
+            "time_outside_limits_pct": self.time_outside_pct(),
             "solve_time_median_s": float(np.nanmedian(times)) if times.size else np.nan,
             "solve_time_max_s": float(np.nanmax(times)) if times.size else np.nan,
             "iterations_median": float(np.nanmedian(iterations)) if iterations.size else np.nan,
