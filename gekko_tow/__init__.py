@@ -75,6 +75,7 @@ from .reporting.study import (
     Case,
     Outcome,
     StudyResult,
+    WorkerPool,
     base_case,
     best_honest,
     best_section,
@@ -83,9 +84,11 @@ from .reporting.study import (
     comparison_table,
     continue_in_wind,
     honesty_claims,
+    interrupts,
     mark_best,
     outcome_table,
     run_cases,
+    run_script,
     unsolved_status,
     write_study,
     write_trajectories,
@@ -124,6 +127,7 @@ __all__ += [
     "NonPhysicalPlant", "Plant", "PlantState", "RecedingHorizonController", "flight_start", "flight_table",
     "fly_closed_loop", "fly_open_loop", "resample_cable", "write_flights",
 ]
+__all__ += ["WorkerPool", "interrupts", "run_script"]
 __all__ += ["BEST_HEADERS", "CONTINUED", "base_case", "best_honest", "best_section", "continue_in_wind",
             "integer_counts", "mark_best", "unsolved_status"]
 

@@ -209,7 +209,7 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, se
         for job in jobs_list:
             done(_fly(job))
     else:
-        with concurrent.futures.ProcessPoolExecutor(jobs) as pool:
+        with gt.WorkerPool(jobs) as pool:
             for future in concurrent.futures.as_completed([pool.submit(_fly, job) for job in jobs_list]):
                 done(future.result())
     flown.sort(key=lambda item: (item[0], item[1], item[2]))
@@ -281,4 +281,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(gt.run_script(main))

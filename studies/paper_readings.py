@@ -189,7 +189,7 @@ def solve_all(jobs: list[Job], workers: int = 1, out=sys.stdout, cache: Path | N
             done[job.name] = _solve(job, done.get(job.warm))
             report(done[job.name])
         return done
-    with concurrent.futures.ProcessPoolExecutor(workers) as pool:
+    with gt.WorkerPool(workers) as pool:
         running = {}
         while pending or running:
             while len(running) < workers and (job := next_ready()) is not None:
@@ -406,4 +406,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(gt.run_script(main))

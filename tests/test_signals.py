@@ -145,3 +145,31 @@ def test_ctrl_c_of_reproduce_with_two_jobs_stops_everything(tmp_path):
     assert err == "gekko-tow reproduce: interrupted; the output directory was left as it was\n"
     assert "done in" not in out and "FAILED" not in out and "solving" not in out  # no case ran on
     assert_nothing_left(tmp_path, started)
+
+
+@pytest.mark.slow
+def test_sigterm_to_a_study_script_stops_its_workers_and_leaves_nothing(tmp_path):
+    """A study run as a script (here the closed-loop study, whose flights run in worker processes)
+    gets SIGTERM while a worker's apm solves: the workers unwind, nothing is written."""
+    (tmp_path / "tmp").mkdir()
+    (tmp_path / "case.toml").touch()
+    env = dict(os.environ, TMPDIR=str(tmp_path / "tmp"))
+    process = subprocess.Popen([sys.executable, "-m", "gekko_tow.studies.closed_loop", "--quick", "--jobs", "2",
+                                "--out", "out"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 240.0
+    while time.monotonic() < deadline:  # an apm whose parent is a worker, not the script itself
+        table = _processes()
+        started = descendants(process.pid)
+        if any(name == "apm" and table[pid][0] != process.pid for pid, name in started.items() if pid in table):
+            break
+        assert process.poll() is None, process.communicate()
+        time.sleep(0.05)
+    else:
+        process.kill()
+        pytest.fail("no worker started apm")
+    process.send_signal(signal.SIGTERM)
+    out, err = process.communicate(timeout=30)
+    assert process.returncode == 143, err
+    assert err.strip().endswith("terminated")
+    assert_nothing_left(tmp_path, started)

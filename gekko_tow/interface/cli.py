@@ -25,7 +25,6 @@ import shutil
 import signal
 import sys
 import tempfile
-import threading
 import time
 import traceback
 from pathlib import Path
@@ -39,7 +38,7 @@ from ..errors import LimitsViolated, ModelError, ScenarioError, SimulationError,
 from ..optimisation.closed_loop import CONTROLLER_TUNING, WIND_MODES
 from ..optimisation.trajectory import solve_trajectory
 from ..reporting.markdown import markdown_table, staged_output
-from ..reporting.study import StudyResult
+from ..reporting.study import StudyResult, interrupts
 from ..reporting.summary import summarize
 from ..simulation.orbit import orbit_metrics
 from ..simulation.replay import BAND_TOLERANCE, DRIFT_LIMIT_M
@@ -476,27 +475,6 @@ def _simulate(args) -> int:
     return 0
 
 
-@contextlib.contextmanager
-def _interrupts() -> Iterator[None]:
-    """SIGINT raises KeyboardInterrupt and SIGTERM :class:`Terminated`, the first one only:
-    after it both are ignored until the command has cleaned up.  (Main thread only.)"""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def stop(signum, frame):
-        for s in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(s, signal.SIG_IGN)
-        raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
-
-    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-
-
 def _sweep(args) -> int:
     from ..reporting.plots import plot_sweep_map
     from .sweep import load_sweep, run_sweep
@@ -617,7 +595,7 @@ def main(argv: list[str] | None = None) -> int:
         return int(stop.code or 0)
     args.argv = argv
     try:
-        with _interrupts():
+        with interrupts():
             return args.run(args)
     except KeyboardInterrupt as stop:
         what = "terminated" if isinstance(stop, Terminated) else "interrupted"

@@ -9,12 +9,15 @@ cases are cancelled and the worker processes are terminated, each killing its
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import os
 import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable, Iterator
 
 import pandas as pd
 
@@ -107,13 +110,13 @@ def _worker_terminated(signum, frame) -> None:
     os._exit(128 + signum)  # idle: nothing to clean up
 
 
-def _solve_in_worker(case: Case) -> Outcome:
+def _in_worker(function: Callable, *args):
     global _solving
     if _stopping:
         os._exit(128 + signal.SIGTERM)
     _solving = True
     try:
-        return _solve(case)
+        return function(*args)
     except Terminated:
         # apm was killed and the run folder removed on the way here; exit without a result.
         os._exit(128 + signal.SIGTERM)
@@ -122,7 +125,7 @@ def _solve_in_worker(case: Case) -> Outcome:
 
 
 def _stop(pool: concurrent.futures.ProcessPoolExecutor) -> None:
-    """Cancel the queued cases; terminate the workers, then kill any still alive after WORKER_EXIT_S."""
+    """Cancel the queued jobs; terminate the workers, then kill any still alive after WORKER_EXIT_S."""
     # The executor offers no public handle on its processes (and drops it once it is broken).
     workers = list((pool._processes or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
@@ -134,6 +137,99 @@ def _stop(pool: concurrent.futures.ProcessPoolExecutor) -> None:
         if worker.is_alive():
             worker.kill()
             worker.join()
+
+
+class WorkerPool:
+    """Processes for a study's independent jobs that an interrupt stops cleanly.
+
+    Use it as a context manager and :meth:`submit` jobs.  When the ``with`` block ends in an
+    exception (Ctrl-C, SIGTERM as :class:`~gekko_tow.errors.Terminated`, an error), the queued
+    jobs are cancelled and the workers terminated: each running job unwinds (killing its
+    ``apm``, removing its run folder), and a worker still alive after :data:`WORKER_EXIT_S`
+    is killed.  Workers ignore Ctrl-C, which a terminal also sends them: the parent decides.
+
+    Parameters
+    ----------
+    jobs : int
+        Processes.
+    """
+
+    def __init__(self, jobs: int):
+        self._pool = concurrent.futures.ProcessPoolExecutor(jobs, initializer=_start_worker)
+
+    def submit(self, function: Callable, *args) -> concurrent.futures.Future:
+        """Run ``function(*args)`` in a worker (both picklable).
+
+        Parameters
+        ----------
+        function : callable
+        *args
+            Its arguments.
+
+        Returns
+        -------
+        concurrent.futures.Future
+        """
+        return self._pool.submit(_in_worker, function, *args)
+
+    def __enter__(self) -> WorkerPool:
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if kind is None:
+            self._pool.shutdown()
+        else:
+            _stop(self._pool)
+
+
+@contextlib.contextmanager
+def interrupts() -> Iterator[None]:
+    """SIGINT raises KeyboardInterrupt and SIGTERM :class:`~gekko_tow.errors.Terminated` — the
+    first one only: after it both are ignored while the program cleans up.  Without it SIGTERM
+    kills Python at once, leaving ``apm`` running and its run folder behind.  (Main thread only.)
+
+    Yields
+    ------
+    None
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum, frame):
+        for s in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(s, signal.SIG_IGN)
+        raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def run_script(main: Callable[[], int]) -> int:
+    """A study script's ``main()`` under :func:`interrupts`: Ctrl-C or SIGTERM unwind it (no
+    ``apm`` left, no run folder, no partial output) and end it with one line.
+
+    Parameters
+    ----------
+    main : callable
+        Returns the exit code.
+
+    Returns
+    -------
+    int
+        ``main``'s code, or 128 + the signal's number after an interrupt.
+    """
+    try:
+        with interrupts():
+            return main()
+    except KeyboardInterrupt as stop:
+        terminated = isinstance(stop, Terminated)
+        print(f"{Path(sys.argv[0]).name}: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)
+        return 128 + (signal.SIGTERM if terminated else signal.SIGINT)
 
 
 def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]:
@@ -176,19 +272,14 @@ def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]
             outcomes[case.name] = _solve(case)
             finished(outcomes[case.name])
     else:
-        pool = concurrent.futures.ProcessPoolExecutor(jobs, initializer=_start_worker)
-        try:
-            futures = {pool.submit(_solve_in_worker, case): case for case in cases}
+        with WorkerPool(jobs) as pool:
+            futures = [pool.submit(_solve, case) for case in cases]
             for case in cases:
                 print(f"[{time.perf_counter() - start:6.1f} s] {case.name}: queued", file=out, flush=True)
             for future in concurrent.futures.as_completed(futures):
                 outcome = future.result()
                 outcomes[outcome.case.name] = outcome
                 finished(outcome)
-        except BaseException:
-            _stop(pool)
-            raise
-        pool.shutdown()
     return [outcomes[case.name] for case in cases]
 
 
