@@ -25,6 +25,7 @@ import platform
 import re
 import resource
 import shutil
+import signal
 import statistics
 import subprocess
 import sys
@@ -198,11 +199,21 @@ def run_isolated(name: str, lever: str | None = None, pythonpath: str | None = N
     command = ["nice", "-n", "5", sys.executable, __file__, "--worker", name]
     if lever:
         command += ["--lever", lever]
-    done = subprocess.run(command, env=env, capture_output=True, text=True)
-    for line in done.stdout.splitlines():
+    worker = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        stdout, stderr = worker.communicate()
+    except BaseException:  # interrupted: the worker unwinds its solve (apm, run folder) first
+        worker.terminate()
+        try:
+            worker.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            worker.kill()
+            worker.communicate()
+        raise
+    for line in stdout.splitlines():
         if line.startswith("RESULT "):
             return json.loads(line[len("RESULT "):])
-    return {"case": name, "failed": (done.stderr.strip().splitlines() or ["no output"])[-1]}
+    return {"case": name, "failed": (stderr.strip().splitlines() or ["no output"])[-1]}
 
 
 def checkout(revision: str, into: str) -> str:
@@ -270,5 +281,18 @@ def main(argv=None) -> int:
     return 1 if any("failed" in r for v in rows.values() for r in v) else 0
 
 
+def _terminated(signum, frame):
+    """SIGTERM unwinds like Ctrl-C, once.  (A worker may import an old revision, which has no
+    ``gt.run_script``; so the benchmark, a script beside the package, carries its own handler.)"""
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    raise KeyboardInterrupt
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    signal.signal(signal.SIGTERM, _terminated)
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        print("mpc_cases.py: interrupted", file=sys.stderr)
+        sys.exit(130)
