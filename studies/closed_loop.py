@@ -48,7 +48,8 @@ HEADERS = {
     "open_worst_excursion_pct": "open worst excursion (% band)",
     "closed_time_outside_pct": "closed time outside a limit (%)",
     "open_time_outside_pct": "open time outside a limit (%)",
-    "solve_median_s": "solve median (s)", "solve_max_s": "solve max (s)", "iterations_median": "it./step median",
+    "solve_median_s": "solve median (s)", "solve_max_s": "solve max (s)", "apm_median_s": "of which APM, median (s)",
+    "iterations_median": "it./step median",
     "rtf_median": "real-time factor median", "rtf_max": "real-time factor max", "fallbacks": "fallbacks",
     "stopped": "plant stopped",
 }
@@ -125,6 +126,7 @@ def summary_table(flights: pd.DataFrame) -> pd.DataFrame:
                "closed_time_outside_pct": g["closed_time_outside_limits_pct"].mean(),
                "solve_median_s": g["closed_solve_time_median_s"].median(),
                "solve_max_s": g["closed_solve_time_max_s"].max(),
+               "apm_median_s": g["closed_solver_time_median_s"].median(),
                "iterations_median": g["closed_iterations_median"].median(),
                "rtf_median": g["closed_real_time_factor_median"].median(),
                "rtf_max": g["closed_real_time_factor_max"].max(),

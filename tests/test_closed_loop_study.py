@@ -22,7 +22,7 @@ def test_quick_study_flies_both_loops_and_writes_its_evidence(quick):
     assert row["closed_rms_m"] > 0 and row["open_rms_m"] > 0
     assert row["rms_ratio"] == pytest.approx(row["closed_rms_m"] / row["open_rms_m"])
     assert row["fallbacks"] == 0 and row["stopped"] == 0
-    assert 0 < row["solve_median_s"] <= row["solve_max_s"]
+    assert 0 < row["apm_median_s"] < row["solve_median_s"] <= row["solve_max_s"]  # APM inside the wall time
     assert row["rtf_median"] == pytest.approx(row["solve_median_s"] / 2.0)
     flights = pd.read_csv(out / "closed_loop_flights.csv")
     assert len(flights) == 1 and flights["closed_steps"].iloc[0] == 4

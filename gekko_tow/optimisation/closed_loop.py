@@ -177,6 +177,7 @@ class StepRecord:
     command_start: np.ndarray
     command_end: np.ndarray
     wind: np.ndarray | None = None  # the wind the controller's model used at its joints 0..N, (N+1, 3) NED m/s
+    solver_time_s: float = np.nan  # of solve_time_s, APM's own (SOLVETIME); the rest is GEKKO's files and start-up
 
 
 class RecedingHorizonController:
@@ -342,7 +343,7 @@ class RecedingHorizonController:
         try:
             report = solve(m, keep_folder=True, max_time=settings.time_budget, max_iter=settings.max_iter)
             elapsed = time.perf_counter() - start
-            iterations, status = report.iterations, report.status
+            iterations, status, solver_time = report.iterations, report.status, report.solver_time_s
             fallback = elapsed > settings.time_budget
             if fallback:
                 status = f"overran the {settings.time_budget:g} s budget"
@@ -351,9 +352,10 @@ class RecedingHorizonController:
                 self.plan_step = step
         except SolveError as err:
             elapsed = time.perf_counter() - start
-            iterations, status, fallback = err.iterations, f"failed: {err.status}", True
+            iterations, status, fallback, solver_time = err.iterations, f"failed: {err.status}", True, np.nan
         a0, a1 = self.command(step)
-        return StepRecord(measurement.time, elapsed, iterations, status, fallback, np.nan, a0, a1, model_wind)
+        return StepRecord(measurement.time, elapsed, iterations, status, fallback, np.nan, a0, a1, model_wind,
+                          solver_time)
 
     def close(self) -> None:
         """Remove the GEKKO run folder."""
@@ -496,7 +498,8 @@ class FlightResult:
         The plant on a 0.1 s grid: SI columns of the trajectory table plus the desired drogue
         position and ``tracking_error_m``.
     steps : pandas.DataFrame
-        One row per control step: ``time_s``, ``solve_time_s``, ``iterations``, ``status``,
+        One row per control step: ``time_s``, ``solve_time_s`` (wall) and ``solver_time_s``
+        (APM's own), ``iterations``, ``status``,
         ``fallback``, ``tracking_error_m`` at t_k, the command flown, the wind the
         controller's model used at the mothership (``model_wind_*``) and the drogue
         (``model_drogue_wind_*``).
@@ -575,6 +578,8 @@ class FlightResult:
         times = times[np.isfinite(times)]
         iterations = solved["iterations"].to_numpy(dtype=float)
         iterations = iterations[np.isfinite(iterations)]
+        solver = solved["solver_time_s"].to_numpy(dtype=float) if "solver_time_s" in solved else np.array([])
+        solver = solver[np.isfinite(solver)]
         row = {
             "controller": self.label,
             "flown_s": float(self.flight[TIME].iloc[-1] - self.flight[TIME].iloc[0]) if len(self.flight) else 0.0,
@@ -588,6 +593,7 @@ class FlightResult:
             "time_outside_limits_pct": self.time_outside_pct(),
             "solve_time_median_s": float(np.nanmedian(times)) if times.size else np.nan,
             "solve_time_max_s": float(np.nanmax(times)) if times.size else np.nan,
+            "solver_time_median_s": float(np.median(solver)) if solver.size else np.nan,
             "iterations_median": float(np.nanmedian(iterations)) if iterations.size else np.nan,
             "real_time_factor_median": float(np.nanmedian(times)) / self.step if times.size else np.nan,
             "real_time_factor_max": float(np.nanmax(times)) / self.step if times.size else np.nan,
@@ -633,7 +639,8 @@ def _fly(plant: Plant, state: PlantState, steps: int, step: float, path, decide:
     if len(flight):
         flight = _with_desired(flight, path)
     table = pd.DataFrame([{
-        "time_s": r.time_s, "solve_time_s": r.solve_time_s, "iterations": r.iterations, "status": r.status,
+        "time_s": r.time_s, "solve_time_s": r.solve_time_s, "solver_time_s": r.solver_time_s,
+        "iterations": r.iterations, "status": r.status,
         "fallback": r.fallback, "tracking_error_m": r.tracking_error_m,
         **dict(zip(vector_columns("command_start", "m_s2"), r.command_start)),
         **dict(zip(vector_columns("command_end", "m_s2"), r.command_end)),
