@@ -263,17 +263,22 @@ def main(argv=None) -> int:
                         help="s over which the model expects a measured gust to die out (default: %(default)s)")
     parser.add_argument("--feedback", type=float, default=SETTINGS.feedback,
                         help="FSTATUS of the measured airspeed and flight-path angle (default: %(default)s)")
+    parser.add_argument("--horizon", type=float, default=SETTINGS.horizon,
+                        help="the controller's prediction horizon, s (default: %(default)s)")
     parser.add_argument("--tau", type=float, default=TUNING.tau if TUNING.tr_init else None,
                         help="TAU of the CVs' reference trajectory, re-centred on the measurement at every "
                              "solve (TR_INIT=2); omitted: the full band from t_k (TR_INIT=0)")
     args = parser.parse_args(argv)
     try:
         settings = dataclasses.replace(SETTINGS, wind=args.wind, gust_memory=args.gust_memory,
-                                       feedback=args.feedback)
+                                       feedback=args.feedback, horizon=args.horizon)
         tuning = dataclasses.replace(TUNING, tr_init=0 if args.tau is None else 2,
                                      tau=TUNING.tau if args.tau is None else args.tau)
     except gt.ScenarioError as err:
         parser.error(str(err))
+    steps = args.horizon / STEP
+    if abs(steps - round(steps)) > 1e-9 or round(steps) < 2:
+        parser.error(f"--horizon {args.horizon:g} s: must be a whole number (>= 2) of {STEP:g} s control steps")
     intensities = args.turbulence.split(",") if args.turbulence else None
     names = args.cases.split(",") if args.cases else None
     result = run(args.out, quick=args.quick, jobs=args.jobs, seeds=args.seeds, intensities=intensities,
