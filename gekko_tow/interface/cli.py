@@ -224,11 +224,15 @@ def _plant_links(text: str) -> int:
     return value
 
 
-def _seconds(text: str) -> float:
+def _number(text: str) -> float:
     try:
-        value = float(text)
+        return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+
+
+def _seconds(text: str) -> float:
+    value = _number(text)
     if not (value > 0 and value < 1e6):
         raise argparse.ArgumentTypeError(f"{text!r} must be in (0, 1e6) s")
     return value
@@ -236,10 +240,7 @@ def _seconds(text: str) -> float:
 
 def _tau(text: str) -> float:
     """0 (the full band from t_k) or a CV TAU in the range MPCTuning accepts."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    value = _number(text)
     if not (value == 0 or TAU.contains(value)):
         raise argparse.ArgumentTypeError(f"{text!r} must be 0 or {TAU.allowed()}")
     return value
@@ -557,8 +558,8 @@ def _fly(args) -> int:
         print(f"  t = {r.time_s:6.1f} s  solve {r.solve_time_s:6.2f} s  {it:>3} it  "
               f"error {r.tracking_error_m:6.2f} m{note}", flush=True)
 
-    tuning = dataclasses.replace(scenario.tuning, tr_init=CONTROLLER_TUNING.tr_init if args.tau > 0 else 0,
-                                 tau=args.tau if args.tau > 0 else scenario.tuning.tau)
+    tuning = (dataclasses.replace(scenario.tuning, tr_init=CONTROLLER_TUNING.tr_init, tau=args.tau) if args.tau > 0
+              else dataclasses.replace(scenario.tuning, tr_init=0))
     flights = {"closed_loop": fly_closed_loop(problem, plant, tuning=tuning, settings=settings,
                                               start=start, progress=progress)}
     if start.plan is not None:
