@@ -276,9 +276,10 @@ def main(argv=None) -> int:
                                      tau=TUNING.tau if args.tau is None else args.tau)
     except gt.ScenarioError as err:
         parser.error(str(err))
-    steps = args.horizon / STEP
-    if abs(steps - round(steps)) > 1e-9 or round(steps) < 2:
-        parser.error(f"--horizon {args.horizon:g} s: must be a whole number (>= 2) of {STEP:g} s control steps")
+    try:  # the horizon problem's own check: whole control steps, at least two
+        dataclasses.replace(cases(quick=True)["orbit"], duration=args.horizon)
+    except gt.ScenarioError as err:
+        parser.error(f"--horizon: {err}")
     intensities = args.turbulence.split(",") if args.turbulence else None
     names = args.cases.split(",") if args.cases else None
     result = run(args.out, quick=args.quick, jobs=args.jobs, seeds=args.seeds, intensities=intensities,

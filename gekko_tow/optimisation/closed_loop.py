@@ -578,7 +578,7 @@ class FlightResult:
         times = times[np.isfinite(times)]
         iterations = solved["iterations"].to_numpy(dtype=float)
         iterations = iterations[np.isfinite(iterations)]
-        solver = solved["solver_time_s"].to_numpy(dtype=float) if "solver_time_s" in solved else np.array([])
+        solver = solved["solver_time_s"].to_numpy(dtype=float)
         solver = solver[np.isfinite(solver)]
         row = {
             "controller": self.label,
