@@ -55,6 +55,8 @@ def _ipopt(*lines):
 # Model hooks run on the GEKKO model right after it is built (a measurement harness only: a
 # setting that wins becomes a tuning field or code).
 LEVERS: dict = {
+    "casadi": ("the compiled CasADi back end (backend = 'casadi') instead of GEKKO",
+               lambda p, t: (p, _replace(t, backend="casadi")), None),
     "nodes3": ("NODES = 3 instead of the scenario's", lambda p, t: (p, _replace(t, nodes=3)), None),
     "links5": ("N = 5 cable links instead of the scenario's",
                lambda p, t: (_replace(p, system=p.system.with_links(5)), t), None),
@@ -69,15 +71,15 @@ LEVERS: dict = {
 
 
 def _install_hook(hook) -> None:
-    from gekko_tow.optimisation import trajectory
+    from gekko_tow.optimisation.backends.gekko import transcription
 
-    build = trajectory._build
+    build = transcription.build
 
     def hooked(m, *args, **kwargs):
         built = build(m, *args, **kwargs)
         hook(m)
         return built
-    trajectory._build = hooked
+    transcription.build = hooked
 
 _TIMER = re.compile(r"^\s*Timer #\s*\d+\s+([\d.]+)/\s*\d+\s*=\s*[\d.]+\s+(.*?)\s*$", re.MULTILINE)
 

@@ -50,19 +50,19 @@ from .model.patterns import FigureEight, Racetrack
 from .model.state import CableState, InitialState
 from .model.system import TowSystem, available_systems, load_system
 from .model.table import TIME, cv_column, links_in, position_columns, tension_column, velocity_columns
+from .optimisation.backends.gekko.gekko_sim import GekkoSimulation, simulate_gekko
 from .optimisation.closed_loop import (
     CONTROLLER_TUNING,
     ClosedLoopSettings,
     FlightResult,
     FlightStart,
-    RecedingHorizonController,
+    controller_for,
     flight_start,
     fly_closed_loop,
     fly_open_loop,
 )
 from .optimisation.closed_loop import WIND_MODES as CLOSED_LOOP_WIND_MODES
 from .optimisation.extensions import AltitudeFloor, ModelVariables, altitude_floor
-from .optimisation.gekko_sim import GekkoSimulation, simulate_gekko
 from .optimisation.guess import Guess, fly_along, fly_in, fly_onto, initial_guess, prescribed_start, warm_start
 from .optimisation.problem import MPCTuning, TrackingProblem
 from .optimisation.trajectory import TrajectoryResult, solve_trajectory, wind_continuation, with_wind
@@ -124,7 +124,7 @@ __all__ += [
     "CLOSED_LOOP_WIND_MODES", "CONTROLLER_TUNING", "ClosedLoopSettings", "DiscreteGust", "DrydenScales",
     "DrydenTurbulence",
     "FlightResult", "FlightStart",
-    "NonPhysicalPlant", "Plant", "PlantState", "RecedingHorizonController", "flight_start", "flight_table",
+    "NonPhysicalPlant", "Plant", "PlantState", "controller_for", "flight_start", "flight_table",
     "fly_closed_loop", "fly_open_loop", "resample_cable", "write_flights",
 ]
 __all__ += ["WorkerPool", "interrupts", "run_script"]

@@ -1,8 +1,8 @@
 """A desired path's position as APM evaluates it, for the path tests (test_paths, test_fitted_paths)."""
 import numpy as np
 
-from gekko_tow.model.mathns import GekkoMath
 from gekko_tow.model.paths import sample
+from gekko_tow.optimisation.backends.gekko.mathns import GekkoMath
 
 
 def gekko_miss(path, times: np.ndarray, name: str) -> float:
@@ -12,7 +12,7 @@ def gekko_miss(path, times: np.ndarray, name: str) -> float:
     evaluated at APM's own clock values, since its ṫ = 1 holds only to the solver's tolerance.
     The first point is APM's initial guess, so it is left out.
     """
-    from gekko_tow.optimisation.runner import new_model, solve
+    from gekko_tow.optimisation.backends.gekko.runner import new_model, solve
 
     m = new_model(name)
     m.time = times

@@ -5,11 +5,11 @@ import pytest
 from gekko_tow.errors import SimulationError
 from gekko_tow.model.cable import joint_accelerations, joint_forces, joint_masses
 from gekko_tow.model.forces import CableModel
-from gekko_tow.model.mathns import GekkoMath
 from gekko_tow.model.mothership import PiecewiseLinearAcceleration
 from gekko_tow.model.system import load_system
 from gekko_tow.model.table import MACH
-from gekko_tow.optimisation.runner import new_model, solve
+from gekko_tow.optimisation.backends.gekko.mathns import GekkoMath
+from gekko_tow.optimisation.backends.gekko.runner import new_model, solve
 from gekko_tow.simulation.equilibrium import quasi_static_cable
 from gekko_tow.simulation.integrator import simulate
 

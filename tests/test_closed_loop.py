@@ -10,11 +10,11 @@ from gekko_tow.model.system import load_system
 from gekko_tow.optimisation.closed_loop import (
     ClosedLoopSettings,
     Measurement,
-    RecedingHorizonController,
     StepRecord,
     _fly,
     _guess_slice,
     _horizon_problem,
+    controller_for,
     flight_start,
     fly_closed_loop,
     plant_bands,
@@ -105,7 +105,7 @@ def test_the_gust_forecast_decays_over_the_horizon(start):
     settings = ClosedLoopSettings(horizon=HORIZON, wind="true", gust_memory=4.0)
     horizon = _horizon_problem(PROBLEM, HORIZON)
     plant = Plant(SYSTEM.with_links(5), WIND)
-    with RecedingHorizonController(horizon, MPCTuning(), settings, _guess_slice(start.guess, 7)) as controller:
+    with controller_for(horizon, MPCTuning(), settings, _guess_slice(start.guess, 7)) as controller:
         state, _ = plant.step(start.plant_state, *controller.command(0), 2.0)
         gust = np.array([0.0, 2.0, -1.0])
         record = controller.update(1, Measurement.of(plant, state, 2), np.array(WIND) + gust)

@@ -15,7 +15,7 @@ import tempfile
 import numpy as np
 import pytest
 
-from gekko_tow.optimisation.runner import new_model, solve
+from gekko_tow.optimisation.backends.gekko.runner import new_model, solve
 
 WSPHI, WSPLO = 3.0, 7.0
 _names = itertools.count()

@@ -7,7 +7,7 @@ from gekko_tow.model.forces import CableModel
 from gekko_tow.model.mothership import LoiterCircle, PiecewiseLinearAcceleration
 from gekko_tow.model.system import load_system
 from gekko_tow.model.table import position_columns, tension_column
-from gekko_tow.optimisation.gekko_sim import simulate_gekko
+from gekko_tow.optimisation.backends.gekko.gekko_sim import simulate_gekko
 from gekko_tow.simulation.integrator import simulate
 
 MODEL = CableModel(slack="tension_only")  # APM cannot start the pushing spring from its guess

@@ -109,10 +109,11 @@ def test_iteration_starved_solve_raises_typed_error_and_cleans_up(run_root):
 def test_interrupted_or_broken_builds_leave_no_run_folder(run_root, monkeypatch):
     """A GEKKO model creates its folder when constructed: Ctrl-C during the kept presolve, or a
     guess that cannot be loaded, must still leave nothing behind."""
-    import gekko_tow.optimisation.trajectory as mpc
+    import gekko_tow.optimisation.backends.gekko.transcription as mpc
+    from gekko_tow.optimisation.guess import Guess, initial_guess
 
     problem = TrackingProblem(SYSTEM, CIRCLE, (0.0, 0.0, 0.0), 12.0)
-    guess = mpc.initial_guess(problem)
+    guess = initial_guess(problem)
 
     def interrupted(m, **kwargs):
         raise KeyboardInterrupt
@@ -121,7 +122,7 @@ def test_interrupted_or_broken_builds_leave_no_run_folder(run_root, monkeypatch)
         with pytest.raises(KeyboardInterrupt):
             solve_trajectory(problem, guess=guess)
     assert list(run_root.iterdir()) == []
-    broken = mpc.Guess(guess.start, guess.frame, guess.accelerations[:, :3])
+    broken = Guess(guess.start, guess.frame, guess.accelerations[:, :3])
     with pytest.raises(Exception):
         solve_trajectory(problem, guess=broken)
     assert list(run_root.iterdir()) == []

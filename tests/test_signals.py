@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 from test_scenario import LOITER, SHORT
 
-import gekko_tow.optimisation.runner as runner
+import gekko_tow.optimisation.backends.gekko.runner as runner
 
 
 def _processes() -> dict[int, tuple[int, str, str]]:
@@ -89,7 +89,7 @@ def test_gekko_starts_apm_through_the_guarded_process():
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
 def test_a_killed_python_takes_its_apm_with_it(tmp_path):
     """SIGKILL cannot be handled, so the kernel must end the child: PR_SET_PDEATHSIG."""
-    script = ("import sys, time\nfrom gekko_tow.optimisation.runner import ApmProcess\n"
+    script = ("import sys, time\nfrom gekko_tow.optimisation.backends.gekko.runner import ApmProcess\n"
               "child = ApmProcess(['sleep', '60'])\nprint(child.pid, flush=True)\ntime.sleep(60)\n")
     parent = subprocess.Popen([sys.executable, "-c", script], cwd=tmp_path, stdout=subprocess.PIPE, text=True)
     child = int(parent.stdout.readline())

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from gekko_tow.errors import SolveError, SolverTimeLimit
-from gekko_tow.optimisation.runner import SolveReport, new_model, solve
+from gekko_tow.optimisation.backends.gekko.runner import SolveReport, new_model, solve
 
 _names = itertools.count()
 

@@ -2,10 +2,10 @@
 
 The force functions in :mod:`gekko_tow.model.forces` take a namespace ``ns`` and
 3-vectors as plain tuples of scalars.  With :class:`NumpyMath` the scalars are
-floats or numpy arrays (vectorised over states or time); with
-:class:`GekkoMath` they are GEKKO variables and expressions, and
-``ns.named`` turns a sub-expression into a GEKKO Intermediate so the APM model
-stays compact.
+floats or numpy arrays (vectorised over states or time).  Each optimisation
+back end brings its own namespace with the same five members (``sqrt``,
+``tanh``, ``sin``, ``cos``, ``named``): GEKKO's emits APM expressions and
+Intermediates, CasADi's symbolic expressions.
 """
 from __future__ import annotations
 
@@ -37,20 +37,6 @@ class ScalarMath(NumpyMath):
     tanh = staticmethod(math.tanh)
     sin = staticmethod(math.sin)
     cos = staticmethod(math.cos)
-
-
-class GekkoMath:
-    """Namespace that emits GEKKO expressions into model ``m``."""
-
-    def __init__(self, m):
-        self.m = m
-        self.sqrt = m.sqrt
-        self.tanh = m.tanh
-        self.sin = m.sin
-        self.cos = m.cos
-
-    def named(self, expr):
-        return self.m.Intermediate(expr)
 
 
 NUMPY = NumpyMath()

@@ -23,7 +23,7 @@ from ..model.state import CableState, InitialState
 from ..model.system import TowSystem, system_from_dict
 from ..simulation.replay import ReplayReport
 from .problem import MPCTuning, TrackingProblem
-from .runner import SolveReport
+from .report import SolveReport
 
 _SYSTEM_PARTS = ("mothership", "drogue", "cable", "atmosphere")
 # A waypoint path is stored as the curve fitted to its file (by value: the file may be gone).

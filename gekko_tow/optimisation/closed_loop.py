@@ -60,8 +60,6 @@ whether it could run in real time is what the real-time factor, solve time / Δ,
 from __future__ import annotations
 
 import dataclasses
-import shutil
-import time
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -69,304 +67,55 @@ import numpy as np
 import pandas as pd
 
 from ..checks import typed_arguments
-from ..errors import LimitsViolated, NonPhysicalPlant, ScenarioError, SolveError
+from ..errors import LimitsViolated, NonPhysicalPlant, ScenarioError
 from ..model.paths import sample
-from ..model.state import CableState, InitialState
+from ..model.state import InitialState
 from ..model.system import Band
 from ..model.table import TIME, position_columns, vector_columns
 from ..simulation.plant import OUTPUT_STEP, Plant, PlantState, drogue_error, resample_cable
 from ..simulation.replay import BAND_TOLERANCE, cv_column
+from .backends import backend
+from .control import (
+    CONTROLLER_TUNING,
+    MEASURED_CVS,
+    SETTLE_TIME,
+    WIND_MODES,
+    ClosedLoopSettings,
+    Measurement,
+    PlanFollower,
+    StepRecord,
+)
 from .guess import Guess, initial_guess
 from .problem import MPCTuning, TrackingProblem
-from .runner import new_model, solve
-from .trajectory import TrajectoryResult, _build, solve_trajectory
+from .trajectory import TrajectoryResult, solve_trajectory
 
-WIND_MODES = ("mean", "estimate", "air_data", "true")
-CONTROLLER_TUNING = MPCTuning(tr_init=2, tau=5.0)
-"""The controller's default tuning: the optimiser's, except that the CVs' reference trajectories
-start at every solve from the value measured (TR_INIT=2) and close onto the band with TAU = 5 s.
-With the full band from t_k (TR_INIT=0) a gust that takes V_a or γ_a out of its band makes the
-10⁵-weighted penalty outweigh tracking, and the controller chases the gust: in moderate
-turbulence it tracked no better than the open-loop plan (README, closed loop)."""
-SETTLE_TIME = 20.0  # s: the start transient (a fly-in state is not on the path's velocity) is over by then
-MEASURED_CVS = ("airspeed", "flight_path_angle")
+__all__ = ["CONTROLLER_TUNING", "MEASURED_CVS", "SETTLE_TIME", "WIND_MODES", "ClosedLoopSettings", "FlightResult",
+           "FlightStart", "Measurement", "StepRecord", "controller_for", "flight_start", "fly_closed_loop",
+           "fly_open_loop", "plant_bands"]
 
 
-@dataclass(frozen=True)
-class ClosedLoopSettings:
-    """How the receding-horizon controller runs.
-
-    Parameters
-    ----------
-    horizon : float
-        Prediction horizon, s (a whole number of control steps ≥ 2).
-    wind : {"mean", "estimate", "air_data", "true"}
-        What the controller's model takes as the wind (see the module docstring).
-    wind_filter : float
-        Time constant of the wind estimate's low-pass, s.
-    time_budget : float
-        Wall time a re-solve may take, s; beyond it the previous plan is flown.
-    max_iter : int
-        IPOPT iterations per re-solve.
-    feedback : float
-        FSTATUS of the measured CVs (0: no bias feedback, 1: full).
-    gust_memory : float or None
-        Time constant, s, over which the model expects the measured gust to die out over the
-        horizon; None holds it (see the module docstring).
-    solver_options : tuple of str
-        IPOPT options of the re-solves (the first solve keeps the optimiser's).
-    """
-
-    horizon: float = 30.0
-    wind: str = "mean"
-    wind_filter: float = 10.0
-    time_budget: float = 60.0
-    max_iter: int = 200
-    feedback: float = 1.0
-    gust_memory: float | None = None
-    solver_options: tuple = ("mu_strategy adaptive",)
-
-    def __post_init__(self):
-        if self.wind not in WIND_MODES:
-            raise ScenarioError(f"closed-loop wind = {self.wind!r}: must be one of {', '.join(WIND_MODES)}")
-        for name in ("horizon", "wind_filter", "time_budget"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (np.isfinite(value)
-                                                                                      and value > 0):
-                raise ScenarioError(f"closed-loop {name} = {value!r} s: must be a finite number > 0")
-        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 1:
-            raise ScenarioError(f"closed-loop max_iter = {self.max_iter!r}: must be an integer >= 1")
-        if isinstance(self.feedback, bool) or not isinstance(self.feedback, (int, float)) \
-                or not 0 <= self.feedback <= 1:
-            raise ScenarioError(f"closed-loop feedback = {self.feedback!r}: must be in [0, 1]")
-        memory = self.gust_memory
-        if memory is not None and (isinstance(memory, bool) or not isinstance(memory, (int, float))
-                                   or not (np.isfinite(memory) and memory > 0)):
-            raise ScenarioError(f"closed-loop gust_memory = {memory!r} s: must be None (hold the gust) "
-                                f"or a finite number > 0")
-
-
-@dataclass(frozen=True)
-class Measurement:
-    """What the controller measures at t_k: the mothership by GPS/INS and air data, the cable
-    resampled to the controller's joints.  Velocities are inertial except ``air_velocity``."""
-
-    time: float
-    mothership_position: np.ndarray
-    mothership_velocity: np.ndarray
-    air_velocity: np.ndarray
-    cable: CableState
-
-    @classmethod
-    def of(cls, plant: Plant, state: PlantState, links: int) -> Measurement:
-        return cls(state.time, state.mothership_position, state.mothership_velocity,
-                   plant.air_velocity(state),
-                   resample_cable(state.mothership_position, state.mothership_velocity, state.cable, links))
-
-
-@dataclass(frozen=True)
-class StepRecord:
-    """One control step: when, how the solve went, what was flown."""
-
-    time_s: float
-    solve_time_s: float
-    iterations: int | None
-    status: str
-    fallback: bool
-    tracking_error_m: float
-    command_start: np.ndarray
-    command_end: np.ndarray
-    wind: np.ndarray | None = None  # the wind the controller's model used at its joints 0..N, (N+1, 3) NED m/s
-    solver_time_s: float = np.nan  # of solve_time_s, APM's own (SOLVETIME); the rest is GEKKO's files and start-up
-
-
-class RecedingHorizonController:
-    """The IMODE 6 model built once, solved from a first guess, then re-solved each step.
+@typed_arguments
+def controller_for(problem: TrackingProblem, tuning: MPCTuning, settings: ClosedLoopSettings,
+                   guess: Guess) -> PlanFollower:
+    """The receding-horizon controller of ``tuning.backend``, built and solved once from ``guess``.
 
     Parameters
     ----------
     problem : TrackingProblem
         The horizon problem (``duration`` = the horizon, starting at t = 0, ``initial="given"``).
     tuning : MPCTuning
+        Its ``backend`` names the solver.
     settings : ClosedLoopSettings
     guess : Guess
         Whole-horizon guess whose first row is the measured state at t = 0.
 
-    Call :meth:`close` (or use it as a context manager) to remove its run folder.
+    Returns
+    -------
+    PlanFollower
+        The back end's ``Controller``: ``first`` (the first solve's record), ``command(step)``,
+        ``update(step, measurement, wind)``; a context manager that releases the solver.
     """
-
-    def __init__(self, problem: TrackingProblem, tuning: MPCTuning, settings: ClosedLoopSettings, guess: Guess):
-        if problem.initial != "given":
-            raise ScenarioError("closed loop: the horizon problem must have initial = 'given' (it is measured)")
-        if problem.limits_on != "air":
-            raise ScenarioError(f"closed loop: limits_on = {problem.limits_on!r}: only 'air' (the measured "
-                                f"airspeed and flight-path angle feed back) is supported")
-        self.problem, self.tuning, self.settings = problem, tuning, settings
-        self.times = problem.solve_times
-        self.m = new_model("tow_closed_loop")
-        try:
-            m = self.m
-            self.gusts, self.decay, joint_wind = None, None, None
-            if settings.wind != "mean":
-                self.gusts = [tuple(m.Param(value=0.0) for _ in range(3))
-                              for _ in range(problem.system.cable.links + 1)]
-                if settings.gust_memory is not None:
-                    self.decay = m.Var(value=self._decay_profile())
-                    m.Equation(settings.gust_memory * self.decay.dt() == -self.decay)
-                decay = 1.0 if self.decay is None else self.decay
-                joint_wind = [tuple(m.Intermediate(w + g * decay) for w, g in zip(problem.wind, gust))
-                              for gust in self.gusts]
-            self.built = _build(m, problem, tuning, guess, None, joint_wind)
-            for name in MEASURED_CVS:
-                self.built.cvs[name].FSTATUS = 0  # no measurement before the first re-solve
-            self._states = self._state_vars()
-            self.first = self._first_solve(guess)
-        except BaseException:
-            self.close()
-            raise
-
-    # -- the model's variables ------------------------------------------------------------
-    def _state_vars(self) -> dict:
-        ms, cable = self.built.mothership, self.built.cable
-        out = {f"p{i}": v for i, v in enumerate(ms.position)}
-        out.update({f"v{i}": v for i, v in enumerate(ms.air_velocity)})
-        for j, (pos, vel) in enumerate(zip(cable.positions, cable.velocities)):
-            out.update({f"j{j}p{i}": v for i, v in enumerate(pos)})
-            out.update({f"j{j}v{i}": v for i, v in enumerate(vel)})
-        return out
-
-    def _snapshot(self) -> None:
-        self.plan = np.array([np.array(list(a.value), dtype=float) for a in self.built.mothership.acceleration])
-        self._last = {key: np.array(list(var.value), dtype=float) for key, var in self._states.items()}
-
-    def _first_solve(self, guess: Guess) -> StepRecord:
-        """COLDSTART pass (MVs fixed at the guess) and the optimisation, as solve_trajectory."""
-        m, budget = self.m, max(self.settings.time_budget, self.tuning.max_time)
-        start = time.perf_counter()
-        iterations, status, fallback = 0, "", False
-        try:
-            m.options.COLDSTART = 1
-            iterations += solve(m, keep_folder=True, max_time=budget).iterations
-            for a, values in zip(self.built.mothership.acceleration, guess.accelerations):
-                a.value = values  # a solve leaves u[0] at 1.0 otherwise
-            m.options.COLDSTART, m.options.TIME_SHIFT = 0, 0
-            report = solve(m, keep_folder=True, max_time=budget)
-            iterations += report.iterations
-            status = report.status
-            self._snapshot()
-        except SolveError as err:
-            m.options.COLDSTART = 0
-            status, fallback = f"failed: {err.status}", True
-            iterations += err.iterations or 0
-            self.plan = np.array(guess.accelerations, dtype=float)  # fly the guess (a flyable loiter)
-            self._last = {key: np.array(list(var.value), dtype=float) for key, var in self._states.items()}
-        m.options.TIME_SHIFT = 1
-        m.solver_options = list(self.settings.solver_options)
-        self.plan_step = 0
-        return StepRecord(0.0, time.perf_counter() - start, iterations, status, fallback, np.nan,
-                          self.plan[:, 0], self.plan[:, 1], self._joint_wind(None))
-
-    # -- one control step -------------------------------------------------------------------
-    def _shifted(self, values: np.ndarray, shift: int) -> np.ndarray:
-        tail = values[min(shift, values.size - 1):]
-        return np.concatenate([tail, np.full(values.size - tail.size, values[-1])])
-
-    def command(self, step: int) -> tuple[np.ndarray, np.ndarray]:
-        """a_m at the start and end of control step ``step`` from the newest plan (shifted).
-
-        Parameters
-        ----------
-        step : int
-
-        Returns
-        -------
-        (numpy.ndarray, numpy.ndarray)
-            m/s², each (3,).
-        """
-        shift = step - self.plan_step
-        plan = np.array([self._shifted(a, shift) for a in self.plan])
-        return plan[:, 0], plan[:, 1]
-
-    def _decay_profile(self) -> np.ndarray:
-        return np.exp(-self.times / self.settings.gust_memory)
-
-    def _joint_wind(self, wind) -> np.ndarray:
-        joints = self.problem.system.cable.links + 1
-        return np.broadcast_to(np.asarray(self.problem.wind if wind is None else wind, dtype=float),
-                               (joints, 3)).copy()
-
-    def update(self, step: int, measurement: Measurement, wind=None) -> StepRecord:
-        """Re-solve at control step ``step`` (t_k = ``measurement.time``) from ``measurement``.
-
-        Parameters
-        ----------
-        step : int
-        measurement : Measurement
-        wind : array_like (3,) or (N+1, 3), optional
-            The wind at the controller's joints 0..N (one vector: the same at all), when
-            the settings ask for one; else the problem's wind.
-
-        Returns
-        -------
-        StepRecord
-            The command to fly (from this plan, or the previous one shifted on a fallback).
-        """
-        m, settings = self.m, self.settings
-        shift = step - self.plan_step
-        model_wind = self._joint_wind(wind)
-        if self.gusts is not None:
-            for params, joint in zip(self.gusts, model_wind - np.asarray(self.problem.wind)):
-                for param, g in zip(params, joint):
-                    param.value = float(g)
-        if self.decay is not None:
-            self.decay.value = self._decay_profile()  # d(0) = 1 at every t_k (TIME_SHIFT moved it)
-        first = {f"p{i}": measurement.mothership_position[i] for i in range(3)}
-        air_model = measurement.mothership_velocity - model_wind[0]
-        first.update({f"v{i}": air_model[i] for i in range(3)})
-        for j in range(measurement.cable.positions.shape[0]):
-            first.update({f"j{j}p{i}": measurement.cable.positions[j, i] for i in range(3)})
-            first.update({f"j{j}v{i}": measurement.cable.velocities[j, i] for i in range(3)})
-        for key, var in self._states.items():
-            values = self._shifted(self._last[key], shift)
-            values[0] = first[key]
-            var.value = values
-        for a, plan in zip(self.built.mothership.acceleration, self.plan):
-            a.value = self._shifted(plan, shift)
-        self.built.clock.value = measurement.time + self.times
-        cvs = self.built.cvs
-        cvs["airspeed"].MEAS = float(np.linalg.norm(measurement.air_velocity))
-        cvs["flight_path_angle"].MEAS = float(-np.arcsin(measurement.air_velocity[2]
-                                                         / np.linalg.norm(measurement.air_velocity)))
-        for name in MEASURED_CVS:
-            cvs[name].FSTATUS = settings.feedback
-        start = time.perf_counter()
-        try:
-            report = solve(m, keep_folder=True, max_time=settings.time_budget, max_iter=settings.max_iter)
-            elapsed = time.perf_counter() - start
-            iterations, status, solver_time = report.iterations, report.status, report.solver_time_s
-            fallback = elapsed > settings.time_budget
-            if fallback:
-                status = f"overran the {settings.time_budget:g} s budget"
-            else:
-                self._snapshot()
-                self.plan_step = step
-        except SolveError as err:
-            elapsed = time.perf_counter() - start
-            iterations, status, fallback, solver_time = err.iterations, f"failed: {err.status}", True, np.nan
-        a0, a1 = self.command(step)
-        return StepRecord(measurement.time, elapsed, iterations, status, fallback, np.nan, a0, a1, model_wind,
-                          solver_time)
-
-    def close(self) -> None:
-        """Remove the GEKKO run folder."""
-        shutil.rmtree(self.m._path, ignore_errors=True)
-
-    def __enter__(self) -> RecedingHorizonController:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
+    return backend(tuning.backend).Controller(problem, tuning, settings, guess)
 
 # -- the flight -----------------------------------------------------------------------------
 START_MODES = ("free", "given")
@@ -705,7 +454,7 @@ def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning
             return plant.wind_at(points, measurement.time)
         return None
 
-    with RecedingHorizonController(horizon, tuning, settings, guess) as controller:
+    with controller_for(horizon, tuning, settings, guess) as controller:
         def decide(k: int, state: PlantState) -> StepRecord:
             if k == 0:
                 return controller.first

@@ -42,6 +42,7 @@ from ..model.paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, Des
 from ..model.system import Band, TowSystem
 from ..model.table import GROUND_CVS, cv_limit, tension_cv
 from ..simulation.equilibrium import SteadyOrbit, design_steady_orbit
+from .backends import BACKENDS
 
 CV_NAMES = ("airspeed", "flight_path_angle", "heading_rate")
 # The same three limits read on the inertial velocity v_m + w (``limits_on="ground"``):
@@ -348,12 +349,17 @@ class MPCTuning:
         GEKKO MAX_ITER and MAX_TIME (s) of each of the two solves.
     solver : int
         GEKKO SOLVER, 3 = IPOPT (the solver whose output
-        :func:`gekko_tow.optimisation.runner.solve` checks), 1 = APOPT.
+        :func:`gekko_tow.optimisation.backends.gekko.runner.solve` checks), 1 = APOPT.
     solver_options : tuple of str
         Lines of the solver's option file (GEKKO ``m.solver_options``), each ``"name value"``.
     mv_dcost_slope : float
         GEKKO MV_DCOST_SLOPE; 0 weights every move of a_m alike (GEKKO's default 0.1 makes the
         last of 75 steps' moves 8.4x dearer).
+    backend : {"gekko", "casadi"}
+        Which back end solves the problem: GEKKO's APM (the reference, the paper's studies'
+        default) or the same transcription compiled by CasADi (for speed: the closed loop,
+        sweeps, long studies).  ``solver``, ``solver_options`` and ``max_time`` are each back
+        end's own (CasADi: IPOPT's options, e.g. ``"linear_solver mumps"``).
 
     Raises
     ------
@@ -377,6 +383,7 @@ class MPCTuning:
     solver: int = checked(SOLVER, 3)
     solver_options: tuple[str, ...] = checked(SOLVER_OPTIONS, ("mu_strategy adaptive",))
     mv_dcost_slope: float = checked(DCOST_SLOPE, 0.0)
+    backend: str = checked(Choice(BACKENDS), "gekko")
 
     def __post_init__(self):
         check_fields(self)

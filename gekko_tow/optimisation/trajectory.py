@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,123 +30,24 @@ import numpy as np
 import pandas as pd
 
 from ..checks import typed_arguments
-from ..errors import LimitsViolated, ScenarioError, SolveError
-from ..model.mathns import GekkoMath
+from ..errors import LimitsViolated, ScenarioError
 from ..model.mothership import flight_variables, ground_flight_variables
 from ..model.paths import sample
 from ..model.state import InitialState
 from ..model.table import (
     TIME,
     cv_column,
-    joint_arrays,
     position_columns,
-    tension_column,
-    tension_cv,
     trajectory_frame,
     vector_columns,
 )
 from ..simulation.replay import ReplayReport, limit_violations, replay, tracking_integral
 from . import archive
-from .builder import add_cable, add_mothership
-from .extensions import Extension, ModelVariables, extension_violations
+from .backends import backend
+from .extensions import Extension, extension_violations
 from .guess import Guess, initial_guess, warm_start
 from .problem import MPCTuning, TrackingProblem
-from .runner import SolveReport, guarded_model, solve
-
-HEADING_RATE_EPS = 1e-2  # (m/s)²: keeps ψ̇'s denominator positive in vertical flight
-
-@dataclass(frozen=True)
-class _Model:
-    m: object
-    mothership: object
-    cable: object
-    cvs: dict
-    clock: object
-
-
-def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend: Extension | None,
-           joint_wind=None) -> _Model:
-    """The IMODE 6 model; ``joint_wind`` (the wind at joints 0 = the mothership .. N, e.g.
-    GEKKO Params a controller re-estimates) replaces ``problem.wind`` in the equations, which
-    the guess is still read with."""
-    system, wind = problem.system, problem.wind
-    model_wind = wind if joint_wind is None else joint_wind[0]
-    times = problem.solve_times
-    frame = guess.frame
-    m.time = times
-    opts = m.options
-    opts.IMODE, opts.CV_TYPE = 6, 1  # the formulation (see MPCTuning)
-    opts.NODES, opts.MV_TYPE, opts.MAX_ITER = tuning.nodes, tuning.mv_type, tuning.max_iter
-    opts.SOLVER, opts.MV_DCOST_SLOPE = tuning.solver, tuning.mv_dcost_slope
-    m.solver_options = list(tuning.solver_options)
-
-    # A clock state (ṫ = 1) makes the desired path exact at every collocation node.
-    clock = m.Var(value=times)
-    m.Equation(clock.dt() == 1)
-    pm = frame[position_columns("mothership")].to_numpy().T.copy()
-    vm = frame[vector_columns("mothership_vel", "m_s")].to_numpy().T - np.array(wind)[:, None]
-    ms = add_mothership(m, model_wind, pm, vm, guess.accelerations)
-    for a in ms.acceleration:
-        a.STATUS, a.DCOST, a.DMAX = 1, tuning.dcost, tuning.max_acceleration_change
-        a.LOWER, a.UPPER = -tuning.max_acceleration, tuning.max_acceleration
-    positions, velocities = joint_arrays(frame, system.cable.links)
-    cable = add_cable(m, system, problem.cable_model, model_wind, ms.position, ms.inertial_velocity,
-                      positions, velocities, joint_wind)
-
-    desired = problem.path.position(GekkoMath(m), clock)
-    drogue = cable.positions[-1]
-    weight = tuning.tracking_weight * problem.solve_step / (tuning.nodes - 1)
-    error = sum((drogue[i] - desired[i]) ** 2 for i in range(3))
-    if problem.initial == "free":
-        # A Param holds the previous time point's value at internal nodes, so
-        # full weight from the t = 0 point on covers exactly (0, t1].
-        counted = m.Param(value=np.where(times >= -1e-9, 1.0, tuning.lead_in_weight))
-        m.Minimize(weight * counted * error)
-    else:
-        m.Minimize(weight * error)
-
-    # The limits' velocity: v_m as printed, or v_m + w under the "ground" reading.
-    if problem.limits_on == "ground":
-        vn, ve, vd = ms.inertial_velocity
-        vm = vm + np.array(wind)[:, None]
-    else:
-        vn, ve, vd = ms.air_velocity
-    an, ae, _ = ms.acceleration
-    speed_guess = np.sqrt((vm ** 2).sum(axis=0))
-    airspeed = m.CV(value=speed_guess, lb=1.0)
-    m.Equation(airspeed ** 2 == vn ** 2 + ve ** 2 + vd ** 2)
-    gamma = m.CV(value=-np.arcsin(np.clip(vm[2] / speed_guess, -1, 1)), lb=-1.4, ub=1.4)
-    m.Equation(airspeed * m.sin(gamma) == -vd)  # γ_a = -asin(v_d/V_a), free of asin's domain
-    heading_rate = m.CV(value=0.0)
-    m.Equation(heading_rate * (vn ** 2 + ve ** 2 + HEADING_RATE_EPS) == ae * vn - an * ve)
-    cvs = dict(zip(problem.cv_names, (airspeed, gamma, heading_rate)))
-    if problem.tension_limits:
-        for j in range(1, system.cable.links + 1):
-            tension = m.CV(value=frame[tension_column(j)].to_numpy())
-            m.Equation(tension == cable.forces.tension[j - 1])
-            cvs[tension_cv(j)] = tension
-    for name, cv in cvs.items():
-        band = problem.cv_bands[name]
-        width = band.high - band.low
-        cv.STATUS = 1
-        cv.SPHI, cv.SPLO = band.high - tuning.band_margin * width, band.low + tuning.band_margin * width
-        cv.WSPHI = cv.WSPLO = tuning.cv_weight / width
-        cv.TAU, cv.TR_INIT = tuning.tau, tuning.tr_init
-    if extend is not None:
-        extend(m, ModelVariables(problem, tuning, times, clock, ms.position, ms.air_velocity,
-                                 ms.inertial_velocity, ms.acceleration, cable.positions, cable.velocities,
-                                 list(cable.forces.tension), dict(cvs)))
-    return _Model(m, ms, cable, cvs, clock)
-
-
-def _make_periodic(m, built: _Model) -> None:
-    """Every state of the mothership and the cable, and every a_m, ends the horizon (one period)
-    where it starts, and that start is the optimiser's: ``m.periodic`` alone keeps x(0) fixed."""
-    ms, cable = built.mothership, built.cable
-    joints = [x for joint in (*cable.positions, *cable.velocities) for x in joint]
-    for x in (*ms.position, *ms.air_velocity, *joints, *ms.acceleration):
-        m.free_initial(x)
-        m.periodic(x)
+from .report import Solution, SolveReport
 
 
 @dataclass(frozen=True)
@@ -346,20 +246,11 @@ def _replay(problem: TrackingProblem, tuning: MPCTuning, frame: pd.DataFrame, st
                   laps=problem.laps, until=problem.duration if periodic else None)
 
 
-def _values(var) -> np.ndarray:
-    return np.array(list(var.value), dtype=float)
-
-
-def _result_frame(problem: TrackingProblem, built: _Model) -> pd.DataFrame:
+def _result_frame(problem: TrackingProblem, solved: Solution) -> pd.DataFrame:
     system, wind = problem.system, np.array(problem.wind)
-    ms, cable = built.mothership, built.cable
-    times = problem.solve_times
-    air = np.array([_values(v) for v in ms.air_velocity])
-    accel = np.array([_values(a) for a in ms.acceleration])
-    frame = trajectory_frame(system, problem.cable_model, wind, times,
-                             np.array([_values(p) for p in ms.position]), air + wind[:, None],
-                             np.array([[_values(x) for x in joint] for joint in cable.positions]),
-                             np.array([[_values(v) for v in joint] for joint in cable.velocities]))
+    times, air, accel = solved.times, solved.mothership_air_velocity, solved.acceleration
+    frame = trajectory_frame(system, problem.cable_model, wind, times, solved.mothership_position,
+                             air + wind[:, None], solved.joint_positions, solved.joint_velocities)
     extra = dict(zip(vector_columns("mothership_air_vel", "m_s"), air))
     extra.update(zip(vector_columns("mothership_acc", "m_s2"), accel))
     extra.update(zip(position_columns("desired"), sample(problem.path, times)))
@@ -378,14 +269,6 @@ def _objective_parts(problem: TrackingProblem, tuning: MPCTuning, frame: pd.Data
     accel = frame[vector_columns("mothership_acc", "m_s2")].to_numpy()
     parts["moves"] = float(tuning.dcost * np.abs(np.diff(accel, axis=0)).sum())
     return parts
-
-
-def _released(err: SolveError, keep_folder: bool) -> SolveError:
-    """The presolve keeps its folder for the warm start; on failure honour the caller's wish."""
-    if keep_folder:
-        return err
-    shutil.rmtree(err.run_folder, ignore_errors=True)
-    return type(err)(err.status, err.iterations, err.run_folder, False, err.objective, err.log)
 
 
 @typed_arguments
@@ -442,32 +325,19 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
     elif guess is None:
         guess = initial_guess(problem)
     timings = {"guess": time.perf_counter() - start}
-    with guarded_model("tow_mpc", keep_folder) as m:
-        built_at = time.perf_counter()
-        built = _build(m, problem, tuning, guess, extend)
-        timings["build"] = time.perf_counter() - built_at
-        m.options.COLDSTART, m.options.DIAGLEVEL = 1, int(timers)
-        try:
-            presolve = solve(m, keep_folder=True, max_time=tuning.max_time)
-        except SolveError as err:
-            raise _released(err, keep_folder) from None
-        for a, values in zip(built.mothership.acceleration, guess.accelerations):
-            a.value = values  # after a solve u[0] would otherwise silently become 1.0
-        m.options.COLDSTART, m.options.TIME_SHIFT = 0, 0
-        if problem.initial == "periodic":
-            _make_periodic(m, built)
-        report = solve(m, keep_folder=keep_folder, max_time=tuning.max_time)
-    frame = _result_frame(problem, built)
+    solved = backend(tuning.backend).solve_problem(problem, tuning, guess, keep_folder=keep_folder, extend=extend,
+                                                   timers=timers)
+    timings.update(solved.timings)
+    frame = _result_frame(problem, solved)
     links = problem.system.cable.links
     zero = int(np.argmin(np.abs(frame[TIME].to_numpy())))
-    timings.update(presolve=presolve.wall_time_s, optimisation=report.wall_time_s, replay=0.0)
     initial = InitialState.from_frame(frame, zero, problem.wind, links)
     start_state = initial if problem.initial == "periodic" else guess.start
     replay_at = time.perf_counter()
     replayed = _replay(problem, tuning, frame, start_state) if check_replay else None
     timings["replay"] = time.perf_counter() - replay_at
-    result = TrajectoryResult(problem, tuning, frame, initial, start_state, report.objective,
-                              _objective_parts(problem, tuning, frame), presolve, report,
+    result = TrajectoryResult(problem, tuning, frame, initial, start_state, solved.objective,
+                              _objective_parts(problem, tuning, frame), solved.presolve, solved.report,
                               time.perf_counter() - start, replayed, None if extend is None else repr(extend), timings)
     violations = limit_violations(frame, problem.cv_bands, links, replayed)
     violations += extension_violations(extend, frame, replayed)

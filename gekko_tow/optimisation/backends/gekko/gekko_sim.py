@@ -11,16 +11,17 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..checks import typed_arguments
-from ..errors import ScenarioError
-from ..model.forces import CableModel
-from ..model.mothership import PiecewiseLinearAcceleration
-from ..model.state import CableState
-from ..model.system import TowSystem
-from ..model.table import trajectory_frame
-from ..simulation.equilibrium import quasi_static_cable
+from ....checks import typed_arguments
+from ....errors import ScenarioError
+from ....model.forces import CableModel
+from ....model.mothership import PiecewiseLinearAcceleration
+from ....model.state import CableState
+from ....model.system import TowSystem
+from ....model.table import trajectory_frame
+from ....simulation.equilibrium import quasi_static_cable
+from ...report import SolveReport
 from .builder import add_cable, add_mothership
-from .runner import SolveReport, guarded_model, solve
+from .runner import guarded_model, solve
 
 
 @dataclass(frozen=True)

@@ -32,12 +32,12 @@ import sys
 import threading
 import time
 import types
-from dataclasses import dataclass
 from typing import Iterator
 
 from gekko import GEKKO
 
-from ..errors import SolveError, SolverTimeLimit
+from ....errors import SolveError, SolverTimeLimit
+from ...report import SolveReport
 
 _ITERATIONS = re.compile(r"^Number of Iterations\.*:\s*(\d+)", re.MULTILINE)
 _EXIT = re.compile(r"^EXIT:\s*(.*?)\.?\s*$", re.MULTILINE)
@@ -108,23 +108,6 @@ def guarded_model(name: str, keep_folder: bool = False) -> Iterator[GEKKO]:
         if not keep_folder:
             shutil.rmtree(m._path, ignore_errors=True)
         raise
-
-
-@dataclass(frozen=True)
-class SolveReport:
-    """Outcome of a successful solve; run_folder is None once the folder has been removed.
-
-    ``log`` is APM's and IPOPT's printed output (with ``DIAGLEVEL >= 1`` it ends with
-    APM's timer table).
-    """
-
-    iterations: int
-    wall_time_s: float
-    solver_time_s: float
-    objective: float
-    status: str
-    run_folder: str | None
-    log: str = ""
 
 
 def solve(m: GEKKO, *, keep_folder: bool = False, max_time: float | None = None,

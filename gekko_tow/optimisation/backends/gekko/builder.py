@@ -3,7 +3,7 @@
 Both emit Vars and Equations in open-equation form into an existing model, so
 the simulation (IMODE 4/7) and the trajectory optimiser (IMODE 6) are built
 from the same pieces.  Forces come from :func:`gekko_tow.model.cable.joint_forces`
-through :class:`gekko_tow.model.mathns.GekkoMath` — the numpy integrator uses the
+through :class:`~gekko_tow.optimisation.backends.gekko.mathns.GekkoMath` — the numpy integrator uses the
 very same function.
 """
 from __future__ import annotations
@@ -14,10 +14,11 @@ from typing import List
 
 import numpy as np
 
-from ..model.cable import CableForces, joint_forces, joint_masses
-from ..model.forces import CableModel
-from ..model.mathns import GekkoMath, Vec
-from ..model.system import TowSystem
+from ....model.cable import CableForces, joint_forces, joint_masses
+from ....model.forces import CableModel
+from ....model.mathns import Vec
+from ....model.system import TowSystem
+from .mathns import GekkoMath
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,152 @@
+"""Solving one trajectory problem on the compiled NLP: the guess on the collocation points, the
+COLDSTART pass (every a_m fixed at the guess: a collocated simulation, as GEKKO's), then the
+optimisation warm-started from it; IPOPT's verdict becomes a :class:`SolveReport` or a
+:class:`~gekko_tow.errors.SolveError`."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ....errors import ScenarioError, SolveError, SolverTimeLimit
+from ....model.paths import sample
+from ....model.table import joint_arrays, position_columns, vector_columns
+from ...guess import Guess
+from ...problem import MPCTuning, TrackingProblem
+from ...report import Solution, SolveReport
+from ...transcription import counted, dead_bands, node_times, param_at_nodes, point_weight, reference_trajectories
+from .nlp import SUCCESS, Structure, TowNLP, compiled
+
+EXTENDS = False  # the extend= hook adds GEKKO objects; this back end refuses it before any work
+
+
+def check_tuning(tuning: MPCTuning) -> None:
+    """Refuse what this back end cannot honour, in the tuning's own words."""
+    if tuning.solver != 3:
+        raise ScenarioError(f"MPCTuning.solver = {tuning.solver!r} is not available on backend = 'casadi': "
+                            f"it runs IPOPT (solver = 3) only")
+
+
+def state_matrix(frame, wind, links: int) -> np.ndarray:
+    """The NLP's state rows (p_m, v_m, joint positions, joint velocities) of a trajectory table, (nx, T)."""
+    pm = frame[position_columns("mothership")].to_numpy().T
+    vm = frame[vector_columns("mothership_vel", "m_s")].to_numpy().T - np.asarray(wind, dtype=float)[:, None]
+    pos, vel = joint_arrays(frame, links)
+    return np.vstack([pm, vm, pos.reshape(3 * links, -1), vel.reshape(3 * links, -1)])
+
+
+def initial_point(nlp: TowNLP, times: np.ndarray, states: np.ndarray, accelerations: np.ndarray) -> dict:
+    """x₀, the points' states (linear between the time points) and a_m of a guess on the grid."""
+    s = nlp.structure
+    points = node_times(times, s.nodes).ravel()
+    interpolated = np.array([np.interp(points, times, row) for row in states])
+    moves = np.abs(np.diff(accelerations, axis=1))
+    return {"x0": states[:, 0], "X": interpolated, "U": accelerations, "D": moves}
+
+
+def parameters(nlp: TowNLP, problem: TrackingProblem, tuning: MPCTuning, *, offset: float = 0.0,
+               joint_wind=None, y0=None, bias=None) -> np.ndarray:
+    """The parameter vector: the wind at every point (the problem's, or ``joint_wind`` (K, p, N+1, 3)),
+    the desired path at ``offset`` + the points' times, the tracking weights, the reference
+    trajectories (from the CVs' values ``y0`` at t₀ when TR_INIT > 0) and the CV biases."""
+    s = nlp.structure
+    times = problem.solve_times
+    points = node_times(times, s.nodes)
+    total = points.size
+    wind = np.tile(np.asarray(problem.wind, dtype=float), s.links + 1)[:, None] if joint_wind is None \
+        else np.asarray(joint_wind, dtype=float).reshape(total, -1).T
+    desired = np.array([np.asarray(c, dtype=float) * np.ones(total) for c in
+                        sample(problem.path, offset + points.ravel())])
+    weight = point_weight(problem, tuning) * param_at_nodes(counted(problem, tuning), s.nodes).ravel()[None, :]
+    bands = dead_bands(problem, tuning)
+    start = np.zeros(len(bands)) if y0 is None else np.asarray(y0, dtype=float)
+    refs = np.array([reference_trajectories(b, y, times, tuning).reshape(2, -1) for b, y in zip(bands.values(), start)])
+    refs = np.vstack([refs[:, 0, :], refs[:, 1, :]])  # rows: tr_lo of every CV, then tr_hi
+    return nlp.pack("p", {"W": wind, "P": desired, "Q": weight, "R": refs,
+                          "B": np.zeros(len(bands)) if bias is None else bias})
+
+
+def run(nlp: TowNLP, x_init: np.ndarray, p: np.ndarray, bounds: tuple, *, lam_x=None, lam_g=None,
+        label: str = "optimisation") -> tuple[dict, SolveReport]:
+    """One IPOPT solve; a failure raises SolveError (SolverTimeLimit at the wall-time limit)."""
+    lbx, ubx, lbg, ubg = bounds
+    x_init = np.clip(x_init, lbx, ubx)
+    args = {"x0": x_init, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+    if lam_x is not None:
+        args.update(lam_x0=lam_x, lam_g0=lam_g)
+    start = time.perf_counter()
+    out = nlp.solver(**args)
+    wall = time.perf_counter() - start
+    stats = nlp.solver.stats()
+    status = stats.get("return_status", "unknown")
+    iterations = int(stats.get("iter_count", 0))
+    objective = float(out["f"])
+    log = _log(label, stats, objective)
+    if status not in SUCCESS:
+        error = SolverTimeLimit if status == "Maximum_WallTime_Exceeded" else SolveError
+        raise error(status, iterations, "", False, objective, log)
+    solver_time = float(stats.get("t_wall_total", wall))
+    return out, SolveReport(iterations, wall, solver_time, objective, SUCCESS[status], None, log)
+
+
+def _log(label: str, stats: dict, objective: float) -> str:
+    """A short IPOPT history (the wheel's IPOPT prints to the C stream, which Python cannot capture)."""
+    history = stats.get("iterations", {})
+    lines = [f"CasADi/IPOPT {label}: {stats.get('return_status')} after {stats.get('iter_count')} iterations, "
+             f"objective {objective:.10g}, {stats.get('t_wall_total', float('nan')):.3f} s"]
+    for i, (obj, pr, du) in enumerate(zip(history.get("obj", []), history.get("inf_pr", []),
+                                          history.get("inf_du", []))):
+        lines.append(f"{i:4d} {obj: .8e} {pr: .2e} {du: .2e}")
+    return "\n".join(lines)
+
+
+def solution(nlp: TowNLP, problem: TrackingProblem, z: np.ndarray) -> dict:
+    """The time-point arrays of an NLP vector (x₀ and every step's last point)."""
+    s = nlp.structure
+    x0 = nlp.unpack("x", z, "x0")
+    points = nlp.unpack("x", z, "X")
+    states = np.column_stack([x0, points[:, s.points - 1::s.points]])
+    n = s.links
+    return {"mothership_position": states[0:3], "mothership_air_velocity": states[3:6],
+            "acceleration": nlp.unpack("x", z, "U"),
+            "joint_positions": states[6:6 + 3 * n].reshape(n, 3, -1),
+            "joint_velocities": states[6 + 3 * n:].reshape(n, 3, -1)}
+
+
+def solve_problem(problem: TrackingProblem, tuning: MPCTuning, guess: Guess, *, keep_folder: bool = False,
+                  extend=None, timers: bool = False) -> Solution:
+    """Compile (or re-use) the NLP, run the COLDSTART pass and the optimisation; raise SolveError on failure.
+
+    ``keep_folder`` and ``timers`` are GEKKO's and have no meaning here (no run folder; IPOPT's
+    own timings are in the reports).
+    """
+    check_tuning(tuning)
+    if extend is not None:
+        raise ScenarioError("extend: the extend= hook adds GEKKO objects to a GEKKO model; it is not available on "
+                            "backend = 'casadi' (use backend = 'gekko')")
+    built_at = time.perf_counter()
+    nlp = compiled(Structure.of(problem, tuning))
+    timings = {"build": time.perf_counter() - built_at}
+    times = problem.solve_times
+    states = state_matrix(guess.frame, problem.wind, problem.system.cable.links)
+    accelerations = np.asarray(guess.accelerations, dtype=float)
+    init = nlp.pack("x", initial_point(nlp, times, states, accelerations))
+    y0 = _initial_cvs(nlp, init, problem, tuning)
+    p = parameters(nlp, problem, tuning, y0=y0)
+    presolved, presolve = run(nlp, init, p, nlp.bounds(start=states[:, 0], first_move=None, moves=accelerations,
+                                                        periodic=False), label="COLDSTART pass")
+    periodic = problem.initial == "periodic"
+    bounds = nlp.bounds(start=None if periodic else states[:, 0], first_move=None if periodic else accelerations[:, 0],
+                        moves=None, periodic=periodic)
+    optimised, report = run(nlp, np.asarray(presolved["x"]).ravel(), p, bounds)
+    timings.update(presolve=presolve.wall_time_s, optimisation=report.wall_time_s)
+    arrays = solution(nlp, problem, np.asarray(optimised["x"]).ravel())
+    return Solution(times, objective=report.objective, presolve=presolve, report=report, timings=timings, **arrays)
+
+
+def _initial_cvs(nlp: TowNLP, z: np.ndarray, problem: TrackingProblem, tuning: MPCTuning) -> np.ndarray | None:
+    """The CVs at t₀ (for TR_INIT > 0): at the first point, the nearest the NLP evaluates to t₀."""
+    if tuning.tr_init == 0:
+        return None
+    cvs = np.asarray(nlp.evaluate(z, parameters(nlp, problem, tuning))[0])
+    return cvs[:, 0]

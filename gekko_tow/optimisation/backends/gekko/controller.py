@@ -1,0 +1,173 @@
+"""The receding-horizon controller on GEKKO: the IMODE 6 model built once and re-solved each step
+with GEKKO's own MPC machinery (TIME_SHIFT, MEAS/FSTATUS bias, TR_INIT reference trajectories);
+see :mod:`gekko_tow.optimisation.closed_loop`."""
+from __future__ import annotations
+
+import shutil
+import time
+
+import numpy as np
+
+from ....errors import ScenarioError, SolveError
+from ...control import MEASURED_CVS, ClosedLoopSettings, Measurement, PlanFollower, StepRecord
+from ...guess import Guess
+from ...problem import MPCTuning, TrackingProblem
+from .runner import new_model, solve
+from .transcription import build
+
+
+class Controller(PlanFollower):
+    """The IMODE 6 model built once, solved from a first guess, then re-solved each step.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+        The horizon problem (``duration`` = the horizon, starting at t = 0, ``initial="given"``).
+    tuning : MPCTuning
+    settings : ClosedLoopSettings
+    guess : Guess
+        Whole-horizon guess whose first row is the measured state at t = 0.
+
+    Call :meth:`close` (or use it as a context manager) to remove its run folder.
+    """
+
+    def __init__(self, problem: TrackingProblem, tuning: MPCTuning, settings: ClosedLoopSettings, guess: Guess):
+        if problem.initial != "given":
+            raise ScenarioError("closed loop: the horizon problem must have initial = 'given' (it is measured)")
+        if problem.limits_on != "air":
+            raise ScenarioError(f"closed loop: limits_on = {problem.limits_on!r}: only 'air' (the measured "
+                                f"airspeed and flight-path angle feed back) is supported")
+        self.problem, self.tuning, self.settings = problem, tuning, settings
+        self.times = problem.solve_times
+        self.m = new_model("tow_closed_loop")
+        try:
+            m = self.m
+            self.gusts, self.decay, joint_wind = None, None, None
+            if settings.wind != "mean":
+                self.gusts = [tuple(m.Param(value=0.0) for _ in range(3))
+                              for _ in range(problem.system.cable.links + 1)]
+                if settings.gust_memory is not None:
+                    self.decay = m.Var(value=self._decay_profile())
+                    m.Equation(settings.gust_memory * self.decay.dt() == -self.decay)
+                decay = 1.0 if self.decay is None else self.decay
+                joint_wind = [tuple(m.Intermediate(w + g * decay) for w, g in zip(problem.wind, gust))
+                              for gust in self.gusts]
+            self.built = build(m, problem, tuning, guess, None, joint_wind)
+            for name in MEASURED_CVS:
+                self.built.cvs[name].FSTATUS = 0  # no measurement before the first re-solve
+            self._states = self._state_vars()
+            self.first = self._first_solve(guess)
+        except BaseException:
+            self.close()
+            raise
+
+    # -- the model's variables ------------------------------------------------------------
+    def _state_vars(self) -> dict:
+        ms, cable = self.built.mothership, self.built.cable
+        out = {f"p{i}": v for i, v in enumerate(ms.position)}
+        out.update({f"v{i}": v for i, v in enumerate(ms.air_velocity)})
+        for j, (pos, vel) in enumerate(zip(cable.positions, cable.velocities)):
+            out.update({f"j{j}p{i}": v for i, v in enumerate(pos)})
+            out.update({f"j{j}v{i}": v for i, v in enumerate(vel)})
+        return out
+
+    def _snapshot(self) -> None:
+        self.plan = np.array([np.array(list(a.value), dtype=float) for a in self.built.mothership.acceleration])
+        self._last = {key: np.array(list(var.value), dtype=float) for key, var in self._states.items()}
+
+    def _first_solve(self, guess: Guess) -> StepRecord:
+        """COLDSTART pass (MVs fixed at the guess) and the optimisation, as solve_trajectory."""
+        m, budget = self.m, max(self.settings.time_budget, self.tuning.max_time)
+        start = time.perf_counter()
+        iterations, status, fallback = 0, "", False
+        try:
+            m.options.COLDSTART = 1
+            iterations += solve(m, keep_folder=True, max_time=budget).iterations
+            for a, values in zip(self.built.mothership.acceleration, guess.accelerations):
+                a.value = values  # a solve leaves u[0] at 1.0 otherwise
+            m.options.COLDSTART, m.options.TIME_SHIFT = 0, 0
+            report = solve(m, keep_folder=True, max_time=budget)
+            iterations += report.iterations
+            status = report.status
+            self._snapshot()
+        except SolveError as err:
+            m.options.COLDSTART = 0
+            status, fallback = f"failed: {err.status}", True
+            iterations += err.iterations or 0
+            self.plan = np.array(guess.accelerations, dtype=float)  # fly the guess (a flyable loiter)
+            self._last = {key: np.array(list(var.value), dtype=float) for key, var in self._states.items()}
+        m.options.TIME_SHIFT = 1
+        m.solver_options = list(self.settings.solver_options)
+        self.plan_step = 0
+        return StepRecord(0.0, time.perf_counter() - start, iterations, status, fallback, np.nan,
+                          self.plan[:, 0], self.plan[:, 1], self.joint_wind(None))
+
+    # -- one control step -------------------------------------------------------------------
+    def _decay_profile(self) -> np.ndarray:
+        return np.exp(-self.times / self.settings.gust_memory)
+
+    def update(self, step: int, measurement: Measurement, wind=None) -> StepRecord:
+        """Re-solve at control step ``step`` (t_k = ``measurement.time``) from ``measurement``.
+
+        Parameters
+        ----------
+        step : int
+        measurement : Measurement
+        wind : array_like (3,) or (N+1, 3), optional
+            The wind at the controller's joints 0..N (one vector: the same at all), when
+            the settings ask for one; else the problem's wind.
+
+        Returns
+        -------
+        StepRecord
+            The command to fly (from this plan, or the previous one shifted on a fallback).
+        """
+        m, settings = self.m, self.settings
+        shift = step - self.plan_step
+        model_wind = self.joint_wind(wind)
+        if self.gusts is not None:
+            for params, joint in zip(self.gusts, model_wind - np.asarray(self.problem.wind)):
+                for param, g in zip(params, joint):
+                    param.value = float(g)
+        if self.decay is not None:
+            self.decay.value = self._decay_profile()  # d(0) = 1 at every t_k (TIME_SHIFT moved it)
+        first = {f"p{i}": measurement.mothership_position[i] for i in range(3)}
+        air_model = measurement.mothership_velocity - model_wind[0]
+        first.update({f"v{i}": air_model[i] for i in range(3)})
+        for j in range(measurement.cable.positions.shape[0]):
+            first.update({f"j{j}p{i}": measurement.cable.positions[j, i] for i in range(3)})
+            first.update({f"j{j}v{i}": measurement.cable.velocities[j, i] for i in range(3)})
+        for key, var in self._states.items():
+            values = self.shifted(self._last[key], shift)
+            values[0] = first[key]
+            var.value = values
+        for a, plan in zip(self.built.mothership.acceleration, self.plan):
+            a.value = self.shifted(plan, shift)
+        self.built.clock.value = measurement.time + self.times
+        cvs = self.built.cvs
+        cvs["airspeed"].MEAS = float(np.linalg.norm(measurement.air_velocity))
+        cvs["flight_path_angle"].MEAS = float(-np.arcsin(measurement.air_velocity[2]
+                                                         / np.linalg.norm(measurement.air_velocity)))
+        for name in MEASURED_CVS:
+            cvs[name].FSTATUS = settings.feedback
+        start = time.perf_counter()
+        try:
+            report = solve(m, keep_folder=True, max_time=settings.time_budget, max_iter=settings.max_iter)
+            elapsed = time.perf_counter() - start
+            iterations, status, solver_time = report.iterations, report.status, report.solver_time_s
+            fallback = elapsed > settings.time_budget
+            if fallback:
+                status = f"overran the {settings.time_budget:g} s budget"
+            else:
+                self._snapshot()
+                self.plan_step = step
+        except SolveError as err:
+            elapsed = time.perf_counter() - start
+            iterations, status, fallback, solver_time = err.iterations, f"failed: {err.status}", True, np.nan
+        a0, a1 = self.command(step)
+        return StepRecord(measurement.time, elapsed, iterations, status, fallback, np.nan, a0, a1, model_wind,
+                          solver_time)
+
+    def close(self) -> None:
+        """Remove the GEKKO run folder."""
+        shutil.rmtree(self.m._path, ignore_errors=True)

@@ -1,0 +1,158 @@
+"""What a receding-horizon controller is told and what it reports, whichever back end solves it.
+
+:class:`ClosedLoopSettings` (how it runs), :class:`Measurement` (what it measures at t_k),
+:class:`StepRecord` (one control step) and :class:`PlanFollower`, the plan each back end's
+``Controller`` keeps and flies: the newest plan of a_m, shifted by the steps since it was made
+(held at its last value beyond its horizon) when a re-solve is not used.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ScenarioError
+from ..model.state import CableState
+from ..simulation.plant import Plant, PlantState, resample_cable
+from .problem import MPCTuning
+
+WIND_MODES = ("mean", "estimate", "air_data", "true")
+CONTROLLER_TUNING = MPCTuning(tr_init=2, tau=5.0)
+"""The controller's default tuning: the optimiser's, except that the CVs' reference trajectories
+start at every solve from the value measured (TR_INIT=2) and close onto the band with TAU = 5 s.
+With the full band from t_k (TR_INIT=0) a gust that takes V_a or γ_a out of its band makes the
+10⁵-weighted penalty outweigh tracking, and the controller chases the gust: in moderate
+turbulence it tracked no better than the open-loop plan (README, closed loop)."""
+SETTLE_TIME = 20.0  # s: the start transient (a fly-in state is not on the path's velocity) is over by then
+MEASURED_CVS = ("airspeed", "flight_path_angle")
+
+
+@dataclass(frozen=True)
+class ClosedLoopSettings:
+    """How the receding-horizon controller runs.
+
+    Parameters
+    ----------
+    horizon : float
+        Prediction horizon, s (a whole number of control steps ≥ 2).
+    wind : {"mean", "estimate", "air_data", "true"}
+        What the controller's model takes as the wind (see the module docstring).
+    wind_filter : float
+        Time constant of the wind estimate's low-pass, s.
+    time_budget : float
+        Wall time a re-solve may take, s; beyond it the previous plan is flown.
+    max_iter : int
+        IPOPT iterations per re-solve.
+    feedback : float
+        FSTATUS of the measured CVs (0: no bias feedback, 1: full).
+    gust_memory : float or None
+        Time constant, s, over which the model expects the measured gust to die out over the
+        horizon; None holds it (see the module docstring).
+    solver_options : tuple of str
+        IPOPT options of the re-solves (the first solve keeps the optimiser's).
+    """
+
+    horizon: float = 30.0
+    wind: str = "mean"
+    wind_filter: float = 10.0
+    time_budget: float = 60.0
+    max_iter: int = 200
+    feedback: float = 1.0
+    gust_memory: float | None = None
+    solver_options: tuple = ("mu_strategy adaptive",)
+
+    def __post_init__(self):
+        if self.wind not in WIND_MODES:
+            raise ScenarioError(f"closed-loop wind = {self.wind!r}: must be one of {', '.join(WIND_MODES)}")
+        for name in ("horizon", "wind_filter", "time_budget"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (np.isfinite(value)
+                                                                                      and value > 0):
+                raise ScenarioError(f"closed-loop {name} = {value!r} s: must be a finite number > 0")
+        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 1:
+            raise ScenarioError(f"closed-loop max_iter = {self.max_iter!r}: must be an integer >= 1")
+        if isinstance(self.feedback, bool) or not isinstance(self.feedback, (int, float)) \
+                or not 0 <= self.feedback <= 1:
+            raise ScenarioError(f"closed-loop feedback = {self.feedback!r}: must be in [0, 1]")
+        memory = self.gust_memory
+        if memory is not None and (isinstance(memory, bool) or not isinstance(memory, (int, float))
+                                   or not (np.isfinite(memory) and memory > 0)):
+            raise ScenarioError(f"closed-loop gust_memory = {memory!r} s: must be None (hold the gust) "
+                                f"or a finite number > 0")
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the controller measures at t_k: the mothership by GPS/INS and air data, the cable
+    resampled to the controller's joints.  Velocities are inertial except ``air_velocity``."""
+
+    time: float
+    mothership_position: np.ndarray
+    mothership_velocity: np.ndarray
+    air_velocity: np.ndarray
+    cable: CableState
+
+    @classmethod
+    def of(cls, plant: Plant, state: PlantState, links: int) -> Measurement:
+        return cls(state.time, state.mothership_position, state.mothership_velocity,
+                   plant.air_velocity(state),
+                   resample_cable(state.mothership_position, state.mothership_velocity, state.cable, links))
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One control step: when, how the solve went, what was flown."""
+
+    time_s: float
+    solve_time_s: float
+    iterations: int | None
+    status: str
+    fallback: bool
+    tracking_error_m: float
+    command_start: np.ndarray
+    command_end: np.ndarray
+    wind: np.ndarray | None = None  # the wind the controller's model used at its joints 0..N, (N+1, 3) NED m/s
+    solver_time_s: float = np.nan  # of solve_time_s, the solver's own (APM's SOLVETIME, IPOPT's t_wall)
+
+
+class PlanFollower:
+    """The plan of a_m a controller flies: ``plan`` (3, T) on the horizon's time points, made at
+    control step ``plan_step``; ``problem`` is the horizon problem."""
+
+    @staticmethod
+    def shifted(values: np.ndarray, shift: int) -> np.ndarray:
+        """``values`` moved ``shift`` points earlier, the last one held."""
+        tail = values[min(shift, values.size - 1):]
+        return np.concatenate([tail, np.full(values.size - tail.size, values[-1])])
+
+    def command(self, step: int) -> tuple[np.ndarray, np.ndarray]:
+        """a_m at the start and end of control step ``step`` from the newest plan (shifted).
+
+        Parameters
+        ----------
+        step : int
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray)
+            m/s², each (3,).
+        """
+        shift = step - self.plan_step
+        plan = np.array([self.shifted(a, shift) for a in self.plan])
+        return plan[:, 0], plan[:, 1]
+
+    def joint_wind(self, wind) -> np.ndarray:
+        """The wind at the controller's joints 0..N, (N+1, 3): ``wind`` (one vector or one per
+        joint), or the problem's mean wind for None."""
+        joints = self.problem.system.cable.links + 1
+        return np.broadcast_to(np.asarray(self.problem.wind if wind is None else wind, dtype=float),
+                               (joints, 3)).copy()
+
+    def close(self) -> None:
+        """Release what the solver holds (GEKKO: its run folder)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
