@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import datetime
 import importlib
 import importlib.metadata
@@ -35,7 +36,9 @@ import pandas as pd
 
 from ..checks import JOBS, TAU
 from ..errors import LimitsViolated, ModelError, ScenarioError, SimulationError, SolveError, Terminated, statement
+from ..optimisation.backends import BACKENDS
 from ..optimisation.closed_loop import CONTROLLER_TUNING, WIND_MODES
+from ..optimisation.problem import MPCTuning
 from ..optimisation.trajectory import solve_trajectory
 from ..reporting.markdown import markdown_table, staged_output
 from ..reporting.study import StudyResult, interrupts
@@ -113,6 +116,10 @@ def _parser() -> _Parser:
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     verbose = _Parser(add_help=False)
     verbose.add_argument("--verbose", action="store_true", help="show tracebacks of errors")
+    backends = argparse.ArgumentParser(add_help=False)
+    backends.add_argument("--backend", choices=BACKENDS,
+                          help="the optimisation back end: gekko (APM, the reference) or casadi (the same "
+                               "problem compiled, faster) (default: the scenario's [tuning] backend, gekko)")
     shipped = ", ".join(available_scenarios()) or "none"
 
     reproduce = commands.add_parser(
@@ -131,7 +138,7 @@ def _parser() -> _Parser:
     reproduce.set_defaults(run=_reproduce)
 
     solve = commands.add_parser(
-        "solve", parents=[verbose], help="solve one trajectory-generation scenario",
+        "solve", parents=[verbose, backends], help="solve one trajectory-generation scenario",
         description="Optimise the mothership trajectory of a scenario, replay it through the "
                     "integrator and write the trajectory, the replay, a summary and figures.  "
                     f"Exit code 1 if the solve fails or the trajectory breaks its limits (a CV "
@@ -158,7 +165,7 @@ def _parser() -> _Parser:
     simulate.set_defaults(run=_simulate)
 
     sweep = commands.add_parser(
-        "sweep", parents=[verbose], help="solve a base scenario over a grid of key values (dask)",
+        "sweep", parents=[verbose, backends], help="solve a base scenario over a grid of key values (dask)",
         description="Solve and replay a base scenario for every case of a sweep file (a grid or a list "
                     "of scenario-key values) on dask.distributed, appending one row per finished case "
                     "to DIR/table.csv; run it again to resume, skipping finished cases.  Draws "
@@ -172,7 +179,7 @@ def _parser() -> _Parser:
     sweep.set_defaults(run=_sweep)
 
     fly = commands.add_parser(
-        "fly", parents=[verbose], help="fly a scenario under receding-horizon MPC through turbulence",
+        "fly", parents=[verbose, backends], help="fly a scenario under receding-horizon MPC through turbulence",
         description="Fly a trajectory-generation scenario through the plant (the integrator's cable with "
                     "more links and the pushing spring, Dryden turbulence at every joint) under "
                     "receding-horizon MPC, re-solved every control step; by default also fly the "
@@ -405,6 +412,11 @@ def _write_solution(result, scenario, scratch: Path, name: str, note: str) -> di
     return row
 
 
+def _tuning(scenario: TrackingScenario, args) -> MPCTuning:
+    """The scenario's tuning on the back end ``--backend`` names (if it names one)."""
+    return scenario.tuning if args.backend is None else dataclasses.replace(scenario.tuning, backend=args.backend)
+
+
 def _solve(args) -> int:
     scenario, out = _scenario(args, TrackingScenario)
     problem = scenario.problem
@@ -413,7 +425,7 @@ def _solve(args) -> int:
     print(f"solving {scenario.name} ({scenario.title}): {span}, {problem.initial} initial state, "
           f"wind {problem.wind} m/s", flush=True)
     try:
-        result = solve_trajectory(problem, scenario.tuning, keep_folder=args.keep_folder)
+        result = solve_trajectory(problem, _tuning(scenario, args), keep_folder=args.keep_folder)
     except LimitsViolated as err:
         # Not a solution: written for diagnosis under names that say so, then exit code 1.
         name = f"{scenario.name}{FAILED_TAG}"
@@ -483,6 +495,8 @@ def _sweep(args) -> int:
     if args.scheduler and args.workers:
         raise _InputError("--workers sets the local cluster's size; with --scheduler the cluster has its own")
     sweep = load_sweep(args.sweep_file)
+    if args.backend:
+        sweep = sweep.on_backend(args.backend)
     out = _output_dir(args.out) if args.out else _output_dir(f"{_DEFAULT_OUT}/sweeps/{sweep.name}", default=True)
     try:
         table = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers)
@@ -502,8 +516,6 @@ def _sweep(args) -> int:
 
 
 def _fly(args) -> int:
-    import dataclasses
-
     import numpy as np
 
     from ..model.paths import sample
@@ -545,10 +557,10 @@ def _fly(args) -> int:
         print("open loop: solving the whole flight once (free initial state); the flights start from its "
               "state at t = 0", flush=True)
     try:
-        start = flight_start(problem, plant, args.horizon, scenario.tuning, initial)
+        start = flight_start(problem, plant, args.horizon, _tuning(scenario, args), initial)
     except SolveError as err:
         print(f"  open-loop solve failed ({err}); flying closed loop only, from the library's fly-in", flush=True)
-        start = flight_start(problem, plant, args.horizon, scenario.tuning, "given")
+        start = flight_start(problem, plant, args.horizon, _tuning(scenario, args), "given")
     if start.plan_note:
         print(f"  {start.plan_note}", flush=True)
 
@@ -558,8 +570,8 @@ def _fly(args) -> int:
         print(f"  t = {r.time_s:6.1f} s  solve {r.solve_time_s:6.2f} s  {it:>3} it  "
               f"error {r.tracking_error_m:6.2f} m{note}", flush=True)
 
-    tuning = (dataclasses.replace(scenario.tuning, tr_init=CONTROLLER_TUNING.tr_init, tau=args.tau) if args.tau > 0
-              else dataclasses.replace(scenario.tuning, tr_init=0))
+    tuning = (dataclasses.replace(_tuning(scenario, args), tr_init=CONTROLLER_TUNING.tr_init, tau=args.tau)
+              if args.tau > 0 else dataclasses.replace(_tuning(scenario, args), tr_init=0))
     flights = {"closed_loop": fly_closed_loop(problem, plant, tuning=tuning, settings=settings,
                                               start=start, progress=progress)}
     if start.plan is not None:

@@ -128,6 +128,24 @@ class Sweep:
     definition: str
     map_threshold: float | None = None
 
+    def on_backend(self, name: str) -> Sweep:
+        """Every case solved by back end ``name`` (``gekko-tow sweep --backend``); its table is
+        another sweep's, so a table solved by the other back end is not resumed into.
+
+        Parameters
+        ----------
+        name : {"gekko", "casadi"}
+
+        Returns
+        -------
+        Sweep
+        """
+        cases = tuple(case if case.scenario is None else dataclasses.replace(
+            case, scenario=dataclasses.replace(case.scenario,
+                                               tuning=dataclasses.replace(case.scenario.tuning, backend=name)))
+            for case in self.cases)
+        return dataclasses.replace(self, cases=cases, definition=f"{self.definition}-{name}")
+
 
 def _fail(file, detail: str) -> ScenarioError:
     return ScenarioError(f"{file}: {detail}")

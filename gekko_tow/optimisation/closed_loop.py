@@ -115,6 +115,11 @@ def controller_for(problem: TrackingProblem, tuning: MPCTuning, settings: Closed
         The back end's ``Controller``: ``first`` (the first solve's record), ``command(step)``,
         ``update(step, measurement, wind)``; a context manager that releases the solver.
     """
+    if problem.initial != "given":
+        raise ScenarioError("closed loop: the horizon problem must have initial = 'given' (it is measured)")
+    if problem.limits_on != "air":
+        raise ScenarioError(f"closed loop: limits_on = {problem.limits_on!r}: only 'air' (the measured "
+                            f"airspeed and flight-path angle feed back) is supported")
     return backend(tuning.backend).Controller(problem, tuning, settings, guess)
 
 # -- the flight -----------------------------------------------------------------------------

@@ -387,6 +387,9 @@ class MPCTuning:
 
     def __post_init__(self):
         check_fields(self)
+        if self.backend == "casadi" and self.solver != 3:
+            raise ScenarioValueError("MPCTuning.solver", self.solver,
+                                     "is not available on backend = 'casadi', which runs IPOPT: allowed: 3")
 
     @classmethod
     def paper_defaults(cls, **changes) -> MPCTuning:

@@ -319,6 +319,9 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
     """
     if extend is not None and not callable(extend):
         raise ScenarioError(f"extend = {extend!r}: must be a function fn(m, variables) or None")
+    if extend is not None and not backend(tuning.backend).EXTENDS:
+        raise ScenarioError(f"extend = {extend!r}: the hook adds GEKKO objects to a GEKKO model; "
+                            f"MPCTuning.backend = {tuning.backend!r} has none (use backend = 'gekko')")
     start = time.perf_counter()
     if isinstance(guess, TrajectoryResult):
         guess = warm_start(problem, guess.frame)

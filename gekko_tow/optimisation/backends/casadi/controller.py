@@ -22,7 +22,7 @@ from ...guess import Guess
 from ...problem import MPCTuning, TrackingProblem
 from ...transcription import first_order, node_times
 from .nlp import Structure, compiled, point_function
-from .transcription import check_tuning, initial_point, parameters, run, solution, state_matrix
+from .transcription import initial_point, parameters, run, solution, state_matrix
 
 # A warm start from the shifted optimum, multipliers included: IPOPT starts near the central path.
 WARM_START = (("warm_start_init_point", "yes"), ("warm_start_bound_push", 1e-6),
@@ -45,7 +45,6 @@ class Controller(PlanFollower):
     """
 
     def __init__(self, problem: TrackingProblem, tuning: MPCTuning, settings: ClosedLoopSettings, guess: Guess):
-        check_tuning(tuning)
         self.problem, self.tuning, self.settings = problem, tuning, settings
         self.times = problem.solve_times
         resolve = dataclasses.replace(tuning, solver_options=tuple(settings.solver_options))

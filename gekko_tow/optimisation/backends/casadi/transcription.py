@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from ....errors import ScenarioError, SolveError, SolverTimeLimit
+from ....errors import SolveError, SolverTimeLimit
 from ....model.paths import sample
 from ....model.table import joint_arrays, position_columns, vector_columns
 from ...guess import Guess
@@ -17,14 +17,7 @@ from ...report import Solution, SolveReport
 from ...transcription import counted, dead_bands, node_times, param_at_nodes, point_weight, reference_trajectories
 from .nlp import SUCCESS, Structure, TowNLP, compiled
 
-EXTENDS = False  # the extend= hook adds GEKKO objects; this back end refuses it before any work
-
-
-def check_tuning(tuning: MPCTuning) -> None:
-    """Refuse what this back end cannot honour, in the tuning's own words."""
-    if tuning.solver != 3:
-        raise ScenarioError(f"MPCTuning.solver = {tuning.solver!r} is not available on backend = 'casadi': "
-                            f"it runs IPOPT (solver = 3) only")
+EXTENDS = False  # the extend= hook adds GEKKO objects: solve_trajectory refuses it here before any work
 
 
 def state_matrix(frame, wind, links: int) -> np.ndarray:
@@ -120,10 +113,6 @@ def solve_problem(problem: TrackingProblem, tuning: MPCTuning, guess: Guess, *, 
     ``keep_folder`` and ``timers`` are GEKKO's and have no meaning here (no run folder; IPOPT's
     own timings are in the reports).
     """
-    check_tuning(tuning)
-    if extend is not None:
-        raise ScenarioError("extend: the extend= hook adds GEKKO objects to a GEKKO model; it is not available on "
-                            "backend = 'casadi' (use backend = 'gekko')")
     built_at = time.perf_counter()
     nlp = compiled(Structure.of(problem, tuning))
     timings = {"build": time.perf_counter() - built_at}

@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from ....errors import ScenarioError, SolveError
+from ....errors import SolveError
 from ...control import MEASURED_CVS, ClosedLoopSettings, Measurement, PlanFollower, StepRecord
 from ...guess import Guess
 from ...problem import MPCTuning, TrackingProblem
@@ -32,11 +32,6 @@ class Controller(PlanFollower):
     """
 
     def __init__(self, problem: TrackingProblem, tuning: MPCTuning, settings: ClosedLoopSettings, guess: Guess):
-        if problem.initial != "given":
-            raise ScenarioError("closed loop: the horizon problem must have initial = 'given' (it is measured)")
-        if problem.limits_on != "air":
-            raise ScenarioError(f"closed loop: limits_on = {problem.limits_on!r}: only 'air' (the measured "
-                                f"airspeed and flight-path angle feed back) is supported")
         self.problem, self.tuning, self.settings = problem, tuning, settings
         self.times = problem.solve_times
         self.m = new_model("tow_closed_loop")
