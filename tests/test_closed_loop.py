@@ -183,3 +183,27 @@ def test_time_outside_counts_samples_beyond_the_tolerance_of_any_band():
     # 20.05 is within 1 % of the width (0.1 m/s); 20.2, 0.5 rad/s and 9.5 are not
     assert result.time_outside_pct() == pytest.approx(30.0)
     assert result.excursions_pct()["airspeed"] == pytest.approx(5.0)
+
+
+@pytest.mark.slow
+def test_a_few_steps_on_the_compiled_back_end(start):
+    """The CasADi controller flies the same loop: every re-solve optimal and warm-started (few
+    iterations), the command continuous, the gust's wind estimate fed to its model."""
+    import dataclasses
+
+    from gekko_tow.optimisation.closed_loop import CONTROLLER_TUNING
+
+    gust = _gust_at_mothership(start)
+    plant = Plant(SYSTEM.with_links(5), WIND, gust)
+    tuning = dataclasses.replace(CONTROLLER_TUNING, backend="casadi")
+    settings = ClosedLoopSettings(horizon=HORIZON, wind="estimate")
+    result = fly_closed_loop(PROBLEM, plant, tuning=tuning, settings=settings, start=start)
+    steps = result.steps
+    assert result.stopped is None and not steps["fallback"].any() and len(steps) == STEPS
+    assert steps["status"].eq("Optimal Solution Found").all()
+    assert (steps["iterations"].iloc[1:] < steps["iterations"].iloc[0]).all()  # the shifted plan warm-starts
+    ends = steps[["command_end_n_m_s2", "command_end_e_m_s2", "command_end_d_m_s2"]].to_numpy()
+    starts = steps[["command_start_n_m_s2", "command_start_e_m_s2", "command_start_d_m_s2"]].to_numpy()
+    assert starts[1:] == pytest.approx(ends[:-1], abs=1e-6)
+    assert steps["model_wind_d_m_s"].iloc[-1] < -0.2
+    assert np.isfinite(result.flight["tracking_error_m"]).all() and result.summary()["fallbacks"] == 0
