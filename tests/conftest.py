@@ -11,3 +11,16 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != ROOT]
+
+
+def pytest_configure(config):
+    """``gekko-tow reproduce`` keeps solved cases in ``$XDG_CACHE_HOME``: give every test process
+    (and what it starts) its own, so no test reads a result another run left, nor leaves one."""
+    import atexit
+    import os
+    import shutil
+    import tempfile
+
+    cache = tempfile.mkdtemp(prefix="gekko_tow-test-cache-")
+    os.environ["XDG_CACHE_HOME"] = cache
+    atexit.register(shutil.rmtree, cache, True)

@@ -251,13 +251,24 @@ def test_errors_form_one_value_error_hierarchy():
 
 def test_the_tests_run_against_the_installed_package():
     """conftest.py drops the checkout from sys.path: what is tested is what ``pip install .``
-    installed, package data included (``gekko_tow.models`` exists only in the install)."""
+    installed, package data included (``gekko_tow.models`` exists only in the install).
+
+    The imported ``gekko_tow`` must be the distribution's own file, wherever its environment
+    lives (a ``.venv`` inside the checkout included); an editable install must point at a
+    checkout, and the package must come from there."""
     import gekko_tow
 
-    root = Path(__file__).resolve().parent.parent
+    imported = Path(gekko_tow.__file__).resolve()
     dist = importlib.metadata.distribution("gekko_tow")
-    editable = json.loads(dist.read_text("direct_url.json") or "{}").get("dir_info", {}).get("editable", False)
-    assert editable or root not in Path(gekko_tow.__file__).resolve().parents
+    origin = json.loads(dist.read_text("direct_url.json") or "{}")
+    if origin.get("dir_info", {}).get("editable", False):
+        source = Path(origin["url"].removeprefix("file://")).resolve()
+        assert imported == source / "gekko_tow" / "__init__.py"
+    else:
+        installed = [f for f in dist.files or () if f.as_posix() == "gekko_tow/__init__.py"]
+        assert len(installed) == 1, "the distribution does not list gekko_tow/__init__.py"
+        assert imported == Path(dist.locate_file(installed[0])).resolve(), \
+            f"imported {imported}, not the installed package"
     assert importlib.resources.files("gekko_tow.models").joinpath("flight_test.toml").is_file()
     assert gekko_tow.load_system("flight_test").cable.length == 85.0
 

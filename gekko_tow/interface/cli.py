@@ -37,8 +37,9 @@ from ..checks import JOBS, TAU
 from ..errors import LimitsViolated, ModelError, ScenarioError, SimulationError, SolveError, Terminated, statement
 from ..optimisation.closed_loop import CONTROLLER_TUNING, WIND_MODES
 from ..optimisation.trajectory import solve_trajectory
+from ..reporting.cache import ResultCache, default_cache_dir
 from ..reporting.markdown import markdown_table, staged_output
-from ..reporting.study import StudyResult, interrupts
+from ..reporting.study import StudyResult, StudyRun, duration, interrupts, running_study
 from ..reporting.summary import summarize
 from ..simulation.orbit import orbit_metrics
 from ..simulation.replay import BAND_TOLERANCE, DRIFT_LIMIT_M
@@ -72,7 +73,13 @@ def _jobs(text: str) -> int:
         f"{value!r} {problem}"))
 
 
-def _output_dir(text: str, default: bool = False) -> Path:
+def _cores() -> int:
+    """The cores this process may run on (its CPU affinity where the system has one), within --jobs' range."""
+    count = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return max(JOBS.low, min(JOBS.high, count))
+
+
+def _output_dir(text: str, default: bool = False, option: str = "--out") -> Path:
     """``--out`` as a Path, once it is known that the command can stage files beside it and move them in.
 
     Checked before any work and creating nothing: it must not be empty, must be a directory if it
@@ -80,7 +87,7 @@ def _output_dir(text: str, default: bool = False) -> Path:
     ancestor) must take a new folder of the staging name (a probe, removed at once) — which also
     catches read-only and over-long names.
     """
-    fail = lambda problem: _InputError(statement("--out", text, problem + (" (the default)" if default else "")))
+    fail = lambda problem: _InputError(statement(option, text, problem + (" (the default)" if default else "")))
     out = Path(text)
     if not text.strip():
         raise fail("is empty: give a directory")
@@ -124,10 +131,16 @@ def _parser() -> _Parser:
                            help="output directory (default: %(default)s)")
     reproduce.add_argument("--only", metavar="LIST",
                            help="comma-separated studies, e.g. sec3,sec5a (default: all available)")
-    reproduce.add_argument("--jobs", metavar="N", type=_jobs, default=1,
-                           help="solver processes at a time (default: %(default)s)")
+    reproduce.add_argument("--jobs", metavar="N", type=_jobs, default=_cores(),
+                           help="solver processes at a time (default: this machine's cores, %(default)s)")
     reproduce.add_argument("--quick", action="store_true",
                            help="fewer cases and looser tolerances: a smoke test, not for conclusions")
+    reproduce.add_argument("--cache", metavar="DIR", default=None,
+                           help="where solved cases are kept and re-used while nothing that defines them "
+                                "changes (problem, tuning, study, gekko_tow's version and code) "
+                                f"(default: {default_cache_dir()})")
+    reproduce.add_argument("--fresh", action="store_true",
+                           help="solve every case again, ignoring the cache (the new results are kept in it)")
     reproduce.set_defaults(run=_reproduce)
 
     solve = commands.add_parser(
@@ -337,18 +350,41 @@ def _report(entries: list, args) -> str:
     return "\n".join(lines)
 
 
+def _study_cost(cache: ResultCache, name: str, quick: bool, jobs: int) -> float | None:
+    """What the study cost when last run (as quick or full), scaled to ``jobs`` processes, s."""
+    mode = "quick" if quick else "full"
+    seconds, then = cache.cost(f"study:{name}:{mode}"), cache.cost(f"study:{name}:{mode}:jobs")
+    return None if seconds is None else seconds * (then or jobs) / jobs
+
+
 def _reproduce(args) -> int:
     studies = available_studies()
     names = _chosen(args.only, studies)
     out = _output_dir(args.out, default=args.out == _DEFAULT_OUT)
+    cache_dir = _output_dir(args.cache or str(default_cache_dir()), default=args.cache is None, option="--cache")
+    cache = ResultCache(cache_dir, reuse=not args.fresh)
     modules = {name: load_study(name) for name in names}
+    mode = "quick" if args.quick else "full"
+    print(f"{len(names)} stud{'ies' if len(names) != 1 else 'y'}, {args.jobs} job{'s' * (args.jobs > 1)}; "
+          + ("--fresh: solving every case again" if args.fresh else f"re-using unchanged cases from {cache_dir}"),
+          flush=True)
     entries = []
     with staged_output(out) as scratch, _progress_log():
-        for name, module in modules.items():
+        for index, (name, module) in enumerate(modules.items()):
+            costs = {n: _study_cost(cache, n, args.quick, args.jobs) for n in names[index:]}
+            later = names[index + 1:]
+            later_s = sum(costs[n] for n in later if costs[n] is not None)
+            unmeasured = tuple(n for n in later if costs[n] is None)
+            this = "not measured yet" if costs[name] is None else f"{duration(costs[name])} last time"
+            whole = duration((costs[name] or 0.0) + later_s) + (
+                f" + {', '.join((name,) * (costs[name] is None) + unmeasured)} (not measured yet)"
+                if costs[name] is None or unmeasured else "")
             print(f"== {name}: {module.TITLE}", flush=True)
+            print(f"ETA {name}: {this}; whole run {whole}", flush=True)
             start = time.perf_counter()
             try:
-                result = module.run(scratch / name, quick=args.quick, jobs=args.jobs)
+                with running_study(StudyRun(name, cache, later_s, unmeasured)):
+                    result = module.run(scratch / name, quick=args.quick, jobs=args.jobs)
             except Exception as err:  # a crashed study is reported; the others still run
                 if args.verbose:
                     traceback.print_exc()
@@ -356,6 +392,9 @@ def _reproduce(args) -> int:
                 result = StudyResult(name, pd.DataFrame(), "", [], False,
                                      [f"{type(err).__name__}: {err}"])
             elapsed = time.perf_counter() - start
+            if result.ok:
+                cache.record(f"study:{name}:{mode}", elapsed)
+                cache.record(f"study:{name}:{mode}:jobs", args.jobs)
             print(f"== {name}: {'passed' if result.ok else 'FAILED'} in {elapsed:.1f} s", flush=True)
             for line in result.failures:
                 print(f"   {line}", flush=True)

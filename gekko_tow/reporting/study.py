@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
+import contextvars
 import os
 import signal
 import sys
@@ -26,6 +27,7 @@ from ..errors import ScenarioError, SolveError, Terminated
 from ..optimisation.problem import MPCTuning, TrackingProblem
 from ..optimisation.trajectory import TrajectoryResult, solve_trajectory
 from ..simulation.replay import BAND_TOLERANCE, DRIFT_LIMIT_M
+from .cache import ResultCache
 from .markdown import markdown_table, staged_output
 from .summary import integer_counts, paper_results, summarize
 
@@ -81,11 +83,14 @@ class Outcome:
         return self.result is not None
 
 
-def _solve(case: Case) -> Outcome:
+def _solve(case: Case) -> tuple[Outcome, float]:
+    """The case's outcome and its wall time, s (a failed case's too)."""
+    start = time.perf_counter()
     try:
-        return Outcome(case, solve_trajectory(case.problem, case.tuning, guess=case.guess))
+        outcome = Outcome(case, solve_trajectory(case.problem, case.tuning, guess=case.guess))
     except SolveError as err:
-        return Outcome(case, None, str(err))
+        outcome = Outcome(case, None, str(err))
+    return outcome, time.perf_counter() - start
 
 
 WORKER_EXIT_S = 5.0  # how long terminated workers get to clean up before they are killed
@@ -232,11 +237,114 @@ def run_script(main: Callable[[], int]) -> int:
         return 128 + (signal.SIGTERM if terminated else signal.SIGINT)
 
 
+@dataclass(frozen=True)
+class StudyRun:
+    """What ``gekko-tow reproduce`` tells :func:`run_cases` about the study it runs (:func:`running_study`).
+
+    Parameters
+    ----------
+    study : str
+        The study's name: the cache's folder and the cost records' prefix.
+    cache : ResultCache or None
+        Solved cases to re-use and keep, and what cases cost before; None: neither.
+    later_s : float
+        Expected wall time of the studies after this one, s (for the whole run's ETA).
+    unmeasured : tuple of str
+        Later studies with no measured cost yet (left out of ``later_s``).
+    """
+
+    study: str
+    cache: ResultCache | None = None
+    later_s: float = 0.0
+    unmeasured: tuple[str, ...] = ()
+
+
+_RUN: contextvars.ContextVar[StudyRun | None] = contextvars.ContextVar("gekko_tow_study_run", default=None)
+
+
+@contextlib.contextmanager
+def running_study(run: StudyRun) -> Iterator[None]:
+    """Every :func:`run_cases` inside the block re-uses and keeps cases in ``run.cache`` and
+    prints ETA lines for ``run.study`` and the whole run.
+
+    Parameters
+    ----------
+    run : StudyRun
+        The study and its cache.
+
+    Yields
+    ------
+    None
+    """
+    token = _RUN.set(run)
+    try:
+        yield
+    finally:
+        _RUN.reset(token)
+
+
+# Expected wall time of a case never measured before, s per time point per cable link: the
+# paper's Section V cases took 0.3-0.8 s on the project's 2-core VM (e.g. 62 points x 2 links
+# in 55-101 s).  The estimate is scaled by the cases measured as they finish.
+EXPECTED_S_PER_POINT_LINK = 0.6
+
+
+def duration(seconds: float) -> str:
+    """``"1h02m"``, ``"3m05s"`` or ``"42s"``.
+
+    Parameters
+    ----------
+    seconds : float
+        A span, s (negative counts as 0).
+
+    Returns
+    -------
+    str
+    """
+    s = round(max(0.0, seconds))
+    return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s" if s >= 60 else f"{s}s"
+
+
+class _Estimate:
+    """The remaining time of a study's cases: each case's last measured cost (or the expected
+    one), all scaled by how the cases finished so far compare with their estimates."""
+
+    def __init__(self, run: StudyRun, cases: list[Case], jobs: int):
+        self.run, self.jobs, self.done, self.actual = run, max(1, jobs), 0.0, 0.0
+        self.cost, measured = {}, 0
+        for case in cases:
+            known = run.cache.cost(f"case:{run.study}/{case.name}") if run.cache else None
+            measured += known is not None
+            points = len(case.problem.solve_times)
+            self.cost[case.name] = known if known is not None else \
+                EXPECTED_S_PER_POINT_LINK * points * case.problem.system.cable.links
+        self.basis = "measured before" if measured == len(cases) else \
+            "expected" if not measured else f"{measured} of {len(cases)} measured before"
+
+    def finished(self, case: Case, seconds: float) -> None:
+        self.done += self.cost[case.name]
+        self.actual += seconds
+
+    def line(self, left: list[Case]) -> str:
+        scale = self.actual / self.done if self.done > 0 else 1.0
+        costs = [scale * self.cost[c.name] for c in left]
+        remaining = max(sum(costs) / min(self.jobs, len(costs)), max(costs)) if costs else 0.0
+        whole = f"whole run {duration(remaining + self.run.later_s)}"
+        if self.run.unmeasured:
+            whole += f" + {', '.join(self.run.unmeasured)} (not measured yet)"
+        basis = self.basis if not self.done else f"{self.basis}, x{scale:.2f} as measured so far"
+        return (f"ETA {self.run.study}: {duration(remaining)} for {len(left)} case{'s' * (len(left) != 1)} "
+                f"left ({basis}, {self.jobs} job{'s' * (self.jobs > 1)}); {whole}")
+
+
 def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]:
     """Solve every case (``jobs`` processes at a time), printing each start and finish.
 
     A :class:`SolveError` (failed solve, or limits violated) becomes a failed :class:`Outcome`,
-    so one bad case does not cost the others.
+    so one bad case does not cost the others.  Inside :func:`running_study` (as ``gekko-tow
+    reproduce`` runs a study) a case kept in the run's cache is re-used instead of solved (and
+    says so), every solved case is kept, and an ETA line for the study and the whole run is
+    printed at the start and after every case.
 
     Parameters
     ----------
@@ -253,33 +361,61 @@ def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]
         In the order of ``cases``.
     """
     start = time.perf_counter()
+    run = _RUN.get()
+    cache = run.cache if run is not None else None
 
-    def finished(outcome: Outcome) -> None:
-        elapsed = time.perf_counter() - start
+    def say(text: str) -> None:
+        print(f"[{time.perf_counter() - start:6.1f} s] {text}", file=out, flush=True)
+
+    outcomes = {}
+    for case in cases:
+        kept = cache.get(run.study, case) if cache is not None else None
+        if kept is not None:
+            result, solved = kept
+            outcomes[case.name] = Outcome(case, result)
+            say(f"{case.name}: re-used from the cache (solved {solved} in {result.wall_time_s:.1f} s, "
+                f"{result.iterations} IPOPT iterations, objective {result.objective:.4g}); --fresh solves it again")
+    todo = [case for case in cases if case.name not in outcomes]
+    if cache is not None and outcomes:
+        say(f"{run.study}: {len(outcomes)} of {len(cases)} cases re-used from {cache.directory}, "
+            f"{len(todo)} to solve")
+    estimate = _Estimate(run, todo, jobs) if run is not None and todo else None
+    left = list(todo)
+
+    def finished(outcome: Outcome, seconds: float) -> None:
         if outcome.ok:
             r = outcome.result
             drift = f", replay drift {r.replay.drift_m:.3f} m" if r.replay else ""
-            print(f"[{elapsed:6.1f} s] {outcome.case.name}: done in {r.wall_time_s:.1f} s, "
-                  f"{r.iterations} IPOPT iterations, objective {r.objective:.4g}{drift}",
-                  file=out, flush=True)
+            say(f"{outcome.case.name}: done in {r.wall_time_s:.1f} s, {r.iterations} IPOPT iterations, "
+                f"objective {r.objective:.4g}{drift}")
+            if cache is not None:
+                cache.put(run.study, outcome.case, r)
         else:
-            print(f"[{elapsed:6.1f} s] {outcome.case.name}: FAILED — {outcome.error}", file=out, flush=True)
+            say(f"{outcome.case.name}: FAILED — {outcome.error}")
+            if cache is not None:
+                cache.record(f"case:{run.study}/{outcome.case.name}", seconds)
+        left.remove(outcome.case)
+        if estimate is not None:
+            estimate.finished(outcome.case, seconds)
+            say(estimate.line(left))
 
-    outcomes = {}
+    if estimate is not None:
+        say(estimate.line(left))
     if jobs <= 1:
-        for case in cases:
-            print(f"[{time.perf_counter() - start:6.1f} s] {case.name}: solving", file=out, flush=True)
-            outcomes[case.name] = _solve(case)
-            finished(outcomes[case.name])
-    else:
+        for case in todo:
+            say(f"{case.name}: solving")
+            outcome, seconds = _solve(case)
+            outcomes[case.name] = outcome
+            finished(outcome, seconds)
+    elif todo:
         with WorkerPool(jobs) as pool:
-            futures = [pool.submit(_solve, case) for case in cases]
-            for case in cases:
-                print(f"[{time.perf_counter() - start:6.1f} s] {case.name}: queued", file=out, flush=True)
+            futures = [pool.submit(_solve, case) for case in todo]
+            for case in todo:
+                say(f"{case.name}: queued")
             for future in concurrent.futures.as_completed(futures):
-                outcome = future.result()
+                outcome, seconds = future.result()
                 outcomes[outcome.case.name] = outcome
-                finished(outcome)
+                finished(outcome, seconds)
     return [outcomes[case.name] for case in cases]
 
 
