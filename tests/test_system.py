@@ -265,6 +265,8 @@ def test_the_tests_run_against_the_installed_package():
         source = Path(origin["url"].removeprefix("file://")).resolve()
         assert imported == source / "gekko_tow" / "__init__.py"
     else:
+        checkout = Path(__file__).resolve().parent.parent / "gekko_tow" / "__init__.py"
+        assert imported != checkout, "the checkout is imported, not the installed package"
         installed = [f for f in dist.files or () if f.as_posix() == "gekko_tow/__init__.py"]
         assert len(installed) == 1, "the distribution does not list gekko_tow/__init__.py"
         assert imported == Path(dist.locate_file(installed[0])).resolve(), \
