@@ -179,7 +179,7 @@ def test_reproduce_reuses_the_cache_and_fresh_ignores_it(tmp_path, capsys, monke
     assert cli.main(argv) == 0
     printed = capsys.readouterr().out
     assert len(solves) == 2 and "re-used" not in printed
-    assert "ETA sec5a: not measured yet; whole run 0s + sec5a, sec5b (not measured yet)" in printed
+    assert "ETA sec5a: not measured yet; whole run sec5a, sec5b (not measured yet)" in printed
 
     assert cli.main(argv) == 0
     printed = capsys.readouterr().out

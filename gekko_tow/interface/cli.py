@@ -376,9 +376,9 @@ def _reproduce(args) -> int:
             later_s = sum(costs[n] for n in later if costs[n] is not None)
             unmeasured = tuple(n for n in later if costs[n] is None)
             this = "not measured yet" if costs[name] is None else f"{duration(costs[name])} last time"
-            whole = duration((costs[name] or 0.0) + later_s) + (
-                f" + {', '.join((name,) * (costs[name] is None) + unmeasured)} (not measured yet)"
-                if costs[name] is None or unmeasured else "")
+            known, unknown = (costs[name] or 0.0) + later_s, (name,) * (costs[name] is None) + unmeasured
+            whole = " + ".join([duration(known)] * (known > 0 or not unknown)
+                               + [f"{', '.join(unknown)} (not measured yet)"] * bool(unknown))
             print(f"== {name}: {module.TITLE}", flush=True)
             print(f"ETA {name}: {this}; whole run {whole}", flush=True)
             start = time.perf_counter()
