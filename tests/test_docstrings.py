@@ -4,8 +4,9 @@ Every function, class and public method reachable from ``gekko_tow.__all__`` (an
 has a docstring; one that takes parameters has a ``Parameters`` section naming each of them, one
 that returns something has a ``Returns`` (or, for a generator, ``Yields``) section.  A class documents
 its constructor's parameters (a dataclass: its fields).  Cross-references (``:func:`…```, a dotted
-``gekko_tow.…`` name) in the package's sources and the README must resolve, so a renamed module cannot leave a
-docstring pointing at nothing.  The checker is itself tested on small undocumented examples.
+``gekko_tow.…`` name) in the package's sources, the README and the manual (docs/) must resolve, so a
+renamed module cannot leave a docstring pointing at nothing.  The checker is itself tested on small
+undocumented examples.
 """
 from __future__ import annotations
 
@@ -324,6 +325,10 @@ def test_a_stale_reference_is_caught(text):
     assert dangling_references(text, gekko_tow.simulation.integrator)
 
 
-def test_the_readme_names_only_modules_and_objects_that_exist():
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
-    assert not dangling_references(readme, gekko_tow)
+_ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.parametrize("page", ["README.md", "CHANGELOG.md", *sorted(p.relative_to(_ROOT).as_posix()
+                                                       for p in (_ROOT / "docs").rglob("*.md"))])
+def test_the_readme_and_the_manual_name_only_modules_and_objects_that_exist(page):
+    assert not dangling_references((_ROOT / page).read_text(encoding="utf-8"), gekko_tow)

@@ -202,18 +202,20 @@ def test_gekko_evaluates_the_fitted_paths(tmp_path):
         assert gekko_miss(path, np.linspace(-10.0, 40.0, 26), "fitted_check") < 1e-6
 
 
-def _readme_block(heading: str) -> str:
-    text = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+def _manual_block(page: str, heading: str) -> str:
+    """The first Python example after ``heading`` on a page of the manual (``docs/``)."""
+    text = (Path(__file__).resolve().parent.parent / "docs" / page).read_text(encoding="utf-8")
     after = text[text.index(heading):]
     start = after.index("```python\n") + len("```python\n")
     return after[start:after.index("```", start)]
 
 
 @pytest.mark.slow
-def test_the_readme_worked_example_solves(capsys):
-    """The README's own-path example, run as written: a short solve, replayed honestly."""
+def test_the_manuals_own_path_example_solves(capsys):
+    """The manual's own-path example (tutorials/path.md), run as written: a short solve, replayed honestly."""
     namespace = {}
-    exec(compile(_readme_block("### Your own path in Python"), "README.md", "exec"), namespace)
+    exec(compile(_manual_block("tutorials/path.md", "## Your own path in Python"), "docs/tutorials/path.md", "exec"),
+         namespace)
     result = namespace["result"]
     rms, drift = (float(x) for x in capsys.readouterr().out.split())
     assert rms < 1.0 and drift < 0.5 and result.replay.drift_m == drift

@@ -183,6 +183,8 @@ class StepRecord:
 class RecedingHorizonController:
     """The IMODE 6 model built once, solved from a first guess, then re-solved each step.
 
+    Call :meth:`close` (or use it as a context manager) to remove its run folder.
+
     Parameters
     ----------
     problem : TrackingProblem
@@ -191,8 +193,6 @@ class RecedingHorizonController:
     settings : ClosedLoopSettings
     guess : Guess
         Whole-horizon guess whose first row is the measured state at t = 0.
-
-    Call :meth:`close` (or use it as a context manager) to remove its run folder.
     """
 
     def __init__(self, problem: TrackingProblem, tuning: MPCTuning, settings: ClosedLoopSettings, guess: Guess):

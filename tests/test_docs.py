@@ -1,0 +1,136 @@
+"""The manual's configuration is consistent, without building it (no MkDocs, no network).
+
+``mkdocs build --strict`` (``pip install '.[docs]'``) renders the site and the API reference;
+these fast checks catch what breaks it most often, and what the README shares with it: a page
+in the navigation that does not exist, a page left out of it, a relative link or anchor to
+nothing, a Python example that does not parse, and the README's install and test commands
+drifting from what CI runs.
+"""
+import re
+import unicodedata
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+DOCS = ROOT / "docs"
+PAGES = sorted(DOCS.rglob("*.md"))
+TEXTS = [ROOT / "README.md", ROOT / "CHANGELOG.md", *PAGES]
+LINK = re.compile(r"!?\[(?:[^\]\[]|\[[^\]]*\])*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")
+SNIPPET = re.compile(r'^--8<-- "([^"]+)"\s*$', re.MULTILINE)
+
+
+def config() -> dict:
+    return yaml.safe_load((ROOT / "mkdocs.yml").read_text(encoding="utf-8"))
+
+
+def nav_pages(nav) -> list[str]:
+    """Every page file named in mkdocs.yml's nav, in order."""
+    if isinstance(nav, str):
+        return [nav]
+    if isinstance(nav, list):
+        return [page for item in nav for page in nav_pages(item)]
+    if isinstance(nav, dict):
+        return [page for value in nav.values() for page in nav_pages(value)]
+    raise AssertionError(f"nav entry {nav!r} is neither a page, a list nor a section")
+
+
+def prose(text: str) -> str:
+    """The text outside fenced code blocks (links in code are not links)."""
+    return re.sub(r"^```.*?^```", "", text, flags=re.MULTILINE | re.DOTALL)
+
+
+def slug(heading: str) -> str:
+    """The anchor Python-Markdown's toc gives a heading (its default slugify, markup removed)."""
+    text = re.sub(r"[`*]", "", heading)
+    text = re.sub(r"\[([^\]]*)\]\([^)]*\)", r"\1", text)
+    text = unicodedata.normalize("NFKD", text).encode("ascii", "ignore").decode("ascii")
+    text = re.sub(r"[^\w\s-]", "", text).strip().lower()
+    return re.sub(r"[-\s]+", "-", text)
+
+
+def anchors(path: Path) -> set[str]:
+    text = prose(path.read_text(encoding="utf-8"))
+    found, seen = set(), {}
+    for heading in re.findall(r"^#{1,6}\s+(.+?)\s*#*$", text, flags=re.MULTILINE):
+        base = slug(heading)
+        n = seen.get(base, 0)
+        seen[base] = n + 1
+        found.add(base if n == 0 else f"{base}_{n}")
+    return found
+
+
+def test_every_page_of_the_navigation_exists_and_every_page_is_in_it():
+    cfg = config()
+    assert cfg["docs_dir"] == "docs" and cfg.get("strict") is True
+    named = nav_pages(cfg["nav"])
+    missing = [page for page in named if not (DOCS / page).is_file()]
+    assert not missing, f"in mkdocs.yml's nav but not in docs/: {missing}"
+    assert len(named) == len(set(named)), "a page appears twice in the nav"
+    left_out = [p.relative_to(DOCS).as_posix() for p in PAGES if p.relative_to(DOCS).as_posix() not in named]
+    assert not left_out, f"pages not in mkdocs.yml's nav: {left_out}"
+
+
+def test_the_back_ends_page_is_in_the_navigation():
+    """The lead's CasADi page has its place (docs/backends.md) under its title."""
+    sections = [item for item in config()["nav"] if isinstance(item, dict)]
+    assert {"Back ends: GEKKO and CasADi": "backends.md"} in sections
+
+
+def test_the_api_reference_is_generated_from_the_docstrings_of_modules_that_exist():
+    import importlib.util
+
+    handler = config()["plugins"][1]["mkdocstrings"]["handlers"]["python"]["options"]
+    assert handler["docstring_style"] == "numpy"
+    targets = [t for page in (DOCS / "api").glob("*.md")
+               for t in re.findall(r"^::: (\S+)", page.read_text(encoding="utf-8"), re.MULTILINE)]
+    assert "gekko_tow.optimisation.trajectory" in targets
+    assert [t for t in targets if importlib.util.find_spec(t) is None] == []
+
+
+@pytest.mark.parametrize("path", TEXTS, ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_every_relative_link_and_anchor_resolves(path):
+    text = prose(path.read_text(encoding="utf-8"))
+    broken = []
+    for target in LINK.findall(text):
+        if re.match(r"[a-z]+:", target):
+            continue  # http(s), mailto: not checked here (no network)
+        file, _, anchor = target.partition("#")
+        resolved = (path.parent / file).resolve() if file else path
+        if not resolved.exists():
+            broken.append(f"{target}: no such file")
+            continue
+        if DOCS in path.parents and DOCS not in resolved.parents:
+            broken.append(f"{target}: outside docs/, which the built site does not hold")
+        if anchor and resolved.suffix == ".md" and anchor not in anchors(resolved):
+            broken.append(f"{target}: no heading with anchor #{anchor}")
+    assert not broken, f"{path.relative_to(ROOT)}: " + "; ".join(broken)
+
+
+def test_snippets_name_files_that_exist():
+    for page in PAGES:
+        for name in SNIPPET.findall(page.read_text(encoding="utf-8")):
+            assert (ROOT / name).is_file(), f"{page.relative_to(ROOT)} includes {name}, which does not exist"
+
+
+@pytest.mark.parametrize("path", TEXTS, ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_every_python_example_parses(path):
+    blocks = re.findall(r"^```python\n(.*?)^```", path.read_text(encoding="utf-8"), re.MULTILINE | re.DOTALL)
+    for number, block in enumerate(blocks, 1):
+        compile(block, f"{path.relative_to(ROOT)} example {number}", "exec")
+
+
+def test_the_readme_is_short_and_its_commands_are_what_ci_runs():
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    assert len(readme.splitlines()) <= 200
+    for command in ("pip install '.[test]'", "python -m pytest"):
+        assert command in readme and command in ci, command
+    assert "docs/getting-started.md" in readme  # the way into the manual
+
+
+def test_the_slug_matches_python_markdowns_for_the_headings_used():
+    assert slug("Adding your own constraints: `extend`") == "adding-your-own-constraints-extend"
+    assert slug("Section V.A — constant-ground-speed orbit") == "section-va-constant-ground-speed-orbit"
+    assert slug("Verification: the replay") == "verification-the-replay"
