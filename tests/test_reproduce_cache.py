@@ -105,7 +105,8 @@ def test_a_second_run_reuses_what_did_not_change_and_says_so(tmp_path, solves):
     assert "re-used" not in printed
     assert re.search(r"ETA sec5a: \S+ for 2 cases left \(expected, 1 job\); whole run \S+ \+ closed_loop "
                      r"\(not measured yet\)", printed), printed
-    assert "ETA sec5a: 0s for 0 cases left" in printed
+    assert "ETA sec5a: " in printed.split("given_wind0: done")[1]  # updated after the first case
+    assert "for 0 cases left" not in printed
 
     changed = gt.Case("given_wind5", gt.with_wind(PROBLEM, (0.0, 6.0, 0.0)))
     second, printed = run([calm, changed], ResultCache(tmp_path))
@@ -185,7 +186,7 @@ def test_reproduce_reuses_the_cache_and_fresh_ignores_it(tmp_path, capsys, monke
     printed = capsys.readouterr().out
     assert len(solves) == 2
     assert "given_wind0: re-used from the cache" in printed and "sec5b: 1 of 1 cases re-used" in printed
-    assert re.search(r"ETA sec5a: \S+ last time; whole run \S+\n", printed), printed
+    assert re.search(r"ETA sec5a: \S+ last time \(1 job\); whole run \S+\n", printed), printed
 
     assert cli.main([*argv, "--fresh"]) == 0
     printed = capsys.readouterr().out

@@ -350,11 +350,11 @@ def _report(entries: list, args) -> str:
     return "\n".join(lines)
 
 
-def _study_cost(cache: ResultCache, name: str, quick: bool, jobs: int) -> float | None:
-    """What the study cost when last run (as quick or full), scaled to ``jobs`` processes, s."""
+def _study_cost(cache: ResultCache, name: str, quick: bool) -> tuple[float | None, str]:
+    """What the study cost when it last passed (as quick or full), s, and with how many jobs."""
     mode = "quick" if quick else "full"
-    seconds, then = cache.cost(f"study:{name}:{mode}"), cache.cost(f"study:{name}:{mode}:jobs")
-    return None if seconds is None else seconds * (then or jobs) / jobs
+    jobs = cache.cost(f"study:{name}:{mode}:jobs")
+    return cache.cost(f"study:{name}:{mode}"), "" if jobs is None else f" ({jobs:g} job{'s' * (jobs != 1)})"
 
 
 def _reproduce(args) -> int:
@@ -371,11 +371,13 @@ def _reproduce(args) -> int:
     entries = []
     with staged_output(out) as scratch, _progress_log():
         for index, (name, module) in enumerate(modules.items()):
-            costs = {n: _study_cost(cache, n, args.quick, args.jobs) for n in names[index:]}
+            measured = {n: _study_cost(cache, n, args.quick) for n in names[index:]}
+            costs = {n: seconds for n, (seconds, _) in measured.items()}
             later = names[index + 1:]
             later_s = sum(costs[n] for n in later if costs[n] is not None)
             unmeasured = tuple(n for n in later if costs[n] is None)
-            this = "not measured yet" if costs[name] is None else f"{duration(costs[name])} last time"
+            this = "not measured yet" if costs[name] is None else \
+                f"{duration(costs[name])} last time{measured[name][1]}"
             known, unknown = (costs[name] or 0.0) + later_s, (name,) * (costs[name] is None) + unmeasured
             whole = " + ".join([duration(known)] * (known > 0 or not unknown)
                                + [f"{', '.join(unknown)} (not measured yet)"] * bool(unknown))

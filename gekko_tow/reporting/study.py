@@ -397,7 +397,8 @@ def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]
         left.remove(outcome.case)
         if estimate is not None:
             estimate.finished(outcome.case, seconds)
-            say(estimate.line(left))
+            if left:
+                say(estimate.line(left))
 
     if estimate is not None:
         say(estimate.line(left))
