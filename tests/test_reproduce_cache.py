@@ -199,3 +199,10 @@ def test_jobs_default_to_the_machines_cores():
     args = cli._parser().parse_args(["reproduce"])
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     assert args.jobs == min(cores, 64) and not args.fresh and args.cache is None
+
+
+def test_a_cache_that_cannot_be_written_costs_a_solve_next_time_not_this_run(tmp_path, solves):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder", encoding="utf-8")
+    outcomes, printed = run([gt.Case("given_wind0", PROBLEM)], ResultCache(blocker / "cache"))
+    assert outcomes[0].ok and "given_wind0: not kept in the cache" in printed

@@ -172,23 +172,27 @@ class ResultCache:
         Returns
         -------
         bool
-            Whether it was kept (not for a case :func:`case_key` cannot describe).
+            Whether it was kept: not for a case :func:`case_key` cannot describe, nor when the
+            cache cannot be written (a full disk costs the next run a solve, not this run).
         """
         key = case_key(study, case)
         if key is None:
             return False
         entry = self._entry(study, case, key)
-        entry.parent.mkdir(parents=True, exist_ok=True)
-        scratch = Path(tempfile.mkdtemp(prefix=f".{entry.name}-", dir=entry.parent))
         try:
-            result.save(scratch)
-            (scratch / _STAMP).write_text(json.dumps(
-                {"key": key, "solved": datetime.datetime.now().isoformat(timespec="seconds")}), encoding="utf-8")
-            shutil.rmtree(entry, ignore_errors=True)
-            scratch.rename(entry)
-        finally:
-            shutil.rmtree(scratch, ignore_errors=True)
-        self.record(f"case:{study}/{case.name}", result.wall_time_s)
+            entry.parent.mkdir(parents=True, exist_ok=True)
+            scratch = Path(tempfile.mkdtemp(prefix=f".{entry.name}-", dir=entry.parent))
+            try:
+                result.save(scratch)
+                (scratch / _STAMP).write_text(json.dumps(
+                    {"key": key, "solved": datetime.datetime.now().isoformat(timespec="seconds")}), encoding="utf-8")
+                shutil.rmtree(entry, ignore_errors=True)
+                scratch.rename(entry)
+            finally:
+                shutil.rmtree(scratch, ignore_errors=True)
+            self.record(f"case:{study}/{case.name}", result.wall_time_s)
+        except (OSError, GekkoTowError):
+            return False
         return True
 
     def _read_costs(self) -> dict:
@@ -224,7 +228,10 @@ class ResultCache:
             Wall time.
         """
         self._costs[name] = float(seconds)
-        self.directory.mkdir(parents=True, exist_ok=True)
         scratch = self.directory / f".{_COSTS}.{os.getpid()}"
-        scratch.write_text(json.dumps(self._costs, indent=1, sort_keys=True), encoding="utf-8")
-        scratch.replace(self.directory / _COSTS)
+        try:
+            self.directory.mkdir(parents=True, exist_ok=True)
+            scratch.write_text(json.dumps(self._costs, indent=1, sort_keys=True), encoding="utf-8")
+            scratch.replace(self.directory / _COSTS)
+        except OSError:
+            scratch.unlink(missing_ok=True)  # an estimate lost, nothing else

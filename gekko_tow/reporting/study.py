@@ -388,8 +388,9 @@ def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]
             drift = f", replay drift {r.replay.drift_m:.3f} m" if r.replay else ""
             say(f"{outcome.case.name}: done in {r.wall_time_s:.1f} s, {r.iterations} IPOPT iterations, "
                 f"objective {r.objective:.4g}{drift}")
-            if cache is not None:
-                cache.put(run.study, outcome.case, r)
+            if cache is not None and not cache.put(run.study, outcome.case, r):
+                say(f"{outcome.case.name}: not kept in the cache (not describable as data, or the cache "
+                    f"cannot be written); the next run solves it again")
         else:
             say(f"{outcome.case.name}: FAILED — {outcome.error}")
             if cache is not None:
