@@ -134,3 +134,26 @@ def test_the_slug_matches_python_markdowns_for_the_headings_used():
     assert slug("Adding your own constraints: `extend`") == "adding-your-own-constraints-extend"
     assert slug("Section V.A — constant-ground-speed orbit") == "section-va-constant-ground-speed-orbit"
     assert slug("Verification: the replay") == "verification-the-replay"
+
+
+def python_blocks(path: Path) -> list[str]:
+    return re.findall(r"^```python\n(.*?)^```", path.read_text(encoding="utf-8"), re.MULTILINE | re.DOTALL)
+
+
+def test_the_getting_started_example_is_the_readmes():
+    assert python_blocks(DOCS / "getting-started.md")[0] == python_blocks(ROOT / "README.md")[0]
+
+
+@pytest.mark.slow
+def test_the_readmes_example_runs(tmp_path, monkeypatch, capsys):
+    """As written, in an empty folder: a short solve, replayed, saved, reloaded, drawn."""
+    import gekko_tow as gt
+
+    monkeypatch.chdir(tmp_path)
+    namespace = {}
+    exec(compile(python_blocks(ROOT / "README.md")[0], "README.md", "exec"), namespace)
+    rms, drift = (float(x) for x in capsys.readouterr().out.split())
+    result = namespace["result"]
+    assert drift == result.replay.drift_m <= 0.5 and rms == gt.summarize(result)["tracking_rms_m"]
+    assert gt.TrajectoryResult.load(tmp_path / "runs" / "first").frame.equals(result.frame)
+    assert (tmp_path / "first.png").stat().st_size > 10_000
