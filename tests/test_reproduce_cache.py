@@ -206,3 +206,13 @@ def test_a_cache_that_cannot_be_written_costs_a_solve_next_time_not_this_run(tmp
     blocker.write_text("not a folder", encoding="utf-8")
     outcomes, printed = run([gt.Case("given_wind0", PROBLEM)], ResultCache(blocker / "cache"))
     assert outcomes[0].ok and "given_wind0: not kept in the cache" in printed
+
+
+def test_a_cache_folder_that_cannot_be_made_is_refused_before_any_work(tmp_path, capsys, solves):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder", encoding="utf-8")
+    code = cli.main(["reproduce", "--only", "sec5a", "--out", str(tmp_path / "out"), "--cache", str(blocker / "c")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and err.startswith("gekko-tow reproduce: error: --cache = ")
+    assert "lies under" in err and not solves
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
