@@ -99,6 +99,8 @@ def controller_for(problem: TrackingProblem, tuning: MPCTuning, settings: Closed
                    guess: Guess) -> PlanFollower:
     """The receding-horizon controller of ``tuning.backend``, built and solved once from ``guess``.
 
+    Call :meth:`close` (or use it as a context manager) to remove its run folder.
+
     Parameters
     ----------
     problem : TrackingProblem

@@ -19,6 +19,8 @@ from .transcription import build
 class Controller(PlanFollower):
     """The IMODE 6 model built once, solved from a first guess, then re-solved each step.
 
+    Call :meth:`close` (or use it as a context manager) to remove its run folder.
+
     Parameters
     ----------
     problem : TrackingProblem
@@ -27,8 +29,6 @@ class Controller(PlanFollower):
     settings : ClosedLoopSettings
     guess : Guess
         Whole-horizon guess whose first row is the measured state at t = 0.
-
-    Call :meth:`close` (or use it as a context manager) to remove its run folder.
     """
 
     def __init__(self, problem: TrackingProblem, tuning: MPCTuning, settings: ClosedLoopSettings, guess: Guess):
