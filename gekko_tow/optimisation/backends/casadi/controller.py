@@ -22,7 +22,7 @@ from ...guess import Guess
 from ...problem import MPCTuning, TrackingProblem
 from ...transcription import first_order, node_times
 from .nlp import Structure, compiled, point_function
-from .transcription import initial_point, parameters, run, solution, state_matrix
+from .transcription import imajor, initial_point, parameters, run, solution, state_matrix
 
 # A warm start from the shifted optimum, multipliers included: IPOPT starts near the central path.
 WARM_START = (("warm_start_init_point", "yes"), ("warm_start_bound_push", 1e-6),
@@ -49,10 +49,10 @@ class Controller(PlanFollower):
         self.times = problem.solve_times
         resolve = dataclasses.replace(tuning, solver_options=tuple(settings.solver_options))
         structure = Structure.of(problem, resolve, settings.max_iter, settings.time_budget)
-        self.cold, self.nlp = compiled(structure), compiled(structure.with_options(WARM_START))
-        points = node_times(self.times, tuning.nodes).ravel()
-        self.decay = np.ones(points.size) if settings.gust_memory is None else \
-            first_order(1.0, 0.0, settings.gust_memory, self.times, tuning.nodes).ravel()
+        self.cold, self.nlp = compiled(structure), compiled(structure.with_options(WARM_START, expand=True))
+        points = node_times(self.times, tuning.nodes).size
+        self.decay = np.ones(points) if settings.gust_memory is None else \
+            imajor(first_order(1.0, 0.0, settings.gust_memory, self.times, tuning.nodes))
         self.bias = np.zeros(len(self.cold.structure.cv_names))
         self.first = self._first_solve(guess)
 

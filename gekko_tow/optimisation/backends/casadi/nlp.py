@@ -61,6 +61,7 @@ class Structure:
     max_acceleration: float
     max_acceleration_change: float
     options: tuple
+    expand: bool = False
 
     @classmethod
     def of(cls, problem: TrackingProblem, tuning: MPCTuning, max_iter: int | None = None,
@@ -74,9 +75,10 @@ class Structure:
                    problem.tension_limits, tuple(b.weight for b in bands.values()), tuning.dcost,
                    tuning.mv_dcost_slope, tuning.max_acceleration, tuning.max_acceleration_change, options)
 
-    def with_options(self, extra: tuple) -> Structure:
-        """The same NLP with more IPOPT options (later ones win)."""
-        return dataclasses.replace(self, options=self.options + tuple(extra))
+    def with_options(self, extra: tuple, expand: bool | None = None) -> Structure:
+        """The same NLP with more IPOPT options (later ones win), expanded to SX or not (None: as is)."""
+        return dataclasses.replace(self, options=self.options + tuple(extra),
+                                   expand=self.expand if expand is None else expand)
 
     @property
     def links(self) -> int:
@@ -146,27 +148,29 @@ class TowNLP:
         nx, n, k, p = s.states, s.links, s.steps, s.points
         total = k * p
         ncv = len(s.cv_names)
-        sym = ca.SX.sym  # SX: 2-3x the build time of MX with map, a seventh of its Hessian's cost per iteration
+        # MX over whole arrays, the point function mapped over every point: the graph is a few dozen
+        # operations whatever the horizon, and its derivatives are the point function's (SX) mapped.
+        # Points are ordered by their place in the step, then by step ("i-major"): the last p-th of
+        # every array is the time points.
+        sym = ca.MX.sym
         x0, xs = sym("x0", nx), sym("X", nx, total)
         u, e, d = sym("U", 3, k + 1), sym("E", 2 * ncv, total), sym("D", 3, k)
         wind, desired = sym("W", 3 * (n + 1), total), sym("P", 3, total)
         weight, refs, bias = sym("Q", 1, total), sym("R", 2 * ncv, total), sym("B", ncv)
 
+        at = [slice(i * k, (i + 1) * k) for i in range(p)]  # point i of every step
         weights = mv_weights(s.nodes, s.mv_type)  # (p, 2)
-        u_points = ca.horzcat(*[u[:, j] * weights[i, 0] + u[:, j + 1] * weights[i, 1]
-                                for j in range(k) for i in range(p)])
-        point = point_function(s).map(total)
-        rhs, cvs, drogue = point(xs, u_points, wind)
+        u_points = ca.horzcat(*[weights[i, 0] * u[:, :-1] + weights[i, 1] * u[:, 1:] for i in range(p)])
+        rhs, cvs, drogue = point_function(s).map(total)(xs, u_points, wind)
 
         masses = joint_masses(s.system)
-        scale = np.concatenate([np.ones(6 + 3 * n), np.repeat(masses, 3)])[:, None]
+        scale = ca.diag(ca.DM(np.concatenate([np.ones(6 + 3 * n), np.repeat(masses, 3)])))
         inverse = np.linalg.inv(collocation_matrix(s.nodes))
+        starts = ca.horzcat(x0, xs[:, at[-1]][:, :-1])  # the state at every step's first point
         residuals = []
-        for j in range(k):
-            block = xs[:, j * p:(j + 1) * p]
-            start = x0 if j == 0 else xs[:, j * p - 1]
-            derivative = (block - ca.repmat(start, 1, p)) @ inverse.T / s.step  # X − x₀ = h M Ẋ
-            residuals.append(ca.vec(scale * derivative - rhs[:, j * p:(j + 1) * p]))
+        for i in range(p):
+            derivative = sum(inverse[i, j] * (xs[:, at[j]] - starts) for j in range(p)) / s.step  # X − x₀ = h M Ẋ
+            residuals.append(ca.vec(scale @ derivative - rhs[:, at[i]]))
         biased = cvs + ca.repmat(bias, 1, total)
         hi, lo = e[:ncv, :], e[ncv:, :]
         move = u[:, 1:] - u[:, :-1]
@@ -185,13 +189,12 @@ class TowNLP:
         for name, expr in blocks.items():
             self.g_slices[name] = slice(offset, offset + expr.numel())
             offset += expr.numel()
-        # How each block's entries run in time, for a receding-horizon shift: (rows, columns, columns
-        # per control step); column-major, as vec lays them out.  None: not shifted.
-        self.g_time = {"collocation": (nx * p, k, 1), "band_high": (ncv, total, p), "band_low": (ncv, total, p),
-                       "floor": (1, total, p), "gamma": (1, total, p), "move": (3, k, 1), "move_high": (3, k, 1),
+        # How each block's entries run in time, for a receding-horizon shift: (rows, steps, groups),
+        # the vec'd block reshaped column-major, steps along the middle axis.  None: not shifted.
+        self.g_time = {"collocation": (nx, k, p), "band_high": (ncv, k, p), "band_low": (ncv, k, p),
+                       "floor": (1, k, p), "gamma": (1, k, p), "move": (3, k, 1), "move_high": (3, k, 1),
                        "move_low": (3, k, 1), "periodic": None}
-        self.x_time = {"x0": None, "X": (nx, total, p), "U": (3, k + 1, 1), "E": (2 * ncv, total, p),
-                       "D": (3, k, 1)}
+        self.x_time = {"x0": None, "X": (nx, k, p), "U": (3, k + 1, 1), "E": (2 * ncv, k, p), "D": (3, k, 1)}
         tracking = ca.sum2(weight * ca.sum1((drogue - desired) ** 2))
         penalty = sum(s.cv_weights[c] * ca.sum2(hi[c, :] + lo[c, :]) for c in range(ncv))
         slope = np.array([1 + s.dcost_slope * j for j in range(k)])[None, :]
@@ -210,7 +213,11 @@ class TowNLP:
         pv = ca.vertcat(*[ca.vec(v) for v in params.values()])
         g = ca.vertcat(*blocks.values())
         self.size_x, self.size_g, self.size_p = z.numel(), g.numel(), pv.numel()
-        options = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", **dict(s.options)}}
+        # expand: the whole graph as SX before its derivatives are made.  Measured on sec5a_wind0_free
+        # (186 points, load 7): MX builds in 3.3 s and takes 210 ms per Hessian; SX in 24 s and 64 ms.
+        # So a single solve stays MX, and a controller, built once and re-solved every step, expands.
+        options = {"print_time": False, "expand": s.expand,
+                   "ipopt": {"print_level": 0, "sb": "yes", **dict(s.options)}}
         self.solver = ca.nlpsol("tow", "ipopt", {"x": z, "p": pv, "f": tracking + penalty + moves, "g": g}, options)
         self.evaluate = ca.Function("cvs", [z, pv], [cvs, tracking, penalty, moves])
 
@@ -239,9 +246,8 @@ class TowNLP:
         for name, timing in layout.items():
             if timing is None or steps <= 0:
                 continue
-            rows, columns, unit = timing
-            block = vector[slices[name]].reshape((rows, columns), order="F")
-            moved = min(steps * unit, columns - 1)
+            block = vector[slices[name]].reshape(timing, order="F")
+            moved = min(steps, timing[1] - 1)
             block = np.concatenate([block[:, moved:], np.repeat(block[:, -1:], moved, axis=1)], axis=1)
             vector[slices[name]] = block.ravel(order="F")
         return vector

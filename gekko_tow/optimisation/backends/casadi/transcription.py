@@ -28,10 +28,15 @@ def state_matrix(frame, wind, links: int) -> np.ndarray:
     return np.vstack([pm, vm, pos.reshape(3 * links, -1), vel.reshape(3 * links, -1)])
 
 
+def imajor(values: np.ndarray) -> np.ndarray:
+    """An array over every step's points, (K, p), in the NLP's order: by place in the step, then step."""
+    return np.asarray(values).T.ravel()
+
+
 def initial_point(nlp: TowNLP, times: np.ndarray, states: np.ndarray, accelerations: np.ndarray) -> dict:
     """x₀, the points' states (linear between the time points) and a_m of a guess on the grid."""
     s = nlp.structure
-    points = node_times(times, s.nodes).ravel()
+    points = imajor(node_times(times, s.nodes))
     interpolated = np.array([np.interp(points, times, row) for row in states])
     moves = np.abs(np.diff(accelerations, axis=1))
     return {"x0": states[:, 0], "X": interpolated, "U": accelerations, "D": moves}
@@ -44,16 +49,17 @@ def parameters(nlp: TowNLP, problem: TrackingProblem, tuning: MPCTuning, *, offs
     trajectories (from the CVs' values ``y0`` at t₀ when TR_INIT > 0) and the CV biases."""
     s = nlp.structure
     times = problem.solve_times
-    points = node_times(times, s.nodes)
+    points = imajor(node_times(times, s.nodes))
     total = points.size
     wind = np.tile(np.asarray(problem.wind, dtype=float), s.links + 1)[:, None] if joint_wind is None \
         else np.asarray(joint_wind, dtype=float).reshape(total, -1).T
     desired = np.array([np.asarray(c, dtype=float) * np.ones(total) for c in
-                        sample(problem.path, offset + points.ravel())])
-    weight = point_weight(problem, tuning) * param_at_nodes(counted(problem, tuning), s.nodes).ravel()[None, :]
+                        sample(problem.path, offset + points)])
+    weight = point_weight(problem, tuning) * imajor(param_at_nodes(counted(problem, tuning), s.nodes))[None, :]
     bands = dead_bands(problem, tuning)
     start = np.zeros(len(bands)) if y0 is None else np.asarray(y0, dtype=float)
-    refs = np.array([reference_trajectories(b, y, times, tuning).reshape(2, -1) for b, y in zip(bands.values(), start)])
+    refs = np.array([[imajor(side) for side in reference_trajectories(b, y, times, tuning)]
+                     for b, y in zip(bands.values(), start)])
     refs = np.vstack([refs[:, 0, :], refs[:, 1, :]])  # rows: tr_lo of every CV, then tr_hi
     return nlp.pack("p", {"W": wind, "P": desired, "Q": weight, "R": refs,
                           "B": np.zeros(len(bands)) if bias is None else bias})
@@ -98,7 +104,7 @@ def solution(nlp: TowNLP, problem: TrackingProblem, z: np.ndarray) -> dict:
     s = nlp.structure
     x0 = nlp.unpack("x", z, "x0")
     points = nlp.unpack("x", z, "X")
-    states = np.column_stack([x0, points[:, s.points - 1::s.points]])
+    states = np.column_stack([x0, points[:, (s.points - 1) * s.steps:]])  # the time points: the last p-th
     n = s.links
     return {"mothership_position": states[0:3], "mothership_air_velocity": states[3:6],
             "acceleration": nlp.unpack("x", z, "U"),
