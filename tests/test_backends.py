@@ -101,3 +101,36 @@ def test_a_limit_breaking_optimum_is_limits_violated_on_both(name):
         gt.solve_trajectory(problem, gt.MPCTuning(backend=name, cv_weight=1e-2))
     assert any(v.quantity == "airspeed" for v in caught.value.violations)
     assert caught.value.result.tuning.backend == name
+
+
+@pytest.mark.parametrize("command", ["solve", "fly", "sweep"])
+def test_an_unknown_back_end_is_refused_in_one_line(capsys, command):
+    from gekko_tow.interface import cli
+
+    target = "sweep.toml" if command == "sweep" else "sec5a_wind0_free"
+    assert cli.main([command, target, "--backend", "apm"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err and "--backend" in err and "casadi" in err
+
+
+def _shipped(*parts):
+    from importlib import resources
+    return resources.files("gekko_tow.models").joinpath(*parts)
+
+
+def test_a_sweep_on_the_compiled_back_end_is_another_sweep():
+    sweep = gt.load_sweep(_shipped("sweeps", "wind_radius.toml"))
+    casadi = sweep.on_backend("casadi")
+    assert casadi.definition != sweep.definition
+    assert all(c.scenario.tuning.backend == "casadi" for c in casadi.cases if c.scenario is not None)
+    assert all(c.scenario.tuning.backend == "gekko" for c in sweep.cases if c.scenario is not None)
+
+
+def test_a_scenario_file_names_its_back_end(tmp_path):
+    text = _shipped("scenarios", "sec5a_wind0_free.toml").read_text(encoding="utf-8")
+    assert "[tuning]" not in text
+    (tmp_path / "case.toml").write_text(text + '\n[tuning]\nbackend = "casadi"\n', encoding="utf-8")
+    assert gt.load_scenario(str(tmp_path / "case.toml")).tuning.backend == "casadi"
+    (tmp_path / "bad.toml").write_text(text + '\n[tuning]\nbackend = "apm"\n', encoding="utf-8")
+    with pytest.raises(gt.ScenarioError, match="tuning.backend"):
+        gt.load_scenario(str(tmp_path / "bad.toml"))
