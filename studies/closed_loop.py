@@ -36,7 +36,10 @@ PLANT_LINKS = 5
 # 30 s horizon; the wind the mothership measures, low-passed over 5 s, held over the horizon; the
 # library's controller tuning (CV reference trajectories from the measured V_a, γ_a, TAU = 5 s).
 SETTINGS = gt.ClosedLoopSettings(wind="estimate", wind_filter=5.0)
-TUNING = gt.CONTROLLER_TUNING
+# The compiled back end: a re-solve every control step is where speed is the point (GEKKO's took
+# 3.8 s a 2 s step); --backend gekko flies the reference controller.
+BACKEND = "casadi"
+TUNING = dataclasses.replace(gt.CONTROLLER_TUNING, backend=BACKEND)
 QUICK_STEPS, QUICK_HORIZON = 4, 12.0  # --quick: the orbit, moderate, one seed, four steps
 
 HEADERS = {
@@ -48,7 +51,8 @@ HEADERS = {
     "open_worst_excursion_pct": "open worst excursion (% band)",
     "closed_time_outside_pct": "closed time outside a limit (%)",
     "open_time_outside_pct": "open time outside a limit (%)",
-    "solve_median_s": "solve median (s)", "solve_max_s": "solve max (s)", "apm_median_s": "of which APM, median (s)",
+    "solve_median_s": "solve median (s)", "solve_max_s": "solve max (s)",
+    "apm_median_s": "of which the solver, median (s)",
     "iterations_median": "it./step median",
     "rtf_median": "real-time factor median", "rtf_max": "real-time factor max", "fallbacks": "fallbacks",
     "stopped": "plant stopped",
@@ -181,6 +185,7 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, se
     settings = SETTINGS if settings is None else settings
     tuning = TUNING if tuning is None else tuning
     settings = dataclasses.replace(settings, horizon=QUICK_HORIZON) if quick else settings
+    plan_tuning = gt.MPCTuning(backend=tuning.backend)  # the open-loop plan on the controller's back end
     failures, jobs_list, starts = [], [], {}
     for name, problem in cases(quick, laps).items():
         if names is not None and name not in names:
@@ -188,10 +193,10 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, se
         calm = gt.Plant.in_turbulence(problem.system, problem.wind, None, links=PLANT_LINKS)
         print(f"[{name}] open-loop plan and start ({problem.duration:g} s, free initial state)", flush=True)
         try:
-            starts[name] = gt.flight_start(problem, calm, settings.horizon)
+            starts[name] = gt.flight_start(problem, calm, settings.horizon, plan_tuning)
         except gt.SolveError as err:
             failures.append(f"{name}: open-loop solve failed ({err}); flown from the fly-in, closed loop only")
-            starts[name] = gt.flight_start(problem, calm, settings.horizon, initial="given")
+            starts[name] = gt.flight_start(problem, calm, settings.horizon, plan_tuning, initial="given")
         if starts[name].plan_note:
             failures.append(f"{name}: {starts[name].plan_note}")
         jobs_list += [(name, problem, intensity, seed, starts[name], settings, tuning)
@@ -232,7 +237,8 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, se
             figures += gt.write_flights(shown, scratch, f"closed_loop_{name}_{intensity}",
                                         f"{name}, {intensity} turbulence, seed {seed}")
         notes = [f"Plant: {PLANT_LINKS}-link cable, pushing spring, Dryden gusts at every joint (frozen field, "
-                 f"MIL-F-8785C scales at the drogue's altitude); controller: 2 links, horizon "
+                 f"MIL-F-8785C scales at the drogue's altitude); controller and open-loop plan on the "
+                 f"{tuning.backend} back end, 2 links, horizon "
                  f"{settings.horizon:g} s, step {STEP:g} s, {_controller_note(settings, tuning)}; "
                  f"{seeds} seed(s) per intensity "
                  f"(from {first_seed}), "
@@ -265,6 +271,8 @@ def main(argv=None) -> int:
                         help="FSTATUS of the measured airspeed and flight-path angle (default: %(default)s)")
     parser.add_argument("--horizon", type=float, default=SETTINGS.horizon,
                         help="the controller's prediction horizon, s (default: %(default)s)")
+    parser.add_argument("--backend", choices=("gekko", "casadi"), default=BACKEND,
+                        help="the controller's and the open-loop plan's back end (default: %(default)s)")
     parser.add_argument("--tau", type=float, default=TUNING.tau if TUNING.tr_init else None,
                         help="TAU of the CVs' reference trajectory, re-centred on the measurement at every "
                              "solve (TR_INIT=2); omitted: the full band from t_k (TR_INIT=0)")
@@ -273,7 +281,7 @@ def main(argv=None) -> int:
         settings = dataclasses.replace(SETTINGS, wind=args.wind, gust_memory=args.gust_memory,
                                        feedback=args.feedback, horizon=args.horizon)
         tuning = dataclasses.replace(TUNING, tr_init=0 if args.tau is None else 2,
-                                     tau=TUNING.tau if args.tau is None else args.tau)
+                                     tau=TUNING.tau if args.tau is None else args.tau, backend=args.backend)
     except gt.ScenarioError as err:
         parser.error(str(err))
     try:  # the horizon problem's own check: whole control steps, at least two
