@@ -36,11 +36,12 @@ FULL = {"horizon.duration": 40.0, "lead_in": None, "radii": [60.0, 80.0, 100.0, 
         "ground_speeds": [10.0, 12.0, 14.0], "winds": [0.0, 2.0, 4.0, 6.0, 8.0, 10.0]}
 QUICK = {"horizon.duration": 6.0, "lead_in": 10.0, "radii": [100.0], "ground_speeds": [12.0], "winds": [0.0, 4.0]}
 RADIUS, SPEED, WIND = "path.radius_m", "path.ground_speed_m_s", "wind_speed_m_s"
+BACKEND = "casadi"  # many independent solves: the compiled back end (--backend gekko for the reference)
 
 
-def sweep(plan: dict) -> gt.Sweep:
-    """The study's sweep: every radius × ground speed × wind of ``plan``."""
-    fixed = {"horizon.duration": plan["horizon.duration"]}
+def sweep(plan: dict, backend: str = BACKEND) -> gt.Sweep:
+    """The study's sweep: every radius × ground speed × wind of ``plan``, solved by ``backend``."""
+    fixed = {"horizon.duration": plan["horizon.duration"], "tuning.backend": backend}
     if plan["lead_in"] is not None:
         fixed["initial.lead_in"] = plan["lead_in"]
     return gt.sweep_from_dict({
@@ -82,7 +83,7 @@ CASE_HEADERS = {RADIUS: "radius (m)", SPEED: "v_g (m/s)", WIND: "wind (m/s)", "s
 
 
 def run(out_dir="results/envelope", *, quick: bool = False, jobs: int = 1, full: bool = False, radii=None,
-        ground_speeds=None, winds=None) -> gt.StudyResult:
+        ground_speeds=None, winds=None, backend: str = BACKEND) -> gt.StudyResult:
     """Run the sweep (resuming a table already in ``out_dir``/sweep), then write the envelope.
 
     Parameters
@@ -97,6 +98,8 @@ def run(out_dir="results/envelope", *, quick: bool = False, jobs: int = 1, full:
         The whole grid (6 radii × 3 ground speeds × 6 winds) instead of the standard 3 × 1 × 3.
     radii, ground_speeds, winds : sequence of float, optional
         A subset of the grid (m, m/s, m/s) instead of the full (or quick) one's.
+    backend : {"casadi", "gekko"}
+        The back end of every solve.
 
     Returns
     -------
@@ -110,7 +113,7 @@ def run(out_dir="results/envelope", *, quick: bool = False, jobs: int = 1, full:
         if values is not None:
             plan[key] = [float(v) for v in values]
     out_dir = Path(out_dir)
-    cases = gt.run_sweep(sweep(plan), out_dir / "sweep", workers=jobs)
+    cases = gt.run_sweep(sweep(plan, backend), out_dir / "sweep", workers=jobs)
     table = envelope(cases)
     figure = "envelope_map.png"
     failures = [f"{row.case}: {row.status}: {row.error}" for row in cases.itertuples()
@@ -125,7 +128,8 @@ def run(out_dir="results/envelope", *, quick: bool = False, jobs: int = 1, full:
             f"# {TITLE}", "",
             f"The Section V.A orbit (altitude 100 m, clockwise), from a free initial state after a lead-in "
             f"of {'one lap' if plan['lead_in'] is None else str(plan['lead_in']) + ' s'}, over "
-            f"{plan['horizon.duration']:g} s; wind from the west.  *Flown*: solved, every limit kept at the "
+            f"{plan['horizon.duration']:g} s; wind from the west; solved on the {backend} back end.  "
+            f"*Flown*: solved, every limit kept at the "
             f"nodes and in the replay, replay within {gt.DRIFT_LIMIT_M:g} m, RMS tracking error ≤ "
             f"{RMS_LIMIT:g} m.  Winds tried: {', '.join(f'{w:g}' for w in plan['winds'])} m/s.", "",
             gt.markdown_table(table, HEADERS), "",
@@ -148,9 +152,11 @@ def main(argv=None) -> int:
     parser.add_argument("--radii", type=_floats, help="orbit radii, m, e.g. 60,100,160")
     parser.add_argument("--speeds", type=_floats, help="ground speeds, m/s, e.g. 12")
     parser.add_argument("--winds", type=_floats, help="wind speeds from the west, m/s, e.g. 0,4,8")
+    parser.add_argument("--backend", choices=("casadi", "gekko"), default=BACKEND,
+                        help="the back end of every solve (default: %(default)s)")
     args = parser.parse_args(argv)
     result = run(args.out, quick=args.quick, jobs=args.jobs, full=args.full, radii=args.radii,
-                 ground_speeds=args.speeds, winds=args.winds)
+                 ground_speeds=args.speeds, winds=args.winds, backend=args.backend)
     print(result.markdown)
     return 0 if result.ok else 1
 
