@@ -99,7 +99,7 @@ def controller_for(problem: TrackingProblem, tuning: MPCTuning, settings: Closed
                    guess: Guess) -> PlanFollower:
     """The receding-horizon controller of ``tuning.backend``, built and solved once from ``guess``.
 
-    Call :meth:`close` (or use it as a context manager) to remove its run folder.
+    Use it as a context manager (or call its ``close()``) to release what its solver holds.
 
     Parameters
     ----------

@@ -7,11 +7,13 @@
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ..errors import ScenarioError, SolveError
 from ..model.state import CableState
 from ..simulation.plant import Plant, PlantState, resample_cable
 from .problem import MPCTuning
@@ -92,6 +94,11 @@ class Measurement:
     air_velocity: np.ndarray
     cable: CableState
 
+    def measured_cvs(self) -> dict:
+        """The CVs air data measure: V_a and γ_a of ``air_velocity``."""
+        speed = float(np.linalg.norm(self.air_velocity))
+        return {"airspeed": speed, "flight_path_angle": float(-np.arcsin(self.air_velocity[2] / speed))}
+
     @classmethod
     def of(cls, plant: Plant, state: PlantState, links: int) -> Measurement:
         return cls(state.time, state.mothership_position, state.mothership_velocity,
@@ -147,6 +154,28 @@ class PlanFollower:
         joints = self.problem.system.cable.links + 1
         return np.broadcast_to(np.asarray(self.problem.wind if wind is None else wind, dtype=float),
                                (joints, 3)).copy()
+
+    def resolved(self, step: int, time_s: float, model_wind: np.ndarray, attempt: Callable) -> StepRecord:
+        """Run one re-solve, ``attempt() -> (SolveReport, adopt)``, and keep its plan (``adopt()``)
+        unless it failed or overran the settings' time budget: then the previous plan flies on."""
+        budget = self.settings.time_budget
+        start = time.perf_counter()
+        try:
+            report, adopt = attempt()
+            elapsed = time.perf_counter() - start
+            iterations, status, solver_time = report.iterations, report.status, report.solver_time_s
+            fallback = elapsed > budget
+            if fallback:
+                status = f"overran the {budget:g} s budget"
+            else:
+                adopt()
+                self.plan_step = step
+        except SolveError as err:
+            elapsed = time.perf_counter() - start
+            iterations, status, fallback, solver_time = err.iterations, f"failed: {err.status}", True, np.nan
+        a_start, a_end = self.command(step)
+        return StepRecord(time_s, elapsed, iterations, status, fallback, np.nan, a_start, a_end, model_wind,
+                          solver_time)
 
     def close(self) -> None:
         """Release what the solver holds (GEKKO: its run folder)."""

@@ -32,16 +32,9 @@ WARM_START = (("warm_start_init_point", "yes"), ("warm_start_bound_push", 1e-6),
 class Controller(PlanFollower):
     """The compiled horizon NLP, solved from a first guess, then re-solved each step.
 
-    Parameters
-    ----------
-    problem : TrackingProblem
-        The horizon problem (``duration`` = the horizon, starting at t = 0, ``initial="given"``).
-    tuning : MPCTuning
-    settings : ClosedLoopSettings
-        Its ``max_iter``, ``time_budget`` and ``solver_options`` hold for every solve, the first
-        included (the solver is compiled once with them).
-    guess : Guess
-        Whole-horizon guess whose first row is the measured state at t = 0.
+    The arguments are :func:`~gekko_tow.optimisation.closed_loop.controller_for`'s; the settings'
+    ``max_iter``, ``time_budget`` and ``solver_options`` hold for every solve, the first included
+    (the solver is compiled once with them).
     """
 
     def __init__(self, problem: TrackingProblem, tuning: MPCTuning, settings: ClosedLoopSettings, guess: Guess):
@@ -124,35 +117,20 @@ class Controller(PlanFollower):
                              cable.positions.ravel(), cable.velocities.ravel()])
         a0 = self.command(step)[0]
         predicted = self._cvs(x0, a0, model_wind)
-        names = nlp.structure.cv_names
-        measured = {"airspeed": float(np.linalg.norm(measurement.air_velocity)),
-                    "flight_path_angle": float(-np.arcsin(measurement.air_velocity[2]
-                                                          / np.linalg.norm(measurement.air_velocity)))}
+        measured = measurement.measured_cvs()
         bias = np.array([settings.feedback * (measured[name] - y) if name in MEASURED_CVS else 0.0
-                         for name, y in zip(names, predicted)])
+                         for name, y in zip(nlp.structure.cv_names, predicted)])
         p = parameters(nlp, self.problem, self.tuning, offset=measurement.time,
                        joint_wind=self._point_wind(model_wind), y0=predicted + bias, bias=bias)
         z = nlp.shifted("x", self.z, shift)
         z[nlp.x_slices["x0"][0]] = x0
-        bounds = nlp.bounds(start=x0, first_move=a0, moves=None, periodic=False)
-        start = time.perf_counter()
-        try:
-            out, report = run(nlp, z, p, bounds, lam_x=nlp.shifted("x", self.lam_x, shift),
-                              lam_g=nlp.shifted("g", self.lam_g, shift), label=f"re-solve at {measurement.time:g} s")
-            elapsed = time.perf_counter() - start
-            iterations, status, solver_time = report.iterations, report.status, report.solver_time_s
-            fallback = elapsed > settings.time_budget
-            if fallback:
-                status = f"overran the {settings.time_budget:g} s budget"
-            else:
-                self._keep(out)
-                self.plan_step = step
-        except SolveError as err:
-            elapsed = time.perf_counter() - start
-            iterations, status, fallback, solver_time = err.iterations, f"failed: {err.status}", True, np.nan
-        a_start, a_end = self.command(step)
-        return StepRecord(measurement.time, elapsed, iterations, status, fallback, np.nan, a_start, a_end,
-                          model_wind, solver_time)
+
+        def attempt():
+            out, report = run(nlp, z, p, nlp.bounds(start=x0, first_move=a0, moves=None, periodic=False),
+                              lam_x=nlp.shifted("x", self.lam_x, shift), lam_g=nlp.shifted("g", self.lam_g, shift),
+                              label=f"re-solve at {measurement.time:g} s")
+            return report, lambda: self._keep(out)
+        return self.resolved(step, measurement.time, model_wind, attempt)
 
     def predicted(self) -> dict:
         """The newest plan's time-point arrays (as :class:`~gekko_tow.optimisation.report.Solution`'s)."""

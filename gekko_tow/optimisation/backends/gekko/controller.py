@@ -19,16 +19,8 @@ from .transcription import build
 class Controller(PlanFollower):
     """The IMODE 6 model built once, solved from a first guess, then re-solved each step.
 
-    Call :meth:`close` (or use it as a context manager) to remove its run folder.
-
-    Parameters
-    ----------
-    problem : TrackingProblem
-        The horizon problem (``duration`` = the horizon, starting at t = 0, ``initial="given"``).
-    tuning : MPCTuning
-    settings : ClosedLoopSettings
-    guess : Guess
-        Whole-horizon guess whose first row is the measured state at t = 0.
+    The arguments are :func:`~gekko_tow.optimisation.closed_loop.controller_for`'s; :meth:`close`
+    (or the context manager) removes its run folder.
     """
 
     def __init__(self, problem: TrackingProblem, tuning: MPCTuning, settings: ClosedLoopSettings, guess: Guess):
@@ -140,28 +132,14 @@ class Controller(PlanFollower):
             a.value = self.shifted(plan, shift)
         self.built.clock.value = measurement.time + self.times
         cvs = self.built.cvs
-        cvs["airspeed"].MEAS = float(np.linalg.norm(measurement.air_velocity))
-        cvs["flight_path_angle"].MEAS = float(-np.arcsin(measurement.air_velocity[2]
-                                                         / np.linalg.norm(measurement.air_velocity)))
-        for name in MEASURED_CVS:
+        for name, value in measurement.measured_cvs().items():
+            cvs[name].MEAS = value
             cvs[name].FSTATUS = settings.feedback
-        start = time.perf_counter()
-        try:
+
+        def attempt():
             report = solve(m, keep_folder=True, max_time=settings.time_budget, max_iter=settings.max_iter)
-            elapsed = time.perf_counter() - start
-            iterations, status, solver_time = report.iterations, report.status, report.solver_time_s
-            fallback = elapsed > settings.time_budget
-            if fallback:
-                status = f"overran the {settings.time_budget:g} s budget"
-            else:
-                self._snapshot()
-                self.plan_step = step
-        except SolveError as err:
-            elapsed = time.perf_counter() - start
-            iterations, status, fallback, solver_time = err.iterations, f"failed: {err.status}", True, np.nan
-        a0, a1 = self.command(step)
-        return StepRecord(measurement.time, elapsed, iterations, status, fallback, np.nan, a0, a1, model_wind,
-                          solver_time)
+            return report, self._snapshot
+        return self.resolved(step, measurement.time, model_wind, attempt)
 
     def close(self) -> None:
         """Remove the GEKKO run folder."""
