@@ -155,6 +155,24 @@ class PlanFollower:
         return np.broadcast_to(np.asarray(self.problem.wind if wind is None else wind, dtype=float),
                                (joints, 3)).copy()
 
+    def update(self, step: int, measurement: Measurement, wind=None) -> StepRecord:
+        """Re-solve at control step ``step`` (t_k = ``measurement.time``) from ``measurement``.
+
+        Parameters
+        ----------
+        step : int
+        measurement : Measurement
+        wind : array_like (3,) or (N+1, 3), optional
+            The wind at the controller's joints 0..N (one vector: the same at all), when the
+            settings ask for one; else the problem's wind.
+
+        Returns
+        -------
+        StepRecord
+            The command to fly (from this plan, or the previous one shifted on a fallback).
+        """
+        raise NotImplementedError  # each back end's Controller solves it its own way
+
     def resolved(self, step: int, time_s: float, model_wind: np.ndarray, attempt: Callable) -> StepRecord:
         """Run one re-solve, ``attempt() -> (SolveReport, adopt)``, and keep its plan (``adopt()``)
         unless it failed or overran the settings' time budget: then the previous plan flies on."""

@@ -94,21 +94,7 @@ class Controller(PlanFollower):
         return mean[None, None, :] + self.decay[:, None, None] * gust[None, :, :]
 
     def update(self, step: int, measurement: Measurement, wind=None) -> StepRecord:
-        """Re-solve at control step ``step`` (t_k = ``measurement.time``) from ``measurement``.
-
-        Parameters
-        ----------
-        step : int
-        measurement : Measurement
-        wind : array_like (3,) or (N+1, 3), optional
-            The wind at the controller's joints 0..N (one vector: the same at all); else the
-            problem's wind.
-
-        Returns
-        -------
-        StepRecord
-            The command to fly (from this plan, or the previous one shifted on a fallback).
-        """
+        """Re-solve at control step ``step`` (see :meth:`PlanFollower.update`)."""
         nlp, settings = self.nlp, self.settings
         shift = step - self.plan_step
         model_wind = self.joint_wind(wind)
