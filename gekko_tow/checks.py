@@ -249,6 +249,11 @@ RTOL = Real("", 1e-12, 1e-2)                  # the integrator's relative tolera
 WIND_MARGIN = 0.9
 # A cable stretches under load; 10 % covers tensions up to a tenth of its E·A.
 CABLE_STRETCH = 1.1
+# How far beyond a limit of the mothership (a fraction of the limit) a desired path may ask before it
+# is refused unsolved (gekko_tow.model.demands): tracking is soft, so a path asking a little more is
+# solved and tracked less well there; the paper's 10 m/s constant-ground-speed circle asks 10 % more
+# airspeed than the 20 m/s limit.
+DEMAND_MARGIN = 0.2
 # ---- A system's model file (TowSystem's parts); the flight-test system sits well inside ----
 MASS = Real("kg", 1e-4, 1e4)                  # the mothership, the drogue, the whole cable
 COEFFICIENT = Real("", -10.0, 10.0)           # a lift coefficient

@@ -99,16 +99,19 @@ def test_bad_waypoint_files_fail_in_one_line(tmp_path, rows, header, kwargs, exp
 
 
 def test_a_speed_the_drogue_cannot_fly_is_rejected_with_its_rows(tmp_path):
-    # 300 m in 10 s: 30 m/s, beyond the 20 m/s airspeed limit; the rest at 12 m/s.
+    # 300 m in 10 s: 30 m/s, beyond the 20 m/s airspeed limit and its margin; the rest at 12 m/s.
     rows = [(0, 0, 0, -100), (10, 120, 0, -100), (20, 420, 0, -100), (30, 540, 0, -100)]
     path = WaypointPath(str(_write(tmp_path, rows)))
-    with pytest.raises(ScenarioError, match=r"lines 3-4: the drogue would fly at .* allowed: <= 20 m/s"):
+    with pytest.raises(ScenarioError, match=r"path.file = '.* asks too much of the mothership: .* at least "
+                                            r"3\d(\.\d+)? m/s through the air at t = 1\d(\.\d+)? s, between lines "
+                                            r"3-4 of .*track.csv, beyond system.limits.airspeed = \[10, 20\] m/s"):
         TrackingProblem(SYSTEM, path, (0.0, 0.0, 0.0), 20.0)
     slow = [(0, 0, 0, -100), (10, 120, 0, -100), (20, 240, 0, -100)]
     calm = WaypointPath(str(_write(tmp_path, slow, name="slow.csv")))
     TrackingProblem(SYSTEM, calm, (0.0, 0.0, 0.0), 20.0)  # 12 m/s: flyable
-    with pytest.raises(ScenarioError, match=r"23 m/s airspeed"):  # into an 11 m/s headwind
-        TrackingProblem(SYSTEM, calm, (-11.0, 0.0, 0.0), 20.0)
+    TrackingProblem(SYSTEM, calm, (-11.0, 0.0, 0.0), 20.0)  # 23 m/s into the wind: within the 20 % margin
+    with pytest.raises(ScenarioError, match=r"TrackingProblem.wind = \[-13.0, 0.0, 0.0\] m/s .* 25 m/s"):
+        TrackingProblem(SYSTEM, calm, (-13.0, 0.0, 0.0), 20.0)  # 25 m/s: beyond 24
 
 
 def _scenario(tmp_path, path_section: str):

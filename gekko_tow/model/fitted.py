@@ -26,12 +26,10 @@ from ..errors import ScenarioError, ScenarioValueError
 from .mathns import Vec
 from .paths import DelegatingPath, DesiredPath, documented_as, sample
 from .series import half_spectrum
-from .system import Band
 
 FIT_TOLERANCE = 0.01  # m: default largest miss of a fitted closed path at its waypoints
 KNOT_SMOOTHING = 1e-3  # s: ε of the spline's smoothed truncated power (its error ≲ |c| ε² t)
 COEFFICIENT_FLOOR = 1e-9  # m: Fourier coefficients below this are dropped (they would only cost GEKKO terms)
-SPEED_CHECK_STEP = 0.05  # s: spacing of the samples on which a waypoint path's airspeed is checked
 COLUMNS = ("n_m", "e_m", "d_m")
 TIME_COLUMN = "time_s"
 
@@ -411,34 +409,21 @@ class WaypointPath(DelegatingPath):
         """Harmonics of a closed path's series; None for an open one."""
         return self._curve.harmonics if self.closed else None
 
-    def check_flyable(self, wind, airspeed: Band) -> None:
-        """Reject a path the drogue cannot fly: more airspeed ‖ṗ - w‖ than the mothership may fly.
-
-        In steady tow the drogue flies the mothership's velocity, and in a turn, on the
-        inside, slower; so the band's high end bounds the drogue's airspeed too.
+    def locate(self, t: float) -> str:
+        """Where the path is at ``t``: the waypoint lines it runs between, named in error messages.
 
         Parameters
         ----------
-        wind : sequence of float
-            w, m/s (north, east, down).
-        airspeed : Band
-            The mothership's airspeed limits, m/s.
+        t : float
+            Time, s.
 
-        Raises
-        ------
-        ScenarioError
-            Naming the waypoint lines around the worst point, its airspeed and the limit.
+        Returns
+        -------
+        str
+            E.g. ``"between lines 3-4 of track.csv"``.
         """
-        t = np.arange(self._times[0], self._times[-1] + SPEED_CHECK_STEP / 2, SPEED_CHECK_STEP)
-        needed = np.linalg.norm(self.velocity(t) - np.asarray(wind, dtype=float)[:, None], axis=0)
-        worst = int(np.argmax(needed))
-        if needed[worst] > airspeed.high:
-            k = int(np.clip(np.searchsorted(self._times, t[worst]), 1, len(self._times) - 1))
-            ground = float(np.linalg.norm(self.velocity(t[worst])))
-            raise ScenarioError(
-                f"{self.file} lines {self._lines[k - 1]}-{self._lines[k]}: the drogue would fly at "
-                f"{needed[worst]:.3g} m/s airspeed (ground speed {ground:.3g} m/s in wind {_shown(wind)} m/s) at "
-                f"t = {t[worst]:.4g} s; allowed: <= {airspeed.high:g} m/s, the mothership's airspeed limit")
+        k = int(np.clip(np.searchsorted(self._times, t), 1, len(self._times) - 1))
+        return f"between lines {self._lines[k - 1]}-{self._lines[k]} of {self.file}"
 
 
 def _shown(point) -> tuple:

@@ -45,9 +45,9 @@ class DesiredPath(Protocol):
     ``position`` is written once over the math namespace: only arithmetic and
     ``ns.sin/cos/tanh/sqrt`` (``ns.named`` for shared sub-expressions), no ``if`` on ``t``, and
     defined for every t, before 0 too (a free initial state's lead-in).  Two optional
-    attributes: ``period`` (s; None for an open path) sets the default lead-in, and
-    ``check_flyable(wind, airspeed_band)`` may reject the path before any work with a
-    :class:`ScenarioError`.
+    attributes: ``period`` (s; None for an open path) sets the default lead-in, and ``locate(t)``
+    names where the path is at t when it asks more than the limits allow
+    (:mod:`gekko_tow.model.demands`).
     """
 
     def position(self, ns, t) -> Vec:

@@ -37,6 +37,7 @@ from ..checks import (
     checked,
 )
 from ..errors import ScenarioValueError, SimulationError
+from ..model.demands import check_path_demands
 from ..model.forces import CableModel
 from ..model.paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, DesiredPath, sample
 from ..model.system import Band, TowSystem
@@ -93,7 +94,10 @@ class TrackingProblem:
     worded in the arguments: the horizon is at most MAX_STEPS steps; the wind can be flown against
     within ``system.limits.airspeed`` over the horizon (a necessary condition: the mothership
     must cover the drogue's track relative to the air, less twice the cable length with
-    CABLE_STRETCH); and, for a circle, the fly-in's still-air loiter beats the wind by WIND_MARGIN.
+    CABLE_STRETCH); the path asks no more airspeed, flight-path angle, turn rate (and, with
+    ``tension_limits``, tension) than the limits allow with DEMAND_MARGIN
+    (:func:`~gekko_tow.model.demands.check_path_demands`, the same check for every path type); and,
+    for a circle, the fly-in's still-air loiter beats the wind by WIND_MARGIN.
 
     ``limits_on`` is where the mothership's limits are evaluated: ``"air"`` (as
     printed in Section IV: V_a, γ_a, ψ̇ of the air-relative velocity v_m) or
@@ -183,9 +187,6 @@ class TrackingProblem:
         steps = _whole_steps("duration", self.duration, self.step, 2)
         if self.initial == "periodic":
             steps = self._period_steps()
-        check = getattr(self.path, "check_flyable", None)  # paths from data check their speeds
-        if check is not None:
-            check(self.wind, self.system.limits.airspeed)
         if self.lead_in is None:
             lead = getattr(self.path, "period", None) or 10 * self.step  # open paths: period None
             object.__setattr__(self, "lead_in", float(self.step * np.ceil(lead / self.step - 1e-9)))
@@ -201,6 +202,9 @@ class TrackingProblem:
                                      f"is out of range: in steps of step = {self.step:g} s{lead} the solve has "
                                      f"{steps} steps, at most {MAX_STEPS}", "s")
         self._check_wind_can_be_flown()
+        times = self.solve_times
+        check_path_demands(self.system, self.path, self.wind, times[0], times[-1], self.limits_on,
+                           self.tension_limits)
         if isinstance(self.path, CIRCLES):
             self._check_fly_in()
 
