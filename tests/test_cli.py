@@ -16,6 +16,7 @@ from test_scenario import LOITER, SHORT
 import gekko_tow as gt
 from gekko_tow.errors import LimitsViolated, SolveError
 from gekko_tow.interface import cli
+from gekko_tow.optimisation.trajectory import OPTIMISATION_LOG, PRESOLVE_LOG
 from gekko_tow.reporting import study
 from gekko_tow.reporting.study import StudyResult
 from gekko_tow.simulation.replay import DRIFT_LIMIT_M
@@ -82,14 +83,42 @@ def test_module_entry_point_exit_codes(tmp_path):
 
 
 def test_solver_failure_exits_1_with_status(tmp_path, capsys, monkeypatch):
+    log = f"{PRESOLVE_LOG}\npresolve output\n{OPTIMISATION_LOG}\nEXIT: Converged to a point of local infeasibility."
+
     def fail(problem, tuning, keep_folder):
         raise SolveError("Converged to a point of local infeasibility. Problem may be infeasible",
-                         57, "/tmp/tmpabc_tow_mpc")
+                         57, "/tmp/tmpabc_tow_mpc", log=log)
     monkeypatch.setattr(cli, "solve_trajectory", fail)
     out = tmp_path / "out"
     err = one_line_error(capsys, ["solve", write(tmp_path, SHORT, "short.toml"), "--out", str(out)], 1)
     assert "local infeasibility" in err and "iterations: 57" in err and "/tmp/tmpabc_tow_mpc" in err
-    assert list(tmp_path.iterdir()) == [tmp_path / "short.toml"]  # nothing written, no scratch left
+    # The README's promise: the solver's log and the failure's summary, under _FAILED_ names; no scratch left.
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "short.toml"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "short_FAILED_solver.log", "short_FAILED_summary.csv", "short_FAILED_summary.md"]
+    assert (out / "short_FAILED_solver.log").read_text(encoding="utf-8") == log
+    row = pd.read_csv(out / "short_FAILED_summary.csv").iloc[0]
+    assert (row["failed_in"], row["iterations"], row["status"]) == (
+        "optimisation", 57, "Converged to a point of local infeasibility. Problem may be infeasible")
+    summary = (out / "short_FAILED_summary.md").read_text(encoding="utf-8")
+    assert summary.count("**NOT A SOLUTION.**") == 1 and "the optimisation failed" in summary
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("max_iter, phase", [(3, "presolve"), (20, "optimisation")])
+def test_an_iteration_limit_writes_the_solver_log(tmp_path, capsys, max_iter, phase):
+    """A real solve stopped by MAX_ITER (3: in the presolve; 20: in the optimisation, after the
+    presolve's 19 or so) exits 1 and leaves the whole solver log, each solve under its heading."""
+    out = tmp_path / "out"
+    scenario = write(tmp_path, f"{SHORT}\n[tuning]\nmax_iter = {max_iter}\n", "tiny.toml")
+    err = one_line_error(capsys, ["solve", scenario, "--out", str(out)], 1)
+    assert "Maximum Number of Iterations Exceeded" in err and f"iterations: {max_iter}," in err
+    assert sorted(p.name for p in out.iterdir()) == [
+        "tiny_FAILED_solver.log", "tiny_FAILED_summary.csv", "tiny_FAILED_summary.md"]
+    log = (out / "tiny_FAILED_solver.log").read_text(encoding="utf-8")
+    assert log.startswith(PRESOLVE_LOG) and (OPTIMISATION_LOG in log) == (phase == "optimisation")
+    assert log.count("EXIT: Maximum Number of Iterations Exceeded.") == 1
+    assert pd.read_csv(out / "tiny_FAILED_summary.csv")["failed_in"].tolist() == [phase]
 
 
 def test_the_studies_follow_the_protocol():
@@ -212,8 +241,9 @@ def test_solve_end_to_end(tmp_path, capsys):
     assert "IPOPT iterations" in printed and "replay drift" in printed
 
 
-# A drogue circle at 25 m/s over ground in still air needs V_a ≈ 32 m/s against the 10-20 band.
-TOO_FAST = SHORT.replace("ground_speed = 12.0", "ground_speed = 25.0").replace("duration = 12.0",
+# A drogue circle at 23 m/s over ground in still air passes the pre-check (at most 24 m/s, 20 % over the
+# 20 m/s limit: the mothership flies at least the drogue's airspeed) but needs V_a ≈ 27 m/s on its wider circle.
+TOO_FAST = SHORT.replace("ground_speed = 12.0", "ground_speed = 23.0").replace("duration = 12.0",
                                                                                  "duration = 4.0")
 
 
@@ -238,8 +268,8 @@ def test_a_trajectory_that_breaks_its_limits_is_a_failure(tmp_path, capsys, monk
     assert "in the replay" in err and "not a solution" in err
     assert sorted(p.name for p in out.iterdir()) == [
         "fast_FAILED_accel.png", "fast_FAILED_limits.png", "fast_FAILED_replay.csv",
-        "fast_FAILED_summary.csv", "fast_FAILED_summary.md", "fast_FAILED_trajectory.csv",
-        "fast_FAILED_views.png"]
+        "fast_FAILED_solver.log", "fast_FAILED_summary.csv", "fast_FAILED_summary.md",
+        "fast_FAILED_trajectory.csv", "fast_FAILED_views.png"]
     assert (out / "fast_FAILED_summary.md").read_text(encoding="utf-8").count("**NOT A SOLUTION.**") == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fast.toml", "out"]  # no scratch left
 
@@ -249,7 +279,7 @@ def test_a_trajectory_that_breaks_its_limits_is_a_failure(tmp_path, capsys, monk
     airspeed = worst["airspeed", "nodes"]
     top = error.result.frame["airspeed_m_s"].max()
     assert airspeed.excess == pytest.approx(top - 20.0) and airspeed.band_pct == pytest.approx(10 * (top - 20))
-    assert airspeed.band_pct > 100 and airspeed.unit == "m/s"
+    assert airspeed.band_pct > 50 and airspeed.unit == "m/s"  # 27 m/s: 73 % of the band's width over
     assert error.result.frame["time_s"][error.result.frame["airspeed_m_s"].idxmax()] == airspeed.time_s
     assert pickle.loads(pickle.dumps(error)).violations == error.violations  # survives a worker process
 

@@ -36,7 +36,7 @@ import pandas as pd
 from ..checks import JOBS, TAU
 from ..errors import LimitsViolated, ModelError, ScenarioError, SimulationError, SolveError, Terminated, statement
 from ..optimisation.closed_loop import CONTROLLER_TUNING, WIND_MODES
-from ..optimisation.trajectory import solve_trajectory
+from ..optimisation.trajectory import OPTIMISATION_LOG, solve_trajectory, solver_log
 from ..reporting.markdown import markdown_table, staged_output
 from ..reporting.study import StudyResult, interrupts
 from ..reporting.summary import summarize
@@ -44,7 +44,7 @@ from ..simulation.orbit import orbit_metrics
 from ..simulation.replay import BAND_TOLERANCE, DRIFT_LIMIT_M
 from .scenario import SimulationScenario, TrackingScenario, available_scenarios, load_scenario
 
-FAILED_TAG = "_FAILED"  # in the file names of a trajectory that breaks its limits (not a solution)
+FAILED_TAG = "_FAILED"  # in the file names of a failed solve or a trajectory that breaks its limits
 PAPER = ("Sun, Hedengren & Beard, \"Optimal Trajectory Generation using Model Predictive Control "
          "for Aerially Towed Cable Systems\"")
 
@@ -138,9 +138,9 @@ def _parser() -> _Parser:
                     f"more than {100 * BAND_TOLERANCE:g} % of its band outside it, at the time "
                     f"points or in the replay; the mothership or the cable below ground; replay "
                     f"drift over {DRIFT_LIMIT_M:g} m, on every lap of a periodic scenario "
-                    f"(initial.mode = 'periodic'), whose laps must also repeat within it): it is "
-                    f"then written for diagnosis only, as "
-                    f"<scenario>{FAILED_TAG}_*.",
+                    f"(initial.mode = 'periodic'), whose laps must also repeat within it): the "
+                    f"solver log and a summary (and a limit-breaking trajectory's files) are then "
+                    f"written for diagnosis only, as <scenario>{FAILED_TAG}_*.",
         epilog=f"Shipped scenarios (give the name instead of a path): {shipped}")
     solve.add_argument("scenario", metavar="SCENARIO", help="a .toml path or a shipped scenario name")
     solve.add_argument("--out", metavar="DIR", help=f"output directory (default: {_DEFAULT_OUT}/<scenario>)")
@@ -405,6 +405,21 @@ def _write_solution(result, scenario, scratch: Path, name: str, note: str) -> di
     return row
 
 
+def _write_failure(err: SolveError, scenario, scratch: Path, name: str) -> None:
+    """The solver log and a one-row summary (CSV and Markdown) of a solve that failed after starting."""
+    phase = "optimisation" if OPTIMISATION_LOG in err.log else "presolve"
+    row = {"scenario": scenario.name, "status": err.status, "failed_in": phase,
+           "iterations": err.iterations, "objective": err.objective, "run_folder": err.run_folder,
+           "run_folder_kept": err.folder_kept}
+    pd.DataFrame([row]).to_csv(scratch / f"{name}_summary.csv", index=False)
+    (scratch / f"{name}_solver.log").write_text(err.log, encoding="utf-8")
+    table = pd.DataFrame({"quantity": list(row), "value": [str(v) for v in row.values()]})
+    text = [f"# {scenario.title}", "", f"**NOT A SOLUTION.** Scenario `{scenario.name}`: the {phase} "
+            f"failed: {err.status}. The solver's output is in `{name}_solver.log`.", "",
+            markdown_table(table), ""]
+    (scratch / f"{name}_summary.md").write_text("\n".join(text), encoding="utf-8")
+
+
 def _solve(args) -> int:
     scenario, out = _scenario(args, TrackingScenario)
     problem = scenario.problem
@@ -412,17 +427,24 @@ def _solve(args) -> int:
         if problem.initial == "periodic" else f"{problem.duration:g} s in steps of {problem.step:g} s"
     print(f"solving {scenario.name} ({scenario.title}): {span}, {problem.initial} initial state, "
           f"wind {problem.wind} m/s", flush=True)
+    name = f"{scenario.name}{FAILED_TAG}"
     try:
         result = solve_trajectory(problem, scenario.tuning, keep_folder=args.keep_folder)
     except LimitsViolated as err:
         # Not a solution: written for diagnosis under names that say so, then exit code 1.
-        name = f"{scenario.name}{FAILED_TAG}"
         with staged_output(out) as scratch:
             _write_solution(err.result, scenario, scratch, name,
                             f"**NOT A SOLUTION.** Scenario `{scenario.name}`: `gekko-tow solve` found a "
                             f"trajectory that breaks its limits, written for diagnosis only:\n\n"
                             + "\n".join(f"- {v}" for v in err.violations))
+            (scratch / f"{name}_solver.log").write_text(solver_log(err.result), encoding="utf-8")
         print(f"wrote the trajectory that breaks its limits, for diagnosis only: {out}/{name}_*")
+        raise
+    except SolveError as err:
+        # No trajectory to write (GEKKO loads nothing from a failed solve): the solver's log and why.
+        with staged_output(out) as scratch:
+            _write_failure(err, scenario, scratch, name)
+        print(f"wrote the solver log and the failure's summary, for diagnosis: {out}/{name}_*")
         raise
     with staged_output(out) as scratch:
         row = _write_solution(result, scenario, scratch, scenario.name,

@@ -380,12 +380,38 @@ def _objective_parts(problem: TrackingProblem, tuning: MPCTuning, frame: pd.Data
     return parts
 
 
+PRESOLVE_LOG = "=== presolve (COLDSTART=1: a_m fixed at the guess) ==="  # headings of the two solves' logs
+OPTIMISATION_LOG = "=== optimisation ==="
+
+
 def _released(err: SolveError, keep_folder: bool) -> SolveError:
     """The presolve keeps its folder for the warm start; on failure honour the caller's wish."""
-    if keep_folder:
-        return err
-    shutil.rmtree(err.run_folder, ignore_errors=True)
-    return type(err)(err.status, err.iterations, err.run_folder, False, err.objective, err.log)
+    if not keep_folder:
+        shutil.rmtree(err.run_folder, ignore_errors=True)
+    return type(err)(err.status, err.iterations, err.run_folder, keep_folder, err.objective,
+                     f"{PRESOLVE_LOG}\n{err.log}")
+
+
+def _after_presolve(err: SolveError, presolve: SolveReport) -> SolveError:
+    """A failed optimisation's error, its log headed by the presolve's (the whole solver log)."""
+    return type(err)(err.status, err.iterations, err.run_folder, err.folder_kept, err.objective,
+                     f"{PRESOLVE_LOG}\n{presolve.log}\n{OPTIMISATION_LOG}\n{err.log}")
+
+
+def solver_log(result: TrajectoryResult) -> str:
+    """Both solves' APM/IPOPT output, each under its heading: what a failed solve's log holds too.
+
+    Parameters
+    ----------
+    result : TrajectoryResult
+        A solved (or limit-breaking) trajectory.
+
+    Returns
+    -------
+    str
+        The presolve's log, then the optimisation's.
+    """
+    return f"{PRESOLVE_LOG}\n{result.presolve.log}\n{OPTIMISATION_LOG}\n{result.report.log}"
 
 
 @typed_arguments
@@ -456,7 +482,10 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
         m.options.COLDSTART, m.options.TIME_SHIFT = 0, 0
         if problem.initial == "periodic":
             _make_periodic(m, built)
-        report = solve(m, keep_folder=keep_folder, max_time=tuning.max_time)
+        try:
+            report = solve(m, keep_folder=keep_folder, max_time=tuning.max_time)
+        except SolveError as err:
+            raise _after_presolve(err, presolve) from None
     frame = _result_frame(problem, built)
     links = problem.system.cable.links
     zero = int(np.argmin(np.abs(frame[TIME].to_numpy())))
