@@ -1,6 +1,7 @@
 """Dryden turbulence: scales of MIL-F-8785C, the frozen field against the spectrum, reproducibility."""
 import numpy as np
 import pytest
+from scipy.integrate import quad
 
 from gekko_tow.errors import ScenarioError
 from gekko_tow.simulation.turbulence import (
@@ -8,8 +9,10 @@ from gekko_tow.simulation.turbulence import (
     KNOT,
     DrydenScales,
     DrydenTurbulence,
+    _random_modes,
     dryden_correlation,
     dryden_spectrum,
+    kept_fraction,
 )
 
 SCALES = DrydenScales.low_altitude(100.0, "moderate")
@@ -65,12 +68,45 @@ def line_statistics():
     return {c: np.mean(v, axis=0) for c, v in stats.items()}
 
 
+@pytest.mark.parametrize("length, min_wavelength", [(100.0, 5.0), (260.0, 5.0), (100.0, 50.0), (30.0, 100.0)])
+def test_the_kept_share_of_variance_is_the_energy_spectrum_s_integral(length, min_wavelength):
+    """The field's level: the closed-form CDF against the energy spectrum E(k) integrated numerically."""
+    energy = lambda k: (k * length) ** 4 / (1 + (k * length) ** 2) ** 3
+    k_max = 2 * np.pi / min_wavelength
+    kept = quad(energy, 0, k_max, limit=200)[0] / quad(energy, 0, np.inf, limit=200)[0]
+    assert kept_fraction(length, min_wavelength) == pytest.approx(kept, rel=1e-9)
+    if (length, min_wavelength) == (100.0, 5.0):
+        assert 1 - kept == pytest.approx(0.014, abs=5e-4)  # the module docstring's 1.4 %
+
+
+VARIANCE_SEEDS = 400  # realisations of the unscaled generator
+
+
+@pytest.mark.parametrize("modes", [16, 256])
+def test_the_unscaled_generator_has_the_dryden_variance_over_many_seeds(modes):
+    """Each realisation is scaled to σ² exactly, so its variance proves nothing; what the scaling
+    corrects must average to nothing.  Unscaled, amplitudes σ √(6 kept / M) along the polarisations
+    give a component the variance σ² kept (3/M) Σ p_i² in one realisation: over many seeds its mean
+    must be σ² kept within the sample's own standard error (4 of them), for every component, and the
+    polarisations must be ⊥ the waves (divergence-free)."""
+    length, sigma2 = SCALES.length_u, SCALES.sigma_u ** 2
+    kept = kept_fraction(length, 5.0)
+    variances = []
+    for seed in range(VARIANCE_SEEDS):
+        waves, polar, _ = _random_modes(np.random.default_rng(seed), modes, length, 5.0)
+        assert np.abs((waves * polar).sum(axis=1)).max() <= 1e-12 * np.abs(waves).max()
+        variances.append(sigma2 * kept * 3 / modes * (polar ** 2).sum(axis=0))
+    variances = np.array(variances)  # (seeds, 3)
+    error = variances.std(axis=0, ddof=1) / np.sqrt(VARIANCE_SEEDS)
+    assert np.all(np.abs(variances.mean(axis=0) - sigma2 * kept) <= 4 * error), (variances.mean(axis=0), error)
+    assert np.all(error < 0.05 * sigma2)  # enough seeds for the check to mean something
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("component", ["u", "v", "w"])
-def test_frozen_field_has_the_dryden_variance_and_correlation(component, line_statistics):
+def test_frozen_field_has_the_dryden_correlation(component, line_statistics):
     ac = line_statistics[component]
     sigma2, length = SCALES.sigma(component) ** 2, SCALES.length(component)
-    assert ac[0] == pytest.approx(sigma2, rel=0.06)  # 1.4 % is cut with the short wavelengths
     lags = np.arange(ac.size) * STEP
     for multiple in (0.5, 1.0, 2.0):
         k = int(round(multiple * length / STEP))

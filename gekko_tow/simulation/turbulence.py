@@ -204,10 +204,30 @@ def _energy_cdf(theta):
     return 3 * theta / 8 - np.sin(2 * theta) / 4 + np.sin(4 * theta) / 32
 
 
-def _isotropic_modes(rng: np.random.Generator, modes: int, sigma: float, length: float,
-                     min_wavelength: float):
-    """Wave vectors (M, 3), amplitude vectors (M, 3) ⊥ the waves, phases (M,) of one isotropic
-    divergence-free field with the Dryden energy spectrum; |k| stratified over its distribution."""
+def kept_fraction(length: float, min_wavelength: float) -> float:
+    """The share of σ² the field keeps when wavelengths below ``min_wavelength`` are left out:
+    ∫₀^k_max E(k) dk / ∫₀^∞ E(k) dk, k_max = 2π / ``min_wavelength``, for E ∝ (kL)⁴ / (1 + (kL)²)³.
+
+    Parameters
+    ----------
+    length : float
+        L, m.
+    min_wavelength : float
+        Shortest wavelength kept, m.
+
+    Returns
+    -------
+    float
+        In (0, 1]: 0.986 for L = 100 m and 5 m.
+    """
+    return float(_energy_cdf(np.arctan(2 * np.pi / min_wavelength * length)) / _energy_cdf(np.pi / 2))
+
+
+def _random_modes(rng: np.random.Generator, modes: int, length: float, min_wavelength: float):
+    """Wave vectors (M, 3), unit polarisations (M, 3) ⊥ the waves and phases (M,) of one
+    isotropic divergence-free field with the Dryden energy spectrum; |k| stratified over its
+    distribution.  Unscaled: with amplitudes σ √(6 kept / M) each component's variance is
+    σ² kept in expectation over realisations (a polarisation's component squared averages 1/3)."""
     theta_max = np.arctan(2 * np.pi / min_wavelength * length)
     grid = np.linspace(0.0, theta_max, 4097)
     cdf = _energy_cdf(grid) / _energy_cdf(theta_max)
@@ -218,11 +238,18 @@ def _isotropic_modes(rng: np.random.Generator, modes: int, sigma: float, length:
     polar = rng.normal(size=(modes, 3))
     polar -= (polar * direction).sum(axis=1, keepdims=True) * direction
     polar /= np.linalg.norm(polar, axis=1, keepdims=True)
-    kept = _energy_cdf(theta_max) / _energy_cdf(np.pi / 2)  # the spectrum's level is kept, not σ²
-    # Each component's variance along any long line is Σ a_i² / 2: scaled to σ² · kept exactly.
-    amplitude = polar * sigma * np.sqrt(2 * kept / (polar ** 2).sum(axis=0))
     phases = rng.uniform(0, 2 * np.pi, modes)
-    return k[:, None] * direction, amplitude, phases
+    return k[:, None] * direction, polar, phases
+
+
+def _isotropic_modes(rng: np.random.Generator, modes: int, sigma: float, length: float,
+                     min_wavelength: float):
+    """:func:`_random_modes` with amplitude vectors scaled per component so that this
+    realisation's variance along any long line, Σ a_i² / 2, is σ² · kept exactly."""
+    waves, polar, phases = _random_modes(rng, modes, length, min_wavelength)
+    kept = kept_fraction(length, min_wavelength)  # the spectrum's level is kept, not σ²
+    amplitude = polar * sigma * np.sqrt(2 * kept / (polar ** 2).sum(axis=0))
+    return waves, amplitude, phases
 
 
 class FrozenGust:
