@@ -1,4 +1,5 @@
 """A study's outputs, end to end on one short real solve: table, claims, trajectories, figures."""
+import pandas as pd
 import pytest
 
 import gekko_tow as gt
@@ -27,3 +28,16 @@ def test_write_study_on_a_short_solve(tmp_path):
     assert "✅ holds: given_wind0: replay reproduces the drogue path within 0.5 m" in text
     assert "| starved | failed |" in text
     assert [p.name for p in tmp_path.iterdir()] == ["out"]  # no scratch folder left behind
+
+
+def test_the_honesty_claims_cover_a_free_lead_in_reported_apart():
+    """The summary reports [0, t1] and the lead-in apart; the limits hold over both, so the claims read both."""
+    row = {"case": "free", "status": "ok", "worst_excursion_opt_pct": 0.1, "worst_excursion_replay_pct": 0.2,
+           "replay_drift_m": 0.05}
+    given = {**row, "case": "given"}
+    lead_in = {"lead_in_worst_excursion_opt_pct": 0.3, "lead_in_worst_excursion_replay_pct": 4.0,
+               "lead_in_replay_drift_m": 0.7}
+    claims = gt.honesty_claims(pd.DataFrame([{**row, **lead_in}, given]))
+    assert claims[0].startswith("- ❌") and "worst 0.30 % at nodes, 4.00 % in replay" in claims[0]
+    assert claims[1].startswith("- ❌") and "drift 0.700 m" in claims[1]
+    assert all(c.startswith("- ✅") for c in claims[2:]) and "worst 0.10 % at nodes, 0.20 % in replay" in claims[2]

@@ -163,8 +163,13 @@ class TrajectoryResult:
     included.  ``objective_parts`` evaluates each term on the time points
     from t = 0: ``tracking`` = ∫‖p_dr - p_dr^d‖² dt (trapezoid, m²s), one
     penalty per CV (Σ W·excess over the true limits, initial node excluded
-    as in APM) and ``moves`` (Σ DCOST·|Δa_m|); terms an ``extend`` function
-    added are in ``objective`` only.  ``extension`` describes that function
+    as in APM) and ``moves``, the DCOST term exactly as the objective holds
+    it (Σ DCOST·|Δa_m| over every step of the solve grid, the lead-in and
+    the first move from a_m's initial value included, weighted by
+    MV_DCOST_SLOPE); terms an ``extend`` function added are in ``objective``
+    only.  OBJFCNVAL also holds IPOPT's relaxation of the CVs' dead-band
+    slacks: each may end 1e-8 below zero, times its weight cv_weight/width, at
+    every node, -0.107 on a 12 s calm circle (18 nodes, measured).  ``extension`` describes that function
     (its repr), or is None.  ``timings`` holds the wall time of each phase in
     seconds: ``guess`` (forward simulation, or the warm start), ``build`` (the
     GEKKO model), ``presolve`` and ``optimisation`` (the two solves, files and
@@ -375,8 +380,12 @@ def _objective_parts(problem: TrackingProblem, tuning: MPCTuning, frame: pd.Data
         y = frame[cv_column(name)].to_numpy()[1:]
         weight = tuning.cv_weight / (band.high - band.low)
         parts[name] = float(weight * (np.maximum(0, y - band.high) + np.maximum(0, band.low - y)).sum())
-    accel = frame[vector_columns("mothership_acc", "m_s2")].to_numpy()
-    parts["moves"] = float(tuning.dcost * np.abs(np.diff(accel, axis=0)).sum())
+    # GEKKO's DCOST term: Σ_k DCOST (1 + MV_DCOST_SLOPE (k - 1)) |a_k - a_{k-1}| over the steps k = 1..N of
+    # the solve grid, the first from a_m's fixed initial value; within a step a_m is linear or held, so the
+    # internal nodes add nothing (measured against OBJFCNVAL: NODES 2 and 4, MV_TYPE 0 and 1).
+    moves = np.abs(np.diff(frame[vector_columns("mothership_acc", "m_s2")].to_numpy(), axis=0)).sum(axis=1)
+    slope = 1 + tuning.mv_dcost_slope * np.arange(len(moves))
+    parts["moves"] = float(tuning.dcost * (slope * moves).sum())
     return parts
 
 

@@ -574,15 +574,17 @@ def honesty_claims(table: pd.DataFrame) -> list[str]:
         Two :func:`claim` lines per solved case.
     """
     lines, tolerance = [], 100 * BAND_TOLERANCE
-    for row in table[table["status"] == "ok"].itertuples():
+    for row in table[table["status"] == "ok"].to_dict("records"):
+        # The summary reports [0, t1] and a free lead-in apart: the claims cover both.
+        nodes, replay, drift = (pd.Series([row[c], row.get(f"lead_in_{c}")], dtype=float).max()
+                                for c in ("worst_excursion_opt_pct", "worst_excursion_replay_pct", "replay_drift_m"))
         lines.append(claim(
-            f"{row.case}: every CV within its limits (≤ {tolerance:g} % of the band) at every "
+            f"{row['case']}: every CV within its limits (≤ {tolerance:g} % of the band) at every "
             f"node and in the replay",
-            row.worst_excursion_opt_pct <= tolerance
-            and row.worst_excursion_replay_pct <= tolerance,
-            f"worst {row.worst_excursion_opt_pct:.2f} % at nodes, {row.worst_excursion_replay_pct:.2f} % in replay"))
-        lines.append(claim(f"{row.case}: replay reproduces the drogue path within {DRIFT_LIMIT_M} m",
-                           row.replay_drift_m <= DRIFT_LIMIT_M, f"drift {row.replay_drift_m:.3f} m"))
+            nodes <= tolerance and replay <= tolerance,
+            f"worst {nodes:.2f} % at nodes, {replay:.2f} % in replay"))
+        lines.append(claim(f"{row['case']}: replay reproduces the drogue path within {DRIFT_LIMIT_M} m",
+                           drift <= DRIFT_LIMIT_M, f"drift {drift:.3f} m"))
     return lines
 
 
