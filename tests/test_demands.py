@@ -128,3 +128,30 @@ def test_every_shipped_scenario_asks_no_more_than_allowed(name):
     low, high = allowed_band(problem.system.limits.airspeed)
     assert demands["airspeed"].max() <= high
     assert math.isfinite(demands["tension"].max())
+
+
+def test_gekko_tow_solve_refuses_the_issue_s_circle_before_any_work(tmp_path, capsys, no_work):
+    from gekko_tow.interface import cli
+
+    scenario = tmp_path / "fast.toml"
+    scenario.write_text("""wind = [0.0, 0.0, 0.0]
+[system]
+model = "flight_test"
+[horizon]
+duration = 70.0
+[path]
+type = "constant_ground_speed_circle"
+radius = 100.0
+ground_speed = 30.0
+altitude = 100.0
+[initial]
+mode = "free"
+[limits]
+airspeed = [10.0, 22.0]
+""", encoding="utf-8")
+    assert cli.main(["solve", str(scenario), "--out", str(tmp_path / "out")]) == 2
+    captured = capsys.readouterr()
+    assert captured.err.count("\n") == 1
+    assert "path.ground_speed = 30.0 m/s asks too much of the mothership" in captured.err
+    assert "(allowed: at most 26.4 m/s)" in captured.err and "solving" not in captured.out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fast.toml"]  # nothing written
