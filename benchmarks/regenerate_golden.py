@@ -1,8 +1,8 @@
 """Regenerate ``tests/golden/paper_cases.csv`` on purpose, and print what changed.
 
 The golden table is the regression net of the paper's cases (see ``tests/golden_table.py``):
-run this only when a change is meant to move Φ_tracking, the iterations or p_m^0 (a new
-formulation, other solver options), read the diff it prints, and commit the new table with a
+run this only when a change is meant to move what the golden table checks (Φ_tracking, p_m^0,
+a new column; a new formulation, other solver options), read the diff it prints, and commit the new table with a
 message that says why the numbers moved.  Every case is solved with its shipped scenario;
 a case that fails or breaks its limits stops the script and leaves the table untouched.
 
@@ -23,8 +23,12 @@ import gekko_tow as gt
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))
 sys.path.insert(0, str(HERE))
-from golden_table import COLUMNS, GOLDEN, deviations  # noqa: E402
+from golden_table import COLUMNS, GOLDEN, deviations, golden_row  # noqa: E402
 from mpc_cases import PAPER_CASES  # noqa: E402
+
+
+def _shown(value) -> str:
+    return value if isinstance(value, str) else f"{value:.6g}"
 
 
 def main(argv=None) -> int:
@@ -44,8 +48,7 @@ def main(argv=None) -> int:
         except gt.SolveError as err:
             print(f"{name}: FAILED, golden table not written: {err}", file=sys.stderr)
             return 1
-        row = gt.summarize(result)
-        new[name] = {c: row[c] for c in COLUMNS[1:]}
+        new[name] = {c: v for c, v in golden_row(name, result).items() if c != "scenario"}
         print(f"{name}: solved in {result.wall_time_s:.1f} s", flush=True)
     table = {n: dict(old.loc[n]) for n in old.index if n not in new} | new
     frame = pd.DataFrame([{"scenario": n, **table[n]} for n in PAPER_CASES if n in table])
@@ -53,11 +56,13 @@ def main(argv=None) -> int:
         if name not in old.index:
             print(f"{name}: new row")
             continue
-        changes = [f"{c} {old.loc[name, c]:.6g} -> {row[c]:.6g}" for c in COLUMNS[1:]
-                   if f"{old.loc[name, c]:.6g}" != f"{row[c]:.6g}"]
-        print(f"{name}: {'; '.join(changes) or 'unchanged'}")
-        for problem in deviations(old.loc[name], row):
-            print(f"    outside the test's tolerance: {problem}")
+        changes = [f"{c} {_shown(old.loc[name, c])} -> {_shown(row[c])}" for c in COLUMNS[1:]
+                   if c in old.columns and _shown(old.loc[name, c]) != _shown(row[c])]
+        added = [c for c in COLUMNS[1:] if c not in old.columns]
+        print(f"{name}: {'; '.join(changes) or 'unchanged'}{'; new columns ' + ', '.join(added) if added else ''}")
+        if not added:
+            for problem in deviations(old.loc[name], row):
+                print(f"    outside the test's tolerance: {problem}")
     GOLDEN.parent.mkdir(exist_ok=True)
     frame.to_csv(GOLDEN, index=False, float_format="%.9g")
     print(f"wrote {GOLDEN}")
