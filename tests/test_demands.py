@@ -118,11 +118,13 @@ def test_the_check_is_at_its_edge_where_the_margin_says():
                            gt.ConstantGroundSpeedCircle(1000.0, edge + 0.01, 100.0), CALM, 20.0, limits_on="ground")
 
 
-@pytest.mark.parametrize("name", [n for n in available_scenarios()
-                                  if isinstance(load_scenario(n), TrackingScenario)])
+@pytest.mark.parametrize("name", available_scenarios())
 def test_every_shipped_scenario_asks_no_more_than_allowed(name):
     """The shipped cases load (the check passes them); the paper's 10 m/s cases ask the most airspeed."""
-    problem = load_scenario(name).problem
+    scenario = load_scenario(name)
+    if not isinstance(scenario, TrackingScenario):
+        return  # a simulation scenario: no desired path
+    problem = scenario.problem
     t = np.arange(problem.solve_times[0], problem.solve_times[-1], 0.05)
     demands = path_demands(problem.system, problem.path, problem.wind, t, problem.limits_on)
     low, high = allowed_band(problem.system.limits.airspeed)
