@@ -3,6 +3,25 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..errors import SolveError
+
+PRESOLVE_LOG = "=== presolve (COLDSTART=1: a_m fixed at the guess) ==="  # headings of the two solves' logs
+OPTIMISATION_LOG = "=== optimisation ==="
+
+
+def solve_logs(presolve: str, optimisation: str | None = None) -> str:
+    """The solver's output of the presolve and (if it ran) the optimisation, each under its heading."""
+    head = f"{PRESOLVE_LOG}\n{presolve}"
+    return head if optimisation is None else f"{head}\n{OPTIMISATION_LOG}\n{optimisation}"
+
+
+def headed(err: SolveError, presolve: SolveReport | None = None, *, folder_kept: bool | None = None) -> SolveError:
+    """``err`` with its log headed: a failed presolve's alone, or a failed optimisation's after the
+    presolve's (the whole solver log a failed solve leaves)."""
+    log = solve_logs(err.log) if presolve is None else solve_logs(presolve.log, err.log)
+    return type(err)(err.status, err.iterations, err.run_folder,
+                     err.folder_kept if folder_kept is None else folder_kept, err.objective, log)
+
 
 @dataclass(frozen=True)
 class SolveReport:

@@ -13,7 +13,7 @@ from ....model.paths import sample
 from ....model.table import joint_arrays, position_columns, vector_columns
 from ...guess import Guess
 from ...problem import MPCTuning, TrackingProblem
-from ...report import Solution, SolveReport
+from ...report import Solution, SolveReport, headed
 from ...transcription import counted, dead_bands, node_times, param_at_nodes, point_weight, reference_trajectories
 from .nlp import SUCCESS, Structure, TowNLP, compiled
 
@@ -128,12 +128,18 @@ def solve_problem(problem: TrackingProblem, tuning: MPCTuning, guess: Guess, *, 
     init = nlp.pack("x", initial_point(nlp, times, states, accelerations))
     y0 = _initial_cvs(nlp, init, problem, tuning)
     p = parameters(nlp, problem, tuning, y0=y0)
-    presolved, presolve = run(nlp, init, p, nlp.bounds(start=states[:, 0], first_move=None, moves=accelerations,
-                                                        periodic=False), label="COLDSTART pass")
+    try:
+        presolved, presolve = run(nlp, init, p, nlp.bounds(start=states[:, 0], first_move=None, moves=accelerations,
+                                                            periodic=False), label="COLDSTART pass")
+    except SolveError as err:
+        raise headed(err) from None
     periodic = problem.initial == "periodic"
     bounds = nlp.bounds(start=None if periodic else states[:, 0], first_move=None if periodic else accelerations[:, 0],
                         moves=None, periodic=periodic)
-    optimised, report = run(nlp, np.asarray(presolved["x"]).ravel(), p, bounds)
+    try:
+        optimised, report = run(nlp, np.asarray(presolved["x"]).ravel(), p, bounds)
+    except SolveError as err:
+        raise headed(err, presolve) from None
     timings.update(presolve=presolve.wall_time_s, optimisation=report.wall_time_s)
     arrays = solution(nlp, problem, np.asarray(optimised["x"]).ravel())
     return Solution(times, objective=report.objective, presolve=presolve, report=report, timings=timings, **arrays)

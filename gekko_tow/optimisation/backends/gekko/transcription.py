@@ -20,7 +20,7 @@ from ....model.table import joint_arrays, position_columns, tension_column, tens
 from ...extensions import Extension, ModelVariables
 from ...guess import Guess
 from ...problem import MPCTuning, TrackingProblem
-from ...report import Solution
+from ...report import Solution, headed
 from ...transcription import AIRSPEED_FLOOR, GAMMA_BOUND, HEADING_RATE_EPS, counted, dead_bands, point_weight
 from .builder import add_cable, add_mothership
 from .mathns import GekkoMath
@@ -136,10 +136,9 @@ def solution(problem: TrackingProblem, built: GekkoModel, objective: float, pres
 
 def _released(err: SolveError, keep_folder: bool) -> SolveError:
     """The presolve keeps its folder for the warm start; on failure honour the caller's wish."""
-    if keep_folder:
-        return err
-    shutil.rmtree(err.run_folder, ignore_errors=True)
-    return type(err)(err.status, err.iterations, err.run_folder, False, err.objective, err.log)
+    if not keep_folder:
+        shutil.rmtree(err.run_folder, ignore_errors=True)
+    return headed(err, folder_kept=keep_folder)
 
 
 def solve_problem(problem: TrackingProblem, tuning: MPCTuning, guess: Guess, *, keep_folder: bool = False,
@@ -159,6 +158,9 @@ def solve_problem(problem: TrackingProblem, tuning: MPCTuning, guess: Guess, *, 
         m.options.COLDSTART, m.options.TIME_SHIFT = 0, 0
         if problem.initial == "periodic":
             make_periodic(m, built)
-        report = solve(m, keep_folder=keep_folder, max_time=tuning.max_time)
+        try:
+            report = solve(m, keep_folder=keep_folder, max_time=tuning.max_time)
+        except SolveError as err:
+            raise headed(err, presolve) from None
     timings.update(presolve=presolve.wall_time_s, optimisation=report.wall_time_s)
     return solution(problem, built, report.objective, presolve, report, timings)
