@@ -71,6 +71,28 @@ class SimulationResult:
         return self.frame
 
 
+def complex_step_jacobian(rhs):
+    """The exact Jacobian of ``rhs(t, y)`` for the stiff methods, by complex step.
+
+    ∂f/∂y = Im f(y + ih e_k) / h for all k at once, in one call on the batch (S, S) of complex
+    states: exact to rounding for an analytic f (no difference is taken, so no cancellation),
+    and one vectorised evaluation instead of one finite-difference call per state.
+
+    Parameters
+    ----------
+    rhs : callable
+        ``rhs(t, y)`` for a state (S,) and for a complex batch (S, k), column by column.
+
+    Returns
+    -------
+    callable
+        ``jacobian(t, y)`` → (S, S).
+    """
+    def jacobian(t, y):
+        return rhs(t, y[:, None] + 1j * COMPLEX_STEP * np.eye(y.size)).imag / COMPLEX_STEP
+    return jacobian
+
+
 @typed_arguments
 def simulate(system: TowSystem, mothership, duration: float, *, model: CableModel = CableModel(),
              initial: CableState | None = None, output_step: float = 0.1, t0: float = 0.0,
@@ -132,11 +154,6 @@ def simulate(system: TowSystem, mothership, duration: float, *, model: CableMode
             pm, vm = pm[:, None], vm[:, None]
         return np.concatenate([y[3 * n:], joint_accelerations(system, model, wind, pm, vm, y)])
 
-    def jacobian(t, y):
-        """∂f/∂y = Im f(y + ih e_k) / h for all k at once: exact to rounding for an analytic f."""
-        batch = y[:, None] + 1j * COMPLEX_STEP * np.eye(y.size)
-        return rhs(t, batch).imag / COMPLEX_STEP
-
     steps = int(np.floor(duration / output_step + 1e-9))
     times = t0 + output_step * np.arange(steps + 1)
     if t0 + duration - times[-1] > 1e-9 * max(1.0, duration):
@@ -144,7 +161,7 @@ def simulate(system: TowSystem, mothership, duration: float, *, model: CableMode
     times[-1] = t0 + duration
     start = time.perf_counter()
     sol = solve_ivp(rhs, (t0, t0 + duration), initial.as_vector(), method=method,
-                    t_eval=times, rtol=rtol, atol=atol, jac=jacobian)
+                    t_eval=times, rtol=rtol, atol=atol, jac=complex_step_jacobian(rhs))
     wall = time.perf_counter() - start
     if not sol.success:
         raise SimulationError(f"integration failed at t = {sol.t[-1]:.3f} s: {sol.message}")

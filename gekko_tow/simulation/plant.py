@@ -38,6 +38,7 @@ from ..model.mothership import flight_variables
 from ..model.state import CableState
 from ..model.system import TowSystem
 from ..model.table import position_columns, trajectory_frame, vector_columns
+from .integrator import COMPLEX_STEP, complex_step_jacobian
 from .turbulence import DiscreteGust, DrydenScales, DrydenTurbulence
 
 MAX_LINK_STRAIN = 0.10  # a link stretched 10 % (tension 10 % of E·A, 32 N here, 3 × the V.C limit) is broken
@@ -272,19 +273,22 @@ class Plant:
             return a0 + (a1 - a0) * ((t - t0) / duration)
 
         def rhs(t, y):
+            """ẏ of a state (S,) or of the Jacobian's complex-step batch (S, k)."""
+            batch = y.shape[1:]
+            commanded = np.broadcast_to(command(t).reshape(3, *(1,) * len(batch)), (3, *batch))
             pm, vg = y[:3], y[3:6]
-            accel = y[6:9] if lag > 0 else command(t)
+            accel = y[6:9] if lag > 0 else commanded
             joints = y[offset:]
-            points = np.vstack([pm, joints[:3 * n].reshape(n, 3)])
-            winds = None if self.turbulence is None else self.turbulence.wind(points, t)
+            winds = None if self.turbulence is None else \
+                self._joint_winds(np.concatenate([pm[None], joints[:3 * n].reshape(n, 3, *batch)]), t)
             ddot = joint_accelerations(self.system, self.model, self.mean_wind, pm, vg, joints, winds)
-            lagged = [(command(t) - accel) / lag] if lag > 0 else []
+            lagged = [(commanded - accel) / lag] if lag > 0 else []
             return np.concatenate([vg, accel, *lagged, joints[3 * n:], ddot])
 
         times = t0 + OUTPUT_STEP * np.arange(samples + 1)
         times[-1] = t0 + duration
         sol = solve_ivp(rhs, (t0, times[-1]), self._vector(state), method="LSODA", t_eval=times,
-                        rtol=self.rtol, atol=self.rtol)
+                        rtol=self.rtol, atol=self.rtol, jac=complex_step_jacobian(rhs))
         y, t = sol.y, sol.t
         acceleration = y[6:9] if lag > 0 else np.array([command(ti) for ti in t]).T
         frame = self._frame(t, y[:3], y[3:6], acceleration, y[offset:], np.array([command(ti) for ti in t]).T)
@@ -297,6 +301,18 @@ class Plant:
         end = y[:, -1]
         cable = CableState.from_vector(end[offset:], n)
         return PlantState(float(t[-1]), end[:3].copy(), end[3:6].copy(), acceleration[:, -1].copy(), cable), frame
+
+    def _joint_winds(self, points: np.ndarray, t: float) -> np.ndarray:
+        """The wind at joints 0..N, ``points`` (N+1, 3); or, for a complex-step batch (N+1, 3, k),
+        whose columns share one real state, w(Re p) + i (∂w/∂p) Im p — the field's own complex
+        step, exact to rounding for so small an Im p, read at 3 points per joint instead of at
+        every joint of every column."""
+        if points.ndim == 2:
+            return self.turbulence.wind(points, t)
+        base = points[:, :, 0].real
+        probes = base[:, None, :] + 1j * COMPLEX_STEP * np.eye(3)  # [j, b]: joint j moved along b
+        gradient = self.turbulence.wind(probes, t).imag / COMPLEX_STEP  # [j, b, a] = ∂w_a/∂p_b
+        return self.turbulence.wind(base, t)[:, :, None] + 1j * np.einsum("jba,jbk->jak", gradient, points.imag)
 
     def _first_bad(self, frame: pd.DataFrame, y: np.ndarray):
         finite = np.all(np.isfinite(y), axis=0)

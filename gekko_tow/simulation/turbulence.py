@@ -235,7 +235,8 @@ class FrozenGust:
         Parameters
         ----------
         points : array_like (..., 3)
-            NED positions, m.
+            NED positions, m; complex positions p + ih d give the derivative along d as
+            Im / h (the field is analytic in p): the plant's exact Jacobian uses it.
         t : float or array_like (...)
             Time, s.
 
@@ -243,7 +244,8 @@ class FrozenGust:
         -------
         numpy.ndarray (..., 3)
         """
-        p = np.asarray(points, dtype=float)
+        p = np.asarray(points)
+        p = p if np.iscomplexobj(p) else p.astype(float)
         in_air = p - np.asarray(t, dtype=float)[..., None] * np.asarray(self.mean_wind)
         return self._gust_in_air(in_air)
 
@@ -361,6 +363,6 @@ class DiscreteGust(FrozenGust):
 
     def _gust_in_air(self, x: np.ndarray) -> np.ndarray:
         past = (x - np.asarray(self.start)) @ np.asarray(self.direction)  # distance past the front
-        shape = np.where((past >= 0) & (past <= 2 * self.length),
+        shape = np.where((past.real >= 0) & (past.real <= 2 * self.length),  # real: complex-step safe
                          0.5 * (1 - np.cos(np.pi * past / self.length)), 0.0)
         return shape[..., None] * np.asarray(self.amplitude)

@@ -1,0 +1,150 @@
+"""Benchmark: the closed-loop plant's integration, this tree against an older revision.
+
+Not a test: it measures.  The plant (:class:`gekko_tow.simulation.plant.Plant`, 5 links, the
+pushing spring, moderate Dryden turbulence at 100 m in a 5 m/s wind) flies a prescribed command:
+the centripetal acceleration of a 100 m circle at 12 m/s ground speed, linear over each 2 s
+control step as the controller commands it — the plant's share of a closed-loop flight, without
+the controller.  Two workloads:
+
+* ``step``: one 2 s step from the quasi-static cable (best of three);
+* ``flight``: 60 s, 30 steps in a row.
+
+Each revision runs in its own fresh ``nice -n 5`` process, the two alternating ``--repeat`` times
+so that a change of machine load hits both; the table gives the median wall and CPU time (the
+process's, all threads), the right-hand-side calls and Jacobians of the integrator, their
+ratios (this / baseline), and how far apart the two revisions fly the drogue (the largest
+distance over the flight's 0.1 s samples, against the baseline's own integration error at its
+tolerance, as measured from a flight of this tree at rtol 1e-8).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from mpc_cases import checkout
+
+BASELINE = "468227f"  # the revision before the plant's exact Jacobian
+MEASURES = ("wall_s", "cpu_s", "nfev", "njev")
+REFERENCE_RTOL = 1e-8  # the flight both revisions are measured from
+RADIUS, GROUND_SPEED, ALTITUDE, WIND, STEP = 100.0, 12.0, 100.0, (0.0, 5.0, 0.0), 2.0
+
+
+def measure(links: int, flight_s: float, rtol: float | None) -> dict:
+    """Both workloads in this process, with whatever gekko_tow it imports."""
+    import numpy as np
+
+    import gekko_tow
+    import gekko_tow.simulation.plant as plant_module
+    from gekko_tow.model.system import load_system
+    from gekko_tow.simulation.equilibrium import quasi_static_cable
+    from gekko_tow.simulation.plant import Plant
+
+    calls = {"nfev": 0, "njev": 0}
+    solve_ivp = plant_module.solve_ivp
+
+    def counted(*args, **kwargs):
+        sol = solve_ivp(*args, **kwargs)
+        calls["nfev"] += int(sol.nfev)
+        calls["njev"] += int(sol.njev)
+        return sol
+    plant_module.solve_ivp = counted
+
+    rate = GROUND_SPEED / RADIUS
+
+    def circle(t):  # the mothership's ground position, velocity and acceleration on the circle
+        c, s = np.cos(rate * t), np.sin(rate * t)
+        return (np.array([RADIUS * c, RADIUS * s, -ALTITUDE]), GROUND_SPEED * np.array([-s, c, 0.0]),
+                GROUND_SPEED * rate * np.array([-c, -s, 0.0]))
+
+    options = {} if rtol is None else {"rtol": rtol}
+    plant = Plant.in_turbulence(load_system("flight_test"), WIND, "moderate", seed=1, links=links,
+                                altitude=ALTITUDE, **options)
+    pm, vg, acc = circle(0.0)
+    start = plant.start(0.0, pm, vg, acc, quasi_static_cable(plant.system, plant.model, pm, vg, WIND))
+
+    def fly(steps: int):
+        state, drogue = start, [start.cable.positions[-1]]
+        calls.update(nfev=0, njev=0)
+        wall, cpu = time.perf_counter(), time.process_time()
+        for k in range(steps):
+            state, frame = plant.step(state, circle(STEP * k)[2], circle(STEP * (k + 1))[2], STEP)
+            drogue.extend(frame[["drogue_n_m", "drogue_e_m", "drogue_d_m"]].to_numpy()[1:])
+        return {"wall_s": time.perf_counter() - wall, "cpu_s": time.process_time() - cpu, **calls,
+                "drogue": np.asarray(drogue).tolist()}
+
+    step = min((fly(1) for _ in range(3)), key=lambda r: r["wall_s"])
+    return {"package": str(Path(gekko_tow.__file__).parent), "step": step,
+            "flight": fly(int(round(flight_s / STEP)))}
+
+
+def run_isolated(pythonpath: str | None, links: int, flight_s: float, rtol: float | None) -> dict:
+    """:func:`measure` in a fresh ``nice -n 5`` process importing ``pythonpath`` first (None: this tree)."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = pythonpath or str(Path(__file__).resolve().parent.parent)
+    command = ["nice", "-n", "5", sys.executable, __file__, "--worker", "--links", str(links),
+               "--duration", str(flight_s)] + ([] if rtol is None else ["--rtol", str(rtol)])
+    done = subprocess.run(command, env=env, capture_output=True, text=True)
+    for line in done.stdout.splitlines():
+        if line.startswith("RESULT "):
+            return json.loads(line[len("RESULT "):])
+    raise RuntimeError(f"worker failed: {(done.stderr.strip().splitlines() or ['no output'])[-1]}")
+
+
+def apart_m(a: list, b: list) -> float:
+    """The largest distance between two drogue tracks sampled alike, m."""
+    return max(sum((x - y) ** 2 for x, y in zip(p, q)) ** 0.5 for p, q in zip(a, b))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--against", metavar="REV", default=BASELINE,
+                        help=f"the baseline revision (default {BASELINE}, before the plant's exact Jacobian)")
+    parser.add_argument("--repeat", type=int, default=2, help="runs of each revision, alternating (default 2)")
+    parser.add_argument("--links", type=int, default=5, help="plant links (default 5)")
+    parser.add_argument("--duration", type=float, default=60.0, help="flight, s (default 60)")
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--rtol", type=float, default=None, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.worker:
+        print("RESULT " + json.dumps(measure(args.links, args.duration, args.rtol)), flush=True)
+        return 0
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.platform()}, "
+          f"Python {platform.python_version()}, load average {os.getloadavg()[0]:.1f} (start)", flush=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        base_path = checkout(args.against, os.path.join(tmp, "base"))
+        runs: dict = {"base": [], "this": []}
+        for _ in range(args.repeat):
+            runs["base"].append(run_isolated(base_path, args.links, args.duration, None))
+            runs["this"].append(run_isolated(None, args.links, args.duration, None))
+        reference = run_isolated(None, args.links, args.duration, REFERENCE_RTOL)["flight"]["drogue"]
+    labels = {"base": args.against[:8], "this": "this"}
+    print(f"load average {os.getloadavg()[0]:.1f} (end); packages: "
+          + ", ".join(f"{labels[k]} = {v[0]['package']}" for k, v in runs.items()))
+    print(f"{'workload':<10}{'revision':<10}{'wall s':>8}{'cpu s':>8}{'rhs':>8}{'jac':>6}")
+    for workload in ("step", "flight"):
+        median = {k: {key: statistics.median(r[workload][key] for r in v) for key in MEASURES}
+                  for k, v in runs.items()}
+        for k in ("base", "this"):
+            m = median[k]
+            print(f"{workload:<10}{labels[k]:<10}{m['wall_s']:>8.3f}{m['cpu_s']:>8.3f}{m['nfev']:>8.0f}{m['njev']:>6.0f}")
+        ratio = {key: median["this"][key] / median["base"][key] if median["base"][key] else float("nan")
+                 for key in median["this"]}
+        print(f"{workload:<10}{'ratio':<10}{ratio['wall_s']:>8.2f}{ratio['cpu_s']:>8.2f}{ratio['nfev']:>8.2f}"
+              f"{ratio['njev']:>6.2f}")
+    base, this = runs["base"][0]["flight"]["drogue"], runs["this"][0]["flight"]["drogue"]
+    print(f"drogue over the {args.duration:g} s flight: the revisions {apart_m(base, this):.2e} m apart; "
+          f"each from an rtol-{REFERENCE_RTOL:g} flight: {labels['base']} {apart_m(base, reference):.2e} m, "
+          f"this {apart_m(this, reference):.2e} m")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
