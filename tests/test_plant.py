@@ -1,17 +1,20 @@
 """The plant: the 5-link pushing-spring cable of the integrator, gusts at every joint, typed failure."""
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
+import gekko_tow.simulation.plant as plant_module
 from gekko_tow.errors import NonPhysicalPlant, ScenarioError
+from gekko_tow.model.cable import joint_accelerations
 from gekko_tow.model.forces import CableModel
 from gekko_tow.model.mothership import PiecewiseLinearAcceleration
 from gekko_tow.model.state import CableState
 from gekko_tow.model.system import load_system
-from gekko_tow.model.table import position_columns
+from gekko_tow.model.table import position_columns, velocity_columns
 from gekko_tow.simulation.equilibrium import quasi_static_cable
 from gekko_tow.simulation.integrator import simulate
 from gekko_tow.simulation.plant import Plant, resample_cable
-from gekko_tow.simulation.turbulence import DrydenScales, DrydenTurbulence
+from gekko_tow.simulation.turbulence import DiscreteGust, DrydenScales, DrydenTurbulence
 
 SYSTEM5 = load_system("flight_test").with_links(5)
 WIND = (0.0, 5.0, 0.0)
@@ -123,3 +126,61 @@ def test_plant_is_not_the_controllers_model(towed):
     gap = np.linalg.norm(frame[position_columns("drogue")].to_numpy()[-1]
                          - model[position_columns("drogue")].to_numpy()[-1])
     assert 0.01 < gap < 5.0
+
+
+def _scalar_path(plant, state, a0, a1, duration):
+    """The plant's equations through the scalar right-hand side (plain floats, one state) with
+    LSODA's own finite-difference Jacobian, as the plant integrated before its exact Jacobian."""
+    n, t0 = plant.links, state.time
+
+    def rhs(t, y):
+        pm, vg, joints = y[:3], y[3:6], y[6:]
+        winds = plant.turbulence.wind(np.vstack([pm, joints[:3 * n].reshape(n, 3)]), t)
+        ddot = joint_accelerations(plant.system, plant.model, plant.mean_wind, pm, vg, joints, winds)
+        return np.concatenate([vg, a0 + (a1 - a0) * (t - t0) / duration, joints[3 * n:], ddot])
+
+    y0 = np.concatenate([state.mothership_position, state.mothership_velocity, state.cable.as_vector()])
+    times = t0 + np.linspace(0.0, duration, int(round(duration / 0.1)) + 1)
+    return solve_ivp(rhs, (t0, t0 + duration), y0, method="LSODA", t_eval=times, rtol=plant.rtol,
+                     atol=plant.rtol).y
+
+
+GUSTY = DrydenTurbulence(DrydenScales.low_altitude(120.0, "moderate"), WIND, seed=2)
+
+
+def test_a_step_flies_as_the_scalar_path(towed):
+    """At tight tolerance the plant (exact Jacobian, batched) and the scalar path fly the same."""
+    plant = Plant(SYSTEM5, WIND, GUSTY, rtol=1e-10)
+    a0, a1 = np.array([0.0, 1.0, 0.2]), np.array([-0.5, 0.3, 0.0])
+    state = plant.start(0.0, PM0, VG0, a0, towed)
+    _, frame = plant.step(state, a0, a1, 0.5)
+    scalar = _scalar_path(plant, state, a0, a1, 0.5)
+    for body, rows in (("mothership", scalar[:3]), ("joint3", scalar[12:15]), ("drogue", scalar[18:21])):
+        flown = frame[position_columns(body)].to_numpy().T
+        assert flown == pytest.approx(rows, rel=1e-8, abs=1e-6)
+    joint3_velocity = frame[velocity_columns("joint3")].to_numpy().T
+    assert joint3_velocity == pytest.approx(scalar[27:30], rel=1e-7, abs=1e-6)
+
+
+@pytest.mark.parametrize("field, lag", [(GUSTY, 0.0), (GUSTY, 0.8), (None, 0.0),
+                                        (DiscreteGust((1.0, 0.5, -3.0), 15.0, (1.0, 0.0, 0.0), tuple(PM0 - [10, 0, 0]),
+                                                      WIND), 0.0)],
+                         ids=["dryden", "dryden_lagged", "calm", "discrete"])
+def test_the_plant_jacobian_is_exact(towed, monkeypatch, field, lag):
+    """The Jacobian LSODA is given is the right-hand side's, to finite-difference accuracy."""
+    caught = {}
+
+    def catch(rhs, span, y0, **options):
+        caught.update(rhs=rhs, jac=options["jac"], y0=y0, t=span[0])
+        return solve_ivp(rhs, span, y0, **options)
+    monkeypatch.setattr(plant_module, "solve_ivp", catch)
+    plant = Plant(SYSTEM5, WIND, field, autopilot_lag=lag)
+    plant.step(plant.start(0.0, PM0, VG0, np.array([0.1, 0.2, 0.0]), towed), [0.0, 1.0, 0.0], [0.5, 0.0, 0.0], 0.1)
+    rhs, y0, t = caught["rhs"], caught["y0"] + 0.01 * np.sin(np.arange(caught["y0"].size)), 0.03
+    jacobian = caught["jac"](t, y0)
+    scale = np.maximum(1.0, np.abs(y0))
+    central = np.column_stack([(rhs(t, y0 + 1e-6 * s * e) - rhs(t, y0 - 1e-6 * s * e)) / (2e-6 * s)
+                               for s, e in zip(scale, np.eye(y0.size))])
+    assert jacobian == pytest.approx(central, rel=1e-5, abs=1e-7 * np.abs(central).max())
+    assert rhs(t, y0[:, None] + 0j * np.ones((1, 3))).real == pytest.approx(np.repeat(rhs(t, y0)[:, None], 3, 1),
+                                                                           rel=1e-13, abs=1e-13)

@@ -6,6 +6,7 @@ from gekko_tow.errors import ScenarioError
 from gekko_tow.simulation.turbulence import (
     FOOT,
     KNOT,
+    DiscreteGust,
     DrydenScales,
     DrydenTurbulence,
     dryden_correlation,
@@ -126,3 +127,18 @@ def test_discrete_gust_is_one_minus_cosine_and_frozen():
     assert gust.gust(x + [0.0, 10.0, 0.0], 2.0) == pytest.approx(gust.gust(x, 0.0))
     with pytest.raises(ScenarioError, match="direction"):
         DiscreteGust((0, 0, 1), 20.0, (0, 0, 0), (0, 0, 0), (0, 0, 0))
+
+
+
+@pytest.mark.parametrize("field", [
+    DrydenTurbulence(SCALES, (0.0, 5.0, 0.0), seed=1),
+    DiscreteGust((1.0, 0.5, -3.0), 20.0, (1.0, 0.3, 0.2), (50.0, 0.0, -100.0), (0.0, 5.0, 0.0)),
+], ids=["dryden", "discrete"])
+def test_the_wind_gradient_is_the_fields(field):
+    """∂w/∂p, what the plant's exact Jacobian reads, against central differences of the wind."""
+    p = np.array([[62.0, 3.0, -101.0], [20.0, -40.0, -120.0]])  # inside the discrete gust, and outside
+    step = 1e-4
+    central = np.stack([(field.wind(p + step * e, 4.0) - field.wind(p - step * e, 4.0)) / (2 * step)
+                        for e in np.eye(3)], axis=-1)
+    assert field.wind_gradient(p, 4.0) == pytest.approx(central, rel=1e-6, abs=1e-9)
+    assert np.abs(central[0]).max() > 1e-3  # the test sees a gradient

@@ -93,7 +93,8 @@ def joint_forces(ns, system: TowSystem, model: CableModel, mothership_position: 
 def joint_accelerations(system, model, wind, pm, vm, y, joint_wind=None):
     """ÿ = F/m of the joints for state(s) y = (positions, velocities) of shape (6N,) or (6N, k).
 
-    ``joint_wind`` (N+1, 3), if given, is the wind at joints 0..N (see :func:`joint_forces`).
+    ``joint_wind`` (N+1, 3), or (N+1, 3, k) with a batch, if given, is the wind at joints 0..N
+    (see :func:`joint_forces`).
 
     A single state goes through plain floats (:data:`SCALAR`), which is several times faster
     than numpy on 3-vectors; a batch goes through numpy.
@@ -108,4 +109,4 @@ def joint_accelerations(system, model, wind, pm, vm, y, joint_wind=None):
     vel = [tuple(y[3 * n + 3 * i:3 * n + 3 * i + 3]) for i in range(n)]
     forces = joint_forces(ns, system, model, tuple(pm), tuple(vm), pos, vel, wind, joint_wind)
     masses = joint_masses(system)
-    return np.concatenate([np.array(f) / m for f, m in zip(forces.joint, masses)])
+    return np.array([c / m for f, m in zip(forces.joint, masses) for c in f])  # one array, not N: 5x faster

@@ -38,7 +38,7 @@ from ..model.mothership import flight_variables
 from ..model.state import CableState
 from ..model.system import TowSystem
 from ..model.table import position_columns, trajectory_frame, vector_columns
-from .integrator import COMPLEX_STEP, complex_step_jacobian
+from .integrator import complex_step_jacobian
 from .turbulence import DiscreteGust, DrydenScales, DrydenTurbulence
 
 MAX_LINK_STRAIN = 0.10  # a link stretched 10 % (tension 10 % of E·A, 32 N here, 3 × the V.C limit) is broken
@@ -275,7 +275,7 @@ class Plant:
         def rhs(t, y):
             """ẏ of a state (S,) or of the Jacobian's complex-step batch (S, k)."""
             batch = y.shape[1:]
-            commanded = np.broadcast_to(command(t).reshape(3, *(1,) * len(batch)), (3, *batch))
+            commanded = command(t) if not batch else np.outer(command(t), np.ones(batch))
             pm, vg = y[:3], y[3:6]
             accel = y[6:9] if lag > 0 else commanded
             joints = y[offset:]
@@ -303,16 +303,13 @@ class Plant:
         return PlantState(float(t[-1]), end[:3].copy(), end[3:6].copy(), acceleration[:, -1].copy(), cable), frame
 
     def _joint_winds(self, points: np.ndarray, t: float) -> np.ndarray:
-        """The wind at joints 0..N, ``points`` (N+1, 3); or, for a complex-step batch (N+1, 3, k),
-        whose columns share one real state, w(Re p) + i (∂w/∂p) Im p — the field's own complex
-        step, exact to rounding for so small an Im p, read at 3 points per joint instead of at
-        every joint of every column."""
+        """The wind at joints 0..N, ``points`` (N+1, 3); or, for the Jacobian's complex-step batch
+        (N+1, 3, k), whose columns share one real state, w(Re p) + i (∂w/∂p) Im p: the field's
+        complex step, exact to rounding for so small an Im p, without reading it at complex points."""
         if points.ndim == 2:
             return self.turbulence.wind(points, t)
         base = points[:, :, 0].real
-        probes = base[:, None, :] + 1j * COMPLEX_STEP * np.eye(3)  # [j, b]: joint j moved along b
-        gradient = self.turbulence.wind(probes, t).imag / COMPLEX_STEP  # [j, b, a] = ∂w_a/∂p_b
-        return self.turbulence.wind(base, t)[:, :, None] + 1j * np.einsum("jba,jbk->jak", gradient, points.imag)
+        return self.turbulence.wind(base, t)[:, :, None] + 1j * (self.turbulence.wind_gradient(base, t) @ points.imag)
 
     def _first_bad(self, frame: pd.DataFrame, y: np.ndarray):
         finite = np.all(np.isfinite(y), axis=0)

@@ -227,7 +227,8 @@ def _isotropic_modes(rng: np.random.Generator, modes: int, sigma: float, length:
 
 class FrozenGust:
     """A gust pattern G frozen in the air mass and advected by ``mean_wind`` W (Taylor's
-    hypothesis): the gust at p and t is g(p, t) = G(p - W t), G given by ``_gust_in_air``."""
+    hypothesis): the gust at p and t is g(p, t) = G(p - W t), G given by ``_gust_in_air`` and
+    its gradient by ``_gradient_in_air``."""
 
     def gust(self, points, t) -> np.ndarray:
         """The gust (N, E, D, m/s) at ``points`` at time ``t``.
@@ -235,8 +236,7 @@ class FrozenGust:
         Parameters
         ----------
         points : array_like (..., 3)
-            NED positions, m; complex positions p + ih d give the derivative along d as
-            Im / h (the field is analytic in p): the plant's exact Jacobian uses it.
+            NED positions, m.
         t : float or array_like (...)
             Time, s.
 
@@ -244,10 +244,7 @@ class FrozenGust:
         -------
         numpy.ndarray (..., 3)
         """
-        p = np.asarray(points)
-        p = p if np.iscomplexobj(p) else p.astype(float)
-        in_air = p - np.asarray(t, dtype=float)[..., None] * np.asarray(self.mean_wind)
-        return self._gust_in_air(in_air)
+        return self._gust_in_air(self._in_air(points, t))
 
     def wind(self, points, t) -> np.ndarray:
         """Mean wind plus gust, W + g(p, t), at ``points`` at time ``t``.
@@ -263,6 +260,26 @@ class FrozenGust:
             N, E, D, m/s.
         """
         return np.asarray(self.mean_wind) + self.gust(points, t)
+
+    def wind_gradient(self, points, t) -> np.ndarray:
+        """∂w_a/∂p_b, the gust's spatial gradient (the mean wind is uniform), at ``points`` at
+        time ``t``: what an exact Jacobian of bodies flying through the field needs.
+
+        Parameters
+        ----------
+        points, t : array_like
+            As for :meth:`gust`.
+
+        Returns
+        -------
+        numpy.ndarray (..., 3, 3)
+            1/s; ``[..., a, b]`` is the derivative of component a along coordinate b.
+        """
+        return self._gradient_in_air(self._in_air(points, t))
+
+    def _in_air(self, points, t) -> np.ndarray:
+        """p - W t: where in the frozen pattern ``points`` are at ``t``."""
+        return np.asarray(points, dtype=float) - np.asarray(t, dtype=float)[..., None] * np.asarray(self.mean_wind)
 
 
 @dataclass(frozen=True)
@@ -319,6 +336,11 @@ class DrydenTurbulence(FrozenGust):
         waves, amplitudes, phases = self._fields
         return np.cos(x @ waves.T + phases) @ amplitudes
 
+    def _gradient_in_air(self, x: np.ndarray) -> np.ndarray:
+        waves, amplitudes, phases = self._fields
+        rate = -np.sin(x @ waves.T + phases)  # d cos(k·x + φ) / d(k·x), per mode
+        return (amplitudes.T * rate[..., None, :]) @ waves
+
 
 @dataclass(frozen=True)
 class DiscreteGust(FrozenGust):
@@ -361,8 +383,17 @@ class DiscreteGust(FrozenGust):
             raise ScenarioError(f"discrete gust direction = {self.direction!r}: must not be zero")
         object.__setattr__(self, "direction", tuple(d / norm for d in self.direction))
 
+    def _past(self, x: np.ndarray):
+        """The distance past the front and whether that is inside the gust."""
+        past = (x - np.asarray(self.start)) @ np.asarray(self.direction)
+        return past, (past >= 0) & (past <= 2 * self.length)
+
     def _gust_in_air(self, x: np.ndarray) -> np.ndarray:
-        past = (x - np.asarray(self.start)) @ np.asarray(self.direction)  # distance past the front
-        shape = np.where((past.real >= 0) & (past.real <= 2 * self.length),  # real: complex-step safe
-                         0.5 * (1 - np.cos(np.pi * past / self.length)), 0.0)
+        past, inside = self._past(x)
+        shape = np.where(inside, 0.5 * (1 - np.cos(np.pi * past / self.length)), 0.0)
         return shape[..., None] * np.asarray(self.amplitude)
+
+    def _gradient_in_air(self, x: np.ndarray) -> np.ndarray:
+        past, inside = self._past(x)
+        slope = np.where(inside, 0.5 * np.pi / self.length * np.sin(np.pi * past / self.length), 0.0)
+        return slope[..., None, None] * np.outer(self.amplitude, self.direction)
