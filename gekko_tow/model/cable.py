@@ -61,14 +61,15 @@ def joint_forces(ns, system: TowSystem, model: CableModel, mothership_position: 
         [wind] + [scale(0.5, add(joint_wind[j - 1], joint_wind[j])) for j in range(1, n + 1)]
     drogue_wind = wind if joint_wind is None else joint_wind[n]
     tensions, aero, magnitudes, lengths, machs = [], [], [], [], []
+    rest, stiffness = cable.link_length, cable.link_stiffness  # properties: read once, not per link
     for j in range(1, n + 1):
         l = tuple(ns.named(c) for c in sub(p[j - 1], p[j]))
         length = ns.named(smooth_norm(ns, l, LENGTH_EPS))
         v_rel = sub(scale(0.5, add(pdot[j - 1], pdot[j])), link_wind[j])  # link air-relative velocity
-        magnitudes.append(tension_magnitude(ns, length, cable.link_length, cable.link_stiffness, model))
+        magnitudes.append(tension_magnitude(ns, length, rest, stiffness, model))
         lengths.append(length)
         machs.append(parallel_mach(ns, l, length, v_rel, atmosphere.speed_of_sound))
-        tensions.append(link_tension(ns, l, length, cable.link_length, cable.link_stiffness, model))
+        tensions.append(link_tension(ns, l, length, rest, stiffness, model))
         aero.append(named_vec(ns, link_aerodynamics(ns, l, length, v_rel, atmosphere.air_density,
                                                     cable.diameter, atmosphere.speed_of_sound, model)))
     g = atmosphere.gravity
