@@ -21,6 +21,12 @@ at the end (GEKKO's MV_TYPE=1, as the controller planned it).  :meth:`Plant.step
 interval; a plant that goes non-physical — a NaN, a link strained by more than
 ``max_strain``, the integrator giving up — raises :class:`~gekko_tow.errors.NonPhysicalPlant`
 carrying the samples flown up to then.
+
+LSODA integrates it with the exact Jacobian — by complex step through the numpy path of the
+same forces, with the gust field's own gradient — instead of a finite difference per state,
+which cuts its right-hand-side calls to a third (``benchmarks/plant_step.py``).  Its steps stay
+near 4 ms at the default tolerance: the cable's axial modes (up to ~130 rad/s for 5 links of
+the flight-test cable) are all but undamped.
 """
 from __future__ import annotations
 
