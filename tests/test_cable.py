@@ -3,9 +3,15 @@ import numpy as np
 import pytest
 
 from gekko_tow.errors import SimulationError
-from gekko_tow.model.cable import joint_accelerations, joint_forces, joint_masses
+from gekko_tow.model.cable import (
+    STACKED_FROM_LINKS,
+    joint_accelerations,
+    joint_forces,
+    joint_masses,
+    stacked_joint_forces,
+)
 from gekko_tow.model.forces import CableModel
-from gekko_tow.model.mathns import GekkoMath
+from gekko_tow.model.mathns import SCALAR, GekkoMath
 from gekko_tow.model.mothership import PiecewiseLinearAcceleration
 from gekko_tow.model.system import load_system
 from gekko_tow.model.table import MACH
@@ -75,6 +81,36 @@ def test_gekko_and_numpy_accelerations_agree(lift, slack):
         y = np.concatenate([positions.ravel(), velocities.ravel()])
         expected = joint_accelerations(system, model, wind, pm, vm, y)
         assert gekko == pytest.approx(expected, rel=1e-7, abs=1e-7)
+
+
+@pytest.mark.parametrize("links", [1, 3, STACKED_FROM_LINKS + 2])
+@pytest.mark.parametrize("slack", ["linear", "tension_only"])
+def test_stacked_links_are_the_loop_over_links(links, slack):
+    """Every link in one numpy pass gives the plain-float loop's forces, tensions, lengths and M_p,
+    in a gust (a wind per joint) and in the constant wind; and the accelerations of a batch are
+    its columns'."""
+    rng = np.random.default_rng(links)
+    system = load_system("flight_test").with_links(links)
+    model = CableModel(slack=slack)
+    wind = (0.4, -3.0, 0.2)
+    pm, vm = np.array([0.0, 0.0, -120.0]), np.array([13.0, -2.0, 0.5])
+    positions, velocities = _random_state(rng, links)
+    gusts = np.array(wind) + rng.normal(0, 2, size=(links + 1, 3))
+    for joint_wind in (None, gusts):
+        loop = joint_forces(SCALAR, system, model, tuple(pm), tuple(vm), [tuple(r) for r in positions.tolist()],
+                            [tuple(r) for r in velocities.tolist()], wind,
+                            None if joint_wind is None else [tuple(w) for w in joint_wind.tolist()])
+        stacked = stacked_joint_forces(system, model, np.vstack([pm, positions]), np.vstack([vm, velocities]),
+                                       wind, joint_wind)
+        for name in ("joint", "tension", "length", "mach_parallel"):
+            assert np.array(getattr(stacked, name), dtype=float) == pytest.approx(
+                np.array(getattr(loop, name)), rel=1e-12, abs=1e-12)
+    y = np.concatenate([positions.ravel(), velocities.ravel()])
+    batch = y[:, None] + rng.normal(0, 0.5, size=(y.size, 4))
+    winds = gusts[:, :, None] + rng.normal(0, 0.5, size=(links + 1, 3, 4))
+    columns = [joint_accelerations(system, model, wind, pm, vm, batch[:, k], winds[:, :, k]) for k in range(4)]
+    assert joint_accelerations(system, model, wind, pm, vm, batch, winds) == pytest.approx(
+        np.column_stack(columns), rel=1e-12, abs=1e-12)
 
 
 def test_simulation_refuses_mach_numbers_beyond_the_friction_model():

@@ -42,6 +42,55 @@ def joint_masses(system: TowSystem) -> List[float]:
     return masses
 
 
+@dataclass(frozen=True)
+class _Link:
+    """One link's signed tension magnitude, length, M_p, tension on its lower joint, aerodynamic force."""
+
+    magnitude: object
+    length: object
+    mach: object
+    tension: Vec
+    aero: Vec
+
+
+def _link(ns, system: TowSystem, model: CableModel, upper: Vec, lower: Vec, v_upper: Vec, v_lower: Vec,
+          wind: Vec) -> _Link:
+    """The forces of the link from joint ``upper`` down to joint ``lower`` in the air-relative
+    ``wind``; every component may be an array stacked over links (:func:`stacked_joint_forces`)."""
+    cable, atmosphere = system.cable, system.atmosphere
+    l = tuple(ns.named(c) for c in sub(upper, lower))
+    length = ns.named(smooth_norm(ns, l, LENGTH_EPS))
+    v_rel = sub(scale(0.5, add(v_upper, v_lower)), wind)  # link air-relative velocity
+    return _Link(tension_magnitude(ns, length, cable.link_length, cable.link_stiffness, model), length,
+                 parallel_mach(ns, l, length, v_rel, atmosphere.speed_of_sound),
+                 link_tension(ns, l, length, cable.link_length, cable.link_stiffness, model),
+                 named_vec(ns, link_aerodynamics(ns, l, length, v_rel, atmosphere.air_density,
+                                                 cable.diameter, atmosphere.speed_of_sound, model)))
+
+
+def _on_joints(ns, system: TowSystem, links: Sequence[_Link], v_drogue: Vec) -> CableForces:
+    """Newton's sum on joints 1..N: link j's tension pulls joint j, link j+1's holds it back, each
+    link's aerodynamic force is shared by its two ends, and joint N carries the drogue."""
+    atmosphere, n = system.atmosphere, len(links)
+    g = atmosphere.gravity
+    masses = joint_masses(system)
+    forces = []
+    for j in range(1, n + 1):
+        f = add(links[j - 1].tension, (0.0, 0.0, masses[j - 1] * g))
+        if j < n:
+            f = sub(f, links[j].tension)
+            f = add(f, scale(0.5, add(links[j - 1].aero, links[j].aero)))
+        else:
+            f = add(f, scale(0.5, links[j - 1].aero))
+            f = add(f, drogue_aerodynamics(ns, v_drogue, atmosphere.air_density,
+                                           system.drogue.lift_coefficient,
+                                           system.drogue.drag_coefficient,
+                                           system.drogue.wing_area))
+        forces.append(f)
+    return CableForces(joint=forces, tension=[k.magnitude for k in links], length=[k.length for k in links],
+                       mach_parallel=[k.mach for k in links])
+
+
 def joint_forces(ns, system: TowSystem, model: CableModel, mothership_position: Vec,
                  mothership_velocity: Vec, positions: Sequence[Vec], velocities: Sequence[Vec],
                  wind: Vec, joint_wind: Sequence[Vec] | None = None) -> CableForces:
@@ -53,42 +102,58 @@ def joint_forces(ns, system: TowSystem, model: CableModel, mothership_position: 
     joints 0 (the mothership) .. N: a link then sees the mean of its two ends'
     winds and the drogue its joint's (a gust field, :mod:`gekko_tow.simulation.plant`).
     """
-    cable, atmosphere = system.cable, system.atmosphere
-    n = cable.links
+    n = system.cable.links
     p = [tuple(mothership_position)] + [tuple(x) for x in positions]
     pdot = [tuple(mothership_velocity)] + [tuple(x) for x in velocities]
     link_wind = [wind] * (n + 1) if joint_wind is None else \
         [wind] + [scale(0.5, add(joint_wind[j - 1], joint_wind[j])) for j in range(1, n + 1)]
     drogue_wind = wind if joint_wind is None else joint_wind[n]
-    tensions, aero, magnitudes, lengths, machs = [], [], [], [], []
-    rest, stiffness = cable.link_length, cable.link_stiffness  # properties: read once, not per link
-    for j in range(1, n + 1):
-        l = tuple(ns.named(c) for c in sub(p[j - 1], p[j]))
-        length = ns.named(smooth_norm(ns, l, LENGTH_EPS))
-        v_rel = sub(scale(0.5, add(pdot[j - 1], pdot[j])), link_wind[j])  # link air-relative velocity
-        magnitudes.append(tension_magnitude(ns, length, rest, stiffness, model))
-        lengths.append(length)
-        machs.append(parallel_mach(ns, l, length, v_rel, atmosphere.speed_of_sound))
-        tensions.append(link_tension(ns, l, length, rest, stiffness, model))
-        aero.append(named_vec(ns, link_aerodynamics(ns, l, length, v_rel, atmosphere.air_density,
-                                                    cable.diameter, atmosphere.speed_of_sound, model)))
-    g = atmosphere.gravity
-    masses = joint_masses(system)
-    forces = []
-    for j in range(1, n + 1):
-        f = add(tensions[j - 1], (0.0, 0.0, masses[j - 1] * g))
-        if j < n:
-            f = sub(f, tensions[j])
-            f = add(f, scale(0.5, add(aero[j - 1], aero[j])))
-        else:
-            f = add(f, scale(0.5, aero[j - 1]))
-            v_drogue = sub(pdot[n], drogue_wind)
-            f = add(f, drogue_aerodynamics(ns, v_drogue, atmosphere.air_density,
-                                           system.drogue.lift_coefficient,
-                                           system.drogue.drag_coefficient,
-                                           system.drogue.wing_area))
-        forces.append(f)
-    return CableForces(joint=forces, tension=magnitudes, length=lengths, mach_parallel=machs)
+    links = [_link(ns, system, model, p[j - 1], p[j], pdot[j - 1], pdot[j], link_wind[j]) for j in range(1, n + 1)]
+    return _on_joints(ns, system, links, sub(pdot[n], drogue_wind))
+
+
+def stacked_joint_forces(system: TowSystem, model: CableModel, points: np.ndarray, velocities: np.ndarray,
+                         wind: Vec, joint_wind: np.ndarray | None = None) -> CableForces:
+    """:func:`joint_forces` with numpy, every link in one pass: the link forces on arrays stacked
+    over links, then the same sum on the joints.
+
+    For one state it overtakes the plain-float loop at about 11 links (numpy's cost per call,
+    not per element, is what it saves); for a batch of states (a Jacobian's) it is the fast path
+    at any N.
+
+    Parameters
+    ----------
+    system : TowSystem
+    model : CableModel
+    points, velocities : numpy.ndarray (N+1, 3, ...)
+        Joints 0 (the mothership) .. N; velocities inertial.
+    wind : tuple
+        The constant wind, used where ``joint_wind`` is None.
+    joint_wind : numpy.ndarray (N+1, 3, ...), optional
+        The wind at joints 0..N.
+
+    Returns
+    -------
+    CableForces
+    """
+    n = system.cable.links
+
+    def ends(a):  # the links' upper and lower joints, each a Vec of arrays over links
+        return tuple(a[:-1, c] for c in range(3)), tuple(a[1:, c] for c in range(3))
+
+    upper, lower = ends(points)
+    v_upper, v_lower = ends(velocities)
+    link_wind = wind if joint_wind is None else scale(0.5, add(*ends(joint_wind)))
+    drogue_wind = wind if joint_wind is None else tuple(joint_wind[n])
+    stacked = _link(NUMPY, system, model, upper, lower, v_upper, v_lower, link_wind)
+    links = [_Link(stacked.magnitude[j], stacked.length[j], stacked.mach[j],
+                   tuple(c[j] for c in stacked.tension), tuple(c[j] for c in stacked.aero)) for j in range(n)]
+    return _on_joints(NUMPY, system, links, sub(tuple(velocities[n]), drogue_wind))
+
+
+# A single state goes through the plain-float loop below this many links (measured, one state in a
+# gust: 10 links 111 µs looped, 128 µs stacked; 12 links 149 µs looped, 136 µs stacked).
+STACKED_FROM_LINKS = 12
 
 
 def joint_accelerations(system, model, wind, pm, vm, y, joint_wind=None):
@@ -97,17 +162,27 @@ def joint_accelerations(system, model, wind, pm, vm, y, joint_wind=None):
     ``joint_wind`` (N+1, 3), or (N+1, 3, k) with a batch, if given, is the wind at joints 0..N
     (see :func:`joint_forces`).
 
-    A single state goes through plain floats (:data:`SCALAR`), which is several times faster
-    than numpy on 3-vectors; a batch goes through numpy.
+    A single state of fewer than :data:`STACKED_FROM_LINKS` links goes through plain floats
+    (:data:`SCALAR`), which is faster than numpy on 3-vectors; a batch, or a longer cable,
+    through :func:`stacked_joint_forces`.
     """
     n = system.cable.links
-    ns = NUMPY
-    if y.ndim == 1:
-        ns, y, pm, vm = SCALAR, y.tolist(), np.asarray(pm).tolist(), np.asarray(vm).tolist()
+    masses = joint_masses(system)
+    if y.ndim == 1 and n < STACKED_FROM_LINKS:
+        y, pm, vm = y.tolist(), np.asarray(pm).tolist(), np.asarray(vm).tolist()
         if joint_wind is not None:
             joint_wind = [tuple(w) for w in np.asarray(joint_wind).tolist()]
-    pos = [tuple(y[3 * i:3 * i + 3]) for i in range(n)]
-    vel = [tuple(y[3 * n + 3 * i:3 * n + 3 * i + 3]) for i in range(n)]
-    forces = joint_forces(ns, system, model, tuple(pm), tuple(vm), pos, vel, wind, joint_wind)
-    masses = joint_masses(system)
+        pos = [tuple(y[3 * i:3 * i + 3]) for i in range(n)]
+        vel = [tuple(y[3 * n + 3 * i:3 * n + 3 * i + 3]) for i in range(n)]
+        forces = joint_forces(SCALAR, system, model, tuple(pm), tuple(vm), pos, vel, wind, joint_wind)
+    else:
+        batch = y.shape[1:]
+
+        def joints(top, rows):  # joint 0 (the mothership, broadcast over the batch) above joints 1..N
+            top = np.asarray(top)
+            top = np.broadcast_to(top.reshape(1, 3, *(top.shape[1:] or (1,) * len(batch))), (1, 3, *batch))
+            return np.concatenate([top, rows.reshape(n, 3, *batch)])
+
+        forces = stacked_joint_forces(system, model, joints(pm, y[:3 * n]), joints(vm, y[3 * n:]), wind,
+                                      joint_wind)
     return np.array([c / m for f, m in zip(forces.joint, masses) for c in f])  # one array, not N: 5x faster
