@@ -2,7 +2,9 @@
 
 Joint 0 is the mothership; joints 1..N are point masses, joint N carries the
 drogue.  :func:`joint_forces` assembles Newton's second law for any math
-namespace, so the GEKKO builder and the numpy integrator share it.
+namespace, so the GEKKO builder and the numpy integrator share it;
+:func:`stacked_joint_forces` is the same two steps (each link's forces, then
+their sum on the joints) with numpy on all links at once.
 """
 from __future__ import annotations
 
@@ -55,15 +57,16 @@ class _Link:
 
 def _link(ns, system: TowSystem, model: CableModel, upper: Vec, lower: Vec, v_upper: Vec, v_lower: Vec,
           wind: Vec) -> _Link:
-    """The forces of the link from joint ``upper`` down to joint ``lower`` in the air-relative
-    ``wind``; every component may be an array stacked over links (:func:`stacked_joint_forces`)."""
+    """The forces of the link from joint ``upper`` down to joint ``lower`` in its ``wind``; every
+    component may be an array stacked over links (:func:`stacked_joint_forces`)."""
     cable, atmosphere = system.cable, system.atmosphere
+    rest, stiffness = cable.link_length, cable.link_stiffness  # properties: read once
     l = tuple(ns.named(c) for c in sub(upper, lower))
     length = ns.named(smooth_norm(ns, l, LENGTH_EPS))
     v_rel = sub(scale(0.5, add(v_upper, v_lower)), wind)  # link air-relative velocity
-    return _Link(tension_magnitude(ns, length, cable.link_length, cable.link_stiffness, model), length,
+    return _Link(tension_magnitude(ns, length, rest, stiffness, model), length,
                  parallel_mach(ns, l, length, v_rel, atmosphere.speed_of_sound),
-                 link_tension(ns, l, length, cable.link_length, cable.link_stiffness, model),
+                 link_tension(ns, l, length, rest, stiffness, model),
                  named_vec(ns, link_aerodynamics(ns, l, length, v_rel, atmosphere.air_density,
                                                  cable.diameter, atmosphere.speed_of_sound, model)))
 
