@@ -24,6 +24,7 @@ import argparse
 import json
 import os
 import platform
+import signal
 import statistics
 import subprocess
 import sys
@@ -31,7 +32,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from mpc_cases import checkout
+from mpc_cases import _terminated, checkout
 
 BASELINE = "468227f"  # the revision before the plant's exact Jacobian
 MEASURES = ("wall_s", "cpu_s", "nfev", "njev")
@@ -129,11 +130,21 @@ def run_isolated(pythonpath: str | None, links: int, flight_s: float, rtol: floa
     command = ["nice", "-n", "10", sys.executable, __file__, "--worker", "--links", str(links),
                "--duration", str(flight_s), "--closed-loop", str(closed_loop_s)] + \
         ([] if rtol is None else ["--rtol", str(rtol)])
-    done = subprocess.run(command, env=env, capture_output=True, text=True)
-    for line in done.stdout.splitlines():
+    worker = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        stdout, stderr = worker.communicate()
+    except BaseException:  # interrupted: the worker unwinds (a GEKKO solve: apm, run folder) first
+        worker.terminate()
+        try:
+            worker.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            worker.kill()
+            worker.communicate()
+        raise
+    for line in stdout.splitlines():
         if line.startswith("RESULT "):
             return json.loads(line[len("RESULT "):])
-    raise RuntimeError(f"worker failed: {(done.stderr.strip().splitlines() or ['no output'])[-1]}")
+    raise RuntimeError(f"worker failed: {(stderr.strip().splitlines() or ['no output'])[-1]}")
 
 
 def apart_m(a: list, b: list) -> float:
@@ -193,4 +204,9 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    signal.signal(signal.SIGTERM, _terminated)  # SIGTERM unwinds like Ctrl-C (temporary folder, worker)
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        print("plant_step.py: interrupted", file=sys.stderr)
+        sys.exit(130)
