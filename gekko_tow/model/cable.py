@@ -9,7 +9,7 @@ their sum on the joints) with numpy on all links at once.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import List, Sequence
+from typing import List, NamedTuple, Sequence
 
 import numpy as np
 
@@ -44,8 +44,7 @@ def joint_masses(system: TowSystem) -> List[float]:
     return masses
 
 
-@dataclass(frozen=True)
-class _Link:
+class _Link(NamedTuple):  # a tuple: made per link per call, 3x cheaper than a frozen dataclass
     """One link's signed tension magnitude, length, M_p, tension on its lower joint, aerodynamic force."""
 
     magnitude: object
