@@ -164,6 +164,12 @@ def main(argv=None) -> int:
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--rtol", type=float, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    for name, value, low, high in (("--repeat", args.repeat, 1, 20), ("--links", args.links, 1, 20)):
+        if not low <= value <= high:
+            parser.error(f"{name} = {value}: must be an integer in [{low}, {high}]")
+    for name, value, least in (("--duration", args.duration, STEP), ("--closed-loop", args.closed_loop, 0.0)):
+        if not (value >= least and abs(value / STEP - round(value / STEP)) < 1e-9):
+            parser.error(f"{name} = {value:g} s: must be a whole number (>= {least / STEP:.0f}) of {STEP:g} s steps")
     if args.worker:
         print("RESULT " + json.dumps(measure(args.links, args.duration, args.rtol, args.closed_loop)), flush=True)
         return 0
