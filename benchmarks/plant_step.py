@@ -170,6 +170,10 @@ def main(argv=None) -> int:
     for name, value, least in (("--duration", args.duration, STEP), ("--closed-loop", args.closed_loop, 0.0)):
         if not (value >= least and abs(value / STEP - round(value / STEP)) < 1e-9):
             parser.error(f"{name} = {value:g} s: must be a whole number (>= {least / STEP:.0f}) of {STEP:g} s steps")
+    repo = str(Path(__file__).resolve().parent.parent)
+    if not args.worker and subprocess.run(["git", "-C", repo, "rev-parse", "--verify", "--quiet",
+                                           f"{args.against}^{{commit}}"], capture_output=True).returncode:
+        parser.error(f"--against = {args.against!r}: must be a git revision of {repo}")
     if args.worker:
         print("RESULT " + json.dumps(measure(args.links, args.duration, args.rtol, args.closed_loop)), flush=True)
         return 0
