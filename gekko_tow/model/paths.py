@@ -55,7 +55,7 @@ class DesiredPath(Protocol):
 
         Parameters
         ----------
-        ns : NumpyMath or GekkoMath
+        ns : NumpyMath, or a back end's namespace (GekkoMath, CasadiMath)
             The math namespace (:mod:`gekko_tow.model.mathns`).
         t : float, numpy.ndarray or GEKKO variable
             Time, s; in GEKKO the clock state (ṫ = 1), so the reference is exact at every node.
