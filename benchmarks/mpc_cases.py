@@ -13,7 +13,9 @@ optimiser's over [0, t1], for a periodic solution the lap repeated, and Φ_t1 re
 replay drift (m, every lap of a periodic
 replay), the largest lap-to-lap difference of the replayed drogue (lapdif, periodic only) and the
 worst limit excursion (% of the band's width, optimiser nodes and replay).  A fast but dishonest
-solution shows.
+solution shows.  ``--backend both`` (or ``--lever casadi``) measures GEKKO and the compiled CasADi
+back end side by side: CasADi's IPOPT runs inside Python, so its CPU is all in ``py cpu`` and
+``apm cpu`` is 0; compare the sum.
 """
 from __future__ import annotations
 
@@ -248,6 +250,9 @@ def main(argv=None) -> int:
     parser.add_argument("--lever", choices=sorted(LEVERS), help="run the baseline and this lever")
     parser.add_argument("--against", metavar="REV", help="run git revision REV as the baseline")
     parser.add_argument("--this", metavar="REV", help="with --against: run revision REV instead of this tree")
+    parser.add_argument("--backend", choices=("gekko", "casadi", "both"), default="gekko",
+                        help="the back end to measure; both: GEKKO and CasADi side by side with their ratio "
+                             "(the same as --lever casadi) (default: %(default)s)")
     parser.add_argument("--list", action="store_true", help="list the levers")
     parser.add_argument("--worker", metavar="SCENARIO", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -268,6 +273,10 @@ def main(argv=None) -> int:
             variants = [(args.against[:8], None, checkout(args.against, os.path.join(tmp, "base"))), this]
         elif args.lever:
             variants = [("base", None, None), (args.lever[:8], args.lever, None)]
+        elif args.backend == "both":
+            variants = [("gekko", None, None), ("casadi", "casadi", None)]
+        elif args.backend == "casadi":
+            variants = [("casadi", "casadi", None)]
         else:
             variants = [("this", None, None)]
         rows: dict = {v[0]: [] for v in variants}
