@@ -75,6 +75,19 @@ def test_extend_sees_the_built_model_and_the_tuning_options():
 
 
 @pytest.mark.slow
+def test_extend_may_add_a_hard_inequality_that_binds(plain):
+    """An inequality's slack is a degree of freedom: the hook's equations join after the COLDSTART pass
+    (a simulation, DOF 0), so they constrain the optimisation without breaking the pass."""
+    def floor(m, variables):
+        m.Equation(-variables.mothership_position[2] >= 150.0)
+
+    bound = gt.solve_trajectory(PROBLEM, extend=floor)
+    lowest = float((-bound.frame["mothership_d_m"]).min())
+    assert float((-plain.frame["mothership_d_m"]).min()) < 145.0  # unconstrained, it sinks below the bound
+    assert lowest == pytest.approx(150.0, abs=1e-3)  # held, and binding
+
+
+@pytest.mark.slow
 def test_altitude_floor_binds_and_the_replay_honours_it(plain, floored):
     assert FLOOR.shortfall_m(plain.frame) > 5.0  # the unconstrained solution breaks the floor
     assert FLOOR.shortfall_m(floored.frame) == 0.0

@@ -3,11 +3,13 @@
 ``solve_trajectory(problem, tuning, extend=fn)`` calls ``fn(m, variables)``
 once the model is built and before it is solved: ``m`` is the GEKKO model,
 ``variables`` a :class:`ModelVariables` naming its parts.  ``fn`` may add
-Vars, Equations, CVs with their dead-bands, and objective terms
+Vars, Equations, inequalities, CVs with their dead-bands, and objective terms
 (``m.Minimize``) — anything GEKKO allows — but must not change the time grid
 or the global options, which the formulation owns.  Terms added here are in
 GEKKO's objective (``TrajectoryResult.objective``) but not in
-``objective_parts``, which lists the built-in terms only.
+``objective_parts``, which lists the built-in terms only.  The inequalities
+``fn`` adds join after the COLDSTART pass: that pass simulates with every MV
+fixed, so it must have no degree of freedom, and an inequality's slack is one.
 
 An extension that sets a limit says how to check it: if ``fn`` has a method
 ``violations(frame, where)`` returning :class:`~gekko_tow.errors.LimitViolation`

@@ -63,6 +63,7 @@ class _Model:
     cable: object
     cvs: dict
     clock: object
+    inequalities: tuple = ()  # the extension's, held out of the COLDSTART pass
 
 
 def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend: Extension | None,
@@ -133,11 +134,14 @@ def _build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend:
         cv.SPHI, cv.SPLO = band.high - tuning.band_margin * width, band.low + tuning.band_margin * width
         cv.WSPHI = cv.WSPLO = tuning.cv_weight / width
         cv.TAU, cv.TR_INIT = tuning.tau, tuning.tr_init
+    inequalities = ()
     if extend is not None:
+        before = len(m._equations)
         extend(m, ModelVariables(problem, tuning, times, clock, ms.position, ms.air_velocity,
                                  ms.inertial_velocity, ms.acceleration, cable.positions, cable.velocities,
                                  list(cable.forces.tension), dict(cvs)))
-    return _Model(m, ms, cable, cvs, clock)
+        inequalities = tuple(e for e in m._equations[before:] if "<" in str(e) or ">" in str(e))
+    return _Model(m, ms, cable, cvs, clock, inequalities)
 
 
 def _make_periodic(m, built: _Model) -> None:
@@ -421,7 +425,8 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
     extend : callable, optional
         ``extend(m, variables)`` is called with the built GEKKO model and its
         :class:`~gekko_tow.optimisation.extensions.ModelVariables` before the
-        solves, to add equations, CVs or objective terms (e.g.
+        solves, to add equations, inequalities (held out of the COLDSTART pass,
+        which must have no degree of freedom), CVs or objective terms (e.g.
         :func:`~gekko_tow.optimisation.extensions.altitude_floor`); if it has a
         method ``violations(frame, where)``, the limits it sets are checked too.
     timers : bool
@@ -447,10 +452,13 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
         built = _build(m, problem, tuning, guess, extend)
         timings["build"] = time.perf_counter() - built_at
         m.options.COLDSTART, m.options.DIAGLEVEL = 1, int(timers)
+        # The pass simulates (every MV fixed: no degree of freedom), and an inequality's slack is one.
+        m._equations[:] = [e for e in m._equations if e not in built.inequalities]
         try:
             presolve = solve(m, keep_folder=True, max_time=tuning.max_time)
         except SolveError as err:
             raise _released(err, keep_folder) from None
+        m._equations.extend(built.inequalities)
         for a, values in zip(built.mothership.acceleration, guess.accelerations):
             a.value = values  # after a solve u[0] would otherwise silently become 1.0
         m.options.COLDSTART, m.options.TIME_SHIFT = 0, 0
