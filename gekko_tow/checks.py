@@ -283,7 +283,15 @@ SLACK_SMOOTHING = Real("", 0.0, 0.1, open="both")
 # ---- The command line ----
 JOBS = Integer(1, 64)                         # reproduce --jobs: solver processes at a time
 # ---- Files ----
-FILE_BYTES = 1 << 20                          # a scenario or model file is at most 1 MiB
+FILE_BYTES = 1 << 20                          # a scenario, model, sweep or waypoint file is at most 1 MiB
+TABLE_BYTES = 1 << 28                         # a saved result's or a sweep's table (CSV) is at most 256 MiB
+# ---- Waypoint files ----
+# Each waypoint of an open path is two GEKKO intermediates at every collocation node, and the
+# path's checks cost waypoints x samples: beyond these a file describes no path the solver could take.
+MAX_WAYPOINTS = 500
+MAX_HARMONICS = 90                            # a closed path's series: APM takes ~90 terms, not 180 (WIND_MARGIN)
+WAYPOINT_TIME = Real("s", -100_000.0, 100_000.0)  # a waypoint's time_s
+WAYPOINT_SPAN = Real("s", 0.0, 7200.0, open="low")  # first to last waypoint: a horizon and a lead-in
 
 
 # ---- The package's own objects passed to its public functions ----

@@ -137,7 +137,7 @@ def test_scenarios_name_the_new_path_types(tmp_path):
     eight = load_scenario(_scenario(tmp_path, 'type = "figure_eight"\nlength = 400.0\nwidth = 200.0\n'
                                               'ground_speed = 12.0\naltitude = 100.0'))
     assert isinstance(eight.problem.path, FigureEight)
-    with pytest.raises(ScenarioError, match=r"custom.toml: .*missing.csv: cannot read waypoint file"):
+    with pytest.raises(ScenarioError, match=r"custom.toml: .*missing.csv: no such waypoint file"):
         load_scenario(_scenario(tmp_path, 'type = "waypoints"\nfile = "missing.csv"'))
     with pytest.raises(ScenarioError, match=r"custom.toml: path.transition_length = 500.0 m is out of range: "
                                             r"must be at most π × path.radius = 251.327 m \(path.radius = 80 m\)"):

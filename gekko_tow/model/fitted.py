@@ -21,8 +21,28 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from ..checks import FIT, HORIZON, SPEED, Flag, Instance, OrNone, Real, Text, Vector, check_fields, checked
-from ..errors import ScenarioError, ScenarioValueError
+from ..checks import (
+    ALTITUDE,
+    COORDINATE,
+    FILE_BYTES,
+    FIT,
+    HORIZON,
+    MAX_HARMONICS,
+    MAX_WAYPOINTS,
+    SPEED,
+    WAYPOINT_SPAN,
+    WAYPOINT_TIME,
+    Flag,
+    Instance,
+    OrNone,
+    Real,
+    Text,
+    Vector,
+    check_fields,
+    checked,
+)
+from ..errors import ScenarioError, ScenarioValueError, statement
+from ..files import read_text
 from .mathns import Vec
 from .paths import DelegatingPath, DesiredPath, documented_as, sample
 from .series import half_spectrum
@@ -32,6 +52,7 @@ FIT_TOLERANCE = 0.01  # m: default largest miss of a fitted closed path at its w
 KNOT_SMOOTHING = 1e-3  # s: ε of the spline's smoothed truncated power (its error ≲ |c| ε² t)
 COEFFICIENT_FLOOR = 1e-9  # m: Fourier coefficients below this are dropped (they would only cost GEKKO terms)
 SPEED_CHECK_STEP = 0.05  # s: spacing of the samples on which a waypoint path's airspeed is checked
+SPEED_CHECK_CHUNK = 4096  # samples evaluated at a time (memory: this x waypoints floats)
 COLUMNS = ("n_m", "e_m", "d_m")
 TIME_COLUMN = "time_s"
 
@@ -117,7 +138,7 @@ def fit_fourier(times, points, period: float, tolerance: float = FIT_TOLERANCE) 
     """The least-squares series with the fewest harmonics that passes within ``tolerance``.
 
     At most N//2 harmonics, where the series interpolates the points (for even N the
-    least-norm one of the series that do).
+    least-norm one of the series that do), and at most MAX_HARMONICS, the most APM takes.
 
     Parameters
     ----------
@@ -138,8 +159,21 @@ def fit_fourier(times, points, period: float, tolerance: float = FIT_TOLERANCE) 
     """
     t = np.asarray(times, dtype=float)
     p = np.asarray(points, dtype=float)
+    most = min(len(t) // 2, MAX_HARMONICS)
+    # One QR of the largest design, its columns ordered 1, cos t, sin t, cos 2t, …: the fit with K
+    # harmonics is then the projection on its first 1 + 2K columns, so every K's miss costs N, not N K².
+    # Where the design is rank-deficient the projection passes closer than the fit can, so each
+    # candidate is confirmed by its own least-squares fit.
+    order = [0, *(c for k in range(1, most + 1) for c in (k, most + k))]
+    q, _ = np.linalg.qr(_fourier_design(t, period, most)[:, order])
+    parts = q.T @ p
+    residual = p - np.outer(q[:, 0], parts[0])
     best = None
-    for harmonics in range(1, len(t) // 2 + 1):
+    for harmonics in range(1, most + 1):
+        for column in (2 * harmonics - 1, 2 * harmonics):
+            residual = residual - np.outer(q[:, column], parts[column])
+        if float(np.linalg.norm(residual, axis=1).max()) > tolerance and harmonics < most:
+            continue
         design = _fourier_design(t, period, harmonics)
         coefficients = np.linalg.lstsq(design, p, rcond=None)[0]
         miss = float(np.linalg.norm(design @ coefficients - p, axis=1).max())
@@ -243,19 +277,30 @@ class SplinePath:
         return np.array([v + (rate * c[:, i]).sum(axis=-1) for i, v in enumerate(self.start_velocity)])
 
 
+_RANGES = {TIME_COLUMN: WAYPOINT_TIME, "n_m": COORDINATE, "e_m": COORDINATE}
+
+
 def _cell(file: str, line: int, column: str, text: str) -> float:
     unit = column.rsplit("_", 1)[-1]
     try:
         value = float(text)
     except ValueError:
-        raise ScenarioError(f"{file} line {line}: {column} = {text!r} is not a number ({unit})") from None
-    if not math.isfinite(value):
-        raise ScenarioError(f"{file} line {line}: {column} = {text!r} {unit} is out of range: must be finite")
+        raise ScenarioError(f"{file} line {line}: {statement(column, text, f'is not a number ({unit})')}") from None
+    rule = _RANGES.get(column, ALTITUDE)
+    if not rule.contains(-value if column == "d_m" else value):
+        allowed = rule.allowed() if math.isfinite(value) else f"finite and {rule.allowed()}"
+        problem = f"is out of range: must be {allowed}" if column != "d_m" else \
+            f"is out of range: the altitude -d_m must be {allowed} (down is positive: above the ground, d_m < 0)"
+        raise ScenarioError(f"{file} line {line}: {statement(column, text, problem, unit)}")
     return value
 
 
 def read_waypoints(file: str | Path) -> tuple[np.ndarray | None, np.ndarray, list[int]]:
     """Read a waypoint CSV with header ``[time_s,] n_m, e_m, d_m`` (NED, SI; ``#`` comments).
+
+    The file is read as every file is (:func:`gekko_tow.files.read_text`: a regular file of at
+    most FILE_BYTES, UTF-8, a spreadsheet's byte-order mark accepted), and holds at most
+    MAX_WAYPOINTS rows.
 
     Parameters
     ----------
@@ -271,15 +316,21 @@ def read_waypoints(file: str | Path) -> tuple[np.ndarray | None, np.ndarray, lis
     Raises
     ------
     ScenarioError
-        One line naming the file, the line, the column and the value: unreadable, unknown or
-        missing columns, a row of the wrong length, a non-number or non-finite value.
+        One line naming the file, the line, the column and the value: unreadable, too large,
+        unknown or missing columns, a row of the wrong length, too many rows, a non-number or a
+        value out of range (a waypoint below the ground among them).
     """
+    text = read_text(file, "waypoint", FILE_BYTES, lambda detail: ScenarioError(f"{file}: {detail}"))
+    rows, reader = [], csv.reader(text.splitlines())
     try:
-        with open(file, newline="", encoding="utf-8") as handle:
-            rows = [(k, row) for k, row in enumerate(csv.reader(handle), start=1)
-                    if row and not row[0].lstrip().startswith("#")]
-    except (OSError, UnicodeDecodeError) as err:
-        raise ScenarioError(f"{file}: cannot read waypoint file: {err}") from None
+        for row in reader:
+            if row and not row[0].lstrip().startswith("#"):
+                rows.append((reader.line_num, row))
+                if len(rows) > MAX_WAYPOINTS + 1:
+                    raise ScenarioError(f"{file} line {reader.line_num}: more than {MAX_WAYPOINTS} waypoints, "
+                                        f"the most a waypoint file may hold")
+    except csv.Error as err:
+        raise ScenarioError(f"{file} line {reader.line_num}: not a CSV row: {err}") from None
     if not rows:
         raise ScenarioError(f"{file}: empty waypoint file; expected a header "
                             f"{TIME_COLUMN}, {', '.join(COLUMNS)} (or without {TIME_COLUMN})")
@@ -288,10 +339,10 @@ def read_waypoints(file: str | Path) -> tuple[np.ndarray | None, np.ndarray, lis
     unknown = [h for h in header if h not in allowed]
     missing = [c for c in COLUMNS if c not in header]
     if unknown or missing or len(set(header)) != len(header):
-        problem = (f"unknown column {unknown[0]!r}" if unknown else
+        problem = (f"unknown column {statement('', unknown[0], '').strip(' =')}" if unknown else
                    f"missing column {missing[0]!r}" if missing else "a column appears twice")
-        raise ScenarioError(f"{file} line {rows[0][0]}: header {', '.join(header)}: {problem}; "
-                            f"allowed columns: {', '.join(allowed)} ({TIME_COLUMN} optional)")
+        raise ScenarioError(f"{file} line {rows[0][0]}: header {' '.join(', '.join(header).split())[:60]}: "
+                            f"{problem}; allowed columns: {', '.join(allowed)} ({TIME_COLUMN} optional)")
     values, lines = [], []
     for line, row in rows[1:]:
         if len(row) != len(header):
@@ -336,7 +387,8 @@ class WaypointPath(DelegatingPath):
     ScenarioError
         One line naming the file and line: anything :func:`read_waypoints` rejects, times not
         strictly increasing, repeated consecutive positions, too few rows (2 open, 4 closed),
-        a loop whose last row does not return, a series that misses by more than ``tolerance``.
+        a loop whose last row does not return, a span beyond WAYPOINT_SPAN, a series that misses by
+        more than ``tolerance`` (with at most MAX_HARMONICS harmonics).
     """
 
     file: str = checked(Text())
@@ -385,13 +437,18 @@ class WaypointPath(DelegatingPath):
                 raise ScenarioError(f"{name} line {lines[-1]}: a closed path's last row must return to the "
                                     f"first row's position {_shown(points[0])} m (its {TIME_COLUMN} closes "
                                     f"the lap), got {_shown(points[-1])} m")
+        span = float(times[-1] - times[0])
+        if not WAYPOINT_SPAN.contains(span):
+            raise ScenarioError(f"{name} lines {lines[0]}-{lines[-1]}: " + statement(
+                "the waypoints' span", span, f"is out of range: from the first to the last must be "
+                                              f"{WAYPOINT_SPAN.allowed()}", "s"))
         if self.closed:
             period = float(times[-1] - times[0])
             curve, miss = fit_fourier(times[:-1], points[:-1], period, self.tolerance)
             if miss > self.tolerance:
                 raise ScenarioError(
                     f"{name}: the closed path through {len(points) - 1} waypoints misses one by {miss:.3g} m "
-                    f"with {curve.harmonics} harmonics (at most N//2 for N waypoints); allowed: "
+                    f"with {curve.harmonics} harmonics (at most N//2 for N waypoints, and {MAX_HARMONICS}); allowed: "
                     f"tolerance = {self.tolerance:g} m — add waypoints or raise the tolerance")
         else:
             curve = SplinePath(times, points)
@@ -430,7 +487,9 @@ class WaypointPath(DelegatingPath):
             Naming the waypoint lines around the worst point, its airspeed and the limit.
         """
         t = np.arange(self._times[0], self._times[-1] + SPEED_CHECK_STEP / 2, SPEED_CHECK_STEP)
-        needed = np.linalg.norm(self.velocity(t) - np.asarray(wind, dtype=float)[:, None], axis=0)
+        w = np.asarray(wind, dtype=float)[:, None]
+        needed = np.concatenate([np.linalg.norm(self.velocity(t[k:k + SPEED_CHECK_CHUNK]) - w, axis=0)
+                                 for k in range(0, len(t), SPEED_CHECK_CHUNK)])
         worst = int(np.argmax(needed))
         if needed[worst] > airspeed.high:
             k = int(np.clip(np.searchsorted(self._times, t[worst]), 1, len(self._times) - 1))

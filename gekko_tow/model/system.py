@@ -10,7 +10,6 @@ import dataclasses
 import importlib.resources
 import math
 import os
-import stat
 import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
@@ -41,6 +40,7 @@ from ..checks import (
     checked,
 )
 from ..errors import ModelError, ModelFileError, ModelValueError
+from ..files import read_text
 
 if TYPE_CHECKING:
     from importlib.resources.abc import Traversable
@@ -358,32 +358,12 @@ def load_system(source: str | os.PathLike) -> TowSystem:
 def read_toml(path: Path | Traversable, what: str, error: Callable[[str], Exception]) -> dict:
     """The parsed TOML ``what`` file at ``path``; ``error(detail)`` for anything that stops it.
 
-    A path of the user's must be a regular file (not a directory, FIFO or device) of at most
-    FILE_BYTES; whatever the TOML parser raises, deep nesting included, becomes ``error``.
+    Read as :func:`gekko_tow.files.read_text` reads every file, at most FILE_BYTES; whatever the
+    TOML parser raises, deep nesting included, becomes ``error``.
     """
-    if isinstance(path, (str, os.PathLike)):
-        try:
-            info = os.stat(path)
-        except FileNotFoundError:
-            raise error(f"no such {what} file") from None
-        except (OSError, ValueError) as err:  # ValueError: a NUL in the path
-            raise error(f"cannot read {what} file: {getattr(err, 'strerror', None) or err}") from None
-        if not stat.S_ISREG(info.st_mode):
-            kind = "a directory" if stat.S_ISDIR(info.st_mode) else "not a regular file"
-            raise error(f"is {kind}; a {what} file must be a regular file")
+    text = read_text(path, what, FILE_BYTES, error)
     try:
-        with path.open("rb") as file:
-            data = file.read(FILE_BYTES + 1)
-    except FileNotFoundError:
-        raise error(f"no such {what} file") from None
-    except OSError as err:
-        raise error(f"cannot read {what} file: {err.strerror or err}") from None
-    if len(data) > FILE_BYTES:
-        raise error(f"is larger than {FILE_BYTES} bytes, the most a {what} file may be")
-    try:
-        return tomllib.loads(data.decode("utf-8"))
-    except UnicodeDecodeError as err:
-        raise error(f"cannot read {what} file: not UTF-8 text ({err.reason} at byte {err.start})") from None
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise error(f"invalid TOML: {err}") from None
     except RecursionError:
