@@ -73,6 +73,11 @@ def statement(field: str, value: Any, problem: str, unit: str = "") -> str:
     return f"{field} = {shown} {unit} {problem}" if unit else f"{field} = {shown} {problem}"
 
 
+class ResultFileError(ScenarioError):
+    """A saved result (:meth:`TrajectoryResult.save`'s folder) cannot be loaded: missing, not of this
+    format, cut, tampered with or inconsistent.  The message names the file and what is wrong."""
+
+
 class ScenarioValueError(ScenarioError):
     """An argument (or scenario key) holds a value of the wrong type or outside its allowed range.
 

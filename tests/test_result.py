@@ -135,13 +135,13 @@ def test_shipped_patterns_and_waypoint_paths_round_trip_by_value(scenario):
 def test_unknown_path_types_and_damaged_files_are_refused(tmp_path):
     with pytest.raises(gt.ScenarioError, match="cannot be stored"):
         archive.path_to_dict(object())
-    with pytest.raises(gt.ScenarioError, match="not a saved trajectory result"):
+    with pytest.raises(gt.ResultFileError, match="no such saved result file"):
         gt.TrajectoryResult.load(tmp_path)
     (tmp_path / "result.json").write_text('{"format": "gekko_tow.TrajectoryResult", "version": 99}')
-    with pytest.raises(gt.ScenarioError, match="version 1"):
+    with pytest.raises(gt.ResultFileError, match="version 2"):
         gt.TrajectoryResult.load(tmp_path)
-    (tmp_path / "result.json").write_text('{"format": "gekko_tow.TrajectoryResult", "version": 1}')
-    with pytest.raises(gt.ScenarioError, match="damaged"):
+    (tmp_path / "result.json").write_text('{"format": "gekko_tow.TrajectoryResult", "version": 2}')
+    with pytest.raises(gt.ResultFileError, match="damaged"):
         gt.TrajectoryResult.load(tmp_path)
 
 

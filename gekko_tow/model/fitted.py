@@ -171,7 +171,8 @@ def fit_fourier(times, points, period: float, tolerance: float = FIT_TOLERANCE) 
     best = None
     for harmonics in range(1, most + 1):
         for column in (2 * harmonics - 1, 2 * harmonics):
-            residual = residual - np.outer(q[:, column], parts[column])
+            if column < q.shape[1]:  # more columns than points (K = N/2): the rest adds nothing
+                residual = residual - np.outer(q[:, column], parts[column])
         if float(np.linalg.norm(residual, axis=1).max()) > tolerance and harmonics < most:
             continue
         design = _fourier_design(t, period, harmonics)

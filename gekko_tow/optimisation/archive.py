@@ -5,17 +5,30 @@ field, so the JSON holds values and never a live object (a GEKKO model, a functi
 array); each ``*_from_dict`` rebuilds the object through its own constructor, which checks it
 again.  Floats survive exactly (JSON writes their shortest round-tripping repr).  The system
 is stored by value, so a result stays readable when the model files change.
+
+Reading back trusts nothing: every value is checked for its type (a string where a number
+belongs is refused, not converted), and each table is written with its SHA-256, row count and
+columns (:func:`write_table`), which :func:`read_table` verifies, so a cut or edited table is a
+:class:`~gekko_tow.errors.ResultFileError` and never a silent NaN.
 """
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import io
+import os
+import types
+import typing
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from ..errors import ScenarioError
+from ..checks import TABLE_BYTES
+from ..errors import ResultFileError, ScenarioError
+from ..files import read_bytes
 from ..model.fitted import FourierPath, SplinePath, WaypointPath
 from ..model.forces import CableModel
 from ..model.path_types import PATH_TYPES
@@ -118,6 +131,15 @@ def state_to_dict(state: InitialState) -> dict:
 
 def state_from_dict(data: Mapping) -> InitialState:
     """Inverse of :func:`state_to_dict`."""
+    _expect_keys("state", data, ("mothership_position", "mothership_air_velocity", "cable_positions",
+                                 "cable_velocities"))
+    for key in ("mothership_position", "mothership_air_velocity"):
+        _expect(f"state.{key}", data[key], "numbers")
+    for key in ("cable_positions", "cable_velocities"):
+        if not isinstance(data[key], list) or not data[key]:
+            raise TypeError(f"state.{key} = {_shown(data[key])} is not a list of (n, e, d) rows")
+        for row in data[key]:
+            _expect(f"state.{key}", row, "numbers")
     return InitialState(np.array(data["mothership_position"], dtype=float),
                         np.array(data["mothership_air_velocity"], dtype=float),
                         CableState(np.array(data["cable_positions"], dtype=float).reshape(-1, 3),
@@ -130,8 +152,8 @@ def report_to_dict(report: SolveReport) -> dict:
 
 
 def report_from_dict(data: Mapping) -> SolveReport:
-    """Inverse of :func:`report_to_dict`."""
-    return SolveReport(**data)
+    """Inverse of :func:`report_to_dict`, every field checked for its type."""
+    return SolveReport(**check_plain(SolveReport, data, "report"))
 
 
 def replay_to_dict(report: ReplayReport) -> dict:
@@ -141,5 +163,171 @@ def replay_to_dict(report: ReplayReport) -> dict:
 
 
 def replay_from_dict(data: Mapping, frame: pd.DataFrame) -> ReplayReport:
-    """Inverse of :func:`replay_to_dict`, given the replay's table."""
+    """Inverse of :func:`replay_to_dict`, given the replay's table; every field checked for its type."""
+    data = check_plain(ReplayReport, data, "replay", skip=("frame",))
     return ReplayReport(frame=frame, **{k: _tuples(v) for k, v in data.items()})
+
+
+# ---- Checking what is read back ----
+def _shown(value: Any) -> str:
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 60 else text[:59] + "…"
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+_KINDS = {  # what a JSON value must be, by name
+    "number": _is_number,
+    "integer": lambda v: isinstance(v, int) and not isinstance(v, bool),
+    "text": lambda v: isinstance(v, str),
+    "text or null": lambda v: v is None or isinstance(v, str),
+    "numbers": lambda v: isinstance(v, list) and all(_is_number(x) for x in v),
+    "number table": lambda v: isinstance(v, dict) and all(isinstance(k, str) and _is_number(x) for k, x in v.items()),
+}
+_ANNOTATIONS = {float: "number", int: "integer", str: "text", str | None: "text or null", tuple: "numbers",
+                dict: "number table"}
+
+
+def _expect(where: str, value: Any, kind: str) -> Any:
+    """``value`` if it is of ``kind`` (see _KINDS); else a TypeError naming ``where``."""
+    if not _KINDS[kind](value):
+        raise TypeError(f"{where} = {_shown(value)} is not {'an' if kind[0] in 'aeiou' else 'a'} {kind}"
+                        if kind not in ("numbers", "number table") else
+                        f"{where} = {_shown(value)} is not a {'list' if kind == 'numbers' else 'table'} of numbers")
+    return value
+
+
+def _expect_keys(where: str, data: Any, keys) -> None:
+    if not isinstance(data, Mapping):
+        raise TypeError(f"{where} = {_shown(data)} is not a table")
+    missing, unknown = [k for k in keys if k not in data], [k for k in data if k not in keys]
+    if missing or unknown:
+        raise KeyError(f"{where}: {'missing' if missing else 'unknown'} key {(missing or unknown)[0]!r}")
+
+
+def check_plain(cls: type, data: Any, where: str, skip: tuple = ()) -> dict:
+    """``data`` as the fields of the dataclass ``cls``: exactly its fields (those with defaults may be
+    absent), each of the JSON kind its annotation says (float a number, int an integer, str text …).
+
+    Parameters
+    ----------
+    cls : type
+        A dataclass of plain fields (SolveReport, ReplayReport).
+    data : Any
+        The parsed JSON.
+    where : str
+        How errors name it.
+    skip : tuple of str
+        Fields stored elsewhere (a table).
+
+    Returns
+    -------
+    dict
+        ``data``, checked.
+
+    Raises
+    ------
+    TypeError, KeyError
+        Naming the key and the value.
+    """
+    hints = typing.get_type_hints(cls)
+    fields = [f for f in dataclasses.fields(cls) if f.name not in skip]
+    required = [f.name for f in fields if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+    _expect_keys(where, {k: v for k, v in data.items() if k in required} if isinstance(data, Mapping) else data,
+                 required)
+    names = {f.name for f in fields}
+    unknown = [k for k in data if k not in names]
+    if unknown:
+        raise KeyError(f"{where}: unknown key {unknown[0]!r}")
+    for name, value in data.items():
+        hint = hints[name]
+        kind = _ANNOTATIONS.get(hint if not isinstance(hint, types.GenericAlias) else typing.get_origin(hint))
+        if kind is not None:
+            _expect(f"{where}.{name}", value, kind)
+    return dict(data)
+
+
+def check_result_values(data: Mapping) -> None:
+    """The scalar parts of a saved result's JSON: numbers, tables of numbers, text.
+
+    Parameters
+    ----------
+    data : Mapping
+        The parsed ``result.json``.
+
+    Raises
+    ------
+    TypeError
+        Naming the key and the value.
+    """
+    for key, kind in (("objective", "number"), ("wall_time_s", "number"), ("objective_parts", "number table"),
+                      ("timings", "number table"), ("extension", "text or null")):
+        _expect(key, data[key], kind)
+
+
+def write_table(frame: pd.DataFrame, path: Path) -> dict:
+    """Write ``frame`` as CSV to ``path`` (through a temporary file, so a crash leaves no half table).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The table.
+    path : Path
+        Where.
+
+    Returns
+    -------
+    dict
+        Its stamp for result.json: ``file``, ``sha256`` of the bytes written, ``rows``, ``columns``.
+    """
+    data = frame.to_csv(index=False).encode("utf-8")
+    temporary = path.with_name(f".{path.name}.tmp")
+    try:
+        temporary.write_bytes(data)
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
+    return {"file": path.name, "sha256": hashlib.sha256(data).hexdigest(), "rows": len(frame),
+            "columns": [str(c) for c in frame.columns]}
+
+
+def read_table(folder: Path, stamp: Any) -> pd.DataFrame:
+    """The table ``stamp`` (from :func:`write_table`) describes, verified against it.
+
+    Parameters
+    ----------
+    folder : Path
+        The saved result's folder.
+    stamp : dict
+        ``file``, ``sha256``, ``rows``, ``columns``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The table, its floats read back to the last bit, every column numeric.
+
+    Raises
+    ------
+    ResultFileError
+        For a missing, oversize, cut or changed table, naming it.
+    """
+    _expect_keys("table", stamp, ("file", "sha256", "rows", "columns"))
+    name = _expect("table.file", stamp["file"], "text")
+    if Path(name).name != name or name.startswith("."):
+        raise TypeError(f"table.file = {_shown(name)} is not a file name in the result's folder")
+    path = folder / name
+    data = read_bytes(path, "saved table", TABLE_BYTES, lambda detail: ResultFileError(f"{path}: {detail}"))
+    if hashlib.sha256(data).hexdigest() != stamp["sha256"]:
+        raise ResultFileError(f"{path}: its SHA-256 differs from the one save() recorded in result.json: the table "
+                              f"was cut or changed ({len(data)} bytes)")
+    # round_trip: the floats read back are the ones written (pandas' default parser may differ in the last bit)
+    frame = pd.read_csv(io.BytesIO(data), float_precision="round_trip")
+    if list(frame.columns) != stamp["columns"] or len(frame) != stamp["rows"]:
+        raise ResultFileError(f"{path}: {len(frame)} rows and {len(frame.columns)} columns where result.json "
+                              f"records {stamp['rows']} and {len(stamp['columns'])}")
+    text = [c for c in frame.columns if not pd.api.types.is_numeric_dtype(frame[c])]
+    if text:
+        raise ResultFileError(f"{path}: column {text[0]} holds text where numbers belong")
+    return frame

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import re
 import shutil
 import time
 from dataclasses import dataclass
@@ -30,8 +32,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..checks import typed_arguments
-from ..errors import LimitsViolated, ScenarioError, SolveError
+from ..checks import TABLE_BYTES, typed_arguments
+from ..errors import LimitsViolated, ResultFileError, ScenarioError, ScenarioValueError, SolveError
+from ..files import read_text
 from ..model.mathns import GekkoMath
 from ..model.mothership import flight_variables, ground_flight_variables
 from ..model.paths import sample
@@ -266,11 +269,13 @@ class TrajectoryResult:
         return _replay(self.problem, self.tuning, self.frame, self.start, output_step, rtol)
 
     def save(self, directory) -> Path:
-        """Write the result into ``directory`` (created if needed; files in it are replaced).
+        """Write the result into ``directory`` (created if needed; files of an earlier save are replaced).
 
         ``trajectory.csv`` (the time points), ``replay.csv`` (the replay's grid, if replayed) and
         ``result.json``: the problem with its system and path by value, the tuning, both states,
-        the objective and its parts, both solve reports, the replay's verdicts and the extension.
+        the objective and its parts, both solve reports, the replay's verdicts, the extension, and
+        each table's SHA-256, rows and columns, which :meth:`load` verifies.  Each file is written
+        to a temporary name and renamed, result.json last, so an interrupted save is never loaded.
 
         Parameters
         ----------
@@ -281,26 +286,46 @@ class TrajectoryResult:
         -------
         pathlib.Path
             The directory.
+
+        Raises
+        ------
+        ResultFileError
+            If ``directory`` is not a path, or exists and is not a directory, or cannot be written.
         """
-        folder = Path(directory)
-        folder.mkdir(parents=True, exist_ok=True)
-        self.frame.to_csv(folder / _TRAJECTORY_CSV, index=False)
-        if self.replay is not None:
-            self.replay.frame.to_csv(folder / _REPLAY_CSV, index=False)
-        data = {"format": _FORMAT, "version": _VERSION,
-                "problem": archive.problem_to_dict(self.problem), "tuning": archive.tuning_to_dict(self.tuning),
-                "initial": archive.state_to_dict(self.initial), "start": archive.state_to_dict(self.start),
-                "objective": self.objective, "objective_parts": dict(self.objective_parts),
-                "presolve": archive.report_to_dict(self.presolve), "report": archive.report_to_dict(self.report),
-                "wall_time_s": self.wall_time_s, "timings": dict(self.timings),
-                "replay": None if self.replay is None else archive.replay_to_dict(self.replay),
-                "extension": self.extension}
-        (folder / _RESULT_JSON).write_text(json.dumps(data, indent=1, ensure_ascii=False), encoding="utf-8")
+        folder = _result_folder("save", directory)
+        if folder.exists() and not folder.is_dir():
+            raise ResultFileError(f"{folder}: exists and is not a directory; save() writes a folder")
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            (folder / _RESULT_JSON).unlink(missing_ok=True)  # the old tables' stamps go first
+            tables = {"trajectory": archive.write_table(self.frame, folder / _TRAJECTORY_CSV)}
+            if self.replay is not None:
+                tables["replay"] = archive.write_table(self.replay.frame, folder / _REPLAY_CSV)
+            data = {"format": _FORMAT, "version": _VERSION, "tables": tables,
+                    "problem": archive.problem_to_dict(self.problem), "tuning": archive.tuning_to_dict(self.tuning),
+                    "initial": archive.state_to_dict(self.initial), "start": archive.state_to_dict(self.start),
+                    "objective": self.objective, "objective_parts": dict(self.objective_parts),
+                    "presolve": archive.report_to_dict(self.presolve), "report": archive.report_to_dict(self.report),
+                    "wall_time_s": self.wall_time_s, "timings": dict(self.timings),
+                    "replay": None if self.replay is None else archive.replay_to_dict(self.replay),
+                    "extension": self.extension}
+            temporary = folder / f".{_RESULT_JSON}.tmp"
+            temporary.write_text(json.dumps(data, indent=1, ensure_ascii=False), encoding="utf-8")
+            temporary.replace(folder / _RESULT_JSON)
+        except OSError as err:
+            raise ResultFileError(f"{folder}: cannot save the result: {err.strerror or err}") from None
         return folder
 
     @classmethod
     def load(cls, directory) -> TrajectoryResult:
-        """Read a result written by :meth:`save`.
+        """Read a result written by :meth:`save`, checking everything it reads.
+
+        Guarantees: the format and version are this package's; each table's SHA-256, row count
+        and columns are the ones :meth:`save` recorded (a cut or edited table is refused, never
+        read as NaN); every stored value has its type (a string where a number belongs is
+        refused); the problem, tuning and system pass their constructors' checks; and the parts
+        agree — the trajectory's times are the problem's solve grid, its joint and tension
+        columns the system's link count, the states that many joints.
 
         Parameters
         ----------
@@ -311,35 +336,66 @@ class TrajectoryResult:
         -------
         TrajectoryResult
             Equal field by field to the saved one (tables to the last bit).
+
+        Raises
+        ------
+        ResultFileError
+            One line naming the file and what is wrong.
         """
-        folder = Path(directory)
+        folder = _result_folder("load", directory)
         path = folder / _RESULT_JSON
+        fail = lambda detail: ResultFileError(f"{path}: {detail}")  # noqa: E731
         try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-            raise ScenarioError(f"{path}: not a saved trajectory result ({err})") from None
+            data = json.loads(read_text(path, "saved result", TABLE_BYTES, fail))
+        except (json.JSONDecodeError, RecursionError) as err:
+            raise fail(f"not a saved trajectory result (invalid JSON: {err})") from None
         if not isinstance(data, dict) or data.get("format") != _FORMAT or data.get("version") != _VERSION:
-            raise ScenarioError(f"{path}: not a saved trajectory result of format {_FORMAT!r} version {_VERSION}")
+            raise fail(f"not a saved trajectory result of format {_FORMAT!r} version {_VERSION}")
         try:
-            frame = _read_table(folder / _TRAJECTORY_CSV)
+            archive.check_result_values(data)
+            tables = data["tables"]
+            frame = archive.read_table(folder, tables["trajectory"])
             replayed = None if data["replay"] is None else \
-                archive.replay_from_dict(data["replay"], _read_table(folder / _REPLAY_CSV))
-            return cls(archive.problem_from_dict(data["problem"]), archive.tuning_from_dict(data["tuning"]),
-                       frame, archive.state_from_dict(data["initial"]), archive.state_from_dict(data["start"]),
-                       data["objective"], data["objective_parts"], archive.report_from_dict(data["presolve"]),
-                       archive.report_from_dict(data["report"]), data["wall_time_s"], replayed, data["extension"],
-                       data.get("timings", {}))
-        except (KeyError, TypeError, ValueError, OSError) as err:
-            raise ScenarioError(f"{path}: damaged saved result: {type(err).__name__}: {err}") from None
+                archive.replay_from_dict(data["replay"], archive.read_table(folder, tables["replay"]))
+            result = cls(archive.problem_from_dict(data["problem"]), archive.tuning_from_dict(data["tuning"]),
+                         frame, archive.state_from_dict(data["initial"]), archive.state_from_dict(data["start"]),
+                         data["objective"], data["objective_parts"], archive.report_from_dict(data["presolve"]),
+                         archive.report_from_dict(data["report"]), data["wall_time_s"], replayed,
+                         data["extension"], data["timings"])
+        except ResultFileError:
+            raise
+        except (KeyError, TypeError, ValueError, AttributeError) as err:  # ScenarioError, ModelError are ValueErrors
+            detail = err.args[0] if isinstance(err, KeyError) and err.args else err
+            raise fail(f"damaged saved result: {' '.join(str(detail).split())}") from None
+        _check_consistent(result, fail)
+        return result
 
 
-_FORMAT, _VERSION = "gekko_tow.TrajectoryResult", 1
+def _result_folder(method: str, directory) -> Path:
+    if not isinstance(directory, (str, os.PathLike)) or not str(directory).strip():
+        raise ScenarioValueError(f"TrajectoryResult.{method}.directory", directory, "is not a path to a folder")
+    return Path(directory)
+
+
+def _check_consistent(result: TrajectoryResult, fail) -> None:
+    """A loaded result's parts agree: the table's times are the problem's grid, its links the system's."""
+    problem, frame = result.problem, result.frame
+    times, grid = frame[TIME].to_numpy() if TIME in frame else np.array([]), problem.solve_times
+    if len(times) != len(grid) or not np.allclose(times, grid, rtol=0.0, atol=1e-9):
+        raise fail(f"the trajectory's {len(times)} time points are not the problem's solve grid of {len(grid)} "
+                   f"(duration {problem.duration:g} s, step {problem.step:g} s): result.json and "
+                   f"{_TRAJECTORY_CSV} disagree")
+    links = problem.system.cable.links
+    found = sum(1 for c in frame.columns if re.fullmatch(r"tension\d+_N", str(c)))
+    joints = sum(1 for c in frame.columns if re.fullmatch(r"joint\d+_n_m", str(c)))
+    states = {len(s.cable.positions) for s in (result.initial, result.start)}
+    if found != links or joints != links or states != {links}:
+        raise fail(f"the system has {links} links, the trajectory {joints} joints and {found} tensions, the stored "
+                   f"states {sorted(states)} joints: result.json and {_TRAJECTORY_CSV} disagree")
+
+
+_FORMAT, _VERSION = "gekko_tow.TrajectoryResult", 2
 _TRAJECTORY_CSV, _REPLAY_CSV, _RESULT_JSON = "trajectory.csv", "replay.csv", "result.json"
-
-
-def _read_table(path: Path) -> pd.DataFrame:
-    # round_trip: the floats read back are the ones written (pandas' default parser may differ in the last bit)
-    return pd.read_csv(path, float_precision="round_trip")
 
 
 def _replay(problem: TrackingProblem, tuning: MPCTuning, frame: pd.DataFrame, start: InitialState,
