@@ -281,7 +281,12 @@ DCOST_SLOPE = Real("", 0.0, 10.0)             # GEKKO MV_DCOST_SLOPE
 # ---- CableModel ----
 SLACK_SMOOTHING = Real("", 0.0, 0.1, open="both")
 # ---- The command line ----
-JOBS = Integer(1, 64)                         # reproduce --jobs: solver processes at a time
+JOBS = Integer(1, 64)                         # reproduce --jobs, sweep --workers: solver processes at a time
+# A sweep's cases: each is a solve of 20-150 s, so 10 000 keep 64 workers busy for about a day,
+# and a grid beyond that is far more likely a slip (a list of a thousand where ten were meant).
+MAX_CASES = 10_000
+CONNECT_TIMEOUT = Real("s", 0.1, 600.0)       # waiting for an existing dask scheduler to answer
+PORT = Integer(1, 65535)
 # ---- Files ----
 FILE_BYTES = 1 << 20                          # a scenario, model, sweep or waypoint file is at most 1 MiB
 TABLE_BYTES = 1 << 28                         # a saved result's or a sweep's table (CSV) is at most 256 MiB

@@ -82,6 +82,8 @@ def test_the_table_grows_row_by_row_and_knows_what_is_finished(tmp_path):
     sweep = load_sweep(_sweep(tmp_path, BASE + '[grid]\n"path.radius" = [80.0, 90.0, 100.0]\n'))
     a, b, c = sweep.cases
     table = Table(tmp_path / "out", sweep)
+    assert not (tmp_path / "out").exists()  # checking writes nothing
+    assert table.create() is None
     table.append(a, {"status": "ok", "error": "", "tracking_rms_m": 0.5, "wall_time_s": 3.0})
     table.append(b, {"status": "worker_died", "error": "the worker solving this case died", "wall_time_s": 0.0})
     with open(table.path, "a") as handle:  # a row cut short by a crash
@@ -89,6 +91,11 @@ def test_the_table_grows_row_by_row_and_knows_what_is_finished(tmp_path):
     rows = table.rows()
     assert list(rows["case"]) == [a.case_id, b.case_id] and rows["tracking_rms_m"].iloc[0] == 0.5
     assert table.finished() == {a.case_id}  # a case whose worker died is solved again
+    resumed = Table(tmp_path / "out", sweep)
+    assert "cut mid-line" in resumed.create()  # the cut row is dropped, not glued onto
+    resumed.append(c, {"status": "ok", "error": "", "tracking_rms_m": 0.25, "wall_time_s": 1.0})
+    assert list(resumed.rows()["case"]) == [a.case_id, b.case_id, c.case_id]
+    assert pd.read_csv(table.path)["tracking_rms_m"].iloc[-1] == 0.25
     other = load_sweep(_sweep(tmp_path, BASE + '[grid]\n"path.radius" = [80.0]\n"system.links" = [2]\n',
                               name="other.toml"))
     with pytest.raises(ScenarioError, match="holds the table of a different sweep"):

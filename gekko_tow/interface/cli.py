@@ -33,8 +33,17 @@ from typing import Iterator
 
 import pandas as pd
 
-from ..checks import JOBS, TAU
-from ..errors import LimitsViolated, ModelError, ScenarioError, SimulationError, SolveError, Terminated, statement
+from ..checks import CONNECT_TIMEOUT, JOBS, TAU
+from ..errors import (
+    LimitsViolated,
+    ModelError,
+    ScenarioError,
+    ScenarioValueError,
+    SimulationError,
+    SolveError,
+    Terminated,
+    statement,
+)
 from ..optimisation.closed_loop import CONTROLLER_TUNING, WIND_MODES
 from ..optimisation.trajectory import solve_trajectory
 from ..reporting.markdown import markdown_table, staged_output
@@ -168,6 +177,8 @@ def _parser() -> _Parser:
                        help="an existing dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
     sweep.add_argument("--workers", metavar="N", type=_jobs,
                        help="local-cluster worker processes, one thread each (default: one per core)")
+    sweep.add_argument("--connect-timeout", metavar="S", type=_connect_timeout, default=None,
+                       help="seconds to wait for --scheduler to answer (default: 5)")
     sweep.add_argument("--out", metavar="DIR", help=f"output directory (default: {_DEFAULT_OUT}/sweeps/<sweep>)")
     sweep.set_defaults(run=_sweep)
 
@@ -235,6 +246,13 @@ def _seconds(text: str) -> float:
     value = _number(text)
     if not (value > 0 and value < 1e6):
         raise argparse.ArgumentTypeError(f"{text!r} must be in (0, 1e6) s")
+    return value
+
+
+def _connect_timeout(text: str) -> float:
+    value = _number(text)
+    if not CONNECT_TIMEOUT.contains(value):
+        raise argparse.ArgumentTypeError(f"{text!r} must be {CONNECT_TIMEOUT.allowed()}")
     return value
 
 
@@ -478,18 +496,29 @@ def _simulate(args) -> int:
 
 def _sweep(args) -> int:
     from ..reporting.plots import plot_sweep_map
-    from .sweep import load_sweep, run_sweep
+    from .sweep import CONNECT_TIMEOUT_S, check_scheduler, load_sweep, run_sweep
 
-    if args.scheduler and args.workers:
+    options = {"scheduler": "--scheduler", "workers": "--workers", "connect_timeout": "--connect-timeout"}
+    if args.scheduler is not None and args.workers:
         raise _InputError("--workers sets the local cluster's size; with --scheduler the cluster has its own")
+    if args.connect_timeout is not None and args.scheduler is None:
+        raise _InputError("--connect-timeout is the wait for --scheduler; without it the cluster is local")
+    try:
+        scheduler = None if args.scheduler is None else check_scheduler(args.scheduler)
+    except ScenarioValueError as err:
+        raise err.renamed(options) from None
     sweep = load_sweep(args.sweep_file)
     out = _output_dir(args.out) if args.out else _output_dir(f"{_DEFAULT_OUT}/sweeps/{sweep.name}", default=True)
     try:
-        table = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers)
-    except KeyboardInterrupt:
-        print(f"gekko-tow sweep: interrupted; every finished case is in {out / 'table.csv'}: run the same "
+        table = run_sweep(sweep, out, scheduler=scheduler, workers=args.workers,
+                          connect_timeout=args.connect_timeout or CONNECT_TIMEOUT_S)
+    except ScenarioValueError as err:
+        raise err.renamed(options) from None
+    except KeyboardInterrupt as stop:
+        what = "terminated" if isinstance(stop, Terminated) else "interrupted"
+        print(f"gekko-tow sweep: {what}; every finished case is in {out / 'table.csv'}: run the same "
               f"command again to resume", file=sys.stderr)
-        return 130
+        return 128 + (signal.SIGTERM if isinstance(stop, Terminated) else signal.SIGINT)
     counts = table["status"].value_counts()
     print("statuses: " + ", ".join(f"{status} {n}" for status, n in counts.items()))
     if sweep.map_axes is not None:

@@ -32,28 +32,34 @@ already in the table are skipped, except those whose worker died.  Statuses: ``o
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import hashlib
 import io
 import itertools
 import json
+import logging
 import math
 import os
+import re
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 import pandas as pd
 
-from ..checks import typed_arguments
-from ..errors import LimitsViolated, ModelError, ScenarioError, SolveError
+from ..checks import CONNECT_TIMEOUT, FILE_BYTES, JOBS, MAX_CASES, PORT, TABLE_BYTES, OrNone, typed_arguments
+from ..errors import LimitsViolated, ModelError, ScenarioError, ScenarioValueError, SolveError
+from ..files import read_text
 from ..model.system import check_keys, is_shipped_name, read_toml
 from ..model.table import cv_column
 from ..optimisation.trajectory import TrajectoryResult, solve_trajectory
@@ -66,6 +72,7 @@ VIRTUAL = (WIND_SPEED, WIND_FROM, CABLE_LENGTH)  # keys a sweep understands beyo
 DEFAULT_WIND_FROM = 270.0  # deg: the paper's winds blow from the west
 TABLE, DEFINITION = "table.csv", "sweep.json"
 RETRIED = ("worker_died",)  # statuses a resumed sweep solves again: the case was not at fault
+CONNECT_TIMEOUT_S = 5.0  # s: default wait for an existing scheduler (a closed port answers at once)
 BINDING_SLACK = 0.005  # a CV binds when it comes this fraction of its band beyond the optimiser's narrowed band
 RESULT_COLUMNS = ("status", "error", "tracking_m2s", "tracking_rms_m", "tracking_max_m", "binding_limits",
                   "worst_excursion_opt_pct", "worst_excursion_replay_pct", "replay_drift_m", "iterations",
@@ -324,12 +331,20 @@ def sweep_from_dict(data: Mapping, name: str, folder: str | os.PathLike = ".", *
                 raise _fail(file, f"grid.{key} = {values!r} is not a non-empty list of values")
             for value in values:
                 _check_value(file, "grid", key, value)
+        count = math.prod(len(values) for values in grid.values())
+        if count > MAX_CASES:
+            sizes = " x ".join(f"{len(v)} {k}" for k, v in grid.items())
+            raise _fail(file, f"[grid] has {count} cases ({sizes}), more than {MAX_CASES}, the most a sweep may "
+                              f"have: each case is a solve of 20-150 s; split the grid or thin its values")
         axes = tuple(grid)
         combos = [dict(zip(axes, combo)) for combo in itertools.product(*grid.values())]
     else:
         listed = data["case"]
         if not isinstance(listed, list) or not listed or not all(isinstance(c, Mapping) for c in listed):
             raise _fail(file, "[[case]] must be one or more tables of key = value")
+        if len(listed) > MAX_CASES:
+            raise _fail(file, f"[[case]] lists {len(listed)} cases, more than {MAX_CASES}, the most a sweep may "
+                              f"have: each case is a solve of 20-150 s")
         axes = tuple(dict.fromkeys(k for c in listed for k in c))
         for k, c in enumerate(listed, start=1):
             missing = [a for a in axes if a not in c]
@@ -475,6 +490,8 @@ def solve_case(case: SweepCase) -> dict:
 class Table:
     """The sweep's table on disk, appended one fsynced row at a time.
 
+    Constructing it only reads and checks what ``out_dir`` holds; :meth:`create` writes.
+
     Parameters
     ----------
     out_dir : Path
@@ -485,22 +502,57 @@ class Table:
     Raises
     ------
     ScenarioError
-        If ``out_dir`` holds the table of a different sweep.
+        If ``out_dir`` holds the table of a different sweep, a table without its ``sweep.json``,
+        a ``sweep.json`` or table that cannot be read, or a table whose rows are not this sweep's columns.
     """
 
     def __init__(self, out_dir: Path, sweep: Sweep):
         self.path = out_dir / TABLE
+        self.definition = out_dir / DEFINITION
         self.columns = ["case", *sweep.columns.values(), *RESULT_COLUMNS]
         self.sweep = sweep
-        out_dir.mkdir(parents=True, exist_ok=True)
-        definition = out_dir / DEFINITION
-        stamp = {"sweep": sweep.name, "definition": sweep.definition, "columns": self.columns}
-        if definition.exists() and json.loads(definition.read_text()) != stamp:
-            raise ScenarioError(f"{out_dir} holds the table of a different sweep (or of this one before its base, "
-                                f"fixed keys or axes changed); give another --out or delete it")
-        definition.write_text(json.dumps(stamp, indent=1))
+        self.stamp = {"sweep": sweep.name, "definition": sweep.definition, "columns": self.columns}
+        fail = lambda detail: ScenarioError(f"{self.definition}: {detail}")  # noqa: E731
+        other = (f"{out_dir} holds the table of a different sweep (or of this one before its base, fixed keys or "
+                 f"axes changed); give another --out or delete it")
+        if os.path.lexists(self.definition):
+            try:
+                stored = json.loads(read_text(self.definition, "sweep definition", FILE_BYTES, fail))
+            except (json.JSONDecodeError, RecursionError) as err:
+                raise fail(f"is not a sweep definition (invalid JSON: {err}); give another --out or delete "
+                           f"{out_dir}") from None
+            if stored != self.stamp:
+                raise ScenarioError(other)
+        elif os.path.lexists(self.path):
+            raise ScenarioError(f"{self.path} has no {DEFINITION} beside it, so it is not known to be this "
+                                f"sweep's table; give another --out or delete it")
+        if os.path.lexists(self.path):
+            self.rows()  # readable, with this sweep's columns
+
+    def create(self) -> str | None:
+        """Write ``sweep.json`` and the header, or repair the table: a last row cut mid-line (a crash
+        while it was written) is dropped, so that the next row is not glued onto it.
+
+        Returns
+        -------
+        str or None
+            What was repaired, to tell the user.
+        """
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        temporary = self.definition.with_name(f".{DEFINITION}.tmp")
+        temporary.write_text(json.dumps(self.stamp, indent=1), encoding="utf-8")
+        temporary.replace(self.definition)
         if not self.path.exists():
             self._write(",".join(self.columns) + "\n")
+            return None
+        with open(self.path, "rb+") as handle:
+            data = handle.read()
+            if data.endswith(b"\n"):
+                return None
+            handle.truncate(data.rfind(b"\n") + 1)
+            handle.flush()
+            os.fsync(handle.fileno())
+        return f"dropped the last row of {self.path}, cut mid-line (a crash while it was written); its case runs again"
 
     def _write(self, text: str) -> None:
         with open(self.path, "a", encoding="utf-8", newline="") as handle:
@@ -510,10 +562,22 @@ class Table:
 
     def rows(self) -> pd.DataFrame:
         """Every complete row so far (a line cut short by a crash is ignored)."""
-        text = self.path.read_text(encoding="utf-8")
+        if not self.path.exists():
+            return pd.DataFrame(columns=self.columns)
+        fail = lambda detail: ScenarioError(f"{self.path}: {detail}")  # noqa: E731
+        text = read_text(self.path, "sweep table", TABLE_BYTES, fail)
         if not text.endswith("\n"):
             text = text[: text.rfind("\n") + 1]
-        lines = list(csv.reader(text.splitlines()))
+        try:
+            lines = list(csv.reader(text.splitlines()))
+        except csv.Error as err:
+            raise fail(f"is not a sweep table: {err}") from None
+        if not lines or lines[0] != self.columns:
+            raise fail(f"its header is not this sweep's columns ({', '.join(self.columns[:4])}, …); give another "
+                       f"--out or delete it")
+        for number, line in enumerate(lines[1:], start=2):
+            if len(line) != len(self.columns):
+                raise fail(f"line {number} has {len(line)} fields where the header has {len(self.columns)}")
         frame = pd.DataFrame(lines[1:], columns=lines[0]) if len(lines) > 1 else pd.DataFrame(columns=self.columns)
         numeric = [c for c in frame.columns if c not in ("case", "status", "error", "binding_limits", "worker")]
         for column in numeric:
@@ -539,6 +603,49 @@ class Table:
         line = _csv_line([row[c] for c in self.columns])
         self._write(line)
         return row
+
+
+_ADDRESS = re.compile(r"(?:(?:tcp|tls)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9][A-Za-z0-9.\-]*):(\d{1,5})")
+
+
+def check_scheduler(address: Any) -> str:
+    """A dask scheduler's address, ``tcp://HOST:PORT`` (``tls://`` or no scheme too), checked by its form.
+
+    Parameters
+    ----------
+    address : str
+        The address given.
+
+    Returns
+    -------
+    str
+        The address, stripped.
+
+    Raises
+    ------
+    ScenarioValueError
+        Naming ``run_sweep.scheduler``, for anything else.
+    """
+    match = _ADDRESS.fullmatch(address.strip()) if isinstance(address, str) else None
+    if match is None or not PORT.low <= int(match.group(2)) <= PORT.high:
+        raise ScenarioValueError("run_sweep.scheduler", address, f"is not a dask scheduler address: must be "
+                                 f"tcp://HOST:PORT (or tls://), PORT in [{PORT.low}, {PORT.high}]")
+    return address.strip()
+
+
+@contextlib.contextmanager
+def _workers_ignore_ctrl_c() -> Iterator[None]:
+    """Worker processes started meanwhile ignore SIGINT (a process started with it ignored keeps it so,
+    Python included): a terminal's Ctrl-C reaches the whole process group, and the driver alone
+    stops the sweep, closing the cluster, instead of every worker printing its traceback."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _cell(value: Any) -> Any:
@@ -586,8 +693,11 @@ class _Progress:
 @typed_arguments
 def run_sweep(sweep: Sweep, out_dir: str | os.PathLike, *, scheduler: str | None = None,
               workers: int | None = None, solve: Callable[[SweepCase], dict] = solve_case,
-              out=sys.stdout) -> pd.DataFrame:
+              out=sys.stdout, connect_timeout: float = CONNECT_TIMEOUT_S) -> pd.DataFrame:
     """Solve every case not yet in ``out_dir``'s table on dask.distributed; return the whole table.
+
+    Everything is checked before anything is written: the arguments, what ``out_dir`` holds,
+    and the scheduler, which must answer within ``connect_timeout``.
 
     Parameters
     ----------
@@ -599,45 +709,73 @@ def run_sweep(sweep: Sweep, out_dir: str | os.PathLike, *, scheduler: str | None
         Address of an existing dask scheduler (``tcp://host:8786``); by default a LocalCluster
         of ``workers`` single-threaded worker processes.
     workers : int, optional
-        Workers of the local cluster (default: one per core).
+        Workers of the local cluster (default: one per core, at most 64), in [1, 64].
     solve : callable
         The case function run on the workers (default :func:`solve_case`).
     out : file
         Where the progress lines go.
+    connect_timeout : float
+        Seconds to wait for ``scheduler`` to answer, in [0.1, 600].
 
     Returns
     -------
     pandas.DataFrame
         The table's last row of every case, this run's and earlier runs'.
+
+    Raises
+    ------
+    ScenarioError
+        For a bad argument, an ``out_dir`` holding another sweep's table, or a scheduler that
+        does not answer; nothing is written then.
     """
     from dask import config
     from distributed import Client, KilledWorker, LocalCluster, as_completed
 
+    OrNone(JOBS).check("run_sweep.workers", workers, ScenarioValueError)
+    CONNECT_TIMEOUT.check("run_sweep.connect_timeout", connect_timeout, ScenarioValueError)
+    if scheduler is not None:
+        scheduler = check_scheduler(scheduler)
+        if workers is not None:
+            raise ScenarioValueError("run_sweep.workers", workers, "sets the local cluster's size; with "
+                                     "scheduler = ... the cluster has its own")
+    if not callable(solve):
+        raise ScenarioValueError("run_sweep.solve", solve, "is not a function of a SweepCase")
     out_dir = Path(out_dir)
     table = Table(out_dir, sweep)
     skip = table.finished()
     earlier = len(skip & {c.case_id for c in sweep.cases})
     rejected = [c for c in sweep.cases if c.scenario is None and c.case_id not in skip]
-    for case in rejected:
-        table.append(case, {"status": "rejected", "error": case.rejected, "wall_time_s": 0.0})
-        skip.add(case.case_id)
-    todo = [c for c in sweep.cases if c.case_id not in skip]
-    progress = _Progress(len(sweep.cases), len(sweep.cases) - len(todo), out)
-    print(f"sweep {sweep.name}: {len(sweep.cases)} cases, {earlier} already in {table.path}, {len(rejected)} "
-          f"rejected by the checks, {len(todo)} to solve", file=out, flush=True)
+    todo = [c for c in sweep.cases if c.case_id not in skip and c.scenario is not None]
     if not todo:
+        _start_table(table, rejected, out)
+        _report_start(sweep, table, earlier, rejected, todo, out)
         return table.latest()
     scratch = out_dir / ".dask"
-    cluster = None
+    fresh = not os.path.lexists(out_dir)  # the local cluster's scratch folder creates it
+    cluster = client = None
+    started = False
     # One retry when a worker dies (it may not have been the case); then the case is a row.
     with config.set({"distributed.scheduler.allowed-failures": 1}):
-        if scheduler is None:
-            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, local_directory=str(scratch), silence_logs=40)
-        client = Client(cluster if cluster is not None else scheduler)
         try:
+            if scheduler is None:
+                with _workers_ignore_ctrl_c():
+                    cluster = LocalCluster(n_workers=workers or min(os.cpu_count() or 1, JOBS.high),
+                                           threads_per_worker=1, processes=True, dashboard_address=None,
+                                           local_directory=str(scratch), silence_logs=logging.CRITICAL)
+                client = Client(cluster)
+            else:
+                try:
+                    client = Client(scheduler, timeout=connect_timeout)
+                except (OSError, TimeoutError) as err:
+                    raise ScenarioValueError("run_sweep.scheduler", scheduler, f"did not answer within "
+                                             f"connect_timeout = {connect_timeout:g} s "
+                                             f"({' '.join(str(err).split())[:120]})") from None
+            _start_table(table, rejected, out)
+            started = True
+            _report_start(sweep, table, earlier, rejected, todo, out)
             where = f"local cluster of {len(cluster.workers)} workers" if cluster is not None else scheduler
             print(f"solving on {where}", file=out, flush=True)
+            progress = _Progress(len(sweep.cases), len(sweep.cases) - len(todo), out)
             futures = {client.submit(solve, case, key=f"case-{case.case_id}", pure=False): case for case in todo}
             for future in as_completed(futures):
                 case = futures[future]
@@ -652,8 +790,23 @@ def run_sweep(sweep: Sweep, out_dir: str | os.PathLike, *, scheduler: str | None
                 running = sum(min(len(tasks), threads.get(w, 1)) for w, tasks in client.processing().items())
                 progress.finished(case, row, running)
         finally:
-            client.close()
+            if client is not None:
+                client.close()
             if cluster is not None:
                 cluster.close()
-                shutil.rmtree(scratch, ignore_errors=True)
+            shutil.rmtree(scratch if started or not fresh else out_dir, ignore_errors=True)
     return table.latest()
+
+
+def _start_table(table: Table, rejected: list, out) -> None:
+    """The table's files, repaired if a crash cut its last row, and the rows of the cases the checks rejected."""
+    repaired = table.create()
+    if repaired:
+        print(repaired, file=out, flush=True)
+    for case in rejected:
+        table.append(case, {"status": "rejected", "error": case.rejected, "wall_time_s": 0.0})
+
+
+def _report_start(sweep: Sweep, table: Table, earlier: int, rejected: list, todo: list, out) -> None:
+    print(f"sweep {sweep.name}: {len(sweep.cases)} cases, {earlier} already in {table.path}, {len(rejected)} "
+          f"rejected by the checks, {len(todo)} to solve", file=out, flush=True)
