@@ -281,6 +281,7 @@ DCOST_SLOPE = Real("", 0.0, 10.0)             # GEKKO MV_DCOST_SLOPE
 # ---- CableModel ----
 SLACK_SMOOTHING = Real("", 0.0, 0.1, open="both")
 # ---- The command line ----
+PLANT_LINKS = Integer(1, 50)                  # links of a closed-loop flight's plant (fly --plant-links)
 JOBS = Integer(1, 64)                         # reproduce --jobs, sweep --workers: solver processes at a time
 # A sweep's cases: each is a solve of 20-150 s, so 10 000 keep 64 workers busy for about a day,
 # and a grid beyond that is far more likely a slip (a list of a thousand where ten were meant).

@@ -33,7 +33,7 @@ from typing import Iterator
 
 import pandas as pd
 
-from ..checks import CONNECT_TIMEOUT, JOBS, TAU
+from ..checks import CONNECT_TIMEOUT, JOBS, PLANT_LINKS, TAU
 from ..errors import (
     LimitsViolated,
     ModelError,
@@ -230,8 +230,8 @@ def _seed(text: str) -> int:
 
 def _plant_links(text: str) -> int:
     value = _seed(text)
-    if not 1 <= value <= 50:
-        raise argparse.ArgumentTypeError(f"{text!r} must be in [1, 50]")
+    if not PLANT_LINKS.low <= value <= PLANT_LINKS.high:
+        raise argparse.ArgumentTypeError(f"{text!r} must be in [{PLANT_LINKS.low}, {PLANT_LINKS.high}]")
     return value
 
 
@@ -538,9 +538,11 @@ def _fly(args) -> int:
     from ..model.paths import sample
     from ..optimisation.closed_loop import (
         ClosedLoopSettings,
+        check_closed_loop,
         flight_start,
         fly_closed_loop,
         fly_open_loop,
+        start_problem,
     )
     from ..reporting.flights import flight_table, write_flights
     from ..simulation.plant import Plant
@@ -553,13 +555,28 @@ def _fly(args) -> int:
     out = out or _output_dir(str(Path(_DEFAULT_OUT) / f"{scenario.name}_fly"), default=True)
     base = scenario.problem
     duration = base.duration if args.duration is None else args.duration
-    try:
-        problem = dataclasses.replace(base, duration=duration, initial="given", lead_in=None)
-    except ScenarioError as err:
-        raise ScenarioError(f"--duration: {err}") from None
+    initial = "given" if args.no_open_loop else "free"
+    # Every limit that depends on the flight, the lead-in, limits.on or the plant, before any work,
+    # in the words of the option or key the user set.
+    for check, option in ((lambda: check_closed_loop(base), {"limits_on": "limits.on"}),
+                          (lambda: dataclasses.replace(base, duration=duration, initial="given", lead_in=None),
+                           {"duration": "--duration"}),
+                          # the open loop over the flight or one horizon, its lead-in included
+                          (lambda: start_problem(dataclasses.replace(base, duration=duration, initial="given",
+                                                                     lead_in=None), args.horizon, initial),
+                           {"duration": "--duration" if duration >= args.horizon else "--horizon"})):
+        try:
+            check()
+        except ScenarioValueError as err:
+            raise err.renamed(option) from None
+        except ScenarioError as err:
+            raise ScenarioError(f"{next(iter(option.values()))}: {err}") from None
+    problem = dataclasses.replace(base, duration=duration, initial="given", lead_in=None)
     try:
         dataclasses.replace(base, duration=args.horizon)  # a whole number of steps, checked now
         settings = ClosedLoopSettings(horizon=args.horizon, wind=args.wind)
+    except ScenarioValueError as err:
+        raise err.renamed({"duration": "--horizon"}) from None
     except ScenarioError as err:
         raise ScenarioError(f"--horizon: {err}") from None
     intensity = None if args.turbulence == "none" else args.turbulence
@@ -569,7 +586,6 @@ def _fly(args) -> int:
     print(f"flying {scenario.name} ({scenario.title}) for {duration:g} s: {args.turbulence} turbulence "
           f"(seed {args.seed}), plant {args.plant_links} links, controller {problem.system.cable.links} "
           f"links, horizon {args.horizon:g} s, step {problem.step:g} s, {args.wind} wind", flush=True)
-    initial = "given" if args.no_open_loop else "free"
     if initial == "free":
         print("open loop: solving the whole flight once (free initial state); the flights start from its "
               "state at t = 0", flush=True)

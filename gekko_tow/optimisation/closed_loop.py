@@ -68,8 +68,8 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from ..checks import typed_arguments
-from ..errors import LimitsViolated, NonPhysicalPlant, ScenarioError, SolveError
+from ..checks import HORIZON, SOLVER_OPTIONS, typed_arguments
+from ..errors import LimitsViolated, NonPhysicalPlant, ScenarioError, ScenarioValueError, SolveError
 from ..model.paths import sample
 from ..model.state import CableState, InitialState
 from ..model.system import Band
@@ -144,6 +144,8 @@ class ClosedLoopSettings:
                                    or not (np.isfinite(memory) and memory > 0)):
             raise ScenarioError(f"closed-loop gust_memory = {memory!r} s: must be None (hold the gust) "
                                 f"or a finite number > 0")
+        object.__setattr__(self, "solver_options", SOLVER_OPTIONS.check(
+            "ClosedLoopSettings.solver_options", self.solver_options, ScenarioValueError))
 
 
 @dataclass(frozen=True)
@@ -198,9 +200,7 @@ class RecedingHorizonController:
     def __init__(self, problem: TrackingProblem, tuning: MPCTuning, settings: ClosedLoopSettings, guess: Guess):
         if problem.initial != "given":
             raise ScenarioError("closed loop: the horizon problem must have initial = 'given' (it is measured)")
-        if problem.limits_on != "air":
-            raise ScenarioError(f"closed loop: limits_on = {problem.limits_on!r}: only 'air' (the measured "
-                                f"airspeed and flight-path angle feed back) is supported")
+        check_closed_loop(problem)
         self.problem, self.tuning, self.settings = problem, tuning, settings
         self.times = problem.solve_times
         self.m = new_model("tow_closed_loop")
@@ -453,14 +453,12 @@ def flight_start(problem: TrackingProblem, plant: Plant, horizon: float, tuning:
     SolveError
         If the open-loop trajectory of a ``"free"`` start cannot be solved.
     """
-    if initial not in START_MODES:
-        raise ScenarioError(f"flight start = {initial!r}: must be one of {', '.join(START_MODES)}")
-    span = problem.step * max(2, int(np.ceil(max(horizon, problem.duration) / problem.step - 1e-9)))
+    opening = start_problem(problem, horizon, initial)
     if initial == "given":
-        guess = initial_guess(_horizon_problem(problem, span))
+        guess = initial_guess(opening)
         state = _plant_state(plant, problem, guess.start, guess.accelerations[:, 0])
         return FlightStart(state, _measured_guess(guess, problem, state))
-    free = dataclasses.replace(problem, duration=span, initial="free", lead_in=None)
+    free = opening
     note = ""
     try:
         plan = solve_trajectory(free, tuning)
@@ -471,6 +469,59 @@ def flight_start(problem: TrackingProblem, plant: Plant, horizon: float, tuning:
     state = _plant_state(plant, problem, plan.initial, accelerations[:, 0])
     guess = Guess(plan.initial, horizon_rows, accelerations)
     return FlightStart(state, _measured_guess(guess, problem, state), plan, note)
+
+
+def check_closed_loop(problem: TrackingProblem) -> None:
+    """Refuse, before any work, a problem the closed loop cannot fly.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+        The controller's problem.
+
+    Raises
+    ------
+    ScenarioValueError
+        For ``limits_on`` other than ``"air"``: the measured airspeed and flight-path angle feed back.
+    """
+    if problem.limits_on != "air":
+        raise ScenarioValueError("TrackingProblem.limits_on", problem.limits_on, "is not supported in closed loop: "
+                                 "only 'air' (the measured airspeed and flight-path angle feed back)")
+
+
+@typed_arguments
+def start_problem(problem: TrackingProblem, horizon: float, initial: str = "free") -> TrackingProblem:
+    """The problem :func:`flight_start` solves (``"free"``: the open loop, with its lead-in) or guesses
+    (``"given"``) over the flight and at least one horizon: building it checks its size before any work.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+        The controller's problem (``duration`` = the flight).
+    horizon : float
+        The controller's horizon, s.
+    initial : {"free", "given"}
+        How the flights start.
+
+    Returns
+    -------
+    TrackingProblem
+        Over ``max(horizon, duration)`` in whole steps.
+
+    Raises
+    ------
+    ScenarioError
+        For a bad ``horizon`` or ``initial``, a problem the closed loop cannot fly, or one whose
+        open loop (the lead-in included) has more steps than MAX_STEPS.
+    """
+    HORIZON.check("flight_start.horizon", horizon, ScenarioValueError)
+    if initial not in START_MODES:
+        raise ScenarioValueError("flight_start.initial", initial, f"is not one of {', '.join(map(repr, START_MODES))}")
+    check_closed_loop(problem)
+    span = problem.step * max(2, int(np.ceil(max(horizon, problem.duration) / problem.step - 1e-9)))
+    if initial == "given":
+        return _horizon_problem(problem, span)
+    return dataclasses.replace(problem, duration=span, initial="free", lead_in=None)
 
 
 def _horizon_problem(problem: TrackingProblem, horizon: float) -> TrackingProblem:

@@ -30,8 +30,8 @@ import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
 
-from ..checks import typed_arguments
-from ..errors import NonPhysicalPlant, ScenarioError
+from ..checks import ALTITUDE, PLANT_LINKS, WIND, typed_arguments
+from ..errors import NonPhysicalPlant, ScenarioError, ScenarioValueError
 from ..model.cable import joint_accelerations
 from ..model.forces import CableModel
 from ..model.mothership import flight_variables
@@ -128,10 +128,7 @@ class Plant:
     max_strain: float = MAX_LINK_STRAIN
 
     def __post_init__(self):
-        wind = np.asarray(self.mean_wind, dtype=float)
-        if wind.shape != (3,) or not np.all(np.isfinite(wind)):
-            raise ScenarioError(f"mean_wind = {self.mean_wind!r}: must be three finite numbers (N, E, D) m/s")
-        object.__setattr__(self, "mean_wind", tuple(float(w) for w in wind))
+        object.__setattr__(self, "mean_wind", WIND.check("Plant.mean_wind", self.mean_wind, ScenarioValueError))
         if self.turbulence is not None and not isinstance(self.turbulence, (DrydenTurbulence, DiscreteGust)):
             raise ScenarioError(f"plant turbulence = {self.turbulence!r}: must be a DrydenTurbulence or DiscreteGust")
         if self.turbulence is not None and not np.allclose(self.turbulence.mean_wind, self.mean_wind):
@@ -163,8 +160,9 @@ class Plant:
         -------
         Plant
         """
-        if isinstance(links, bool) or not isinstance(links, int) or not 1 <= links <= 50:
-            raise ScenarioError(f"plant links = {links!r}: must be an integer in [1, 50]")
+        PLANT_LINKS.check("Plant.in_turbulence.links", links, ScenarioValueError)
+        mean_wind = WIND.check("Plant.in_turbulence.mean_wind", mean_wind, ScenarioValueError)
+        ALTITUDE.check("Plant.in_turbulence.altitude", altitude, ScenarioValueError)
         field = None if intensity is None else DrydenTurbulence(
             DrydenScales.low_altitude(altitude, intensity), tuple(mean_wind), seed=seed)
         return cls(system.with_links(links), tuple(mean_wind), field, **options)

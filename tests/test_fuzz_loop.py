@@ -1,0 +1,131 @@
+"""gekko-tow fly and the public functions of the closed loop and the plant under hostile input: every
+limit that depends on the lead-in, limits.on or the plant refused before any work, in the words of the
+option or key the user set; the API's typed one-line errors with the ranges of checks.py."""
+import math
+
+import pytest
+
+import gekko_tow as gt
+from gekko_tow.checks import MAX_STEPS, PLANT_LINKS
+from gekko_tow.errors import ScenarioError, ScenarioValueError
+from gekko_tow.interface import cli
+from gekko_tow.interface.scenario import scenarios_dir
+from gekko_tow.optimisation.closed_loop import ClosedLoopSettings, flight_start, start_problem
+from gekko_tow.simulation.plant import Plant
+
+SYSTEM = gt.load_system("flight_test")
+PROBLEM = gt.TrackingProblem(SYSTEM, gt.ConstantGroundSpeedCircle(100.0, 12.0, 100.0), (0.0, 5.0, 0.0), 20.0)
+BASE = (scenarios_dir() / "sec5a_wind5_given.toml").read_text(encoding="utf-8")
+
+
+def _refused(capsys, tmp_path, argv, text):
+    assert cli.main(["fly", *argv, "--out", str(tmp_path / "out")]) == 2
+    captured = capsys.readouterr()
+    assert captured.err.count("\n") == 1 and "Traceback" not in captured.err, captured.err
+    assert text in captured.err, captured.err
+    assert "flying" not in captured.out and "open loop" not in captured.out  # before any work
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("argv, text", [
+    (["--duration", "1990"], "--duration = 1990.0 s is out of range: in steps of step = 2 s and lead_in = 54 s "
+                             f"before t = 0 the solve has 1022 steps, at most {MAX_STEPS}"),
+    (["--duration", "2100", "--no-open-loop"], "--duration = 2100.0 s is out of range"),
+    (["--duration", "3"], "--duration = 3.0 s is not a whole number"),
+    (["--horizon", "1990"], "--horizon = 1990.0 s is out of range: in steps of step = 2 s and lead_in"),
+    (["--horizon", "3"], "--horizon = 3.0 s is not a whole number"),
+    (["--duration", "0"], "--duration: '0' must be in (0, 1e6) s"),
+    (["--duration", "inf"], "--duration: 'inf' must be"),
+    (["--horizon", "-30"], "--horizon: '-30' must be"),
+    (["--plant-links", "51"], f"--plant-links: '51' must be in [{PLANT_LINKS.low}, {PLANT_LINKS.high}]"),
+    (["--plant-links", "2.5"], "--plant-links: '2.5' is not an integer"),
+    (["--seed", "x"], "--seed: 'x' is not an integer"),
+    (["--wind", "gusty"], "invalid choice: 'gusty'"),
+    (["--tau", "nan"], "--tau: 'nan' must be 0 or"),
+])
+def test_fly_options_are_checked_before_any_work(capsys, tmp_path, argv, text):
+    _refused(capsys, tmp_path, ["sec5a_wind5_given", *argv], text)
+
+
+@pytest.mark.parametrize("edit, text", [
+    (lambda s: s + '\n[limits]\non = "ground"\n', "limits.on = 'ground' is not supported in closed loop: only 'air'"),
+    (lambda s: s.replace("duration = 70.0", "duration = 1990.0"), "--duration = 1990.0 s is out of range"),
+])
+def test_fly_refuses_scenario_keys_the_closed_loop_cannot_fly_before_any_solve(capsys, tmp_path, edit, text):
+    path = tmp_path / "case.toml"
+    path.write_text(edit(BASE), encoding="utf-8")
+    _refused(capsys, tmp_path, [str(path)], text)
+
+
+@pytest.mark.parametrize("kwargs, text", [
+    (dict(horizon=-4.0), "flight_start.horizon = -4.0 s is out of range: must be in (0, 3600] s"),
+    (dict(horizon=0.0), "flight_start.horizon = 0.0 s is out of range"),
+    (dict(horizon=math.nan), "flight_start.horizon = nan s is out of range"),
+    (dict(horizon="30"), "flight_start.horizon = '30' is not a number"),
+    (dict(horizon=True), "flight_start.horizon = True is not a number"),
+    (dict(horizon=30.0, initial="open"), "flight_start.initial = 'open' is not one of 'free', 'given'"),
+])
+def test_flight_start_checks_its_arguments_before_any_work(kwargs, text):
+    plant = Plant.in_turbulence(SYSTEM, PROBLEM.wind, None)
+    with pytest.raises(ScenarioValueError) as caught:
+        flight_start(PROBLEM, plant, **kwargs)
+    assert text in str(caught.value)
+    with pytest.raises(ScenarioValueError):
+        start_problem(PROBLEM, **kwargs)
+
+
+def test_the_open_loop_problem_is_refused_when_its_lead_in_makes_it_too_long():
+    long = gt.TrackingProblem(SYSTEM, PROBLEM.path, PROBLEM.wind, 1990.0)
+    with pytest.raises(ScenarioValueError, match="TrackingProblem.duration = 1990.0 s is out of range"):
+        start_problem(long, 30.0)
+    assert start_problem(long, 30.0, "given").duration == 1990.0
+
+
+def test_limits_on_ground_is_refused_before_the_open_loop_solve():
+    ground = gt.TrackingProblem(SYSTEM, PROBLEM.path, PROBLEM.wind, 20.0, limits_on="ground")
+    with pytest.raises(ScenarioValueError, match="TrackingProblem.limits_on = 'ground' is not supported"):
+        flight_start(ground, Plant.in_turbulence(SYSTEM, PROBLEM.wind, None), 30.0)
+
+
+@pytest.mark.parametrize("kwargs, text", [
+    (dict(mean_wind=(0.0, 1e6, 0.0)), "Plant.in_turbulence.mean_wind = [0.0, 1000000.0, 0.0] m/s is out of range: "
+                                      "its magnitude 1e+06 m/s must be in [0, 50] m/s"),
+    (dict(mean_wind=(0.0, math.nan, 0.0)), "Plant.in_turbulence.mean_wind"),
+    (dict(mean_wind=(0.0, 5.0)), "Plant.in_turbulence.mean_wind = (0.0, 5.0) is not a list of 3 numbers"),
+    (dict(mean_wind="calm"), "Plant.in_turbulence.mean_wind = 'calm' is not a list of 3 numbers"),
+    (dict(links=0), "Plant.in_turbulence.links = 0 is out of range: must be an integer in [1, 50]"),
+    (dict(links=5.0), "Plant.in_turbulence.links = 5.0 is not an integer"),
+    (dict(altitude=-100.0), "Plant.in_turbulence.altitude = -100.0 m is out of range: must be in [10, 10000] m"),
+    (dict(altitude=1e9), "Plant.in_turbulence.altitude"),
+])
+def test_plant_in_turbulence_checks_its_arguments(kwargs, text):
+    arguments = dict(mean_wind=(0.0, 5.0, 0.0), intensity="moderate") | kwargs
+    with pytest.raises(ScenarioValueError) as caught:
+        Plant.in_turbulence(SYSTEM, **arguments)
+    assert text in str(caught.value) and "\n" not in str(caught.value)
+
+
+def test_a_plant_in_a_wind_beyond_the_scenario_range_is_refused():
+    with pytest.raises(ScenarioValueError, match=r"Plant.mean_wind = \[1000000.0, 0.0, 0.0\] m/s is out of range"):
+        Plant(SYSTEM, (1e6, 0.0, 0.0))
+
+
+@pytest.mark.parametrize("options, text", [
+    ("abc", "ClosedLoopSettings.solver_options = 'abc' is not a list of 'name value' strings"),
+    (("tol",), "ClosedLoopSettings.solver_options = ('tol',) is not a list"),
+    ((5,), "ClosedLoopSettings.solver_options"),
+    (None, "ClosedLoopSettings.solver_options = None"),
+])
+def test_closed_loop_settings_check_the_solver_options(options, text):
+    with pytest.raises(ScenarioValueError) as caught:
+        ClosedLoopSettings(solver_options=options)
+    assert text in str(caught.value)
+    assert ClosedLoopSettings(solver_options=["tol  1e-6"]).solver_options == ("tol 1e-6",)
+
+
+@pytest.mark.parametrize("kwargs", [dict(horizon=-1.0), dict(wind="gusty"), dict(max_iter=0), dict(feedback=2.0),
+                                    dict(time_budget=math.inf), dict(gust_memory=-1.0)])
+def test_closed_loop_settings_refuse_the_rest_in_one_line(kwargs):
+    with pytest.raises(ScenarioError) as caught:
+        ClosedLoopSettings(**kwargs)
+    assert "\n" not in str(caught.value) and next(iter(kwargs)) in str(caught.value)
