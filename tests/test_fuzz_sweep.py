@@ -187,6 +187,26 @@ def test_run_sweep_on_a_closed_port_writes_nothing(tmp_path):
     assert time.perf_counter() - start < 15.0 and not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("source", [None, 5, b"tiny.toml", ["tiny.toml"]])
+def test_load_sweep_refuses_a_source_that_is_no_path(source):
+    with pytest.raises(ScenarioValueError, match="load_sweep.source = .* is not a path to a sweep file"):
+        load_sweep(source)
+
+
+@pytest.mark.parametrize("text", ["\ufeff" + GRID, GRID.replace("\n", "\r\n")])
+def test_a_sweep_file_a_spreadsheet_or_windows_wrote_is_read(tmp_path, text):
+    (tmp_path / "s.toml").write_bytes(text.encode("utf-8"))
+    assert len(load_sweep(tmp_path / "s.toml").cases) == 2
+
+
+@pytest.mark.parametrize("data, text", [
+    (b"\xff" + GRID.encode(), "not UTF-8 text"), (b"x = [" * 50_000, "invalid TOML"), (b"", "base"),
+])
+def test_a_sweep_file_that_cannot_be_read_is_refused_in_one_line(capsys, sandbox, data, text):
+    (sandbox[0] / "bad.toml").write_bytes(data)
+    _refused(capsys, sandbox, ["bad.toml", "--out", "out"], text)
+
+
 @pytest.mark.parametrize("address", ["tcp://10.0.0.5:8786", "10.0.0.5:8786", "tls://sched.example.org:8786",
                                      "tcp://[::1]:8786", " tcp://localhost:1 "])
 def test_well_formed_addresses_pass_the_check(address):

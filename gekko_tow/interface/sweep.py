@@ -278,6 +278,8 @@ def load_sweep(source: str | os.PathLike) -> Sweep:
     ScenarioError
         As :func:`sweep_from_dict`, the message starting with the file.
     """
+    if not isinstance(source, (str, os.PathLike)):
+        raise ScenarioValueError("load_sweep.source", source, "is not a path to a sweep file")
     file = Path(source)
     data = read_toml(file, "sweep", lambda detail: _fail(file, detail))
     return sweep_from_dict(data, file.stem, file.parent, where=str(file))
