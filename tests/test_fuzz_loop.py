@@ -34,6 +34,7 @@ def _refused(capsys, tmp_path, argv, text):
     (["--duration", "3"], "--duration = 3.0 s is not a whole number"),
     (["--horizon", "1990"], "--horizon = 1990.0 s is out of range: in steps of step = 2 s and lead_in"),
     (["--horizon", "3"], "--horizon = 3.0 s is not a whole number"),
+    (["--horizon", "7200"], "--horizon = 7200.0 s is out of range: must be in (0, 3600] s"),
     (["--duration", "0"], "--duration: '0' must be in (0, 1e6) s"),
     (["--duration", "inf"], "--duration: 'inf' must be"),
     (["--horizon", "-30"], "--horizon: '-30' must be"),

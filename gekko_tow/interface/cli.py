@@ -564,7 +564,8 @@ def _fly(args) -> int:
                           # the open loop over the flight or one horizon, its lead-in included
                           (lambda: start_problem(dataclasses.replace(base, duration=duration, initial="given",
                                                                      lead_in=None), args.horizon, initial),
-                           {"duration": "--duration" if duration >= args.horizon else "--horizon"})):
+                           {"duration": "--duration" if duration >= args.horizon else "--horizon",
+                            "horizon": "--horizon"})):
         try:
             check()
         except ScenarioValueError as err:

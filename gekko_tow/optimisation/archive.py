@@ -134,12 +134,12 @@ def state_from_dict(data: Mapping) -> InitialState:
     _expect_keys("state", data, ("mothership_position", "mothership_air_velocity", "cable_positions",
                                  "cable_velocities"))
     for key in ("mothership_position", "mothership_air_velocity"):
-        _expect(f"state.{key}", data[key], "numbers")
+        if len(_expect(f"state.{key}", data[key], "numbers")) != 3:
+            raise TypeError(f"state.{key} = {_shown(data[key])} is not 3 numbers (n, e, d)")
     for key in ("cable_positions", "cable_velocities"):
-        if not isinstance(data[key], list) or not data[key]:
-            raise TypeError(f"state.{key} = {_shown(data[key])} is not a list of (n, e, d) rows")
-        for row in data[key]:
-            _expect(f"state.{key}", row, "numbers")
+        rows = data[key]
+        if not isinstance(rows, list) or not rows or not all(_KINDS["numbers"](r) and len(r) == 3 for r in rows):
+            raise TypeError(f"state.{key} = {_shown(rows)} is not a list of (n, e, d) rows of 3 numbers")
     return InitialState(np.array(data["mothership_position"], dtype=float),
                         np.array(data["mothership_air_velocity"], dtype=float),
                         CableState(np.array(data["cable_positions"], dtype=float).reshape(-1, 3),
@@ -324,9 +324,11 @@ def read_table(folder: Path, stamp: Any) -> pd.DataFrame:
                               f"was cut or changed ({len(data)} bytes)")
     # round_trip: the floats read back are the ones written (pandas' default parser may differ in the last bit)
     frame = pd.read_csv(io.BytesIO(data), float_precision="round_trip")
-    if list(frame.columns) != stamp["columns"] or len(frame) != stamp["rows"]:
-        raise ResultFileError(f"{path}: {len(frame)} rows and {len(frame.columns)} columns where result.json "
-                              f"records {stamp['rows']} and {len(stamp['columns'])}")
+    if len(frame) != stamp["rows"]:
+        raise ResultFileError(f"{path}: {len(frame)} rows where result.json records {_shown(stamp['rows'])}")
+    if list(frame.columns) != stamp["columns"]:
+        raise ResultFileError(f"{path}: its columns ({', '.join(map(str, frame.columns[:3]))}, …) are not the "
+                              f"ones result.json records ({_shown(stamp['columns'])})")
     text = [c for c in frame.columns if not pd.api.types.is_numeric_dtype(frame[c])]
     if text:
         raise ResultFileError(f"{path}: column {text[0]} holds text where numbers belong")
