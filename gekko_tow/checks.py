@@ -14,6 +14,7 @@ import functools
 import inspect
 import math
 import numbers
+import os
 import types
 import typing
 from dataclasses import dataclass
@@ -188,6 +189,19 @@ class Instance:
     def check(self, name: str, value: Any, error: Error) -> Any:
         if not isinstance(value, self.kind):
             raise error(name, value, f"is not {self.what}")
+        return value
+
+
+@dataclass(frozen=True)
+class FilePath:
+    """A path (a str or os.PathLike, not blank, no NUL) to ``what``; returned as given."""
+
+    what: str
+
+    def check(self, name: str, value: Any, error: Error) -> Any:
+        text = os.fspath(value) if isinstance(value, os.PathLike) else value
+        if not isinstance(text, str) or not text.strip() or "\0" in text:
+            raise error(name, value, f"is not a path to {self.what}")
         return value
 
 

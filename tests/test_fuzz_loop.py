@@ -130,3 +130,61 @@ def test_closed_loop_settings_refuse_the_rest_in_one_line(kwargs):
     with pytest.raises(ScenarioError) as caught:
         ClosedLoopSettings(**kwargs)
     assert "\n" not in str(caught.value) and next(iter(kwargs)) in str(caught.value)
+
+
+class _Junk:
+    pass
+
+
+SURFACE_CALLS = {  # every public callable of the new surfaces, one argument at a time given junk
+    "read_waypoints.file": lambda j: _read_waypoints(j),
+    "WaypointPath.file": lambda j: gt.WaypointPath(j, ground_speed=10.0),
+    "load_sweep.source": lambda j: gt.load_sweep(j),
+    "sweep_from_dict.data": lambda j: gt.sweep_from_dict(j, "x"),
+    "sweep_from_dict.folder": lambda j: gt.sweep_from_dict({"base": "x.toml", "grid": {"path.radius": [80.0]}}, "x", j),
+    "solve_case.case": lambda j: gt.solve_case(j),
+    "run_sweep.sweep": lambda j: gt.run_sweep(j, "never"),
+    "apply.data": lambda j: _sweep_module().apply(j, {}),
+    "apply.values": lambda j: _sweep_module().apply({}, j),
+    "binding_limits.result": lambda j: _sweep_module().binding_limits(j),
+    "TrajectoryResult.load.directory": lambda j: gt.TrajectoryResult.load(j),
+    "check_closed_loop.problem": lambda j: _closed_loop().check_closed_loop(j),
+    "start_problem.problem": lambda j: start_problem(j, 30.0),
+    "flight_start.problem": lambda j: flight_start(j, Plant(SYSTEM, (0.0, 0.0, 0.0)), 30.0),
+    "flight_start.plant": lambda j: flight_start(PROBLEM, j, 30.0),
+    "fly_closed_loop.problem": lambda j: gt.fly_closed_loop(j, j),
+    "Plant.system": lambda j: Plant(j, (0.0, 0.0, 0.0)),
+    "Plant.mean_wind": lambda j: Plant(SYSTEM, j),
+    "Plant.in_turbulence.intensity": lambda j: Plant.in_turbulence(SYSTEM, (0.0, 0.0, 0.0), j),
+}
+
+
+def _read_waypoints(j):
+    from gekko_tow.model.fitted import read_waypoints
+    return read_waypoints(j)
+
+
+def _sweep_module():
+    from gekko_tow.interface import sweep
+    return sweep
+
+
+def _closed_loop():
+    from gekko_tow.optimisation import closed_loop
+    return closed_loop
+
+
+@pytest.mark.parametrize("junk", [_Junk(), None, -1, [1], "", "\0"],
+                         ids=["object", "None", "-1", "list", "empty", "NUL"])
+@pytest.mark.parametrize("where", list(SURFACE_CALLS))
+def test_the_new_surfaces_callables_refuse_junk_with_a_typed_line(tmp_path, monkeypatch, where, junk):
+    monkeypatch.chdir(tmp_path)
+    if where == "Plant.in_turbulence.intensity" and junk is None:
+        pytest.skip("None is calm air, an intensity the plant accepts")
+    try:
+        SURFACE_CALLS[where](junk)
+    except gt.GekkoTowError as err:
+        assert "\n" not in str(err)
+    else:
+        pytest.fail(f"{where} accepted {junk!r}")
+    assert list(tmp_path.iterdir()) == []  # nothing written (run_sweep's "never" included)

@@ -57,7 +57,17 @@ from typing import Any, Callable, Iterator
 import numpy as np
 import pandas as pd
 
-from ..checks import CONNECT_TIMEOUT, FILE_BYTES, JOBS, MAX_CASES, PORT, TABLE_BYTES, OrNone, typed_arguments
+from ..checks import (
+    CONNECT_TIMEOUT,
+    FILE_BYTES,
+    JOBS,
+    MAX_CASES,
+    PORT,
+    TABLE_BYTES,
+    FilePath,
+    OrNone,
+    typed_arguments,
+)
 from ..errors import LimitsViolated, ModelError, ScenarioError, ScenarioValueError, SolveError
 from ..files import read_text
 from ..model.system import check_keys, is_shipped_name, read_toml
@@ -187,7 +197,13 @@ def apply(data: Mapping, values: Mapping) -> dict:
     dict
         The changed scenario data.
     """
-    out = json.loads(json.dumps(data))
+    for name, given in (("data", data), ("values", values)):
+        if not isinstance(given, Mapping):
+            raise ScenarioValueError(f"apply.{name}", given, "is not a mapping of scenario keys")
+    try:
+        out = json.loads(json.dumps(data))
+    except (TypeError, ValueError) as err:
+        raise ScenarioValueError("apply.data", data, f"is not plain scenario data ({err})") from None
     for key, value in values.items():
         if key in VIRTUAL:
             continue
@@ -278,8 +294,7 @@ def load_sweep(source: str | os.PathLike) -> Sweep:
     ScenarioError
         As :func:`sweep_from_dict`, the message starting with the file.
     """
-    if not isinstance(source, (str, os.PathLike)):
-        raise ScenarioValueError("load_sweep.source", source, "is not a path to a sweep file")
+    FilePath("a sweep file").check("load_sweep.source", source, ScenarioValueError)
     file = Path(source)
     data = read_toml(file, "sweep", lambda detail: _fail(file, detail))
     return sweep_from_dict(data, file.stem, file.parent, where=str(file))
@@ -312,6 +327,7 @@ def sweep_from_dict(data: Mapping, name: str, folder: str | os.PathLike = ".", *
         or every case rejected (the first case's reason).
     """
     file = where or name
+    FilePath("a folder").check("sweep_from_dict.folder", folder, ScenarioValueError)
     if not isinstance(data, Mapping):
         raise _fail(file, f"a sweep must be a table of keys, got {data!r}")
     check_keys("the sweep file", data, ["base"], ["title", "set", "grid", "case", "map"],
@@ -395,6 +411,7 @@ def sweep_from_dict(data: Mapping, name: str, folder: str | os.PathLike = ".", *
                  tuple(cases), map_axes, definition, threshold)
 
 
+@typed_arguments
 def binding_limits(result: TrajectoryResult) -> list[str]:
     """The CV limits a trajectory presses against: ``airspeed_high``, ``heading_rate_low`` …
 
@@ -742,6 +759,7 @@ def run_sweep(sweep: Sweep, out_dir: str | os.PathLike, *, scheduler: str | None
                                      "scheduler = ... the cluster has its own")
     if not callable(solve):
         raise ScenarioValueError("run_sweep.solve", solve, "is not a function of a SweepCase")
+    FilePath("a folder").check("run_sweep.out_dir", out_dir, ScenarioValueError)
     out_dir = Path(out_dir)
     table = Table(out_dir, sweep)
     skip = table.finished()

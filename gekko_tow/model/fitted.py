@@ -32,6 +32,7 @@ from ..checks import (
     SPEED,
     WAYPOINT_SPAN,
     WAYPOINT_TIME,
+    FilePath,
     Flag,
     Instance,
     OrNone,
@@ -321,6 +322,7 @@ def read_waypoints(file: str | Path) -> tuple[np.ndarray | None, np.ndarray, lis
         unknown or missing columns, a row of the wrong length, too many rows, a non-number or a
         value out of range (a waypoint below the ground among them).
     """
+    FilePath("a waypoint file").check("read_waypoints.file", file, ScenarioValueError)
     text = read_text(file, "waypoint", FILE_BYTES, lambda detail: ScenarioError(f"{file}: {detail}"))
     rows, reader = [], csv.reader(text.splitlines())
     try:

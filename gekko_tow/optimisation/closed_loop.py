@@ -471,6 +471,7 @@ def flight_start(problem: TrackingProblem, plant: Plant, horizon: float, tuning:
     return FlightStart(state, _measured_guess(guess, problem, state), plan, note)
 
 
+@typed_arguments
 def check_closed_loop(problem: TrackingProblem) -> None:
     """Refuse, before any work, a problem the closed loop cannot fly.
 

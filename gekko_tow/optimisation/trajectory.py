@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import re
 import shutil
 import time
@@ -32,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..checks import TABLE_BYTES, typed_arguments
+from ..checks import TABLE_BYTES, FilePath, typed_arguments
 from ..errors import LimitsViolated, ResultFileError, ScenarioError, ScenarioValueError, SolveError
 from ..files import read_text
 from ..model.mathns import GekkoMath
@@ -372,9 +371,7 @@ class TrajectoryResult:
 
 
 def _result_folder(method: str, directory) -> Path:
-    if not isinstance(directory, (str, os.PathLike)) or not str(directory).strip():
-        raise ScenarioValueError(f"TrajectoryResult.{method}.directory", directory, "is not a path to a folder")
-    return Path(directory)
+    return Path(FilePath("a folder").check(f"TrajectoryResult.{method}.directory", directory, ScenarioValueError))
 
 
 def _check_consistent(result: TrajectoryResult, fail) -> None:

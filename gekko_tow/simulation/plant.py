@@ -128,6 +128,8 @@ class Plant:
     max_strain: float = MAX_LINK_STRAIN
 
     def __post_init__(self):
+        if not isinstance(self.system, TowSystem):
+            raise ScenarioValueError("Plant.system", self.system, "is not a TowSystem")
         object.__setattr__(self, "mean_wind", WIND.check("Plant.mean_wind", self.mean_wind, ScenarioValueError))
         if self.turbulence is not None and not isinstance(self.turbulence, (DrydenTurbulence, DiscreteGust)):
             raise ScenarioError(f"plant turbulence = {self.turbulence!r}: must be a DrydenTurbulence or DiscreteGust")
