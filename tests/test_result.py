@@ -75,6 +75,19 @@ def test_extend_sees_the_built_model_and_the_tuning_options():
 
 
 @pytest.mark.slow
+def test_extend_may_add_a_hard_inequality_that_binds(plain):
+    """An inequality's slack is a degree of freedom: the hook's equations join after the COLDSTART pass
+    (a simulation, DOF 0), so they constrain the optimisation without breaking the pass."""
+    def floor(m, variables):
+        m.Equation(-variables.mothership_position[2] >= 150.0)
+
+    bound = gt.solve_trajectory(PROBLEM, extend=floor)
+    lowest = float((-bound.frame["mothership_d_m"]).min())
+    assert float((-plain.frame["mothership_d_m"]).min()) < 145.0  # unconstrained, it sinks below the bound
+    assert lowest == pytest.approx(150.0, abs=1e-3)  # held, and binding
+
+
+@pytest.mark.slow
 def test_altitude_floor_binds_and_the_replay_honours_it(plain, floored):
     assert FLOOR.shortfall_m(plain.frame) > 5.0  # the unconstrained solution breaks the floor
     assert FLOOR.shortfall_m(floored.frame) == 0.0
@@ -122,13 +135,13 @@ def test_shipped_patterns_and_waypoint_paths_round_trip_by_value(scenario):
 def test_unknown_path_types_and_damaged_files_are_refused(tmp_path):
     with pytest.raises(gt.ScenarioError, match="cannot be stored"):
         archive.path_to_dict(object())
-    with pytest.raises(gt.ScenarioError, match="not a saved trajectory result"):
+    with pytest.raises(gt.ResultFileError, match="no such saved result file"):
         gt.TrajectoryResult.load(tmp_path)
     (tmp_path / "result.json").write_text('{"format": "gekko_tow.TrajectoryResult", "version": 99}')
-    with pytest.raises(gt.ScenarioError, match="version 1"):
+    with pytest.raises(gt.ResultFileError, match="version 2"):
         gt.TrajectoryResult.load(tmp_path)
-    (tmp_path / "result.json").write_text('{"format": "gekko_tow.TrajectoryResult", "version": 1}')
-    with pytest.raises(gt.ScenarioError, match="damaged"):
+    (tmp_path / "result.json").write_text('{"format": "gekko_tow.TrajectoryResult", "version": 2}')
+    with pytest.raises(gt.ResultFileError, match="damaged"):
         gt.TrajectoryResult.load(tmp_path)
 
 

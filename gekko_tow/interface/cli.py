@@ -34,8 +34,17 @@ from typing import Iterator
 
 import pandas as pd
 
-from ..checks import JOBS, TAU
-from ..errors import LimitsViolated, ModelError, ScenarioError, SimulationError, SolveError, Terminated, statement
+from ..checks import CONNECT_TIMEOUT, JOBS, PLANT_LINKS, TAU
+from ..errors import (
+    LimitsViolated,
+    ModelError,
+    ScenarioError,
+    ScenarioValueError,
+    SimulationError,
+    SolveError,
+    Terminated,
+    statement,
+)
 from ..optimisation.backends import BACKENDS
 from ..optimisation.closed_loop import CONTROLLER_TUNING, WIND_MODES
 from ..optimisation.problem import MPCTuning
@@ -189,6 +198,8 @@ def _parser() -> _Parser:
                        help="an existing dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
     sweep.add_argument("--workers", metavar="N", type=_jobs,
                        help="local-cluster worker processes, one thread each (default: one per core)")
+    sweep.add_argument("--connect-timeout", metavar="S", type=_connect_timeout, default=None,
+                       help="seconds to wait for --scheduler to answer (default: 5)")
     sweep.add_argument("--out", metavar="DIR", help=f"output directory (default: {_DEFAULT_OUT}/sweeps/<sweep>)")
     sweep.set_defaults(run=_sweep)
 
@@ -240,8 +251,8 @@ def _seed(text: str) -> int:
 
 def _plant_links(text: str) -> int:
     value = _seed(text)
-    if not 1 <= value <= 50:
-        raise argparse.ArgumentTypeError(f"{text!r} must be in [1, 50]")
+    if not PLANT_LINKS.low <= value <= PLANT_LINKS.high:
+        raise argparse.ArgumentTypeError(f"{text!r} must be in [{PLANT_LINKS.low}, {PLANT_LINKS.high}]")
     return value
 
 
@@ -256,6 +267,13 @@ def _seconds(text: str) -> float:
     value = _number(text)
     if not (value > 0 and value < 1e6):
         raise argparse.ArgumentTypeError(f"{text!r} must be in (0, 1e6) s")
+    return value
+
+
+def _connect_timeout(text: str) -> float:
+    value = _number(text)
+    if not CONNECT_TIMEOUT.contains(value):
+        raise argparse.ArgumentTypeError(f"{text!r} must be {CONNECT_TIMEOUT.allowed()}")
     return value
 
 
@@ -554,20 +572,31 @@ def _simulate(args) -> int:
 
 def _sweep(args) -> int:
     from ..reporting.plots import plot_sweep_map
-    from .sweep import load_sweep, run_sweep
+    from .sweep import CONNECT_TIMEOUT_S, check_scheduler, load_sweep, run_sweep
 
-    if args.scheduler and args.workers:
+    options = {"scheduler": "--scheduler", "workers": "--workers", "connect_timeout": "--connect-timeout"}
+    if args.scheduler is not None and args.workers:
         raise _InputError("--workers sets the local cluster's size; with --scheduler the cluster has its own")
+    if args.connect_timeout is not None and args.scheduler is None:
+        raise _InputError("--connect-timeout is the wait for --scheduler; without it the cluster is local")
+    try:
+        scheduler = None if args.scheduler is None else check_scheduler(args.scheduler)
+    except ScenarioValueError as err:
+        raise err.renamed(options) from None
     sweep = load_sweep(args.sweep_file)
     if args.backend:
         sweep = sweep.on_backend(args.backend)
     out = _output_dir(args.out) if args.out else _output_dir(f"{_DEFAULT_OUT}/sweeps/{sweep.name}", default=True)
     try:
-        table = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers)
-    except KeyboardInterrupt:
-        print(f"gekko-tow sweep: interrupted; every finished case is in {out / 'table.csv'}: run the same "
+        table = run_sweep(sweep, out, scheduler=scheduler, workers=args.workers,
+                          connect_timeout=args.connect_timeout or CONNECT_TIMEOUT_S)
+    except ScenarioValueError as err:
+        raise err.renamed(options) from None
+    except KeyboardInterrupt as stop:
+        what = "terminated" if isinstance(stop, Terminated) else "interrupted"
+        print(f"gekko-tow sweep: {what}; every finished case is in {out / 'table.csv'}: run the same "
               f"command again to resume", file=sys.stderr)
-        return 130
+        return 128 + (signal.SIGTERM if isinstance(stop, Terminated) else signal.SIGINT)
     counts = table["status"].value_counts()
     print("statuses: " + ", ".join(f"{status} {n}" for status, n in counts.items()))
     if sweep.map_axes is not None:
@@ -585,9 +614,11 @@ def _fly(args) -> int:
     from ..model.paths import sample
     from ..optimisation.closed_loop import (
         ClosedLoopSettings,
+        check_closed_loop,
         flight_start,
         fly_closed_loop,
         fly_open_loop,
+        start_problem,
     )
     from ..reporting.flights import flight_table, write_flights
     from ..simulation.plant import Plant
@@ -600,13 +631,29 @@ def _fly(args) -> int:
     out = out or _output_dir(str(Path(_DEFAULT_OUT) / f"{scenario.name}_fly"), default=True)
     base = scenario.problem
     duration = base.duration if args.duration is None else args.duration
-    try:
-        problem = dataclasses.replace(base, duration=duration, initial="given", lead_in=None)
-    except ScenarioError as err:
-        raise ScenarioError(f"--duration: {err}") from None
+    initial = "given" if args.no_open_loop else "free"
+    # Every limit that depends on the flight, the lead-in, limits.on or the plant, before any work,
+    # in the words of the option or key the user set.
+    for check, option in ((lambda: check_closed_loop(base), {"limits_on": "limits.on"}),
+                          (lambda: dataclasses.replace(base, duration=duration, initial="given", lead_in=None),
+                           {"duration": "--duration"}),
+                          # the open loop over the flight or one horizon, its lead-in included
+                          (lambda: start_problem(dataclasses.replace(base, duration=duration, initial="given",
+                                                                     lead_in=None), args.horizon, initial),
+                           {"duration": "--duration" if duration >= args.horizon else "--horizon",
+                            "horizon": "--horizon"})):
+        try:
+            check()
+        except ScenarioValueError as err:
+            raise err.renamed(option) from None
+        except ScenarioError as err:
+            raise ScenarioError(f"{next(iter(option.values()))}: {err}") from None
+    problem = dataclasses.replace(base, duration=duration, initial="given", lead_in=None)
     try:
         dataclasses.replace(base, duration=args.horizon)  # a whole number of steps, checked now
         settings = ClosedLoopSettings(horizon=args.horizon, wind=args.wind)
+    except ScenarioValueError as err:
+        raise err.renamed({"duration": "--horizon"}) from None
     except ScenarioError as err:
         raise ScenarioError(f"--horizon: {err}") from None
     intensity = None if args.turbulence == "none" else args.turbulence
@@ -616,7 +663,6 @@ def _fly(args) -> int:
     print(f"flying {scenario.name} ({scenario.title}) for {duration:g} s: {args.turbulence} turbulence "
           f"(seed {args.seed}), plant {args.plant_links} links, controller {problem.system.cable.links} "
           f"links, horizon {args.horizon:g} s, step {problem.step:g} s, {args.wind} wind", flush=True)
-    initial = "given" if args.no_open_loop else "free"
     if initial == "free":
         print("open loop: solving the whole flight once (free initial state); the flights start from its "
               "state at t = 0", flush=True)
