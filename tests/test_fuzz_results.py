@@ -12,12 +12,12 @@ import shutil
 import numpy as np
 import pandas as pd
 import pytest
-from gekko_tow.optimisation.runner import SolveReport
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import gekko_tow as gt
 from gekko_tow.errors import ResultFileError, ScenarioValueError
+from gekko_tow.optimisation.report import SolveReport
 
 SYSTEM = gt.load_system("flight_test").with_links(2)
 PROBLEM = gt.TrackingProblem(SYSTEM, gt.ConstantGroundSpeedCircle(100.0, 12.0, 100.0), (0.0, 0.0, 0.0), 6.0)

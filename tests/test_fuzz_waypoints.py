@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from gekko_tow.checks import ALTITUDE, FILE_BYTES, MAX_HARMONICS, MAX_WAYPOINTS, WAYPOINT_SPAN
 from gekko_tow.errors import ScenarioError
+from gekko_tow.model.demands import check_path_demands
 from gekko_tow.model.fitted import WaypointPath, read_waypoints
 from gekko_tow.model.system import load_system
 
@@ -121,7 +122,9 @@ def test_the_largest_files_are_checked_in_bounded_time(tmp_path):
                                      f"{-100 - (k % 7)}\n" for k in range(n)))
     start = time.perf_counter()
     open_path = WaypointPath(str(path), ground_speed=10.0)
-    open_path.check_flyable((0.0, 0.0, 0.0), load_system("flight_test").limits.airspeed)
+    span = float(open_path._times[-1] - open_path._times[0])
+    with pytest.raises(ScenarioError, match="turn at"):  # its 7-row zigzag turns faster than the mothership can
+        check_path_demands(load_system("flight_test"), open_path, (0.0, 0.0, 0.0), 0.0, span)
     assert time.perf_counter() - start < 30.0
     message = _refused(path, "misses one by", closed=True)  # the 7-row zigzag needs more than the cap
     assert f"with {MAX_HARMONICS} harmonics" in message

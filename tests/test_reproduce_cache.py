@@ -34,7 +34,9 @@ def instant_result(problem, tuning=gt.MPCTuning(), guess=None, **_):
     report = SolveReport(iterations=7, wall_time_s=0.01, solver_time_s=0.01, objective=1.5, status="ok",
                          run_folder=None)
     times = problem.solve_times
-    frame = pd.DataFrame({gt.TIME: times, "drogue_n_m": np.sin(times) * problem.wind[1]})
+    frame = pd.DataFrame({gt.TIME: times, "drogue_n_m": np.sin(times) * problem.wind[1],
+                          **{c: 0.0 * times for j in range(1, links + 1)
+                             for c in (*gt.position_columns(f"joint{j}"), gt.tension_column(j))}})
     return gt.TrajectoryResult(problem, tuning, frame, state, state, 1.5, {"tracking": 1.25}, report, report, 3.0)
 
 
