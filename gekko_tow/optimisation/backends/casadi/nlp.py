@@ -139,6 +139,26 @@ def point_function(structure: Structure) -> ca.Function:
     return ca.Function("point", [x, a, w], [ca.vertcat(*rhs), ca.vertcat(*cvs), ca.vertcat(*pos[-1])])
 
 
+@functools.lru_cache(maxsize=8)
+def step_simulator(structure: Structure) -> ca.Function:
+    """Newton on one step's collocation equations: (X guess, [x₀, a_m at both ends, wind at the
+    points]) → X, the states at the step's points (the COLDSTART pass, step by step)."""
+    s, n, p = structure, structure.links, structure.points
+    x0, xs = ca.SX.sym("x0", s.states), ca.SX.sym("X", s.states, p)
+    ua, ub, w = ca.SX.sym("ua", 3), ca.SX.sym("ub", 3), ca.SX.sym("w", 3 * (n + 1), p)
+    weights = mv_weights(s.nodes, s.mv_type)
+    inverse = np.linalg.inv(collocation_matrix(s.nodes))
+    scale = ca.diag(ca.DM(np.concatenate([np.ones(6 + 3 * n), np.repeat(joint_masses(s.system), 3)])))
+    f = point_function(s)
+    residuals = []
+    for i in range(p):
+        derivative = sum(inverse[i, j] * (xs[:, j] - x0) for j in range(p)) / s.step  # X − x₀ = h M Ẋ
+        rhs = f(xs[:, i], weights[i, 0] * ua + weights[i, 1] * ub, w[:, i])[0]
+        residuals.append(scale @ derivative - rhs)
+    g = ca.Function("step", [ca.vec(xs), ca.vertcat(x0, ua, ub, ca.vec(w))], [ca.vertcat(*residuals)])
+    return ca.rootfinder("step_newton", "newton", g, {"abstol": 1e-9, "max_iter": 60, "error_on_fail": False})
+
+
 class TowNLP:
     """The compiled NLP of one :class:`Structure` with its index maps (see the module docstring)."""
 
@@ -271,10 +291,16 @@ class TowNLP:
         lbx[u_where], ubx[u_where] = u_lo.ravel(order="F"), u_hi.ravel(order="F")
         for name in ("E", "D"):
             lbx[where[name][0]] = 0.0
+        if moves is not None:  # the COLDSTART pass: the CVs off (GEKKO turns their STATUS off), a simulation
+            ubx[where["E"][0]] = 0.0
         lbg, ubg = np.zeros(self.size_g), np.zeros(self.size_g)
         g = self.g_slices
-        lbg[g["band_high"]], ubg[g["band_high"]] = -inf, 0.0
-        lbg[g["band_low"]], ubg[g["band_low"]] = 0.0, inf
+        if moves is None:
+            lbg[g["band_high"]], ubg[g["band_high"]] = -inf, 0.0
+            lbg[g["band_low"]], ubg[g["band_low"]] = 0.0, inf
+        else:
+            lbg[g["band_high"]], ubg[g["band_high"]] = -inf, inf
+            lbg[g["band_low"]], ubg[g["band_low"]] = -inf, inf
         lbg[g["floor"]], ubg[g["floor"]] = AIRSPEED_FLOOR, inf
         lbg[g["gamma"]], ubg[g["gamma"]] = -GAMMA_BOUND, GAMMA_BOUND
         change = inf if moves is not None else s.max_acceleration_change  # COLDSTART: no DMAX, as GEKKO

@@ -4,6 +4,7 @@ optimisation warm-started from it; IPOPT's verdict becomes a :class:`SolveReport
 :class:`~gekko_tow.errors.SolveError`."""
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -15,7 +16,7 @@ from ...guess import Guess
 from ...problem import MPCTuning, TrackingProblem
 from ...report import Solution, SolveReport, headed
 from ...transcription import counted, dead_bands, node_times, param_at_nodes, point_weight, reference_trajectories
-from .nlp import SUCCESS, Structure, TowNLP, compiled
+from .nlp import SUCCESS, Structure, TowNLP, compiled, step_simulator
 
 EXTENDS = False  # the extend= hook adds GEKKO objects: solve_trajectory refuses it here before any work
 
@@ -40,6 +41,50 @@ def initial_point(nlp: TowNLP, times: np.ndarray, states: np.ndarray, accelerati
     interpolated = np.array([np.interp(points, times, row) for row in states])
     moves = np.abs(np.diff(accelerations, axis=1))
     return {"x0": states[:, 0], "X": interpolated, "U": accelerations, "D": moves}
+
+
+def collocated_flight(nlp: TowNLP, init: dict, wind: np.ndarray) -> tuple[dict, SolveReport]:
+    """The COLDSTART pass as GEKKO runs it in effect: the guess's a_m fixed, the collocation
+    equations solved step by step by Newton from the guess's points (a collocated simulation), so
+    the optimisation starts from a point that satisfies the transcription.  ``wind`` is the point
+    wind, (3(N+1), K·p) in the NLP's order."""
+    s = nlp.structure
+    k, p = s.steps, s.points
+    newton = step_simulator(s)
+    xs = np.array(init["X"], dtype=float).reshape(s.states, p, k)  # i-major columns: (nx, p, K)
+    u = np.asarray(init["U"], dtype=float)
+    w = np.asarray(wind, dtype=float).reshape(-1, p, k)
+    start = time.perf_counter()
+    state, iterations = np.asarray(init["x0"], dtype=float), 0
+    for j in range(k):
+        guess = xs[:, :, j]
+        if j:  # from the state reached, moved with the guess's own change over the step
+            guess = guess - xs[:, -1:, j - 1] + state[:, None]
+        solved = newton(guess.ravel(order="F"), np.concatenate([state, u[:, j], u[:, j + 1],
+                                                                w[:, :, j].ravel(order="F")]))
+        stats = newton.stats()
+        iterations += int(stats.get("iter_count", 0))
+        if not stats.get("success", False):
+            raise SolveError(f"COLDSTART pass: Newton on step {j + 1} of {k}: {stats.get('return_status')}",
+                             iterations, "", False, None, f"CasADi/Newton COLDSTART pass failed on step {j + 1}")
+        xs[:, :, j] = np.asarray(solved).reshape(s.states, p, order="F")
+        state = xs[:, -1, j]
+    wall = time.perf_counter() - start
+    report = SolveReport(iterations, wall, wall, 0.0, "Optimal Solution Found", None,
+                         f"CasADi/Newton COLDSTART pass: {k} steps, {iterations} Newton iterations, {wall:.3f} s")
+    return {**init, "X": xs.reshape(s.states, p * k)}, report
+
+
+def with_slacks(nlp: TowNLP, z: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``z`` with every dead-band slack at its least value for its states (e = max(0, excess))."""
+    cvs = np.asarray(nlp.evaluate(z, p)[0])
+    ncv = cvs.shape[0]
+    refs, bias = nlp.unpack("p", p, "R"), nlp.unpack("p", p, "B")
+    biased = cvs + bias.reshape(-1, 1)
+    slacks = np.vstack([np.maximum(0.0, biased - refs[ncv:]), np.maximum(0.0, refs[:ncv] - biased)])
+    z = z.copy()
+    z[nlp.x_slices["E"][0]] = slacks.ravel(order="F")
+    return z
 
 
 def parameters(nlp: TowNLP, problem: TrackingProblem, tuning: MPCTuning, *, offset: float = 0.0,
@@ -125,19 +170,25 @@ def solve_problem(problem: TrackingProblem, tuning: MPCTuning, guess: Guess, *, 
     times = problem.solve_times
     states = state_matrix(guess.frame, problem.wind, problem.system.cable.links)
     accelerations = np.asarray(guess.accelerations, dtype=float)
-    init = nlp.pack("x", initial_point(nlp, times, states, accelerations))
-    y0 = _initial_cvs(nlp, init, problem, tuning)
+    init = initial_point(nlp, times, states, accelerations)
+    y0 = _initial_cvs(nlp, nlp.pack("x", init), problem, tuning)
     p = parameters(nlp, problem, tuning, y0=y0)
     try:
-        presolved, presolve = run(nlp, init, p, nlp.bounds(start=states[:, 0], first_move=None, moves=accelerations,
-                                                            periodic=False), label="COLDSTART pass")
-    except SolveError as err:
-        raise headed(err) from None
+        flown, presolve = collocated_flight(nlp, init, nlp.unpack("p", p, "W"))
+        start = with_slacks(nlp, nlp.pack("x", flown), p)
+    except SolveError as newton:  # Newton lost a step: the pass as one NLP, a_m fixed by its bounds
+        try:
+            presolved, presolve = run(nlp, nlp.pack("x", init), p, nlp.bounds(
+                start=states[:, 0], first_move=None, moves=accelerations, periodic=False), label="COLDSTART pass")
+        except SolveError as err:
+            raise headed(err) from None
+        presolve = dataclasses.replace(presolve, log=f"{newton.log}; then as one NLP:\n{presolve.log}")
+        start = np.asarray(presolved["x"]).ravel()
     periodic = problem.initial == "periodic"
     bounds = nlp.bounds(start=None if periodic else states[:, 0], first_move=None if periodic else accelerations[:, 0],
                         moves=None, periodic=periodic)
     try:
-        optimised, report = run(nlp, np.asarray(presolved["x"]).ravel(), p, bounds)
+        optimised, report = run(nlp, start, p, bounds)
     except SolveError as err:
         raise headed(err, presolve) from None
     timings.update(presolve=presolve.wall_time_s, optimisation=report.wall_time_s)
