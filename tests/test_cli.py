@@ -238,7 +238,7 @@ def test_solve_end_to_end(tmp_path, capsys):
     assert trajectory["time_s"].iloc[0] == 0.0 and trajectory["time_s"].iloc[-1] == 12.0
     assert all((out / link).exists() for link in links(out / "short_summary.md"))
     printed = capsys.readouterr().out
-    assert "IPOPT iterations" in printed and "replay drift" in printed
+    assert "iterations (COLDSTART pass + optimisation)" in printed and "replay drift" in printed
 
 
 # A drogue circle at 23 m/s over ground in still air passes the pre-check (at most 24 m/s, 20 % over the

@@ -521,7 +521,8 @@ def _solve(args) -> int:
     with staged_output(out) as scratch:
         row = _write_solution(result, scenario, scratch, scenario.name,
                               f"Scenario `{scenario.name}`, solved by `gekko-tow solve`.")
-    print(f"solved in {result.wall_time_s:.1f} s wall time, {result.iterations} IPOPT iterations, "
+    print(f"solved in {result.wall_time_s:.1f} s wall time on {result.tuning.backend}, {result.presolve.iterations} + "
+          f"{result.report.iterations} iterations (COLDSTART pass + optimisation), "
           f"objective {result.objective:.6g} (tracking {row['tracking_m2s']:.4g} m²s)")
     print(f"replay drift {result.replay.drift_m:.3f} m; worst CV excursion {row['worst_excursion_opt_pct']:.2f} % "
           f"of its band at the time points, {row['worst_excursion_replay_pct']:.2f} % in the replay")

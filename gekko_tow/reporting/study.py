@@ -386,7 +386,8 @@ def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]
         if outcome.ok:
             r = outcome.result
             drift = f", replay drift {r.replay.drift_m:.3f} m" if r.replay else ""
-            say(f"{outcome.case.name}: done in {r.wall_time_s:.1f} s, {r.iterations} IPOPT iterations, "
+            say(f"{outcome.case.name}: done in {r.wall_time_s:.1f} s, {r.presolve.iterations} + {r.report.iterations} "
+                f"iterations (COLDSTART pass + optimisation), "
                 f"objective {r.objective:.4g}{drift}")
             if cache is not None and not cache.put(run.study, outcome.case, r):
                 say(f"{outcome.case.name}: not kept in the cache (not describable as data, or the cache "
