@@ -48,13 +48,19 @@ def _disagree(a, b) -> bool:
 
 
 def crossed(outcomes, names, jobs: int) -> list:
-    """Where the optima differ, each back end warm-started from the other's optimum."""
+    """Where the optima differ, each back end warm-started from the other's optimum; where one back
+    end did not solve from the fly-in, it warm-started from the other's."""
     by = {o.case.name: o for o in outcomes}
     todo = []
     for name in names:
         pair = [by.get(f"{name}_{b}") for b in BACKENDS]
-        if all(o is not None and o.ok for o in pair) and _disagree(*map(_phi, pair)):
-            for mine, other in (pair, pair[::-1]):
+        if any(o is None for o in pair) or not any(o.ok for o in pair):
+            continue
+        both = all(o.ok for o in pair)
+        if both and not _disagree(*map(_phi, pair)):
+            continue
+        for mine, other in (pair, pair[::-1]):
+            if other.ok and (both or not mine.ok):
                 todo.append(dataclasses.replace(mine.case, name=f"{mine.case.name}{CROSSED}{other.case.tuning.backend}",
                                                 guess=other.result,
                                                 started_from=f"{other.case.tuning.backend}'s optimum"))
@@ -64,7 +70,9 @@ def crossed(outcomes, names, jobs: int) -> list:
 def _verdict(phi: dict, cross: dict) -> str:
     if any(np.isnan(phi[b]) for b in BACKENDS):
         failed = [b for b in BACKENDS if np.isnan(phi[b])]
-        return f"{' and '.join(failed)} did not solve"
+        rescued = [f"{b} reached Φ {cross[b]:.5g} warm-started from the other's optimum" for b in failed
+                   if not np.isnan(cross.get(b, np.nan))]
+        return f"{' and '.join(failed)} did not solve from the fly-in" + (f"; {'; '.join(rescued)}" if rescued else "")
     difference = (phi["casadi"] - phi["gekko"]) / max(phi["gekko"], 1e-12)
     if not _disagree(phi["gekko"], phi["casadi"]):
         return f"same optimum (ΔΦ {100 * difference:+.2f} %)"
@@ -91,6 +99,7 @@ def comparison(outcomes, names) -> pd.DataFrame:
             other = "casadi" if b == "gekko" else "gekko"
             cross[b] = _phi(by.get(f"{name}_{b}{CROSSED}{other}"))
             row[f"{b}_tracking_m2s"] = phi[b]
+            row[f"{b}_from_other_tracking_m2s"] = cross[b]
             if o is None or not o.ok:
                 row[f"{b}_status"] = "failed" if o is not None else "not run"
                 continue
@@ -103,7 +112,6 @@ def comparison(outcomes, names) -> pd.DataFrame:
                         f"{b}_drift_m": summary["replay_drift_m"],
                         f"{b}_worst_pct": max(summary["worst_excursion_opt_pct"],
                                               summary["worst_excursion_replay_pct"])})
-            row[f"{b}_from_other_tracking_m2s"] = cross[b]
         row["casadi_over_gekko_wall"] = row.get("casadi_wall_s", np.nan) / row.get("gekko_wall_s", np.nan)
         row["casadi_over_gekko_optimisation"] = (row.get("casadi_optimisation_s", np.nan)
                                                  / row.get("gekko_optimisation_s", np.nan))
