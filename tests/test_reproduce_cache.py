@@ -218,3 +218,12 @@ def test_a_cache_folder_that_cannot_be_made_is_refused_before_any_work(tmp_path,
     assert code == 2 and err.count("\n") == 1 and err.startswith("gekko-tow reproduce: error: --cache = ")
     assert "lies under" in err and not solves
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+def test_cases_warm_started_from_a_result_are_run_and_counted_down(tmp_path, solves):
+    """A case whose guess is a result (a continuation, a cross-check's warm start) is told apart by
+    name: its tables have no truth value, so the countdown must not compare cases with ==."""
+    warm = gt.Case("given_wind5", gt.with_wind(PROBLEM, (0.0, 5.0, 0.0)), guess=instant_result(PROBLEM))
+    outcomes, printed = run([gt.Case("given_wind0", PROBLEM), warm], ResultCache(tmp_path))
+    assert [o.ok for o in outcomes] == [True, True] and len(solves) == 2
+    assert "for 1 case left" in printed

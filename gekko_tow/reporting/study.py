@@ -396,7 +396,7 @@ def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]
             say(f"{outcome.case.name}: FAILED — {outcome.error}")
             if cache is not None:
                 cache.record(f"case:{run.study}/{outcome.case.name}", seconds)
-        left.remove(outcome.case)
+        left[:] = [c for c in left if c.name != outcome.case.name]  # by name: a warm start's tables have no ==
         if estimate is not None:
             estimate.finished(outcome.case, seconds)
             if left:
