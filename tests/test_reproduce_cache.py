@@ -224,6 +224,6 @@ def test_cases_warm_started_from_a_result_are_run_and_counted_down(tmp_path, sol
     """A case whose guess is a result (a continuation, a cross-check's warm start) is told apart by
     name: its tables have no truth value, so the countdown must not compare cases with ==."""
     warm = gt.Case("given_wind5", gt.with_wind(PROBLEM, (0.0, 5.0, 0.0)), guess=instant_result(PROBLEM))
-    outcomes, printed = run([gt.Case("given_wind0", PROBLEM), warm], ResultCache(tmp_path))
-    assert [o.ok for o in outcomes] == [True, True] and len(solves) == 2
+    outcomes, printed = run([gt.Case("given_wind0", PROBLEM), warm], ResultCache(tmp_path), jobs=2)
+    assert [o.ok for o in outcomes] == [True, True]  # solved in the workers (two jobs: the cases come back as copies)
     assert "for 1 case left" in printed
