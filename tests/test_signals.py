@@ -149,13 +149,13 @@ def test_ctrl_c_of_reproduce_with_two_jobs_stops_everything(tmp_path):
 
 @pytest.mark.slow
 def test_sigterm_to_a_study_script_stops_its_workers_and_leaves_nothing(tmp_path):
-    """A study run as a script (here the closed-loop study, whose flights run in worker processes)
-    gets SIGTERM while a worker's apm solves: the workers unwind, nothing is written."""
+    """A study run as a script (here the closed-loop study on GEKKO, whose flights run in worker
+    processes) gets SIGTERM while a worker's apm solves: the workers unwind, nothing is written."""
     (tmp_path / "tmp").mkdir()
     (tmp_path / "case.toml").touch()
     env = dict(os.environ, TMPDIR=str(tmp_path / "tmp"))
     process = subprocess.Popen([sys.executable, "-m", "gekko_tow.studies.closed_loop", "--quick", "--jobs", "2",
-                                "--out", "out"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                                "--backend", "gekko", "--out", "out"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 240.0
     while time.monotonic() < deadline:  # an apm whose parent is a worker, not the script itself
