@@ -278,6 +278,40 @@ class LimitsViolated(SolveError):
         return (type(self), (self.result, self.violations))
 
 
+class PoorLocalOptimum(SolveError):
+    """IPOPT converged within the limits and the replay agreed, but to a local optimum clearly
+    worse than a reference the solve had (:mod:`gekko_tow.optimisation.quality`): *not* a solution.
+
+    ``result`` is that trajectory, for diagnosis only; ``reference`` names the better trajectory
+    and ``reference_tracking`` its Φ_tracking, ``tracking`` the optimum's and ``allowed`` the most
+    the gate accepts against that reference (all m²s).
+
+    Parameters
+    ----------
+    result : TrajectoryResult
+        The converged but poor trajectory.
+    reference : str
+        What it was compared with, e.g. ``"its initial guess (fly-in)"``.
+    reference_tracking, tracking, allowed : float
+        Φ_tracking of the reference and of the optimum, and the gate's limit, m²s.
+    """
+
+    def __init__(self, result: Any, reference: str, reference_tracking: float, tracking: float, allowed: float):
+        self.result, self.reference = result, reference
+        self.reference_tracking, self.tracking, self.allowed = reference_tracking, tracking, allowed
+        report = result.report
+        super().__init__("poor local optimum", result.iterations, report.run_folder or "",
+                         report.run_folder is not None, report.objective)
+
+    def _summary(self) -> str:
+        return (f"poor local optimum: Φ_tracking {self.tracking:.6g} m²s, against {self.reference_tracking:.6g} m²s "
+                f"of {self.reference} (at most {self.allowed:.6g} m²s allowed); IPOPT converged within the limits "
+                f"in {self.iterations} iterations, but this trajectory is not a solution")
+
+    def __reduce__(self):
+        return (type(self), (self.result, self.reference, self.reference_tracking, self.tracking, self.allowed))
+
+
 class NonPhysicalPlant(SimulationError):
     """The simulated plant left the physical range (a NaN, a link stretched past its limit, the
     integrator giving up) at ``time``; ``frame`` holds the flight up to the last sound sample.

@@ -47,7 +47,7 @@ from ..model.table import (
     vector_columns,
 )
 from ..simulation.replay import ReplayReport, limit_violations, replay, tracking_integral
-from . import archive
+from . import archive, quality
 from .builder import add_cable, add_mothership
 from .extensions import Extension, ModelVariables, extension_violations
 from .guess import Guess, initial_guess, warm_start
@@ -392,9 +392,10 @@ def _released(err: SolveError, keep_folder: bool) -> SolveError:
 def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), *,
                      guess: Guess | TrajectoryResult | None = None, keep_folder: bool = False,
                      check_replay: bool = True, extend: Extension | None = None,
-                     timers: bool = False) -> TrajectoryResult:
-    """Optimise the mothership trajectory; raise :class:`SolveError` if IPOPT fails, and its
-    subclass :class:`LimitsViolated` (carrying the result) if the trajectory breaks its limits.
+                     timers: bool = False, references: tuple = (), retry: bool = True) -> TrajectoryResult:
+    """Optimise the mothership trajectory; raise :class:`SolveError` if IPOPT fails, its
+    subclass :class:`LimitsViolated` (carrying the result) if the trajectory breaks its limits,
+    and :class:`PoorLocalOptimum` if it is a local optimum clearly worse than a reference.
 
     Two solves on one model: a COLDSTART=1 pass (MVs fixed at the guess, i.e.
     a simulation that fills every collocation node, which GEKKO would
@@ -427,6 +428,13 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
     timers : bool
         Ask APM for its timer table (``DIAGLEVEL=1``), printed at the end of
         each solve's ``log``.
+    references : tuple of TrajectoryResult
+        Other solutions of the same problem (another start, another back end) the optimum is
+        compared with, besides its own guess and, for a circle in still air, the steady orbit
+        (:mod:`gekko_tow.optimisation.quality`).
+    retry : bool
+        Solve once more from the reference a poor optimum lost to, if that is not where it
+        started; without it, or if that fails too, :class:`PoorLocalOptimum` is raised.
 
     Returns
     -------
@@ -437,6 +445,12 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
     if extend is not None and not callable(extend):
         raise ScenarioError(f"extend = {extend!r}: must be a function fn(m, variables) or None")
     start = time.perf_counter()
+    if not all(isinstance(r, TrajectoryResult) for r in references):
+        raise ScenarioError(f"references = {references!r:.60}: must be a tuple of TrajectoryResult")
+    others = [quality.result_reference(problem, r, f"reference {i + 1}") for i, r in enumerate(references)]
+    guessed = "its warm start (a neighbour's solution flown here)" if isinstance(guess, TrajectoryResult) \
+        else "its initial guess" if guess is None else "the given guess"
+    own_guess = guess is None
     if isinstance(guess, TrajectoryResult):
         guess = warm_start(problem, guess.frame)
     elif guess is None:
@@ -473,7 +487,13 @@ def solve_trajectory(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), 
     violations += extension_violations(extend, frame, replayed)
     if violations:
         raise LimitsViolated(result, violations)
-    return result
+
+    def again(better: quality.Reference) -> TrajectoryResult:
+        return solve_trajectory(problem, tuning, guess=better.start, keep_folder=keep_folder,
+                                check_replay=check_replay, extend=extend, timers=timers,
+                                references=references, retry=False)
+    return quality.gated(result, quality.references_for(result, guess, guessed, own_guess, others),
+                         again if retry else None)
 
 
 @typed_arguments
