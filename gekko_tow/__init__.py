@@ -22,6 +22,7 @@ from .errors import (
     ModelFileError,
     ModelValueError,
     NonPhysicalPlant,
+    PoorLocalOptimum,
     ScenarioError,
     SimulationError,
     SolveError,
@@ -65,6 +66,7 @@ from .optimisation.extensions import AltitudeFloor, ModelVariables, altitude_flo
 from .optimisation.gekko_sim import GekkoSimulation, simulate_gekko
 from .optimisation.guess import Guess, fly_along, fly_in, fly_onto, initial_guess, prescribed_start, warm_start
 from .optimisation.problem import MPCTuning, TrackingProblem
+from .optimisation.robust import RobustSolve, robust_solve
 from .optimisation.trajectory import TrajectoryResult, solve_trajectory, wind_continuation, with_wind
 from .reporting.flights import flight_table, write_flights
 from .reporting.markdown import markdown_table, staged_output
@@ -120,6 +122,7 @@ __all__ = [
 ]
 
 
+__all__ += ["PoorLocalOptimum", "RobustSolve", "robust_solve"]
 __all__ += [
     "CLOSED_LOOP_WIND_MODES", "CONTROLLER_TUNING", "ClosedLoopSettings", "DiscreteGust", "DrydenScales",
     "DrydenTurbulence",

@@ -7,8 +7,10 @@ free initial states, replayed, and compared with the paper's Table 3 and with
 the constant-ground-speed orbit of Section V.A in the same wind.  The free cases
 are solved twice: from the library's fly-in and by wind continuation (the same
 path first in a fraction of the wind, on the case's own grid: CONTINUE_FROM);
-the table marks each case's lower honest Φ_tracking as ``best``, the claims use
-it, and the best honest Φ per paper number follows the table.
+a case on a knife edge (FRAGILE) is solved robustly instead, from several starts
+(``gekko_tow.robust_solve``, that continuation among them), its spread in the
+``started from`` column.  The table marks each case's lower honest Φ_tracking as
+``best``, the claims use it, and the best honest Φ per paper number follows the table.
 
     python studies/sec5b_constant_airspeed.py [--out results/sec5b] [--initial given,free]
         [--jobs 2] [--quick]
@@ -32,6 +34,9 @@ CV_REACHED = 0.03  # a CV within 3 % of the band's width from a limit has reache
 # Wind continuation: the fraction of its own wind a free case is first solved in (its path
 # depends on the wind, and 70 s and 150 s horizons differ, so not the other paper case).
 CONTINUE_FROM = {5.0: 0.0, 10.0: 0.5}
+# On a knife edge, solved from several starts (gekko_tow.robust_solve, a continuation from half
+# the wind among them): from the same fly-in, another BLAS kernel gave Φ_tracking 2.2e5 m²s, not 251.
+FRAGILE = {"free_wind10"}
 
 
 def case_name(wind_e: float, mode: str) -> str:
@@ -45,8 +50,9 @@ def cases(winds=tuple(HORIZONS), modes=MODES) -> list:
         for w in winds:
             wind = (0.0, w, 0.0)
             path = gt.ConstantAirspeedCircle(RADIUS, AIRSPEED, ALTITUDE, wind)
-            out.append(gt.Case(case_name(w, mode), gt.TrackingProblem(system, path, wind, HORIZONS[w],
-                                                                      initial=mode)))
+            name = case_name(w, mode)
+            out.append(gt.Case(name, gt.TrackingProblem(system, path, wind, HORIZONS[w], initial=mode),
+                               robust=name in FRAGILE))
     return out
 
 
@@ -63,8 +69,8 @@ def _reached(frame, bands) -> list[str]:
 
 def continued(outcomes) -> list:
     """The free cases again by wind continuation from CONTINUE_FROM's fraction of their wind
-    (:func:`gekko_tow.continue_in_wind`)."""
-    names = {o.case.name for o in outcomes}
+    (:func:`gekko_tow.continue_in_wind`); a robust case's starts include that continuation."""
+    names = {o.case.name for o in outcomes} - FRAGILE
     return gt.continue_in_wind(outcomes, {case_name(w, "free"): f for w, f in CONTINUE_FROM.items()
                                           if case_name(w, "free") in names})
 

@@ -68,14 +68,24 @@ def test_references_must_solve_the_same_problem():
 
 
 @pytest.mark.slow
-def test_a_solve_from_a_bad_guess_is_refused_or_retried_from_the_steady_orbit():
-    """A fly-in onto a circle 30 m off fixes a start the optimum cannot recover from in 12 s
-    (Φ ~6·10³ m²s, measured); in still air the steady orbit tracks with Φ ~ 0."""
+def test_a_solve_worse_than_a_reference_is_refused_or_retried_from_it():
+    """A guess flown onto a circle 30 m off fixes a start the optimum cannot recover from in 12 s
+    (Φ ~6·10³ m²s, measured); a solution of the same problem from its own start tracks to
+    millimetres (Φ ~4·10⁻³ m²s)."""
+    good = gt.solve_trajectory(PROBLEM)
     bad = fly_in(dataclasses.replace(PROBLEM, path=dataclasses.replace(CIRCLE, center_ne=(30.0, 0.0))))
-    with pytest.raises(PoorLocalOptimum, match="still-air steady orbit") as caught:
-        gt.solve_trajectory(PROBLEM, guess=bad, retry=False)
-    assert caught.value.tracking > 100 * caught.value.allowed
-    retried = gt.solve_trajectory(PROBLEM, guess=bad)
-    assert retried.objective_parts["tracking"] <= caught.value.allowed
-    moved = retried.start.mothership_position - caught.value.result.start.mothership_position
-    assert abs(moved[0]) > 20  # flown from the orbit's start, not the bad one 30 m north
+    with pytest.raises(PoorLocalOptimum, match="reference 1") as caught:
+        gt.solve_trajectory(PROBLEM, guess=bad, references=(good,), retry=False)
+    poor = caught.value
+    assert poor.tracking > 100 * poor.allowed and poor.reference_tracking == good.objective_parts["tracking"]
+    retried = gt.solve_trajectory(PROBLEM, guess=bad, references=(good,))
+    assert retried.objective_parts["tracking"] <= poor.allowed
+    moved = retried.start.mothership_position - poor.result.start.mothership_position
+    assert abs(moved[0]) > 20  # flown from the reference's start, not the bad one 30 m north
+
+
+def test_the_still_air_steady_orbit_is_a_reference_from_the_solves_start():
+    start = gt.initial_guess(PROBLEM).start
+    orbit = quality.steady_orbit_reference(PROBLEM, start)
+    assert orbit.within_limits and orbit.tracking_m2s < 1e-3 and orbit.start.start is start  # 4e-6 measured
+    assert quality.steady_orbit_reference(dataclasses.replace(PROBLEM, wind=(0.0, 3.0, 0.0)), start) is None

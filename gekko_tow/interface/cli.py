@@ -34,8 +34,18 @@ from typing import Iterator
 import pandas as pd
 
 from ..checks import JOBS, TAU
-from ..errors import LimitsViolated, ModelError, ScenarioError, SimulationError, SolveError, Terminated, statement
+from ..errors import (
+    LimitsViolated,
+    ModelError,
+    PoorLocalOptimum,
+    ScenarioError,
+    SimulationError,
+    SolveError,
+    Terminated,
+    statement,
+)
 from ..optimisation.closed_loop import CONTROLLER_TUNING, WIND_MODES
+from ..optimisation.robust import robust_solve
 from ..optimisation.trajectory import solve_trajectory
 from ..reporting.markdown import markdown_table, staged_output
 from ..reporting.study import StudyResult, interrupts
@@ -412,21 +422,32 @@ def _solve(args) -> int:
         if problem.initial == "periodic" else f"{problem.duration:g} s in steps of {problem.step:g} s"
     print(f"solving {scenario.name} ({scenario.title}): {span}, {problem.initial} initial state, "
           f"wind {problem.wind} m/s", flush=True)
+    robust = None
     try:
-        result = solve_trajectory(problem, scenario.tuning, keep_folder=args.keep_folder)
-    except LimitsViolated as err:
+        if scenario.robust:
+            robust = robust_solve(problem, scenario.tuning)
+            result = robust.result
+        else:
+            result = solve_trajectory(problem, scenario.tuning, keep_folder=args.keep_folder)
+    except (LimitsViolated, PoorLocalOptimum) as err:
         # Not a solution: written for diagnosis under names that say so, then exit code 1.
         name = f"{scenario.name}{FAILED_TAG}"
+        what = "breaks its limits" if isinstance(err, LimitsViolated) else "is a poor local optimum"
+        detail = "\n".join(f"- {v}" for v in err.violations) if isinstance(err, LimitsViolated) else f"- {err}"
         with staged_output(out) as scratch:
             _write_solution(err.result, scenario, scratch, name,
                             f"**NOT A SOLUTION.** Scenario `{scenario.name}`: `gekko-tow solve` found a "
-                            f"trajectory that breaks its limits, written for diagnosis only:\n\n"
-                            + "\n".join(f"- {v}" for v in err.violations))
-        print(f"wrote the trajectory that breaks its limits, for diagnosis only: {out}/{name}_*")
+                            f"trajectory that {what}, written for diagnosis only:\n\n" + detail)
+        print(f"wrote the trajectory that {what}, for diagnosis only: {out}/{name}_*")
         raise
     with staged_output(out) as scratch:
         row = _write_solution(result, scenario, scratch, scenario.name,
-                              f"Scenario `{scenario.name}`, solved by `gekko-tow solve`.")
+                              f"Scenario `{scenario.name}`, solved by `gekko-tow solve`."
+                              + (f" {robust.describe()}." if robust else ""))
+        if robust:
+            robust.starts.to_csv(scratch / f"{scenario.name}_starts.csv", index=False)
+    if robust:
+        print(robust.describe())
     print(f"solved in {result.wall_time_s:.1f} s wall time, {result.iterations} IPOPT iterations, "
           f"objective {result.objective:.6g} (tracking {row['tracking_m2s']:.4g} m²s)")
     print(f"replay drift {result.replay.drift_m:.3f} m; worst CV excursion {row['worst_excursion_opt_pct']:.2f} % "

@@ -76,12 +76,16 @@ class TrackingScenario:
         What to solve.
     tuning : MPCTuning
         How to solve it.
+    robust : bool
+        Solve from several starts and keep the best honest optimum (``[initial] robust = true``,
+        :func:`~gekko_tow.optimisation.robust.robust_solve`), for a case on a knife edge.
     """
 
     name: str = checked(Text())
     title: str = checked(Text())
     problem: TrackingProblem = checked(Instance(TrackingProblem, "a TrackingProblem"))
     tuning: MPCTuning = checked(Instance(MPCTuning, "an MPCTuning"))
+    robust: bool = checked(Flag(), False)
 
     def __post_init__(self):
         check_fields(self)
@@ -278,7 +282,8 @@ def _tracking(data: Mapping, name: str, title: str, wind: tuple, base: Path) -> 
         kwargs.update(options)
     horizon = _keys("horizon", data["horizon"], ["duration"], ["step"])
     kwargs.update(horizon)
-    initial = _keys("initial", data["initial"], ["mode"], ["lead_in", "p_m0", "v_m0"])
+    initial = _keys("initial", data["initial"], ["mode"], ["lead_in", "p_m0", "v_m0", "robust"])
+    robust = Flag().check("initial.robust", initial.get("robust", False), ScenarioValueError)
     kwargs["initial"] = initial["mode"]
     kwargs.update({key: initial[key] for key in ("p_m0", "v_m0") if key in initial})
     if "lead_in" in initial:
@@ -301,7 +306,7 @@ def _tracking(data: Mapping, name: str, title: str, wind: tuple, base: Path) -> 
         preset = Choice(tuple(TUNING_PRESETS)).check("tuning.preset", table.pop("preset", "library"),
                                                      ScenarioValueError)
         tuning = _built(TUNING_PRESETS[preset], keys, **table)
-    return TrackingScenario(name, title, problem, tuning)
+    return TrackingScenario(name, title, problem, tuning, robust)
 
 
 def _simulation(data: Mapping, name: str, title: str, wind: tuple, base: Path) -> SimulationScenario:

@@ -28,7 +28,8 @@ Each case is solved and replayed on a worker; its row is appended to ``table.csv
 fsynced) as soon as it finishes, so an interrupted sweep resumes where it stopped: the cases
 already in the table are skipped, except those whose worker died.  Statuses: ``ok``,
 ``limits_violated`` (converged, but the trajectory breaks a limit: not a solution),
-``solve_failed``, ``rejected``, ``worker_died`` and ``error`` (an unexpected exception).
+``poor_optimum`` (converged within the limits, but clearly worse than a reference: not a
+solution either), ``solve_failed``, ``rejected``, ``worker_died`` and ``error`` (an unexpected exception).
 """
 from __future__ import annotations
 
@@ -53,9 +54,10 @@ import numpy as np
 import pandas as pd
 
 from ..checks import typed_arguments
-from ..errors import LimitsViolated, ModelError, ScenarioError, SolveError
+from ..errors import LimitsViolated, ModelError, PoorLocalOptimum, ScenarioError, SolveError
 from ..model.system import check_keys, is_shipped_name, read_toml
 from ..model.table import cv_column
+from ..optimisation.robust import robust_solve
 from ..optimisation.trajectory import TrajectoryResult, solve_trajectory
 from ..reporting.summary import integer_counts, summarize
 from .scenario import TrackingScenario, scenario_from_dict, scenarios_dir
@@ -456,10 +458,14 @@ def solve_case(case: SweepCase) -> dict:
     start = time.perf_counter()
     row: dict[str, Any] = {"worker": _worker_name()}
     try:
-        result = solve_trajectory(case.scenario.problem, case.scenario.tuning)
+        scenario = case.scenario
+        result = robust_solve(scenario.problem, scenario.tuning).result if scenario.robust else \
+            solve_trajectory(scenario.problem, scenario.tuning)
         row.update(status="ok", error="", **_result_row(result))
     except LimitsViolated as err:
         row.update(status="limits_violated", error=" ".join(str(err).split()), **_result_row(err.result))
+    except PoorLocalOptimum as err:
+        row.update(status="poor_optimum", error=" ".join(str(err).split()), **_result_row(err.result))
     except SolveError as err:
         row.update(status="solve_failed", error=" ".join(str(err).split()), iterations=err.iterations)
     except Exception as err:  # a bug, not the case's verdict: kept as a row all the same

@@ -7,9 +7,10 @@ coefficients in their 13th digit (another BLAS kernel) moved the optimum from Φ
 Φ = ∫‖p_dr − p_dr^d‖² dt over the reported horizon, is compared with named :class:`Reference`
 trajectories of the same problem: its own initial guess (a forward-simulated flight: the fly-in,
 or a warm-started neighbour flown in this problem), the still-air steady orbit where the path
-is a circle, and any solution of the same problem the caller holds (another start, another
-back end).  A reference counts only if it is within the limits: one that breaks them may track
-better than any honest trajectory can.
+is a circle (flown onto from the solve's start: a reference starts where the solve does), and
+any solution of the same problem the caller holds (another start, another back end).  A
+reference counts only if it is within the limits: one that breaks them may track better than
+any honest trajectory can.
 
 The threshold, :func:`allowance`, is defined once: an optimum is poor if its Φ exceeds
 POOR_RATIO × the reference's *and* the reference's plus a floor of DRIFT_LIMIT_M² × the
@@ -29,9 +30,10 @@ import pandas as pd
 from ..errors import PoorLocalOptimum, ScenarioError
 from ..model.mothership import flight_variables, ground_flight_variables
 from ..model.paths import sample
+from ..model.state import InitialState
 from ..model.table import TIME, position_columns, vector_columns
 from ..simulation.replay import DRIFT_LIMIT_M, limit_violations, tracking_integral
-from .guess import Guess, fly_in
+from .guess import Guess, fly_in, fly_onto
 from .problem import CIRCLES, TrackingProblem
 
 POOR_RATIO = 2.0  # an optimum with more than twice a reference's Φ_tracking (and more than the floor) is poor
@@ -134,15 +136,18 @@ def result_reference(problem: TrackingProblem, result: Any, name: str) -> Refere
     return Reference(name, float(result.objective_parts["tracking"]), True, result)
 
 
-def steady_orbit_reference(problem: TrackingProblem) -> Reference | None:
-    """The still-air steady orbit that puts the drogue on a circular path, flown (no correction):
-    in still air its Φ is ~0, so a circle's optimum must match it.  None for other paths or in wind
-    (there the fly-in guess is that orbit corrected for the wind, a reference already).
+def steady_orbit_reference(problem: TrackingProblem, start: InitialState) -> Reference | None:
+    """The still-air steady orbit that puts the drogue on a circular path, flown onto from
+    ``start`` (the solve's own: a reference must start where the solve does): in still air, from
+    a start on the orbit, its Φ is ~0.  None for other paths or in wind (there the fly-in guess
+    is that orbit corrected for the wind, a reference already).
 
     Parameters
     ----------
     problem : TrackingProblem
         The problem.
+    start : InitialState
+        The state at the first solve time the solve started from.
 
     Returns
     -------
@@ -150,8 +155,8 @@ def steady_orbit_reference(problem: TrackingProblem) -> Reference | None:
     """
     if not isinstance(problem.path, CIRCLES) or any(problem.wind):
         return None
-    orbit = fly_in(problem, corrections=0)
-    return guess_reference(problem, orbit, "the still-air steady orbit, flown by the fly-in", orbit)
+    orbit = fly_onto(problem, start, fly_in(problem, corrections=0).frame)
+    return guess_reference(problem, orbit, "the still-air steady orbit, flown onto from its start", orbit)
 
 
 def references_for(result: Any, guess: Guess, name: str, own_guess: bool,
@@ -180,7 +185,7 @@ def references_for(result: Any, guess: Guess, name: str, own_guess: bool,
     problem = result.problem
     references = [guess_reference(problem, guess, name), *others]
     if not own_guess and float(result.objective_parts["tracking"]) > allowance(0.0, horizon_span(problem)):
-        references += filter(None, [steady_orbit_reference(problem)])
+        references += filter(None, [steady_orbit_reference(problem, guess.start)])
     return references
 
 

@@ -4,10 +4,12 @@ A case on a knife edge (``sec5b_wind10_free``: Φ_tracking 251 m²s with one BLA
 with another, measured) lands in different local optima from starts that differ in the 13th
 digit.  :func:`robust_solve` solves it from each of :func:`starts` — the library's fly-in, that
 guess perturbed by ROBUST_PERTURBATION (the size of such a kernel change), for a circle in wind
-the fly-in without its correction for the wind, and in wind a continuation from half the wind
-(:func:`~gekko_tow.optimisation.trajectory.wind_continuation`) — and keeps the lowest Φ_tracking
-among the honest ones (solved, within the limits, replayed, passed the quality gate).  How many
-starts reached that optimum (within AGREEMENT) says how fragile the case is.
+the track of the fly-in without its correction for the wind, and in wind a continuation from
+half the wind (:func:`~gekko_tow.optimisation.trajectory.wind_continuation`) — and keeps the
+lowest Φ_tracking among the honest ones (solved, within the limits, replayed, passed the quality
+gate).  Every start begins at the problem's own start (the fly-in's state at the first solve
+time), so they solve the same problem.  How many reached the best optimum (within AGREEMENT)
+says how fragile the case is.
 """
 from __future__ import annotations
 
@@ -20,7 +22,7 @@ import pandas as pd
 from ..checks import typed_arguments
 from ..errors import LimitsViolated, PoorLocalOptimum, SolveError
 from ..model.table import TIME
-from .guess import Guess, fly_in, initial_guess
+from .guess import Guess, fly_in, fly_onto, initial_guess
 from .problem import CIRCLES, MPCTuning, TrackingProblem
 from .trajectory import TrajectoryResult, solve_trajectory, wind_continuation
 
@@ -54,7 +56,13 @@ class RobustSolve:
         return str(self.starts.loc[self.starts["at_best"] & (self.starts["status"] == "ok"), "start"].iloc[0])
 
     def describe(self) -> str:
-        """One line: how many starts, which won, how many reached its Φ within AGREEMENT."""
+        """One line for tables and the terminal.
+
+        Returns
+        -------
+        str
+            How many starts, which won, how many reached its Φ within AGREEMENT.
+        """
         n, at_best = len(self.starts), int(self.starts["at_best"].sum())
         return (f"robust: best of {n} starts ({self.best_start}); {at_best} of {n} within "
                 f"{AGREEMENT:.1%} of its Φ_tracking")
@@ -119,8 +127,9 @@ def starts(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), *,
     found = [("fly-in", lambda: solve(library())),
              (f"fly-in perturbed by {ROBUST_PERTURBATION:g}", lambda: solve(perturbed(library())))]
     if any(problem.wind):
-        if isinstance(problem.path, CIRCLES) and problem.p_m0 is None:
-            found.append(("fly-in without wind correction", lambda: solve(fly_in(problem, corrections=0))))
+        if isinstance(problem.path, CIRCLES):  # its track, flown from the problem's own start
+            found.append(("fly-in without wind correction", lambda: solve(
+                fly_onto(problem, library().start, fly_in(problem, corrections=0).frame))))
         found.append((f"wind continuation from {CONTINUE_FROM:g} x its wind",
                       lambda: wind_continuation(problem, tuning, fractions=(CONTINUE_FROM,),
                                                 check_replay=check_replay)[-1]))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
+import dataclasses
 import os
 import signal
 import sys
@@ -24,6 +25,7 @@ import pandas as pd
 from ..checks import typed_arguments
 from ..errors import ScenarioError, SolveError, Terminated
 from ..optimisation.problem import MPCTuning, TrackingProblem
+from ..optimisation.robust import robust_solve
 from ..optimisation.trajectory import TrajectoryResult, solve_trajectory
 from ..simulation.replay import BAND_TOLERANCE, DRIFT_LIMIT_M
 from .markdown import markdown_table, staged_output
@@ -48,6 +50,9 @@ class Case:
     started_from : str
         How that guess was found, for the study's table (``"fly-in"``, or the wind
         continuation it came from: :func:`continue_in_wind`).
+    robust : bool
+        Solve from several starts instead (:func:`~gekko_tow.optimisation.robust.robust_solve`,
+        ``guess`` unused), for a case on a knife edge; ``started_from`` then tells the spread.
     """
 
     name: str
@@ -55,6 +60,7 @@ class Case:
     tuning: MPCTuning = MPCTuning()
     guess: TrajectoryResult | None = None
     started_from: str = "fly-in"
+    robust: bool = False
 
 
 @dataclass(frozen=True)
@@ -83,6 +89,9 @@ class Outcome:
 
 def _solve(case: Case) -> Outcome:
     try:
+        if case.robust:
+            solved = robust_solve(case.problem, case.tuning)
+            return Outcome(dataclasses.replace(case, started_from=solved.describe()), solved.result)
         return Outcome(case, solve_trajectory(case.problem, case.tuning, guess=case.guess))
     except SolveError as err:
         return Outcome(case, None, str(err))

@@ -1,0 +1,48 @@
+"""Robust solves: several starts, the best honest optimum kept, the spread reported."""
+import numpy as np
+import pytest
+
+import gekko_tow as gt
+from gekko_tow.interface.scenario import scenarios_dir
+from gekko_tow.optimisation.robust import AGREEMENT, ROBUST_PERTURBATION, perturbed
+
+SYSTEM = gt.load_system("flight_test").with_links(2)
+CIRCLE = gt.ConstantGroundSpeedCircle(100.0, 12.0, 100.0)
+WINDY = gt.TrackingProblem(SYSTEM, CIRCLE, (0.0, 3.0, 0.0), 12.0)
+
+
+def test_the_scenario_key_is_initial_robust(tmp_path):
+    base = (scenarios_dir() / "sec5a_wind0_free.toml").read_text(encoding="utf-8")
+    path = tmp_path / "x.toml"
+    assert not gt.load_scenario(str(path.write_text(base) and path)).robust
+    path.write_text(base.replace('mode = "free"', 'mode = "free"\nrobust = true'))
+    assert gt.load_scenario(str(path)).robust
+    path.write_text(base.replace('mode = "free"', 'mode = "free"\nrobust = "yes"'))
+    with pytest.raises(gt.ScenarioError, match="initial.robust = 'yes' is not true or false"):
+        gt.load_scenario(str(path))
+
+
+def test_the_perturbed_guess_keeps_its_start_and_moves_every_later_value_by_at_most_its_size():
+    guess = gt.initial_guess(WINDY)
+    moved = perturbed(guess)
+    before, after = guess.frame.to_numpy(), moved.frame.to_numpy()
+    assert moved.start is guess.start and np.array_equal(before[0], after[0])
+    change = np.abs(after[1:] - before[1:])
+    assert np.all(change <= 1.01 * ROBUST_PERTURBATION * np.abs(before[1:]))
+    assert np.count_nonzero(change) > change.size / 2  # not a no-op
+    assert np.array_equal(perturbed(guess).frame.to_numpy(), after)  # seeded: reproducible
+
+
+@pytest.mark.slow
+def test_robust_solve_keeps_the_best_honest_start_and_reports_the_spread():
+    solved = gt.robust_solve(WINDY)
+    starts = solved.starts
+    assert list(starts["start"]) == ["fly-in", f"fly-in perturbed by {ROBUST_PERTURBATION:g}",
+                                     "fly-in without wind correction", "wind continuation from 0.5 x its wind"]
+    honest = starts[starts["status"] == "ok"]
+    assert solved.result.objective_parts["tracking"] == honest["tracking_m2s"].min()
+    best = honest["tracking_m2s"].min()
+    assert list(starts["at_best"]) == list((starts["status"] == "ok")
+                                           & ((starts["tracking_m2s"] - best).abs() <= AGREEMENT * best))
+    assert solved.best_start in set(honest["start"])
+    assert f"of {len(starts)} starts" in solved.describe()
