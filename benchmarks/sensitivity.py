@@ -1,18 +1,19 @@
 """Benchmark: which paper cases change optimum when their start changes in the 12th digit.
 
-Not a test: it measures.  Each case (a shipped scenario) is solved from the library's fly-in
-and from that guess perturbed by 1e-12 relative (``gekko_tow.optimisation.robust.perturbed``),
-each solve in its own ``nice -n 10`` process, under each BLAS kernel choice asked for:
-``default`` (OpenBLAS picks for this CPU) or a name OpenBLAS accepts in OPENBLAS_CORETYPE
-(``Haswell``: the AVX2 kernels a CPU without AVX-512 gets).  That variable is set in the
-worker processes only.  A case *changes optimum* if its Φ_tracking over the four solves (or
-however many) spreads by more than the robust mode's AGREEMENT (0.1 %) of the smallest.  The
-quality gate's retry is off, so what each start reaches is what is reported; a failed solve
-shows its status (and Φ, if it converged).  With ``--robust`` each case is solved by
-``robust_solve`` instead, under each kernel, and its table of starts printed.
+Not a test: it measures. Each case (a shipped scenario) is solved from the library's initial
+guess (the fly-in for a circle) and from that guess perturbed by 1e-12 relative
+(``gekko_tow.optimisation.robust.perturbed``), each solve in its own ``nice -n 10`` process,
+under each BLAS kernel choice asked for: ``default`` (OpenBLAS picks for this CPU) or a name
+OpenBLAS accepts in OPENBLAS_CORETYPE (``Haswell``: the AVX2 kernels a CPU without AVX-512
+gets). That variable is set in the worker processes only. A case *changes optimum* if its
+Φ_tracking over the four solves (or however many) spreads by more than the robust mode's
+AGREEMENT (0.1 %) of the smallest. The quality gate's retry is off, so what each start reaches
+is what is reported; a failed solve shows its status (and Φ, if it converged). With
+``--robust`` each case is solved by ``robust_solve`` instead, under each kernel, and its table
+of starts printed.
 
-    nice -n 10 python benchmarks/sensitivity.py sec5b_wind10_free --kernels default,Haswell
-    nice -n 10 python benchmarks/sensitivity.py sec5b_wind10_free --kernels default,Haswell --robust
+    python benchmarks/sensitivity.py sec5b_wind10_free --kernels default,Haswell
+    python benchmarks/sensitivity.py sec5b_wind10_free --kernels default,Haswell --robust
 """
 from __future__ import annotations
 
@@ -29,7 +30,7 @@ import time
 PAPER_CASES = ("sec5a_wind0_free", "sec5a_wind5_free", "sec5a_wind10_free",
                "sec5b_wind5_free", "sec5b_wind10_free",
                "sec5c_towin_wind0", "sec5c_towin_wind5", "sec5c_towin_wind10")
-STARTS = ("fly-in", "perturbed")
+STARTS = ("guess", "perturbed")
 RELATIVE = 1e-12
 
 
@@ -39,7 +40,7 @@ def _cpu() -> float:
 
 
 def solve_one(name: str, start: str) -> dict:
-    """One solve of scenario ``name`` from the fly-in or its perturbation, in this process."""
+    """One solve of scenario ``name`` from the library's guess or its perturbation, in this process."""
     import gekko_tow as gt
     from gekko_tow.optimisation.robust import perturbed
 

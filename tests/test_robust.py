@@ -37,7 +37,7 @@ def test_the_perturbed_guess_keeps_its_start_and_moves_every_later_value_by_at_m
 def test_robust_solve_keeps_the_best_honest_start_and_reports_the_spread():
     solved = gt.robust_solve(WINDY)
     starts = solved.starts
-    assert list(starts["start"]) == ["fly-in", f"fly-in perturbed by {ROBUST_PERTURBATION:g}",
+    assert list(starts["start"]) == ["initial guess", f"initial guess perturbed by {ROBUST_PERTURBATION:g}",
                                      "fly-in without wind correction", "wind continuation from 0.5 x its wind"]
     honest = starts[starts["status"] == "ok"]
     assert solved.result.objective_parts["tracking"] == honest["tracking_m2s"].min()

@@ -2,13 +2,14 @@
 
 A case on a knife edge (``sec5b_wind10_free``: Φ_tracking 251 m²s with one BLAS kernel, 2.2·10⁵
 with another, measured) lands in different local optima from starts that differ in the 13th
-digit.  :func:`robust_solve` solves it from each of :func:`starts` — the library's fly-in, that
-guess perturbed by ROBUST_PERTURBATION (the size of such a kernel change), for a circle in wind
-the track of the fly-in without its correction for the wind, and in wind a continuation from
-half the wind (:func:`~gekko_tow.optimisation.trajectory.wind_continuation`) — and keeps the
-lowest Φ_tracking among the honest ones (solved, within the limits, replayed, passed the quality
-gate).  Every start begins at the problem's own start (the fly-in's state at the first solve
-time), so they solve the same problem.  How many reached the best optimum (within AGREEMENT)
+digit. :func:`robust_solve` solves it from each of :func:`starts` — the library's initial guess
+(the fly-in for a circle), that guess perturbed by ROBUST_PERTURBATION (the size of such a
+kernel change), for a circle in wind the track of the fly-in without its correction for the
+wind, and in wind a continuation from half the wind
+(:func:`~gekko_tow.optimisation.trajectory.wind_continuation`) — and keeps the lowest
+Φ_tracking among the honest ones (solved, within the limits, replayed, passed the quality
+gate). Every start begins at the problem's own start (the fly-in's state at the first solve
+time), so they solve the same problem. How many reached the best optimum (within AGREEMENT)
 says how fragile the case is.
 """
 from __future__ import annotations
@@ -112,7 +113,8 @@ def starts(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), *,
     Returns
     -------
     list of (str, callable)
-        Fly-in, perturbed fly-in, uncorrected fly-in (circle in wind), wind continuation (in wind).
+        The library's initial guess (the fly-in for a circle), that guess perturbed, the uncorrected
+        fly-in's track (circle in wind), wind continuation (in wind).
     """
     flown = {}
 
@@ -124,8 +126,8 @@ def starts(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), *,
     def solve(guess) -> TrajectoryResult:
         return solve_trajectory(problem, tuning, guess=guess, check_replay=check_replay, retry=False)
 
-    found = [("fly-in", lambda: solve(library())),
-             (f"fly-in perturbed by {ROBUST_PERTURBATION:g}", lambda: solve(perturbed(library())))]
+    found = [("initial guess", lambda: solve(library())),
+             (f"initial guess perturbed by {ROBUST_PERTURBATION:g}", lambda: solve(perturbed(library())))]
     if any(problem.wind):
         if isinstance(problem.path, CIRCLES):  # its track, flown from the problem's own start
             found.append(("fly-in without wind correction", lambda: solve(
