@@ -10,7 +10,8 @@ gets). That variable is set in the worker processes only. A case *changes optimu
 AGREEMENT (0.1 %) of the smallest. The quality gate's retry is off, so what each start reaches
 is what is reported; a failed solve shows its status (and Φ, if it converged). With
 ``--robust`` each case is solved by ``robust_solve`` instead, under each kernel, and its table
-of starts printed.
+of starts printed; its first two starts are the two solves above (the same calls), so the
+verdict is drawn from them and, apart, from the robust optima under the kernels.
 
     python benchmarks/sensitivity.py sec5b_wind10_free --kernels default,Haswell
     python benchmarks/sensitivity.py sec5b_wind10_free --kernels default,Haswell --robust
@@ -104,10 +105,15 @@ def _phi(row: dict) -> str:
     return "—" if row.get("tracking_m2s") is None else f"{row['tracking_m2s']:.6g}"
 
 
+def _verdict(verdict: bool | None) -> str:
+    return "CHANGES OPTIMUM" if verdict else "same optimum" if verdict is not None else "undecided"
+
+
 def changed(rows: list[dict], agreement: float) -> bool | None:
     """Whether the solves of one case spread by more than ``agreement`` of the smallest Φ (None:
     fewer than two converged)."""
     values = [r["tracking_m2s"] for r in rows if r.get("tracking_m2s") is not None]
+    values = [v for v in values if v == v]  # a failed robust start's Φ is NaN
     if len(values) < 2:
         return None
     return max(values) - min(values) > agreement * min(values)
@@ -146,10 +152,14 @@ def main(argv=None) -> int:
                           f"at best: {s['at_best']}", flush=True)
                 if row.get("describe"):
                     print(f"    {row['describe']}", flush=True)
-        verdict = changed(rows, AGREEMENT)
+        plain = [s for r in rows for s in r.get("starts", [])[:2]] if args.robust else rows
+        verdict = changed(plain, AGREEMENT)
         verdicts.append(verdict)
-        print(f"{name}: {'CHANGES OPTIMUM' if verdict else 'same optimum' if verdict is not None else 'undecided'} "
-              f"(Φ_track {', '.join(_phi(r) for r in rows)} m²s; agreement {AGREEMENT:.1%})", flush=True)
+        print(f"{name}: {_verdict(verdict)} from the guess and its perturbation under {', '.join(kernels)} "
+              f"(Φ_track {', '.join(_phi(r) for r in plain)} m²s; agreement {AGREEMENT:.1%})", flush=True)
+        if args.robust:
+            print(f"{name}: robust optimum {_verdict(changed(rows, AGREEMENT))} under {', '.join(kernels)} "
+                  f"(Φ_track {', '.join(_phi(r) for r in rows)} m²s)", flush=True)
     return 1 if any(verdicts) else 0
 
 
