@@ -1,8 +1,11 @@
 """Robust solves: several starts, the best honest optimum kept, the spread reported."""
 import numpy as np
+import pandas as pd
 import pytest
+from test_scenario import SHORT
 
 import gekko_tow as gt
+from gekko_tow.interface import cli
 from gekko_tow.interface.scenario import scenarios_dir
 from gekko_tow.optimisation.robust import AGREEMENT, ROBUST_PERTURBATION, perturbed
 
@@ -34,15 +37,19 @@ def test_the_perturbed_guess_keeps_its_start_and_moves_every_later_value_by_at_m
 
 
 @pytest.mark.slow
-def test_robust_solve_keeps_the_best_honest_start_and_reports_the_spread():
-    solved = gt.robust_solve(WINDY)
-    starts = solved.starts
+def test_gekko_tow_solve_of_a_robust_scenario_keeps_the_best_honest_start_and_writes_the_spread(tmp_path, capsys):
+    path = tmp_path / "windy.toml"
+    path.write_text(SHORT.replace("wind = [0.0, 0.0, 0.0]", "wind = [0.0, 3.0, 0.0]").replace("12.0", "8.0")
+                    .replace('model = "flight_test"', 'model = "flight_test"\nlinks = 2')
+                    .replace('mode = "given"', 'mode = "given"\nrobust = true'), encoding="utf-8")
+    assert cli.main(["solve", str(path), "--out", str(tmp_path / "out")]) == 0
+    starts = pd.read_csv(tmp_path / "out" / "windy_starts.csv")
     assert list(starts["start"]) == ["initial guess", f"initial guess perturbed by {ROBUST_PERTURBATION:g}",
                                      "fly-in without wind correction", "wind continuation from 0.5 x its wind"]
     honest = starts[starts["status"] == "ok"]
-    assert solved.result.objective_parts["tracking"] == honest["tracking_m2s"].min()
     best = honest["tracking_m2s"].min()
+    summary = pd.read_csv(tmp_path / "out" / "windy_summary.csv")
+    assert summary["tracking_m2s"][0] == pytest.approx(best, rel=1e-12)
     assert list(starts["at_best"]) == list((starts["status"] == "ok")
                                            & ((starts["tracking_m2s"] - best).abs() <= AGREEMENT * best))
-    assert solved.best_start in set(honest["start"])
-    assert f"of {len(starts)} starts" in solved.describe()
+    assert f"robust: best of {len(starts)} starts" in capsys.readouterr().out
