@@ -39,7 +39,8 @@ def test_the_perturbed_guess_keeps_its_start_and_moves_every_later_value_by_at_m
 @pytest.mark.slow
 def test_gekko_tow_solve_of_a_robust_scenario_keeps_the_best_honest_start_and_writes_the_spread(tmp_path, capsys):
     path = tmp_path / "windy.toml"
-    path.write_text(SHORT.replace("wind = [0.0, 0.0, 0.0]", "wind = [0.0, 3.0, 0.0]").replace("12.0", "8.0")
+    path.write_text(SHORT.replace("wind = [0.0, 0.0, 0.0]", "wind = [0.0, 3.0, 0.0]")
+                    .replace("duration = 12.0", "duration = 8.0")
                     .replace('model = "flight_test"', 'model = "flight_test"\nlinks = 2')
                     .replace('mode = "given"', 'mode = "given"\nrobust = true'), encoding="utf-8")
     assert cli.main(["solve", str(path), "--out", str(tmp_path / "out")]) == 0
