@@ -54,7 +54,8 @@ class RobustSolve:
     @property
     def best_start(self) -> str:
         """The name of the start that gave ``result``."""
-        return str(self.starts.loc[self.starts["at_best"] & (self.starts["status"] == "ok"), "start"].iloc[0])
+        honest = self.starts[self.starts["status"] == "ok"]
+        return str(honest.loc[honest["tracking_m2s"].idxmin(), "start"])
 
     def describe(self) -> str:
         """One line for tables and the terminal.
