@@ -54,3 +54,11 @@ def test_gekko_tow_solve_of_a_robust_scenario_keeps_the_best_honest_start_and_wr
     assert list(starts["at_best"]) == list((starts["status"] == "ok")
                                            & ((starts["tracking_m2s"] - best).abs() <= AGREEMENT * best))
     assert f"robust: best of {len(starts)} starts" in capsys.readouterr().out
+
+
+def test_the_spread_names_the_kept_start_and_counts_the_honest_ones_at_its_optimum():
+    starts = pd.DataFrame({"start": ["a", "b", "c"], "status": ["ok", "ok", "limits violated"],
+                           "tracking_m2s": [2.0, 1.9995, 0.5], "at_best": [True, True, False]})
+    solved = gt.RobustSolve(None, starts)
+    assert solved.best_start == "b"  # the lowest honest Φ; c tracks better but breaks its limits
+    assert solved.describe() == "robust: best of 3 starts (b); 2 of 3 within 0.1% of its Φ_tracking"
