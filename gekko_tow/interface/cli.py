@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import datetime
 import importlib
 import importlib.metadata
@@ -44,17 +45,21 @@ from ..errors import (
     Terminated,
     statement,
 )
+from ..optimisation.backends import BACKENDS
 from ..optimisation.closed_loop import CONTROLLER_TUNING, WIND_MODES
+from ..optimisation.problem import MPCTuning
+from ..optimisation.report import OPTIMISATION_LOG
 from ..optimisation.robust import robust_solve
-from ..optimisation.trajectory import solve_trajectory
+from ..optimisation.trajectory import solve_trajectory, solver_log
+from ..reporting.cache import ResultCache, default_cache_dir
 from ..reporting.markdown import markdown_table, staged_output
-from ..reporting.study import StudyResult, interrupts
+from ..reporting.study import StudyResult, StudyRun, duration, interrupts, running_study
 from ..reporting.summary import summarize
 from ..simulation.orbit import orbit_metrics
 from ..simulation.replay import BAND_TOLERANCE, DRIFT_LIMIT_M
 from .scenario import SimulationScenario, TrackingScenario, available_scenarios, load_scenario
 
-FAILED_TAG = "_FAILED"  # in the file names of a trajectory that breaks its limits (not a solution)
+FAILED_TAG = "_FAILED"  # in the file names of a failed solve or a trajectory that breaks its limits
 PAPER = ("Sun, Hedengren & Beard, \"Optimal Trajectory Generation using Model Predictive Control "
          "for Aerially Towed Cable Systems\"")
 
@@ -82,7 +87,13 @@ def _jobs(text: str) -> int:
         f"{value!r} {problem}"))
 
 
-def _output_dir(text: str, default: bool = False) -> Path:
+def _cores() -> int:
+    """The cores this process may run on (its CPU affinity where the system has one), within --jobs' range."""
+    count = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return max(JOBS.low, min(JOBS.high, count))
+
+
+def _output_dir(text: str, default: bool = False, option: str = "--out") -> Path:
     """``--out`` as a Path, once it is known that the command can stage files beside it and move them in.
 
     Checked before any work and creating nothing: it must not be empty, must be a directory if it
@@ -90,7 +101,7 @@ def _output_dir(text: str, default: bool = False) -> Path:
     ancestor) must take a new folder of the staging name (a probe, removed at once) — which also
     catches read-only and over-long names.
     """
-    fail = lambda problem: _InputError(statement("--out", text, problem + (" (the default)" if default else "")))
+    fail = lambda problem: _InputError(statement(option, text, problem + (" (the default)" if default else "")))
     out = Path(text)
     if not text.strip():
         raise fail("is empty: give a directory")
@@ -123,6 +134,10 @@ def _parser() -> _Parser:
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     verbose = _Parser(add_help=False)
     verbose.add_argument("--verbose", action="store_true", help="show tracebacks of errors")
+    backends = argparse.ArgumentParser(add_help=False)
+    backends.add_argument("--backend", choices=BACKENDS,
+                          help="the optimisation back end: gekko (APM, the reference) or casadi (the same "
+                               "problem compiled, faster) (default: the scenario's [tuning] backend, gekko)")
     shipped = ", ".join(available_scenarios()) or "none"
 
     reproduce = commands.add_parser(
@@ -134,23 +149,29 @@ def _parser() -> _Parser:
                            help="output directory (default: %(default)s)")
     reproduce.add_argument("--only", metavar="LIST",
                            help="comma-separated studies, e.g. sec3,sec5a (default: all available)")
-    reproduce.add_argument("--jobs", metavar="N", type=_jobs, default=1,
-                           help="solver processes at a time (default: %(default)s)")
+    reproduce.add_argument("--jobs", metavar="N", type=_jobs, default=_cores(),
+                           help="solver processes at a time (default: this machine's cores, %(default)s)")
     reproduce.add_argument("--quick", action="store_true",
                            help="fewer cases and looser tolerances: a smoke test, not for conclusions")
+    reproduce.add_argument("--cache", metavar="DIR", default=None,
+                           help="where solved cases are kept and re-used while nothing that defines them "
+                                "changes (problem, tuning, study, gekko_tow's version and code) "
+                                f"(default: {default_cache_dir()})")
+    reproduce.add_argument("--fresh", action="store_true",
+                           help="solve every case again, ignoring the cache (the new results are kept in it)")
     reproduce.set_defaults(run=_reproduce)
 
     solve = commands.add_parser(
-        "solve", parents=[verbose], help="solve one trajectory-generation scenario",
+        "solve", parents=[verbose, backends], help="solve one trajectory-generation scenario",
         description="Optimise the mothership trajectory of a scenario, replay it through the "
                     "integrator and write the trajectory, the replay, a summary and figures.  "
                     f"Exit code 1 if the solve fails or the trajectory breaks its limits (a CV "
                     f"more than {100 * BAND_TOLERANCE:g} % of its band outside it, at the time "
                     f"points or in the replay; the mothership or the cable below ground; replay "
                     f"drift over {DRIFT_LIMIT_M:g} m, on every lap of a periodic scenario "
-                    f"(initial.mode = 'periodic'), whose laps must also repeat within it): it is "
-                    f"then written for diagnosis only, as "
-                    f"<scenario>{FAILED_TAG}_*.",
+                    f"(initial.mode = 'periodic'), whose laps must also repeat within it): the "
+                    f"solver log and a summary (and a limit-breaking trajectory's files) are then "
+                    f"written for diagnosis only, as <scenario>{FAILED_TAG}_*.",
         epilog=f"Shipped scenarios (give the name instead of a path): {shipped}")
     solve.add_argument("scenario", metavar="SCENARIO", help="a .toml path or a shipped scenario name")
     solve.add_argument("--out", metavar="DIR", help=f"output directory (default: {_DEFAULT_OUT}/<scenario>)")
@@ -168,7 +189,7 @@ def _parser() -> _Parser:
     simulate.set_defaults(run=_simulate)
 
     sweep = commands.add_parser(
-        "sweep", parents=[verbose], help="solve a base scenario over a grid of key values (dask)",
+        "sweep", parents=[verbose, backends], help="solve a base scenario over a grid of key values (dask)",
         description="Solve and replay a base scenario for every case of a sweep file (a grid or a list "
                     "of scenario-key values) on dask.distributed, appending one row per finished case "
                     "to DIR/table.csv; run it again to resume, skipping finished cases.  Draws "
@@ -182,7 +203,7 @@ def _parser() -> _Parser:
     sweep.set_defaults(run=_sweep)
 
     fly = commands.add_parser(
-        "fly", parents=[verbose], help="fly a scenario under receding-horizon MPC through turbulence",
+        "fly", parents=[verbose, backends], help="fly a scenario under receding-horizon MPC through turbulence",
         description="Fly a trajectory-generation scenario through the plant (the integrator's cable with "
                     "more links and the pushing spring, Dryden turbulence at every joint) under "
                     "receding-horizon MPC, re-solved every control step; by default also fly the "
@@ -347,18 +368,43 @@ def _report(entries: list, args) -> str:
     return "\n".join(lines)
 
 
+def _study_cost(cache: ResultCache, name: str, quick: bool) -> tuple[float | None, str]:
+    """What the study cost when it last passed (as quick or full), s, and with how many jobs."""
+    mode = "quick" if quick else "full"
+    jobs = cache.cost(f"study:{name}:{mode}:jobs")
+    return cache.cost(f"study:{name}:{mode}"), "" if jobs is None else f" ({jobs:g} job{'s' * (jobs != 1)})"
+
+
 def _reproduce(args) -> int:
     studies = available_studies()
     names = _chosen(args.only, studies)
     out = _output_dir(args.out, default=args.out == _DEFAULT_OUT)
+    cache_dir = _output_dir(args.cache or str(default_cache_dir()), default=args.cache is None, option="--cache")
+    cache = ResultCache(cache_dir, reuse=not args.fresh)
     modules = {name: load_study(name) for name in names}
+    mode = "quick" if args.quick else "full"
+    print(f"{len(names)} stud{'ies' if len(names) != 1 else 'y'}, {args.jobs} job{'s' * (args.jobs > 1)}; "
+          + ("--fresh: solving every case again" if args.fresh else f"re-using unchanged cases from {cache_dir}"),
+          flush=True)
     entries = []
     with staged_output(out) as scratch, _progress_log():
-        for name, module in modules.items():
+        for index, (name, module) in enumerate(modules.items()):
+            measured = {n: _study_cost(cache, n, args.quick) for n in names[index:]}
+            costs = {n: seconds for n, (seconds, _) in measured.items()}
+            later = names[index + 1:]
+            later_s = sum(costs[n] for n in later if costs[n] is not None)
+            unmeasured = tuple(n for n in later if costs[n] is None)
+            this = "not measured yet" if costs[name] is None else \
+                f"{duration(costs[name])} last time{measured[name][1]}"
+            known, unknown = (costs[name] or 0.0) + later_s, (name,) * (costs[name] is None) + unmeasured
+            whole = " + ".join([duration(known)] * (known > 0 or not unknown)
+                               + [f"{', '.join(unknown)} (not measured yet)"] * bool(unknown))
             print(f"== {name}: {module.TITLE}", flush=True)
+            print(f"ETA {name}: {this}; whole run {whole}", flush=True)
             start = time.perf_counter()
             try:
-                result = module.run(scratch / name, quick=args.quick, jobs=args.jobs)
+                with running_study(StudyRun(name, cache, later_s, unmeasured)):
+                    result = module.run(scratch / name, quick=args.quick, jobs=args.jobs)
             except Exception as err:  # a crashed study is reported; the others still run
                 if args.verbose:
                     traceback.print_exc()
@@ -366,6 +412,9 @@ def _reproduce(args) -> int:
                 result = StudyResult(name, pd.DataFrame(), "", [], False,
                                      [f"{type(err).__name__}: {err}"])
             elapsed = time.perf_counter() - start
+            if result.ok:
+                cache.record(f"study:{name}:{mode}", elapsed)
+                cache.record(f"study:{name}:{mode}:jobs", args.jobs)
             print(f"== {name}: {'passed' if result.ok else 'FAILED'} in {elapsed:.1f} s", flush=True)
             for line in result.failures:
                 print(f"   {line}", flush=True)
@@ -415,6 +464,26 @@ def _write_solution(result, scenario, scratch: Path, name: str, note: str) -> di
     return row
 
 
+def _tuning(scenario: TrackingScenario, args) -> MPCTuning:
+    """The scenario's tuning on the back end ``--backend`` names (if it names one)."""
+    return scenario.tuning if args.backend is None else dataclasses.replace(scenario.tuning, backend=args.backend)
+
+
+def _write_failure(err: SolveError, scenario, scratch: Path, name: str) -> None:
+    """The solver log and a one-row summary (CSV and Markdown) of a solve that failed after starting."""
+    phase = "optimisation" if OPTIMISATION_LOG in err.log else "presolve"
+    row = {"scenario": scenario.name, "status": err.status, "failed_in": phase,
+           "iterations": err.iterations, "objective": err.objective, "run_folder": err.run_folder,
+           "run_folder_kept": err.folder_kept}
+    pd.DataFrame([row]).to_csv(scratch / f"{name}_summary.csv", index=False)
+    (scratch / f"{name}_solver.log").write_text(err.log, encoding="utf-8")
+    table = pd.DataFrame({"quantity": list(row), "value": [str(v) for v in row.values()]})
+    text = [f"# {scenario.title}", "", f"**NOT A SOLUTION.** Scenario `{scenario.name}`: the {phase} "
+            f"failed: {err.status}. The solver's output is in `{name}_solver.log`.", "",
+            markdown_table(table), ""]
+    (scratch / f"{name}_summary.md").write_text("\n".join(text), encoding="utf-8")
+
+
 def _solve(args) -> int:
     scenario, out = _scenario(args, TrackingScenario)
     problem = scenario.problem
@@ -422,23 +491,30 @@ def _solve(args) -> int:
         if problem.initial == "periodic" else f"{problem.duration:g} s in steps of {problem.step:g} s"
     print(f"solving {scenario.name} ({scenario.title}): {span}, {problem.initial} initial state, "
           f"wind {problem.wind} m/s", flush=True)
+    name = f"{scenario.name}{FAILED_TAG}"
     robust = None
     try:
         if scenario.robust:
-            robust = robust_solve(problem, scenario.tuning)
+            robust = robust_solve(problem, _tuning(scenario, args))
             result = robust.result
         else:
-            result = solve_trajectory(problem, scenario.tuning, keep_folder=args.keep_folder)
+            result = solve_trajectory(problem, _tuning(scenario, args), keep_folder=args.keep_folder)
     except (LimitsViolated, PoorLocalOptimum) as err:
         # Not a solution: written for diagnosis under names that say so, then exit code 1.
-        name = f"{scenario.name}{FAILED_TAG}"
         what = "breaks its limits" if isinstance(err, LimitsViolated) else "is a poor local optimum"
         detail = "\n".join(f"- {v}" for v in err.violations) if isinstance(err, LimitsViolated) else f"- {err}"
         with staged_output(out) as scratch:
             _write_solution(err.result, scenario, scratch, name,
                             f"**NOT A SOLUTION.** Scenario `{scenario.name}`: `gekko-tow solve` found a "
                             f"trajectory that {what}, written for diagnosis only:\n\n" + detail)
+            (scratch / f"{name}_solver.log").write_text(solver_log(err.result), encoding="utf-8")
         print(f"wrote the trajectory that {what}, for diagnosis only: {out}/{name}_*")
+        raise
+    except SolveError as err:
+        # No trajectory to write (GEKKO loads nothing from a failed solve): the solver's log and why.
+        with staged_output(out) as scratch:
+            _write_failure(err, scenario, scratch, name)
+        print(f"wrote the solver log and the failure's summary, for diagnosis: {out}/{name}_*")
         raise
     with staged_output(out) as scratch:
         row = _write_solution(result, scenario, scratch, scenario.name,
@@ -504,6 +580,8 @@ def _sweep(args) -> int:
     if args.scheduler and args.workers:
         raise _InputError("--workers sets the local cluster's size; with --scheduler the cluster has its own")
     sweep = load_sweep(args.sweep_file)
+    if args.backend:
+        sweep = sweep.on_backend(args.backend)
     out = _output_dir(args.out) if args.out else _output_dir(f"{_DEFAULT_OUT}/sweeps/{sweep.name}", default=True)
     try:
         table = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers)
@@ -523,8 +601,6 @@ def _sweep(args) -> int:
 
 
 def _fly(args) -> int:
-    import dataclasses
-
     import numpy as np
 
     from ..model.paths import sample
@@ -566,10 +642,10 @@ def _fly(args) -> int:
         print("open loop: solving the whole flight once (free initial state); the flights start from its "
               "state at t = 0", flush=True)
     try:
-        start = flight_start(problem, plant, args.horizon, scenario.tuning, initial)
+        start = flight_start(problem, plant, args.horizon, _tuning(scenario, args), initial)
     except SolveError as err:
         print(f"  open-loop solve failed ({err}); flying closed loop only, from the library's fly-in", flush=True)
-        start = flight_start(problem, plant, args.horizon, scenario.tuning, "given")
+        start = flight_start(problem, plant, args.horizon, _tuning(scenario, args), "given")
     if start.plan_note:
         print(f"  {start.plan_note}", flush=True)
 
@@ -579,8 +655,8 @@ def _fly(args) -> int:
         print(f"  t = {r.time_s:6.1f} s  solve {r.solve_time_s:6.2f} s  {it:>3} it  "
               f"error {r.tracking_error_m:6.2f} m{note}", flush=True)
 
-    tuning = (dataclasses.replace(scenario.tuning, tr_init=CONTROLLER_TUNING.tr_init, tau=args.tau) if args.tau > 0
-              else dataclasses.replace(scenario.tuning, tr_init=0))
+    tuning = (dataclasses.replace(_tuning(scenario, args), tr_init=CONTROLLER_TUNING.tr_init, tau=args.tau)
+              if args.tau > 0 else dataclasses.replace(_tuning(scenario, args), tr_init=0))
     flights = {"closed_loop": fly_closed_loop(problem, plant, tuning=tuning, settings=settings,
                                               start=start, progress=progress)}
     if start.plan is not None:

@@ -37,11 +37,13 @@ from ..checks import (
     checked,
 )
 from ..errors import ScenarioValueError, SimulationError
+from ..model.demands import check_path_demands
 from ..model.forces import CableModel
 from ..model.paths import ConstantAirspeedCircle, ConstantGroundSpeedCircle, DesiredPath, sample
 from ..model.system import Band, TowSystem
 from ..model.table import GROUND_CVS, cv_limit, tension_cv
 from ..simulation.equilibrium import SteadyOrbit, design_steady_orbit
+from .backends import BACKENDS
 
 CV_NAMES = ("airspeed", "flight_path_angle", "heading_rate")
 # The same three limits read on the inertial velocity v_m + w (``limits_on="ground"``):
@@ -93,7 +95,10 @@ class TrackingProblem:
     worded in the arguments: the horizon is at most MAX_STEPS steps; the wind can be flown against
     within ``system.limits.airspeed`` over the horizon (a necessary condition: the mothership
     must cover the drogue's track relative to the air, less twice the cable length with
-    CABLE_STRETCH); and, for a circle, the fly-in's still-air loiter beats the wind by WIND_MARGIN.
+    CABLE_STRETCH); the path asks no more airspeed, flight-path angle, turn rate (and, with
+    ``tension_limits``, tension) than the limits allow with DEMAND_MARGIN
+    (:func:`~gekko_tow.model.demands.check_path_demands`, the same check for every path type); and,
+    for a circle, the fly-in's still-air loiter beats the wind by WIND_MARGIN.
 
     ``limits_on`` is where the mothership's limits are evaluated: ``"air"`` (as
     printed in Section IV: V_a, γ_a, ψ̇ of the air-relative velocity v_m) or
@@ -183,9 +188,6 @@ class TrackingProblem:
         steps = _whole_steps("duration", self.duration, self.step, 2)
         if self.initial == "periodic":
             steps = self._period_steps()
-        check = getattr(self.path, "check_flyable", None)  # paths from data check their speeds
-        if check is not None:
-            check(self.wind, self.system.limits.airspeed)
         if self.lead_in is None:
             lead = getattr(self.path, "period", None) or 10 * self.step  # open paths: period None
             object.__setattr__(self, "lead_in", float(self.step * np.ceil(lead / self.step - 1e-9)))
@@ -201,6 +203,9 @@ class TrackingProblem:
                                      f"is out of range: in steps of step = {self.step:g} s{lead} the solve has "
                                      f"{steps} steps, at most {MAX_STEPS}", "s")
         self._check_wind_can_be_flown()
+        times = self.solve_times
+        check_path_demands(self.system, self.path, self.wind, times[0], times[-1], self.limits_on,
+                           self.tension_limits)
         if isinstance(self.path, CIRCLES):
             self._check_fly_in()
 
@@ -348,12 +353,17 @@ class MPCTuning:
         GEKKO MAX_ITER and MAX_TIME (s) of each of the two solves.
     solver : int
         GEKKO SOLVER, 3 = IPOPT (the solver whose output
-        :func:`gekko_tow.optimisation.runner.solve` checks), 1 = APOPT.
+        :func:`gekko_tow.optimisation.backends.gekko.runner.solve` checks), 1 = APOPT.
     solver_options : tuple of str
         Lines of the solver's option file (GEKKO ``m.solver_options``), each ``"name value"``.
     mv_dcost_slope : float
         GEKKO MV_DCOST_SLOPE; 0 weights every move of a_m alike (GEKKO's default 0.1 makes the
         last of 75 steps' moves 8.4x dearer).
+    backend : {"gekko", "casadi"}
+        Which back end solves the problem: GEKKO's APM (the reference, the paper's studies'
+        default) or the same transcription compiled by CasADi (for speed: the closed loop,
+        sweeps, long studies).  ``solver``, ``solver_options`` and ``max_time`` are each back
+        end's own (CasADi: IPOPT's options, e.g. ``"linear_solver mumps"``).
 
     Raises
     ------
@@ -377,9 +387,13 @@ class MPCTuning:
     solver: int = checked(SOLVER, 3)
     solver_options: tuple[str, ...] = checked(SOLVER_OPTIONS, ("mu_strategy adaptive",))
     mv_dcost_slope: float = checked(DCOST_SLOPE, 0.0)
+    backend: str = checked(Choice(BACKENDS), "gekko")
 
     def __post_init__(self):
         check_fields(self)
+        if self.backend == "casadi" and self.solver != 3:
+            raise ScenarioValueError("MPCTuning.solver", self.solver,
+                                     "is not available on backend = 'casadi', which runs IPOPT: allowed: 3")
 
     @classmethod
     def paper_defaults(cls, **changes) -> MPCTuning:

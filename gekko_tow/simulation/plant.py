@@ -21,6 +21,12 @@ at the end (GEKKO's MV_TYPE=1, as the controller planned it).  :meth:`Plant.step
 interval; a plant that goes non-physical — a NaN, a link strained by more than
 ``max_strain``, the integrator giving up — raises :class:`~gekko_tow.errors.NonPhysicalPlant`
 carrying the samples flown up to then.
+
+LSODA integrates it with the exact Jacobian — by complex step through the numpy path of the
+same forces, with the gust field's own gradient — instead of a finite difference per state,
+which cuts its right-hand-side calls to a third (``benchmarks/plant_step.py``).  Its steps stay
+near 4 ms at the default tolerance: the cable's axial modes (up to ~130 rad/s for 5 links of
+the flight-test cable) are all but undamped.
 """
 from __future__ import annotations
 
@@ -38,6 +44,7 @@ from ..model.mothership import flight_variables
 from ..model.state import CableState
 from ..model.system import TowSystem
 from ..model.table import position_columns, trajectory_frame, vector_columns
+from .integrator import complex_step_jacobian
 from .turbulence import DiscreteGust, DrydenScales, DrydenTurbulence
 
 MAX_LINK_STRAIN = 0.10  # a link stretched 10 % (tension 10 % of E·A, 32 N here, 3 × the V.C limit) is broken
@@ -272,19 +279,22 @@ class Plant:
             return a0 + (a1 - a0) * ((t - t0) / duration)
 
         def rhs(t, y):
+            """ẏ of a state (S,) or of the Jacobian's complex-step batch (S, k)."""
+            batch = y.shape[1:]
+            commanded = command(t) if not batch else np.outer(command(t), np.ones(batch))
             pm, vg = y[:3], y[3:6]
-            accel = y[6:9] if lag > 0 else command(t)
+            accel = y[6:9] if lag > 0 else commanded
             joints = y[offset:]
-            points = np.vstack([pm, joints[:3 * n].reshape(n, 3)])
-            winds = None if self.turbulence is None else self.turbulence.wind(points, t)
+            winds = None if self.turbulence is None else \
+                self._joint_winds(np.concatenate([pm[None], joints[:3 * n].reshape(n, 3, *batch)]), t)
             ddot = joint_accelerations(self.system, self.model, self.mean_wind, pm, vg, joints, winds)
-            lagged = [(command(t) - accel) / lag] if lag > 0 else []
+            lagged = [(commanded - accel) / lag] if lag > 0 else []
             return np.concatenate([vg, accel, *lagged, joints[3 * n:], ddot])
 
         times = t0 + OUTPUT_STEP * np.arange(samples + 1)
         times[-1] = t0 + duration
         sol = solve_ivp(rhs, (t0, times[-1]), self._vector(state), method="LSODA", t_eval=times,
-                        rtol=self.rtol, atol=self.rtol)
+                        rtol=self.rtol, atol=self.rtol, jac=complex_step_jacobian(rhs))
         y, t = sol.y, sol.t
         acceleration = y[6:9] if lag > 0 else np.array([command(ti) for ti in t]).T
         frame = self._frame(t, y[:3], y[3:6], acceleration, y[offset:], np.array([command(ti) for ti in t]).T)
@@ -297,6 +307,15 @@ class Plant:
         end = y[:, -1]
         cable = CableState.from_vector(end[offset:], n)
         return PlantState(float(t[-1]), end[:3].copy(), end[3:6].copy(), acceleration[:, -1].copy(), cable), frame
+
+    def _joint_winds(self, points: np.ndarray, t: float) -> np.ndarray:
+        """The wind at joints 0..N, ``points`` (N+1, 3); or, for the Jacobian's complex-step batch
+        (N+1, 3, k), whose columns share one real state, w(Re p) + i (∂w/∂p) Im p: the field's
+        complex step, exact to rounding for so small an Im p, without reading it at complex points."""
+        if points.ndim == 2:
+            return self.turbulence.wind(points, t)
+        base = points[:, :, 0].real
+        return self.turbulence.wind(base, t)[:, :, None] + 1j * (self.turbulence.wind_gradient(base, t) @ points.imag)
 
     def _first_bad(self, frame: pd.DataFrame, y: np.ndarray):
         finite = np.all(np.isfinite(y), axis=0)

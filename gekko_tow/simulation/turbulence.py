@@ -204,10 +204,30 @@ def _energy_cdf(theta):
     return 3 * theta / 8 - np.sin(2 * theta) / 4 + np.sin(4 * theta) / 32
 
 
-def _isotropic_modes(rng: np.random.Generator, modes: int, sigma: float, length: float,
-                     min_wavelength: float):
-    """Wave vectors (M, 3), amplitude vectors (M, 3) ⊥ the waves, phases (M,) of one isotropic
-    divergence-free field with the Dryden energy spectrum; |k| stratified over its distribution."""
+def kept_fraction(length: float, min_wavelength: float) -> float:
+    """The share of σ² the field keeps when wavelengths below ``min_wavelength`` are left out:
+    ∫₀^k_max E(k) dk / ∫₀^∞ E(k) dk, k_max = 2π / ``min_wavelength``, for E ∝ (kL)⁴ / (1 + (kL)²)³.
+
+    Parameters
+    ----------
+    length : float
+        L, m.
+    min_wavelength : float
+        Shortest wavelength kept, m.
+
+    Returns
+    -------
+    float
+        In (0, 1]: 0.986 for L = 100 m and 5 m.
+    """
+    return float(_energy_cdf(np.arctan(2 * np.pi / min_wavelength * length)) / _energy_cdf(np.pi / 2))
+
+
+def _random_modes(rng: np.random.Generator, modes: int, length: float, min_wavelength: float):
+    """Wave vectors (M, 3), unit polarisations (M, 3) ⊥ the waves and phases (M,) of one
+    isotropic divergence-free field with the Dryden energy spectrum; |k| stratified over its
+    distribution.  Unscaled: with amplitudes σ √(6 kept / M) each component's variance is
+    σ² kept in expectation over realisations (a polarisation's component squared averages 1/3)."""
     theta_max = np.arctan(2 * np.pi / min_wavelength * length)
     grid = np.linspace(0.0, theta_max, 4097)
     cdf = _energy_cdf(grid) / _energy_cdf(theta_max)
@@ -218,16 +238,24 @@ def _isotropic_modes(rng: np.random.Generator, modes: int, sigma: float, length:
     polar = rng.normal(size=(modes, 3))
     polar -= (polar * direction).sum(axis=1, keepdims=True) * direction
     polar /= np.linalg.norm(polar, axis=1, keepdims=True)
-    kept = _energy_cdf(theta_max) / _energy_cdf(np.pi / 2)  # the spectrum's level is kept, not σ²
-    # Each component's variance along any long line is Σ a_i² / 2: scaled to σ² · kept exactly.
-    amplitude = polar * sigma * np.sqrt(2 * kept / (polar ** 2).sum(axis=0))
     phases = rng.uniform(0, 2 * np.pi, modes)
-    return k[:, None] * direction, amplitude, phases
+    return k[:, None] * direction, polar, phases
+
+
+def _isotropic_modes(rng: np.random.Generator, modes: int, sigma: float, length: float,
+                     min_wavelength: float):
+    """:func:`_random_modes` with amplitude vectors scaled per component so that this
+    realisation's variance along any long line, Σ a_i² / 2, is σ² · kept exactly."""
+    waves, polar, phases = _random_modes(rng, modes, length, min_wavelength)
+    kept = kept_fraction(length, min_wavelength)  # the spectrum's level is kept, not σ²
+    amplitude = polar * sigma * np.sqrt(2 * kept / (polar ** 2).sum(axis=0))
+    return waves, amplitude, phases
 
 
 class FrozenGust:
     """A gust pattern G frozen in the air mass and advected by ``mean_wind`` W (Taylor's
-    hypothesis): the gust at p and t is g(p, t) = G(p - W t), G given by ``_gust_in_air``."""
+    hypothesis): the gust at p and t is g(p, t) = G(p - W t), G given by ``_gust_in_air`` and
+    its gradient by ``_gradient_in_air``."""
 
     def gust(self, points, t) -> np.ndarray:
         """The gust (N, E, D, m/s) at ``points`` at time ``t``.
@@ -243,9 +271,7 @@ class FrozenGust:
         -------
         numpy.ndarray (..., 3)
         """
-        p = np.asarray(points, dtype=float)
-        in_air = p - np.asarray(t, dtype=float)[..., None] * np.asarray(self.mean_wind)
-        return self._gust_in_air(in_air)
+        return self._gust_in_air(self._in_air(points, t))
 
     def wind(self, points, t) -> np.ndarray:
         """Mean wind plus gust, W + g(p, t), at ``points`` at time ``t``.
@@ -261,6 +287,26 @@ class FrozenGust:
             N, E, D, m/s.
         """
         return np.asarray(self.mean_wind) + self.gust(points, t)
+
+    def wind_gradient(self, points, t) -> np.ndarray:
+        """∂w_a/∂p_b, the gust's spatial gradient (the mean wind is uniform), at ``points`` at
+        time ``t``: what an exact Jacobian of bodies flying through the field needs.
+
+        Parameters
+        ----------
+        points, t : array_like
+            As for :meth:`gust`.
+
+        Returns
+        -------
+        numpy.ndarray (..., 3, 3)
+            1/s; ``[..., a, b]`` is the derivative of component a along coordinate b.
+        """
+        return self._gradient_in_air(self._in_air(points, t))
+
+    def _in_air(self, points, t) -> np.ndarray:
+        """p - W t: where in the frozen pattern ``points`` are at ``t``."""
+        return np.asarray(points, dtype=float) - np.asarray(t, dtype=float)[..., None] * np.asarray(self.mean_wind)
 
 
 @dataclass(frozen=True)
@@ -317,6 +363,11 @@ class DrydenTurbulence(FrozenGust):
         waves, amplitudes, phases = self._fields
         return np.cos(x @ waves.T + phases) @ amplitudes
 
+    def _gradient_in_air(self, x: np.ndarray) -> np.ndarray:
+        waves, amplitudes, phases = self._fields
+        rate = -np.sin(x @ waves.T + phases)  # d cos(k·x + φ) / d(k·x), per mode
+        return (amplitudes.T * rate[..., None, :]) @ waves
+
 
 @dataclass(frozen=True)
 class DiscreteGust(FrozenGust):
@@ -359,8 +410,17 @@ class DiscreteGust(FrozenGust):
             raise ScenarioError(f"discrete gust direction = {self.direction!r}: must not be zero")
         object.__setattr__(self, "direction", tuple(d / norm for d in self.direction))
 
+    def _past(self, x: np.ndarray):
+        """The distance past the front and whether that is inside the gust."""
+        past = (x - np.asarray(self.start)) @ np.asarray(self.direction)
+        return past, (past >= 0) & (past <= 2 * self.length)
+
     def _gust_in_air(self, x: np.ndarray) -> np.ndarray:
-        past = (x - np.asarray(self.start)) @ np.asarray(self.direction)  # distance past the front
-        shape = np.where((past >= 0) & (past <= 2 * self.length),
-                         0.5 * (1 - np.cos(np.pi * past / self.length)), 0.0)
+        past, inside = self._past(x)
+        shape = np.where(inside, 0.5 * (1 - np.cos(np.pi * past / self.length)), 0.0)
         return shape[..., None] * np.asarray(self.amplitude)
+
+    def _gradient_in_air(self, x: np.ndarray) -> np.ndarray:
+        past, inside = self._past(x)
+        slope = np.where(inside, 0.5 * np.pi / self.length * np.sin(np.pi * past / self.length), 0.0)
+        return slope[..., None, None] * np.outer(self.amplitude, self.direction)
