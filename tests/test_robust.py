@@ -62,3 +62,19 @@ def test_the_spread_names_the_kept_start_and_counts_the_honest_ones_at_its_optim
     solved = gt.RobustSolve(None, starts)
     assert solved.best_start == "b"  # the lowest honest Φ; c tracks better but breaks its limits
     assert solved.describe() == "robust: best of 3 starts (b); 2 of 3 within 0.1% of its Φ_tracking"
+
+
+def test_a_robust_study_case_is_solved_robustly_and_keeps_its_spread(monkeypatch):
+    from types import SimpleNamespace
+
+    from gekko_tow.reporting import study
+
+    starts = pd.DataFrame({"start": ["a", "b"], "status": ["ok", "ok"], "tracking_m2s": [1.0, 9.0],
+                           "at_best": [True, False]})
+    result = SimpleNamespace(wall_time_s=1.0, iterations=3, objective=1.0, replay=None)
+    asked = []
+    monkeypatch.setattr(study, "robust_solve", lambda p, t: asked.append(p) or gt.RobustSolve(result, starts))
+    case = gt.Case("fragile", WINDY, robust=True)
+    [outcome] = gt.run_cases([case])
+    assert asked == [WINDY] and outcome.case is case and outcome.result is result
+    assert outcome.spread == "robust: best of 2 starts (a); 1 of 2 within 0.1% of its Φ_tracking"

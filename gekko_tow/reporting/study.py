@@ -11,7 +11,6 @@ from __future__ import annotations
 import concurrent.futures
 import contextlib
 import contextvars
-import dataclasses
 import os
 import signal
 import sys
@@ -54,7 +53,8 @@ class Case:
         continuation it came from: :func:`continue_in_wind`).
     robust : bool
         Solve from several starts instead (:func:`~gekko_tow.optimisation.robust.robust_solve`,
-        ``guess`` unused), for a case on a knife edge; ``started_from`` then tells the spread.
+        ``guess`` unused), for a case on a knife edge; its outcome's ``spread`` tells how they
+        went (the study's ``started from`` column), and it is never re-used from a cache.
     """
 
     name: str
@@ -77,11 +77,15 @@ class Outcome:
         The solved, replayed trajectory; ``None`` if the case failed.
     error : str or None
         Why it failed (the solver's status), if it did.
+    spread : str or None
+        A robust case's starts and how many reached its optimum
+        (:meth:`~gekko_tow.optimisation.robust.RobustSolve.describe`).
     """
 
     case: Case
     result: TrajectoryResult | None
     error: str | None = None
+    spread: str | None = None
 
     @property
     def ok(self) -> bool:
@@ -95,7 +99,7 @@ def _solve(case: Case) -> tuple[Outcome, float]:
     try:
         if case.robust:
             solved = robust_solve(case.problem, case.tuning)
-            outcome = Outcome(dataclasses.replace(case, started_from=solved.describe()), solved.result)
+            outcome = Outcome(case, solved.result, spread=solved.describe())
         else:
             outcome = Outcome(case, solve_trajectory(case.problem, case.tuning, guess=case.guess))
     except SolveError as err:
@@ -379,7 +383,8 @@ def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]
 
     outcomes = {}
     for case in cases:
-        kept = cache.get(run.study, case) if cache is not None else None
+        # A robust case is not kept: its spread of starts is part of its outcome.
+        kept = cache.get(run.study, case) if cache is not None and not case.robust else None
         if kept is not None:
             result, solved = kept
             outcomes[case.name] = Outcome(case, result)
@@ -398,7 +403,7 @@ def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]
             drift = f", replay drift {r.replay.drift_m:.3f} m" if r.replay else ""
             say(f"{outcome.case.name}: done in {r.wall_time_s:.1f} s, {r.iterations} IPOPT iterations, "
                 f"objective {r.objective:.4g}{drift}")
-            if cache is not None and not cache.put(run.study, outcome.case, r):
+            if cache is not None and not outcome.case.robust and not cache.put(run.study, outcome.case, r):
                 say(f"{outcome.case.name}: not kept in the cache (not describable as data, or the cache "
                     f"cannot be written); the next run solves it again")
         else:
@@ -447,7 +452,8 @@ def outcome_table(outcomes: list[Outcome]) -> pd.DataFrame:
     """
     rows = []
     for o in outcomes:
-        row = {"case": o.case.name, "status": "ok" if o.ok else "failed", "started_from": o.case.started_from}
+        row = {"case": o.case.name, "status": "ok" if o.ok else "failed",
+               "started_from": o.spread or ("robust" if o.case.robust else o.case.started_from)}
         if o.ok:
             row.update(summarize(o.result))
         else:
