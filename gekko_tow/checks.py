@@ -14,6 +14,7 @@ import functools
 import inspect
 import math
 import numbers
+import os
 import types
 import typing
 from dataclasses import dataclass
@@ -192,6 +193,19 @@ class Instance:
 
 
 @dataclass(frozen=True)
+class FilePath:
+    """A path (a str or os.PathLike, not blank, no NUL) to ``what``; returned as given."""
+
+    what: str
+
+    def check(self, name: str, value: Any, error: Error) -> Any:
+        text = os.fspath(value) if isinstance(value, os.PathLike) else value
+        if not isinstance(text, str) or not text.strip() or "\0" in text:
+            raise error(name, value, f"is not a path to {self.what}")
+        return value
+
+
+@dataclass(frozen=True)
 class OrNone:
     """None, or a value that passes ``rule``."""
 
@@ -286,9 +300,23 @@ DCOST_SLOPE = Real("", 0.0, 10.0)             # GEKKO MV_DCOST_SLOPE
 # ---- CableModel ----
 SLACK_SMOOTHING = Real("", 0.0, 0.1, open="both")
 # ---- The command line ----
-JOBS = Integer(1, 64)                         # reproduce --jobs: solver processes at a time
+PLANT_LINKS = Integer(1, 50)                  # links of a closed-loop flight's plant (fly --plant-links)
+JOBS = Integer(1, 64)                         # reproduce --jobs, sweep --workers: solver processes at a time
+# A sweep's cases: each is a solve of 20-150 s, so 10 000 keep 64 workers busy for about a day,
+# and a grid beyond that is far more likely a slip (a list of a thousand where ten were meant).
+MAX_CASES = 10_000
+CONNECT_TIMEOUT = Real("s", 0.1, 600.0)       # waiting for an existing dask scheduler to answer
+PORT = Integer(1, 65535)
 # ---- Files ----
-FILE_BYTES = 1 << 20                          # a scenario or model file is at most 1 MiB
+FILE_BYTES = 1 << 20                          # a scenario, model, sweep or waypoint file is at most 1 MiB
+TABLE_BYTES = 1 << 28                         # a saved result's or a sweep's table (CSV) is at most 256 MiB
+# ---- Waypoint files ----
+# Each waypoint of an open path is two GEKKO intermediates at every collocation node, and the
+# path's checks cost waypoints x samples: beyond these a file describes no path the solver could take.
+MAX_WAYPOINTS = 500
+MAX_HARMONICS = 90                            # a closed path's series: APM takes ~90 terms, not 180 (WIND_MARGIN)
+WAYPOINT_TIME = Real("s", -100_000.0, 100_000.0)  # a waypoint's time_s
+WAYPOINT_SPAN = Real("s", 0.0, 7200.0, open="low")  # first to last waypoint: a horizon and a lead-in
 
 
 # ---- The package's own objects passed to its public functions ----

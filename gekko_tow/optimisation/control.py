@@ -13,7 +13,8 @@ from typing import Callable
 
 import numpy as np
 
-from ..errors import ScenarioError, SolveError
+from ..checks import SOLVER_OPTIONS
+from ..errors import ScenarioError, ScenarioValueError, SolveError
 from ..model.state import CableState
 from ..simulation.plant import Plant, PlantState, resample_cable
 from .problem import MPCTuning
@@ -81,6 +82,8 @@ class ClosedLoopSettings:
                                    or not (np.isfinite(memory) and memory > 0)):
             raise ScenarioError(f"closed-loop gust_memory = {memory!r} s: must be None (hold the gust) "
                                 f"or a finite number > 0")
+        object.__setattr__(self, "solver_options", SOLVER_OPTIONS.check(
+            "ClosedLoopSettings.solver_options", self.solver_options, ScenarioValueError))
 
 
 @dataclass(frozen=True)

@@ -34,6 +34,7 @@ class GekkoModel:
     cable: object
     cvs: dict
     clock: object
+    inequalities: tuple = ()  # the extension's, held out of the COLDSTART pass
 
 
 def build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend: Extension | None,
@@ -101,11 +102,14 @@ def build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend: 
         cv.SPHI, cv.SPLO = band.high, band.low
         cv.WSPHI = cv.WSPLO = band.weight
         cv.TAU, cv.TR_INIT = tuning.tau, tuning.tr_init
+    inequalities = ()
     if extend is not None:
+        before = len(m._equations)
         extend(m, ModelVariables(problem, tuning, times, clock, ms.position, ms.air_velocity,
                                  ms.inertial_velocity, ms.acceleration, cable.positions, cable.velocities,
                                  list(cable.forces.tension), dict(cvs)))
-    return GekkoModel(m, ms, cable, cvs, clock)
+        inequalities = tuple(e for e in m._equations[before:] if "<" in str(e) or ">" in str(e))
+    return GekkoModel(m, ms, cable, cvs, clock, inequalities)
 
 
 def make_periodic(m, built: GekkoModel) -> None:
@@ -149,10 +153,13 @@ def solve_problem(problem: TrackingProblem, tuning: MPCTuning, guess: Guess, *, 
         built = build(m, problem, tuning, guess, extend)
         timings = {"build": time.perf_counter() - built_at}
         m.options.COLDSTART, m.options.DIAGLEVEL = 1, int(timers)
+        # The pass simulates (every MV fixed: no degree of freedom), and an inequality's slack is one.
+        m._equations[:] = [e for e in m._equations if e not in built.inequalities]
         try:
             presolve = solve(m, keep_folder=True, max_time=tuning.max_time)
         except SolveError as err:
             raise _released(err, keep_folder) from None
+        m._equations.extend(built.inequalities)
         for a, values in zip(built.mothership.acceleration, guess.accelerations):
             a.value = values  # after a solve u[0] would otherwise silently become 1.0
         m.options.COLDSTART, m.options.TIME_SHIFT = 0, 0
