@@ -22,6 +22,7 @@ from .errors import (
     ModelFileError,
     ModelValueError,
     NonPhysicalPlant,
+    PoorLocalOptimum,
     ResultFileError,
     ScenarioError,
     SimulationError,
@@ -66,6 +67,7 @@ from .optimisation.closed_loop import WIND_MODES as CLOSED_LOOP_WIND_MODES
 from .optimisation.extensions import AltitudeFloor, ModelVariables, altitude_floor
 from .optimisation.guess import Guess, fly_along, fly_in, fly_onto, initial_guess, prescribed_start, warm_start
 from .optimisation.problem import MPCTuning, TrackingProblem
+from .optimisation.robust import RobustSolve, robust_solve
 from .optimisation.trajectory import TrajectoryResult, solve_trajectory, wind_continuation, with_wind
 from .reporting.flights import flight_table, write_flights
 from .reporting.markdown import markdown_table, staged_output
@@ -122,6 +124,7 @@ __all__ = [
 ]
 
 
+__all__ += ["PoorLocalOptimum", "RobustSolve", "robust_solve"]
 __all__ += [
     "CLOSED_LOOP_WIND_MODES", "CONTROLLER_TUNING", "ClosedLoopSettings", "DiscreteGust", "DrydenScales",
     "DrydenTurbulence",

@@ -38,6 +38,7 @@ from ..checks import CONNECT_TIMEOUT, JOBS, PLANT_LINKS, TAU
 from ..errors import (
     LimitsViolated,
     ModelError,
+    PoorLocalOptimum,
     ScenarioError,
     ScenarioValueError,
     SimulationError,
@@ -49,6 +50,7 @@ from ..optimisation.backends import BACKENDS
 from ..optimisation.closed_loop import CONTROLLER_TUNING, WIND_MODES
 from ..optimisation.problem import MPCTuning
 from ..optimisation.report import OPTIMISATION_LOG
+from ..optimisation.robust import robust_solve
 from ..optimisation.trajectory import solve_trajectory, solver_log
 from ..reporting.cache import ResultCache, default_cache_dir
 from ..reporting.markdown import markdown_table, staged_output
@@ -500,17 +502,23 @@ def _solve(args) -> int:
     print(f"solving {scenario.name} ({scenario.title}): {span}, {problem.initial} initial state, "
           f"wind {problem.wind} m/s", flush=True)
     name = f"{scenario.name}{FAILED_TAG}"
+    robust = None
     try:
-        result = solve_trajectory(problem, _tuning(scenario, args), keep_folder=args.keep_folder)
-    except LimitsViolated as err:
+        if scenario.robust:
+            robust = robust_solve(problem, _tuning(scenario, args))
+            result = robust.result
+        else:
+            result = solve_trajectory(problem, _tuning(scenario, args), keep_folder=args.keep_folder)
+    except (LimitsViolated, PoorLocalOptimum) as err:
         # Not a solution: written for diagnosis under names that say so, then exit code 1.
+        what = "breaks its limits" if isinstance(err, LimitsViolated) else "is a poor local optimum"
+        detail = "\n".join(f"- {v}" for v in err.violations) if isinstance(err, LimitsViolated) else f"- {err}"
         with staged_output(out) as scratch:
             _write_solution(err.result, scenario, scratch, name,
                             f"**NOT A SOLUTION.** Scenario `{scenario.name}`: `gekko-tow solve` found a "
-                            f"trajectory that breaks its limits, written for diagnosis only:\n\n"
-                            + "\n".join(f"- {v}" for v in err.violations))
+                            f"trajectory that {what}, written for diagnosis only:\n\n" + detail)
             (scratch / f"{name}_solver.log").write_text(solver_log(err.result), encoding="utf-8")
-        print(f"wrote the trajectory that breaks its limits, for diagnosis only: {out}/{name}_*")
+        print(f"wrote the trajectory that {what}, for diagnosis only: {out}/{name}_*")
         raise
     except SolveError as err:
         # No trajectory to write (GEKKO loads nothing from a failed solve): the solver's log and why.
@@ -520,7 +528,12 @@ def _solve(args) -> int:
         raise
     with staged_output(out) as scratch:
         row = _write_solution(result, scenario, scratch, scenario.name,
-                              f"Scenario `{scenario.name}`, solved by `gekko-tow solve`.")
+                              f"Scenario `{scenario.name}`, solved by `gekko-tow solve`."
+                              + (f" {robust.describe()}." if robust else ""))
+        if robust:
+            robust.starts.to_csv(scratch / f"{scenario.name}_starts.csv", index=False)
+    if robust:
+        print(robust.describe())
     print(f"solved in {result.wall_time_s:.1f} s wall time on {result.tuning.backend}, {result.presolve.iterations} + "
           f"{result.report.iterations} iterations (COLDSTART pass + optimisation), "
           f"objective {result.objective:.6g} (tracking {row['tracking_m2s']:.4g} m²s)")

@@ -25,6 +25,7 @@ import pandas as pd
 from ..checks import typed_arguments
 from ..errors import ScenarioError, SolveError, Terminated
 from ..optimisation.problem import MPCTuning, TrackingProblem
+from ..optimisation.robust import robust_solve
 from ..optimisation.trajectory import TrajectoryResult, solve_trajectory
 from ..simulation.replay import BAND_TOLERANCE, DRIFT_LIMIT_M
 from .cache import ResultCache
@@ -50,6 +51,10 @@ class Case:
     started_from : str
         How that guess was found, for the study's table (``"fly-in"``, or the wind
         continuation it came from: :func:`continue_in_wind`).
+    robust : bool
+        Solve from several starts instead (:func:`~gekko_tow.optimisation.robust.robust_solve`,
+        ``guess`` unused), for a case on a knife edge; its outcome's ``spread`` tells how they
+        went (the study's ``started from`` column), and it is never re-used from a cache.
     """
 
     name: str
@@ -57,6 +62,7 @@ class Case:
     tuning: MPCTuning = MPCTuning()
     guess: TrajectoryResult | None = None
     started_from: str = "fly-in"
+    robust: bool = False
 
 
 @dataclass(frozen=True)
@@ -71,11 +77,15 @@ class Outcome:
         The solved, replayed trajectory; ``None`` if the case failed.
     error : str or None
         Why it failed (the solver's status), if it did.
+    spread : str or None
+        A robust case's starts and how many reached its optimum
+        (:meth:`~gekko_tow.optimisation.robust.RobustSolve.describe`).
     """
 
     case: Case
     result: TrajectoryResult | None
     error: str | None = None
+    spread: str | None = None
 
     @property
     def ok(self) -> bool:
@@ -87,7 +97,11 @@ def _solve(case: Case) -> tuple[Outcome, float]:
     """The case's outcome and its wall time, s (a failed case's too)."""
     start = time.perf_counter()
     try:
-        outcome = Outcome(case, solve_trajectory(case.problem, case.tuning, guess=case.guess))
+        if case.robust:
+            solved = robust_solve(case.problem, case.tuning)
+            outcome = Outcome(case, solved.result, spread=solved.describe())
+        else:
+            outcome = Outcome(case, solve_trajectory(case.problem, case.tuning, guess=case.guess))
     except SolveError as err:
         outcome = Outcome(case, None, str(err))
     return outcome, time.perf_counter() - start
@@ -369,7 +383,8 @@ def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]
 
     outcomes = {}
     for case in cases:
-        kept = cache.get(run.study, case) if cache is not None else None
+        # A robust case is not kept: its spread of starts is part of its outcome.
+        kept = cache.get(run.study, case) if cache is not None and not case.robust else None
         if kept is not None:
             result, solved = kept
             outcomes[case.name] = Outcome(case, result)
@@ -389,7 +404,7 @@ def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]
             say(f"{outcome.case.name}: done in {r.wall_time_s:.1f} s, {r.presolve.iterations} + {r.report.iterations} "
                 f"iterations (COLDSTART pass + optimisation), "
                 f"objective {r.objective:.4g}{drift}")
-            if cache is not None and not cache.put(run.study, outcome.case, r):
+            if cache is not None and not outcome.case.robust and not cache.put(run.study, outcome.case, r):
                 say(f"{outcome.case.name}: not kept in the cache (not describable as data, or the cache "
                     f"cannot be written); the next run solves it again")
         else:
@@ -438,7 +453,8 @@ def outcome_table(outcomes: list[Outcome]) -> pd.DataFrame:
     """
     rows = []
     for o in outcomes:
-        row = {"case": o.case.name, "status": "ok" if o.ok else "failed", "started_from": o.case.started_from}
+        row = {"case": o.case.name, "status": "ok" if o.ok else "failed",
+               "started_from": o.spread or ("robust" if o.case.robust else o.case.started_from)}
         if o.ok:
             row.update(summarize(o.result))
         else:
