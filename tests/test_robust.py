@@ -71,7 +71,8 @@ def test_a_robust_study_case_is_solved_robustly_and_keeps_its_spread(monkeypatch
 
     starts = pd.DataFrame({"start": ["a", "b"], "status": ["ok", "ok"], "tracking_m2s": [1.0, 9.0],
                            "at_best": [True, False]})
-    result = SimpleNamespace(wall_time_s=1.0, iterations=3, objective=1.0, replay=None)
+    result = SimpleNamespace(wall_time_s=1.0, iterations=3, objective=1.0, replay=None,
+                             presolve=SimpleNamespace(iterations=1), report=SimpleNamespace(iterations=2))
     asked = []
     monkeypatch.setattr(study, "robust_solve", lambda p, t: asked.append(p) or gt.RobustSolve(result, starts))
     case = gt.Case("fragile", WINDY, robust=True)
