@@ -35,6 +35,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from workers import worker_result  # benchmarks/workers.py, beside this script
+
 PAPER_CASES = ("sec5a_wind0_free", "sec5a_wind5_free", "sec5a_wind10_free",
                "sec5b_wind5_free", "sec5b_wind10_free",
                "sec5c_towin_wind0", "sec5c_towin_wind5", "sec5c_towin_wind10")
@@ -203,21 +205,8 @@ def run_isolated(name: str, lever: str | None = None, pythonpath: str | None = N
     command = ["nice", "-n", "5", sys.executable, __file__, "--worker", name]
     if lever:
         command += ["--lever", lever]
-    worker = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        stdout, stderr = worker.communicate()
-    except BaseException:  # interrupted: the worker unwinds its solve (apm, run folder) first
-        worker.terminate()
-        try:
-            worker.communicate(timeout=10)
-        except subprocess.TimeoutExpired:
-            worker.kill()
-            worker.communicate()
-        raise
-    for line in stdout.splitlines():
-        if line.startswith("RESULT "):
-            return json.loads(line[len("RESULT "):])
-    return {"case": name, "failed": (stderr.strip().splitlines() or ["no output"])[-1]}
+    result, why = worker_result(command, env)
+    return result if result is not None else {"case": name, "failed": why}
 
 
 def checkout(revision: str, into: str) -> str:

@@ -33,6 +33,7 @@ import time
 from pathlib import Path
 
 from mpc_cases import _terminated, checkout
+from workers import worker_result  # benchmarks/workers.py, beside this script
 
 BASELINE = "468227f"  # the revision before the plant's exact Jacobian
 MEASURES = ("wall_s", "cpu_s", "nfev", "njev")
@@ -130,21 +131,10 @@ def run_isolated(pythonpath: str | None, links: int, flight_s: float, rtol: floa
     command = ["nice", "-n", "10", sys.executable, __file__, "--worker", "--links", str(links),
                "--duration", str(flight_s), "--closed-loop", str(closed_loop_s)] + \
         ([] if rtol is None else ["--rtol", str(rtol)])
-    worker = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        stdout, stderr = worker.communicate()
-    except BaseException:  # interrupted: the worker unwinds (a GEKKO solve: apm, run folder) first
-        worker.terminate()
-        try:
-            worker.communicate(timeout=10)
-        except subprocess.TimeoutExpired:
-            worker.kill()
-            worker.communicate()
-        raise
-    for line in stdout.splitlines():
-        if line.startswith("RESULT "):
-            return json.loads(line[len("RESULT "):])
-    raise RuntimeError(f"worker failed: {(stderr.strip().splitlines() or ['no output'])[-1]}")
+    result, why = worker_result(command, env)
+    if result is None:
+        raise RuntimeError(f"worker failed: {why}")
+    return result
 
 
 def apart_m(a: list, b: list) -> float:

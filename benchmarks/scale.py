@@ -17,11 +17,11 @@ import json
 import os
 import platform
 import resource
-import subprocess
 import sys
 import time
 
 import numpy as np
+from workers import worker_result  # benchmarks/workers.py, beside this script
 
 SCENARIO = "sec5a_wind0_given"
 
@@ -55,12 +55,8 @@ def measure(backend: str, links: int, steps: int) -> dict:
 
 def run_isolated(backend: str, links: int, steps: int) -> dict:
     command = ["nice", "-n", "5", sys.executable, __file__, "--worker", backend, str(links), str(steps)]
-    done = subprocess.run(command, capture_output=True, text=True)
-    for line in done.stdout.splitlines():
-        if line.startswith("RESULT "):
-            return json.loads(line[len("RESULT "):])
-    return {"backend": backend, "links": links, "steps": steps,
-            "failed": (done.stderr.strip().splitlines() or ["no output"])[-1]}
+    result, why = worker_result(command)
+    return result if result is not None else {"backend": backend, "links": links, "steps": steps, "failed": why}
 
 
 COLUMNS = (("guess_s", "guess", ".1f"), ("build_s", "build", ".1f"), ("presolve_s", "pre s", ".1f"),

@@ -24,9 +24,10 @@ import os
 import platform
 import resource
 import signal
-import subprocess
 import sys
 import time
+
+from workers import worker_result  # benchmarks/workers.py, beside this script
 
 PAPER_CASES = ("sec5a_wind0_free", "sec5a_wind5_free", "sec5a_wind10_free",
                "sec5b_wind5_free", "sec5b_wind10_free",
@@ -83,22 +84,8 @@ def run_isolated(kernel: str, *worker: str) -> dict:
     env.pop("OPENBLAS_CORETYPE", None)
     if kernel != "default":
         env["OPENBLAS_CORETYPE"] = kernel
-    process = subprocess.Popen(["nice", "-n", "10", sys.executable, __file__, "--worker", *worker], env=env,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        stdout, stderr = process.communicate()
-    except BaseException:  # interrupted: the worker unwinds its solve (apm, run folder) first
-        process.terminate()
-        try:
-            process.communicate(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.communicate()
-        raise
-    for line in stdout.splitlines():
-        if line.startswith("RESULT "):
-            return json.loads(line[len("RESULT "):])
-    return {"case": worker[0], "status": "worker failed: " + (stderr.strip().splitlines() or ["no output"])[-1]}
+    result, why = worker_result(["nice", "-n", "10", sys.executable, __file__, "--worker", *worker], env)
+    return result if result is not None else {"case": worker[0], "status": f"worker failed: {why}"}
 
 
 def _phi(row: dict) -> str:

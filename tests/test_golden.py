@@ -1,6 +1,7 @@
 """The golden table of the paper's cases and its tolerances (the solves are compared in the
 study tests, on the solutions they compute anyway)."""
 import importlib.util
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,8 @@ BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
 
 
 def _module(name: str):
+    if str(BENCHMARKS) not in sys.path:  # as when run as a script: its sibling modules (workers.py) import
+        sys.path.append(str(BENCHMARKS))
     spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
