@@ -27,7 +27,6 @@ import platform
 import re
 import resource
 import shutil
-import signal
 import statistics
 import subprocess
 import sys
@@ -35,7 +34,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from workers import worker_result  # benchmarks/workers.py, beside this script
+from workers import run_benchmark, worker_result  # benchmarks/workers.py, beside this script
 
 PAPER_CASES = ("sec5a_wind0_free", "sec5a_wind5_free", "sec5a_wind10_free",
                "sec5b_wind5_free", "sec5b_wind10_free",
@@ -281,18 +280,6 @@ def main(argv=None) -> int:
     return 1 if any("failed" in r for v in rows.values() for r in v) else 0
 
 
-def _terminated(signum, frame):
-    """SIGTERM unwinds like Ctrl-C, once.  (A worker may import an old revision, which has no
-    ``gt.run_script``; so the benchmark, a script beside the package, carries its own handler.)"""
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    raise KeyboardInterrupt
-
 
 if __name__ == "__main__":
-    signal.signal(signal.SIGTERM, _terminated)
-    try:
-        sys.exit(main())
-    except KeyboardInterrupt:
-        print("mpc_cases.py: interrupted", file=sys.stderr)
-        sys.exit(130)
+    run_benchmark(main, "mpc_cases.py")

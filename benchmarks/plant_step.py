@@ -24,7 +24,6 @@ import argparse
 import json
 import os
 import platform
-import signal
 import statistics
 import subprocess
 import sys
@@ -32,8 +31,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from mpc_cases import _terminated, checkout
-from workers import worker_result  # benchmarks/workers.py, beside this script
+from mpc_cases import checkout
+from workers import run_benchmark, worker_result  # benchmarks/workers.py, beside this script
 
 BASELINE = "468227f"  # the revision before the plant's exact Jacobian
 MEASURES = ("wall_s", "cpu_s", "nfev", "njev")
@@ -204,9 +203,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    signal.signal(signal.SIGTERM, _terminated)  # SIGTERM unwinds like Ctrl-C (temporary folder, worker)
-    try:
-        sys.exit(main())
-    except KeyboardInterrupt:
-        print("plant_step.py: interrupted", file=sys.stderr)
-        sys.exit(130)
+    run_benchmark(main, "plant_step.py")

@@ -21,7 +21,7 @@ import sys
 import time
 
 import numpy as np
-from workers import worker_result  # benchmarks/workers.py, beside this script
+from workers import run_benchmark, worker_result  # benchmarks/workers.py, beside this script
 
 SCENARIO = "sec5a_wind0_given"
 
@@ -118,4 +118,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_benchmark(main, "scale.py")

@@ -23,11 +23,10 @@ import json
 import os
 import platform
 import resource
-import signal
 import sys
 import time
 
-from workers import worker_result  # benchmarks/workers.py, beside this script
+from workers import run_benchmark, worker_result  # benchmarks/workers.py, beside this script
 
 PAPER_CASES = ("sec5a_wind0_free", "sec5a_wind5_free", "sec5a_wind10_free",
                "sec5b_wind5_free", "sec5b_wind10_free",
@@ -150,16 +149,6 @@ def main(argv=None) -> int:
     return 1 if any(verdicts) else 0
 
 
-def _terminated(signum, frame):
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    raise KeyboardInterrupt
-
 
 if __name__ == "__main__":
-    signal.signal(signal.SIGTERM, _terminated)
-    try:
-        sys.exit(main())
-    except KeyboardInterrupt:
-        print("sensitivity.py: interrupted", file=sys.stderr)
-        sys.exit(130)
+    run_benchmark(main, "sensitivity.py")

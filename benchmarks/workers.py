@@ -3,7 +3,9 @@ that unwinds its own solve (apm, run folder) before it is killed."""
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
+import sys
 
 
 def worker_result(command: list, env: dict | None = None) -> tuple[dict | None, str]:
@@ -24,3 +26,22 @@ def worker_result(command: list, env: dict | None = None) -> tuple[dict | None, 
         if line.startswith("RESULT "):
             return json.loads(line[len("RESULT "):]), ""
     return None, (stderr.strip().splitlines() or ["no output"])[-1]
+
+
+def _terminated(signum, frame):
+    """SIGTERM unwinds like Ctrl-C, once."""
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    raise KeyboardInterrupt
+
+
+def run_benchmark(main, name: str) -> None:
+    """Run a benchmark's ``main()`` and exit with its code; SIGTERM and Ctrl-C unwind its workers
+    and end it with one line and 130.  (A worker may import an old revision, which has no
+    ``gt.run_script``; so the benchmarks, scripts beside the package, carry their own handler.)"""
+    signal.signal(signal.SIGTERM, _terminated)
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted", file=sys.stderr)
+        sys.exit(130)
