@@ -21,8 +21,8 @@ from ...control import MEASURED_CVS, ClosedLoopSettings, Measurement, PlanFollow
 from ...guess import Guess
 from ...problem import MPCTuning, TrackingProblem
 from ...transcription import first_order, node_times
-from .nlp import Structure, compiled, point_function
-from .transcription import imajor, initial_point, parameters, run, solution, state_matrix
+from .nlp import Structure, compiled
+from .transcription import coldstart, cvs_at, imajor, initial_point, parameters, run, state_matrix
 
 # A warm start from the shifted optimum, multipliers included: IPOPT starts near the central path.
 WARM_START = (("warm_start_init_point", "yes"), ("warm_start_bound_push", 1e-6),
@@ -46,7 +46,6 @@ class Controller(PlanFollower):
         points = node_times(self.times, tuning.nodes).size
         self.decay = np.ones(points) if settings.gust_memory is None else \
             imajor(first_order(1.0, 0.0, settings.gust_memory, self.times, tuning.nodes))
-        self.bias = np.zeros(len(self.cold.structure.cv_names))
         self.first = self._first_solve(guess)
 
     def _first_solve(self, guess: Guess) -> StepRecord:
@@ -55,15 +54,14 @@ class Controller(PlanFollower):
         start = time.perf_counter()
         states = state_matrix(guess.frame, problem.wind, problem.system.cable.links)
         accelerations = np.asarray(guess.accelerations, dtype=float)
-        init = nlp.pack("x", initial_point(nlp, self.times, states, accelerations))
+        init = initial_point(nlp, self.times, states, accelerations)
         p = parameters(nlp, problem, self.tuning, y0=self._cvs(states[:, 0], accelerations[:, 0], None))
         iterations, status, fallback = 0, "", False
         try:
-            presolved, pre = run(nlp, init, p, nlp.bounds(start=states[:, 0], first_move=None, moves=accelerations,
-                                                          periodic=False), label="COLDSTART pass")
+            start_z, pre = coldstart(nlp, init, p)
             iterations += pre.iterations
             bounds = nlp.bounds(start=states[:, 0], first_move=accelerations[:, 0], moves=None, periodic=False)
-            out, report = run(nlp, np.asarray(presolved["x"]).ravel(), p, bounds)
+            out, report = run(nlp, start_z, p, bounds)
             iterations += report.iterations
             status = report.status
             self._keep(out)
@@ -71,7 +69,7 @@ class Controller(PlanFollower):
             status, fallback = f"failed: {err.status}", True
             iterations += err.iterations or 0
             self.plan = accelerations.copy()  # fly the guess (a flyable loiter)
-            self.z = init
+            self.z = nlp.pack("x", init)
             self.lam_x, self.lam_g = np.zeros(nlp.size_x), np.zeros(nlp.size_g)
         self.plan_step = 0
         return StepRecord(0.0, time.perf_counter() - start, iterations, status, fallback, np.nan,
@@ -84,8 +82,7 @@ class Controller(PlanFollower):
 
     def _cvs(self, x0: np.ndarray, a0: np.ndarray, wind) -> np.ndarray:
         """The CVs at t_k of state ``x0`` flying ``a0`` in ``wind`` (joints 0..N; None: the mean)."""
-        w = self.joint_wind(wind).ravel()
-        return np.asarray(point_function(self.cold.structure)(x0, a0, w)[1]).ravel()
+        return cvs_at(self.cold, x0, a0, self.joint_wind(wind))
 
     def _point_wind(self, model_wind: np.ndarray) -> np.ndarray:
         """The wind at every point and joint, (points, N+1, 3): mean + gust × decay."""
@@ -117,7 +114,3 @@ class Controller(PlanFollower):
                               label=f"re-solve at {measurement.time:g} s")
             return report, lambda: self._keep(out)
         return self.resolved(step, measurement.time, model_wind, attempt)
-
-    def predicted(self) -> dict:
-        """The newest plan's time-point arrays (as :class:`~gekko_tow.optimisation.report.Solution`'s)."""
-        return solution(self.nlp, self.problem, self.z)

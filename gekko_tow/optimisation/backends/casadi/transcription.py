@@ -16,7 +16,7 @@ from ...guess import Guess
 from ...problem import MPCTuning, TrackingProblem
 from ...report import Solution, SolveReport, headed
 from ...transcription import counted, dead_bands, node_times, param_at_nodes, point_weight, reference_trajectories
-from .nlp import SUCCESS, Structure, TowNLP, compiled, step_simulator
+from .nlp import SUCCESS, Structure, TowNLP, compiled, point_function, step_simulator
 
 EXTENDS = False  # the extend= hook adds GEKKO objects: solve_trajectory refuses it here before any work
 
@@ -75,6 +75,27 @@ def collocated_flight(nlp: TowNLP, init: dict, wind: np.ndarray) -> tuple[dict, 
     return {**init, "X": xs.reshape(s.states, p * k)}, report
 
 
+def cvs_at(nlp: TowNLP, x0: np.ndarray, a0: np.ndarray, joint_wind) -> np.ndarray:
+    """The CVs of state ``x0`` flying ``a0`` in the wind at joints 0..N, (N+1, 3): the point
+    function at one instant (t₀, for the reference trajectories and the measured CVs' bias)."""
+    wind = np.asarray(joint_wind, dtype=float).ravel()
+    return np.asarray(point_function(nlp.structure)(x0, a0, wind)[1]).ravel()
+
+
+def coldstart(nlp: TowNLP, init: dict, p: np.ndarray) -> tuple[np.ndarray, SolveReport]:
+    """The COLDSTART pass from the guess ``init`` (:func:`initial_point`): the collocated flight
+    step by step with its slacks set, or, if Newton loses a step, the pass as one NLP with every
+    a_m fixed by its bounds.  Returns the NLP vector the optimisation starts from."""
+    try:
+        flown, presolve = collocated_flight(nlp, init, nlp.unpack("p", p, "W"))
+        return with_slacks(nlp, nlp.pack("x", flown), p), presolve
+    except SolveError as newton:
+        presolved, presolve = run(nlp, nlp.pack("x", init), p, nlp.bounds(
+            start=init["x0"], first_move=None, moves=init["U"], periodic=False), label="COLDSTART pass")
+        presolve = dataclasses.replace(presolve, log=f"{newton.log}; then as one NLP:\n{presolve.log}")
+        return np.asarray(presolved["x"]).ravel(), presolve
+
+
 def with_slacks(nlp: TowNLP, z: np.ndarray, p: np.ndarray) -> np.ndarray:
     """``z`` with every dead-band slack at its least value for its states (e = max(0, excess))."""
     cvs = np.asarray(nlp.evaluate(z, p)[0])
@@ -98,8 +119,7 @@ def parameters(nlp: TowNLP, problem: TrackingProblem, tuning: MPCTuning, *, offs
     total = points.size
     wind = np.tile(np.asarray(problem.wind, dtype=float), s.links + 1)[:, None] if joint_wind is None \
         else np.asarray(joint_wind, dtype=float).reshape(total, -1).T
-    desired = np.array([np.asarray(c, dtype=float) * np.ones(total) for c in
-                        sample(problem.path, offset + points)])
+    desired = np.asarray(sample(problem.path, offset + points), dtype=float)
     weight = point_weight(problem, tuning) * imajor(param_at_nodes(counted(problem, tuning), s.nodes))[None, :]
     bands = dead_bands(problem, tuning)
     start = np.zeros(len(bands)) if y0 is None else np.asarray(y0, dtype=float)
@@ -171,19 +191,13 @@ def solve_problem(problem: TrackingProblem, tuning: MPCTuning, guess: Guess, *, 
     states = state_matrix(guess.frame, problem.wind, problem.system.cable.links)
     accelerations = np.asarray(guess.accelerations, dtype=float)
     init = initial_point(nlp, times, states, accelerations)
-    y0 = _initial_cvs(nlp, nlp.pack("x", init), problem, tuning)
+    wind = np.tile(np.asarray(problem.wind, dtype=float), (problem.system.cable.links + 1, 1))
+    y0 = None if tuning.tr_init == 0 else cvs_at(nlp, states[:, 0], accelerations[:, 0], wind)
     p = parameters(nlp, problem, tuning, y0=y0)
     try:
-        flown, presolve = collocated_flight(nlp, init, nlp.unpack("p", p, "W"))
-        start = with_slacks(nlp, nlp.pack("x", flown), p)
-    except SolveError as newton:  # Newton lost a step: the pass as one NLP, a_m fixed by its bounds
-        try:
-            presolved, presolve = run(nlp, nlp.pack("x", init), p, nlp.bounds(
-                start=states[:, 0], first_move=None, moves=accelerations, periodic=False), label="COLDSTART pass")
-        except SolveError as err:
-            raise headed(err) from None
-        presolve = dataclasses.replace(presolve, log=f"{newton.log}; then as one NLP:\n{presolve.log}")
-        start = np.asarray(presolved["x"]).ravel()
+        start, presolve = coldstart(nlp, init, p)
+    except SolveError as err:
+        raise headed(err) from None
     periodic = problem.initial == "periodic"
     bounds = nlp.bounds(start=None if periodic else states[:, 0], first_move=None if periodic else accelerations[:, 0],
                         moves=None, periodic=periodic)
@@ -195,10 +209,3 @@ def solve_problem(problem: TrackingProblem, tuning: MPCTuning, guess: Guess, *, 
     arrays = solution(nlp, problem, np.asarray(optimised["x"]).ravel())
     return Solution(times, objective=report.objective, presolve=presolve, report=report, timings=timings, **arrays)
 
-
-def _initial_cvs(nlp: TowNLP, z: np.ndarray, problem: TrackingProblem, tuning: MPCTuning) -> np.ndarray | None:
-    """The CVs at t₀ (for TR_INIT > 0): at the first point, the nearest the NLP evaluates to t₀."""
-    if tuning.tr_init == 0:
-        return None
-    cvs = np.asarray(nlp.evaluate(z, parameters(nlp, problem, tuning))[0])
-    return cvs[:, 0]
