@@ -139,6 +139,18 @@ def point_function(structure: Structure) -> ca.Function:
     return ca.Function("point", [x, a, w], [ca.vertcat(*rhs), ca.vertcat(*cvs), ca.vertcat(*pos[-1])])
 
 
+def collocation_residuals(structure: Structure, starts, points: list, rhs: list) -> list:
+    """The collocation equations of steps: for each point i after the first, m_j-scaled
+    Ẋ_i − rhs_i, with Ẋ from X − x₀ = h M Ẋ.  ``starts`` is the state at each step's first point,
+    ``points[i]`` and ``rhs[i]`` the states and right-hand sides at point i of every step (columns
+    = steps; SX or MX alike)."""
+    s, n = structure, structure.links
+    inverse = np.linalg.inv(collocation_matrix(s.nodes))
+    scale = ca.diag(ca.DM(np.concatenate([np.ones(6 + 3 * n), np.repeat(joint_masses(s.system), 3)])))
+    return [scale @ (sum(inverse[i, j] * (points[j] - starts) for j in range(s.points)) / s.step) - rhs[i]
+            for i in range(s.points)]
+
+
 @functools.lru_cache(maxsize=8)
 def step_simulator(structure: Structure) -> ca.Function:
     """Newton on one step's collocation equations: (X guess, [x₀, a_m at both ends, wind at the
@@ -147,14 +159,9 @@ def step_simulator(structure: Structure) -> ca.Function:
     x0, xs = ca.SX.sym("x0", s.states), ca.SX.sym("X", s.states, p)
     ua, ub, w = ca.SX.sym("ua", 3), ca.SX.sym("ub", 3), ca.SX.sym("w", 3 * (n + 1), p)
     weights = mv_weights(s.nodes, s.mv_type)
-    inverse = np.linalg.inv(collocation_matrix(s.nodes))
-    scale = ca.diag(ca.DM(np.concatenate([np.ones(6 + 3 * n), np.repeat(joint_masses(s.system), 3)])))
     f = point_function(s)
-    residuals = []
-    for i in range(p):
-        derivative = sum(inverse[i, j] * (xs[:, j] - x0) for j in range(p)) / s.step  # X − x₀ = h M Ẋ
-        rhs = f(xs[:, i], weights[i, 0] * ua + weights[i, 1] * ub, w[:, i])[0]
-        residuals.append(scale @ derivative - rhs)
+    rhs = [f(xs[:, i], weights[i, 0] * ua + weights[i, 1] * ub, w[:, i])[0] for i in range(p)]
+    residuals = collocation_residuals(s, x0, [xs[:, i] for i in range(p)], rhs)
     g = ca.Function("step", [ca.vec(xs), ca.vertcat(x0, ua, ub, ca.vec(w))], [ca.vertcat(*residuals)])
     return ca.rootfinder("step_newton", "newton", g, {"abstol": 1e-9, "max_iter": 60, "error_on_fail": False})
 
@@ -183,14 +190,9 @@ class TowNLP:
         u_points = ca.horzcat(*[weights[i, 0] * u[:, :-1] + weights[i, 1] * u[:, 1:] for i in range(p)])
         rhs, cvs, drogue = point_function(s).map(total)(xs, u_points, wind)
 
-        masses = joint_masses(s.system)
-        scale = ca.diag(ca.DM(np.concatenate([np.ones(6 + 3 * n), np.repeat(masses, 3)])))
-        inverse = np.linalg.inv(collocation_matrix(s.nodes))
         starts = ca.horzcat(x0, xs[:, at[-1]][:, :-1])  # the state at every step's first point
-        residuals = []
-        for i in range(p):
-            derivative = sum(inverse[i, j] * (xs[:, at[j]] - starts) for j in range(p)) / s.step  # X − x₀ = h M Ẋ
-            residuals.append(ca.vec(scale @ derivative - rhs[:, at[i]]))
+        residuals = [ca.vec(r) for r in collocation_residuals(s, starts, [xs[:, a] for a in at],
+                                                             [rhs[:, a] for a in at])]
         biased = cvs + ca.repmat(bias, 1, total)
         hi, lo = e[:ncv, :], e[ncv:, :]
         move = u[:, 1:] - u[:, :-1]
@@ -239,7 +241,7 @@ class TowNLP:
         options = {"print_time": False, "expand": s.expand,
                    "ipopt": {"print_level": 0, "sb": "yes", **dict(s.options)}}
         self.solver = ca.nlpsol("tow", "ipopt", {"x": z, "p": pv, "f": tracking + penalty + moves, "g": g}, options)
-        self.evaluate = ca.Function("cvs", [z, pv], [cvs, tracking, penalty, moves])
+        self.evaluate = ca.Function("cvs", [z, pv], [cvs])
 
     # -- packing --------------------------------------------------------------------------
     def pack(self, kind: str, values: dict) -> np.ndarray:
@@ -289,21 +291,20 @@ class TowNLP:
         if moves is not None:
             u_lo, u_hi = moves, moves
         lbx[u_where], ubx[u_where] = u_lo.ravel(order="F"), u_hi.ravel(order="F")
+        # The COLDSTART pass (every a_m fixed) is a simulation: GEKKO turns the CVs' STATUS off
+        # (no dead-band, slacks at 0) and DMAX does not apply.
+        coldstart = moves is not None
         for name in ("E", "D"):
             lbx[where[name][0]] = 0.0
-        if moves is not None:  # the COLDSTART pass: the CVs off (GEKKO turns their STATUS off), a simulation
+        if coldstart:
             ubx[where["E"][0]] = 0.0
         lbg, ubg = np.zeros(self.size_g), np.zeros(self.size_g)
         g = self.g_slices
-        if moves is None:
-            lbg[g["band_high"]], ubg[g["band_high"]] = -inf, 0.0
-            lbg[g["band_low"]], ubg[g["band_low"]] = 0.0, inf
-        else:
-            lbg[g["band_high"]], ubg[g["band_high"]] = -inf, inf
-            lbg[g["band_low"]], ubg[g["band_low"]] = -inf, inf
+        lbg[g["band_high"]], ubg[g["band_high"]] = -inf, inf if coldstart else 0.0
+        lbg[g["band_low"]], ubg[g["band_low"]] = -inf if coldstart else 0.0, inf
         lbg[g["floor"]], ubg[g["floor"]] = AIRSPEED_FLOOR, inf
         lbg[g["gamma"]], ubg[g["gamma"]] = -GAMMA_BOUND, GAMMA_BOUND
-        change = inf if moves is not None else s.max_acceleration_change  # COLDSTART: no DMAX, as GEKKO
+        change = inf if coldstart else s.max_acceleration_change
         lbg[g["move"]], ubg[g["move"]] = -change, change
         lbg[g["move_high"]], ubg[g["move_high"]] = -inf, 0.0
         lbg[g["move_low"]], ubg[g["move_low"]] = 0.0, inf

@@ -98,7 +98,7 @@ def coldstart(nlp: TowNLP, init: dict, p: np.ndarray) -> tuple[np.ndarray, Solve
 
 def with_slacks(nlp: TowNLP, z: np.ndarray, p: np.ndarray) -> np.ndarray:
     """``z`` with every dead-band slack at its least value for its states (e = max(0, excess))."""
-    cvs = np.asarray(nlp.evaluate(z, p)[0])
+    cvs = np.asarray(nlp.evaluate(z, p))
     ncv = cvs.shape[0]
     refs, bias = nlp.unpack("p", p, "R"), nlp.unpack("p", p, "B")
     biased = cvs + bias.reshape(-1, 1)
