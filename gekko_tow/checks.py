@@ -307,6 +307,14 @@ JOBS = Integer(1, 64)                         # reproduce --jobs, sweep --worker
 MAX_CASES = 10_000
 CONNECT_TIMEOUT = Real("s", 0.1, 600.0)       # waiting for an existing dask scheduler to answer
 PORT = Integer(1, 65535)
+# ---- Export for an autopilot (gekko-tow export) ----
+LATITUDE = Real("deg", -90.0, 90.0)           # the home's geodetic (WGS-84) latitude
+LONGITUDE = Real("deg", -180.0, 180.0)
+# The home's height above the WGS-84 ellipsoid: from below the lowest shore (the Dead Sea, about 430 m
+# below sea level) to above the highest summit (8849 m); the geoid is within about 110 m of the ellipsoid.
+HOME_ALTITUDE = Real("m", -500.0, 9000.0)
+SETPOINT_RATE = Real("Hz", 0.1, 100.0)        # dense setpoints per second (an autopilot's offboard rate)
+WAYPOINT_SPACING = Real("m", 1.0, 10_000.0)   # ground distance between a mission's waypoints
 # ---- Files ----
 FILE_BYTES = 1 << 20                          # a scenario, model, sweep or waypoint file is at most 1 MiB
 TABLE_BYTES = 1 << 28                         # a saved result's or a sweep's table (CSV) is at most 256 MiB

@@ -339,6 +339,24 @@ class NonPhysicalPlant(SimulationError):
         return (type(self), (self.time, self.reason, self.frame))
 
 
+class SetpointCheckFailed(SimulationError):
+    """Exported autopilot setpoints, read back and replayed, do not fly the drogue where the result
+    does (:func:`gekko_tow.reporting.export.check_setpoints`); nothing was written.
+
+    Parameters
+    ----------
+    check : SetpointCheck
+        The replay's numbers.
+    """
+
+    def __init__(self, check: Any):
+        self.check = check
+        super().__init__(f"the exported setpoints, replayed, do not track (nothing was written): {check.describe()}")
+
+    def __reduce__(self):
+        return (type(self), (self.check,))
+
+
 class Terminated(KeyboardInterrupt):
     """SIGTERM, raised by gekko-tow's handler so that it unwinds exactly like Ctrl-C (children
     killed, run folders and staged output removed); ``gekko-tow`` then exits with 143."""

@@ -238,6 +238,25 @@ def _parser() -> _Parser:
                           "library's fly-in instead of the open-loop trajectory's state at t = 0)")
     fly.add_argument("--out", metavar="DIR", help=f"output directory (default: {_DEFAULT_OUT}/<scenario>_fly)")
     fly.set_defaults(run=_fly)
+
+    export = commands.add_parser(
+        "export", parents=[verbose], help="export a saved result's mothership path for an autopilot",
+        description="Write a saved result's mothership path as time-stamped position, velocity and "
+                    "acceleration setpoints in local NED and WGS-84 (setpoints.csv, described in "
+                    "setpoints.json) and as a MAVLink plain-text mission (mission.waypoints, QGC WPL 110). "
+                    "The setpoints are read back, flown through the integrator and the drogue compared with "
+                    f"the result's: exit code 1, nothing written, if it drifts more than {DRIFT_LIMIT_M:g} m.")
+    export.add_argument("result_dir", metavar="RESULT_DIR", help="a saved result (TrajectoryResult.save's folder)")
+    export.add_argument("--home", metavar="LAT,LON,ALT", required=True,
+                        help="the origin of the result's NED frame: latitude and longitude (degrees, WGS-84) "
+                             "and height above the WGS-84 ellipsoid (m)")
+    export.add_argument("--rate", metavar="HZ", type=_number, default=10.0,
+                        help="setpoints per second (default: %(default)g)")
+    export.add_argument("--waypoint-spacing", metavar="M", type=_number, default=None,
+                        help="ground distance between the mission's waypoints, m (default: one at every time "
+                             "point of the solve grid)")
+    export.add_argument("--out", metavar="DIR", help="output directory (default: RESULT_DIR/autopilot)")
+    export.set_defaults(run=_export)
     return parser
 
 
@@ -720,6 +739,38 @@ def _fly(args) -> int:
         print(f"gekko-tow fly: the closed loop exceeded a limit by more than {100 * BAND_TOLERANCE:g} % of its "
               f"band ({closed.summary()['worst_limit']})", file=sys.stderr)
         return 1
+    return 0
+
+
+def _export(args) -> int:
+    from ..checks import SETPOINT_RATE, WAYPOINT_SPACING, OrNone
+    from ..optimisation.trajectory import TrajectoryResult
+    from ..reporting import export as autopilot
+
+    try:
+        home = autopilot.Home.parse(args.home)
+    except ScenarioValueError as err:
+        raise err.renamed({"Home": "--home", "latitude_deg": "--home latitude", "longitude_deg": "--home longitude",
+                           "altitude_m": "--home altitude"}) from None
+    SETPOINT_RATE.check("--rate", args.rate, ScenarioValueError)
+    OrNone(WAYPOINT_SPACING).check("--waypoint-spacing", args.waypoint_spacing, ScenarioValueError)
+    result = TrajectoryResult.load(args.result_dir)
+    try:
+        times = autopilot.sample_times(result, args.rate)
+    except ScenarioValueError as err:
+        raise err.renamed({"rate_hz": "--rate"}) from None
+    out = _output_dir(args.out) if args.out else _output_dir(str(Path(args.result_dir) / "autopilot"), default=True)
+    problem = result.problem
+    print(f"exporting {args.result_dir}: {problem.system.cable.links} links, [{times[0]:g}, {times[-1]:g}] s, "
+          f"{problem.initial} initial state; home {home.latitude_deg:g} deg, {home.longitude_deg:g} deg, "
+          f"{home.altitude_m:g} m above the WGS-84 ellipsoid", flush=True)
+    done = autopilot.export(result, home, out, args.rate, args.waypoint_spacing, source=str(args.result_dir))
+    print(f"setpoints: {len(done.setpoints)} at {args.rate:g} Hz ({autopilot.SETPOINTS_CSV}, described in "
+          f"{autopilot.SETPOINTS_JSON}); mission: home + {len(done.mission) - 1} waypoints "
+          f"({autopilot.MISSION_FILE}, heights above the home)")
+    print(f"replay of the exported setpoints (positions read back from latitude, longitude and height): "
+          f"{done.check.describe()}")
+    print(f"wrote {out}/")
     return 0
 
 

@@ -11,6 +11,7 @@ from typing import ClassVar
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.interpolate import BPoly
 
 from ..checks import ALTITUDE, ANGLE, PLACE, RADIUS, SPEED, WIND, Choice, Flag, Real, Vector, check_fields, checked
 from ..errors import ScenarioValueError
@@ -447,3 +448,81 @@ def ground_flight_variables(air_velocity, acceleration, wind, gravity: float) ->
     inertial = np.asarray(air_velocity, dtype=float) + np.asarray(wind, dtype=float).reshape(3, 1)
     flight = flight_variables(inertial, acceleration, gravity)
     return {new: flight[old] for old, new in GROUND_VARIABLES.items()}
+
+
+@dataclass(frozen=True)
+class SampledSetpoints:
+    """A mothership that flies through time-stamped position, velocity and acceleration setpoints.
+
+    Between two samples it flies the quintic that matches all three at both ends: what an
+    autopilot handed the setpoints is asked to fly, with nothing made up between them.  A motion
+    whose position is a polynomial of degree <= 5 between samples is reproduced exactly, so GEKKO's
+    MV_TYPE=1 trajectory (piecewise cubic) sampled on a grid that holds its nodes flies as solved.
+    Outside [times[0], times[-1]] the first or last quintic is extended.
+
+    Parameters
+    ----------
+    times : array_like
+        Sample times (T,), strictly increasing, s.
+    positions, velocities, accelerations : array_like
+        p_m, inertial v_m + w and a_m at the samples, (T, 3) each, NED, m, m/s, m/s².
+    wind : array_like
+        Wind (north, east, down), m/s.
+
+    Raises
+    ------
+    ScenarioError
+        For fewer than two or non-increasing times, or mismatched shapes.
+    """
+
+    times: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+    wind: np.ndarray
+
+    def __post_init__(self):
+        cls = type(self).__name__
+        t = _array(f"{cls}.times", self.times, (None,))
+        if t.size < 2 or np.any(np.diff(t) <= 0):
+            raise ScenarioValueError(f"{cls}.times", self.times, "is not at least two strictly increasing times")
+        samples = [_array(f"{cls}.{name}", getattr(self, name), (t.size, 3))
+                   for name in ("positions", "velocities", "accelerations")]
+        object.__setattr__(self, "times", t)
+        for name, values in zip(("positions", "velocities", "accelerations"), samples):
+            object.__setattr__(self, name, values)
+        object.__setattr__(self, "wind", as_vector(f"{cls}.wind", self.wind))
+        # BPoly.from_derivatives: yi[i] = [p, v, a] at times[i], each (3,): a quintic per interval
+        object.__setattr__(self, "_position", BPoly.from_derivatives(t, np.stack(samples, axis=1)))
+        object.__setattr__(self, "_velocity", self._position.derivative())
+        object.__setattr__(self, "_acceleration", self._position.derivative(2))
+
+    def state(self, t):
+        """Position and inertial velocity on the quintics.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        position, velocity : numpy.ndarray
+            Position (m) and *inertial* velocity (m/s), each (3,) + ``t``'s shape, NED.
+        """
+        return np.moveaxis(self._position(t), -1, 0), np.moveaxis(self._velocity(t), -1, 0)
+
+    def acceleration(self, t):
+        """The acceleration on the quintics.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s), s.
+
+        Returns
+        -------
+        numpy.ndarray
+            a_m, (3,) + ``t``'s shape, m/s².
+        """
+        return np.moveaxis(self._acceleration(t), -1, 0)

@@ -127,10 +127,36 @@ def periodic_laps(frame: pd.DataFrame, laps: int) -> pd.DataFrame:
     return pd.concat([frame, *repeats], ignore_index=True)
 
 
+def flown_mothership(optimised: pd.DataFrame, wind, mv_type: int = 1):
+    """The mothership the replay flies: ``optimised``'s accelerations, applied as GEKKO's MV_TYPE
+    applies them, from its first position and air velocity (eqs. 11-12 in closed form).
+
+    Parameters
+    ----------
+    optimised : pandas.DataFrame
+        A trajectory table with the ``mothership_acc_*``, ``mothership_air_vel_*`` and mothership
+        position columns.
+    wind : array_like
+        w, (3,), m/s.
+    mv_type : int
+        1: a_m linear within a step; 0: held at the step's end value.
+
+    Returns
+    -------
+    PiecewiseLinearAcceleration or PiecewiseConstantAcceleration
+        The prescribed trajectory (``state``, ``acceleration``, ``wind``).
+    """
+    accel = optimised[vector_columns("mothership_acc", "m_s2")].to_numpy()
+    air0 = optimised[vector_columns("mothership_air_vel", "m_s")].iloc[0].to_numpy()
+    p0 = optimised[position_columns("mothership")].iloc[0].to_numpy()
+    return held_acceleration(mv_type)(optimised[TIME].to_numpy(), accel, p0, air0, np.asarray(wind, dtype=float))
+
+
 @typed_arguments
 def replay(system: TowSystem, model: CableModel, wind, optimised: pd.DataFrame,
            initial_cable: CableState, bands: dict[str, Band], desired, output_step: float = 0.1,
-           rtol: float = 1e-8, mv_type: int = 1, laps: int = 1, until: float | None = None) -> ReplayReport:
+           rtol: float = 1e-8, mv_type: int = 1, laps: int = 1, until: float | None = None,
+           mothership=None) -> ReplayReport:
     """Drive the integrator with ``optimised``'s accelerations and compare.
 
     The replay carries the air-relative flight variables and their
@@ -167,6 +193,11 @@ def replay(system: TowSystem, model: CableModel, wind, optimised: pd.DataFrame,
         Laps of a periodic ``optimised`` to fly (1: fly it once).
     until : float or None
         End of the span the tracking integral covers, s (None: the whole replay).
+    mothership : object or None
+        A prescribed mothership (``state``, ``acceleration``, ``wind``) to fly instead of
+        ``optimised``'s accelerations, e.g. exported setpoints read back
+        (:func:`gekko_tow.reporting.export.check_setpoints`); drifts are still measured against
+        ``optimised``.  None: ``optimised``'s accelerations as ``mv_type`` applies them.
 
     Returns
     -------
@@ -178,10 +209,8 @@ def replay(system: TowSystem, model: CableModel, wind, optimised: pd.DataFrame,
         optimised = periodic_laps(optimised, laps)
     times = optimised[TIME].to_numpy()
     wind = np.asarray(wind, dtype=float)
-    accel = optimised[vector_columns("mothership_acc", "m_s2")].to_numpy()
-    air0 = optimised[vector_columns("mothership_air_vel", "m_s")].iloc[0].to_numpy()
-    p0 = optimised[position_columns("mothership")].iloc[0].to_numpy()
-    mothership = held_acceleration(mv_type)(times, accel, p0, air0, wind)
+    if mothership is None:
+        mothership = flown_mothership(optimised, wind, mv_type)
     # The fine grid divides the first step, so that it holds every time point of a uniform grid
     # (a periodic lap's step, the period's whole division, is no multiple of 0.1 s).
     grid = (times[1] - times[0]) / np.ceil((times[1] - times[0]) / output_step - 1e-9)
