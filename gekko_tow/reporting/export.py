@@ -546,7 +546,7 @@ class Export:
 
 def _read_back(path: Path) -> pd.DataFrame:
     text = read_text(path, "setpoints", TABLE_BYTES, lambda detail: ScenarioError(f"{path}: {detail}"))
-    return pd.read_csv(io.StringIO(text), float_precision="round_trip")
+    return pd.read_csv(io.StringIO(text))
 
 
 @typed_arguments
