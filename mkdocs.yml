@@ -62,7 +62,9 @@ nav:
       - Solve, save, reload and replay in Python: tutorials/python.md
       - Fly in turbulence: tutorials/turbulence.md
       - Sweep on a cluster: tutorials/sweep.md
-  - How-to guides: how-to/index.md
+  - How-to guides:
+      - how-to/index.md
+      - Hand a path to an autopilot: how-to/autopilot.md
   - Reference:
       - Command line: reference/cli.md
       - Scenario files: reference/scenario-files.md

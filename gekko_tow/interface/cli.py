@@ -249,7 +249,8 @@ def _parser() -> _Parser:
     export.add_argument("result_dir", metavar="RESULT_DIR", help="a saved result (TrajectoryResult.save's folder)")
     export.add_argument("--home", metavar="LAT,LON,ALT", required=True,
                         help="the origin of the result's NED frame: latitude and longitude (degrees, WGS-84) "
-                             "and height above the WGS-84 ellipsoid (m)")
+                             "and height above the WGS-84 ellipsoid (m); a negative latitude needs '=': "
+                             "--home=-33.9,151.2,50")
     export.add_argument("--rate", metavar="HZ", type=_number, default=10.0,
                         help="setpoints per second (default: %(default)g)")
     export.add_argument("--waypoint-spacing", metavar="M", type=_number, default=None,

@@ -607,7 +607,7 @@ def _description(result, home, rate_hz, table, items, check, source) -> dict:
              **{c: "m/s^2, NED" for c in ACCELERATION},
              LATITUDE_COLUMN: "deg, WGS-84 geodetic", LONGITUDE_COLUMN: "deg, WGS-84, in [-180, 180]",
              HEIGHT_COLUMN: "m above the WGS-84 ellipsoid (the home's altitude read as such)"}
-    return {"format": "gekko_tow.autopilot_setpoints", "version": 1, "source": source,
+    return {"format": "gekko-tow autopilot setpoints", "version": 1, "source": source,
             "home": asdict(home), "datum": "WGS-84; heights above the ellipsoid; conversion pymap3d "
             "ned2geodetic about the home", "rate_hz": float(rate_hz), "rows": len(table),
             "span_s": [float(t[0]), float(t[-1])], "periodic": result.problem.initial == "periodic",
