@@ -198,7 +198,10 @@ def sample_times(result: TrajectoryResult, rate_hz: float) -> np.ndarray:
         raise ScenarioValueError("export.rate_hz", rate, f"is out of range: {span:g} s at it are more than "
                                  f"{MAX_SAMPLES} setpoints; must be <= {MAX_SAMPLES / span:.4g}", "Hz")
     times = t[0] + np.arange(rows) / rate
-    return times if t[-1] - times[-1] < 1e-9 else np.append(times, t[-1])
+    if t[-1] - times[-1] > 1e-9:
+        return np.append(times, t[-1])
+    times[-1] = t[-1]  # the last sample is the last time point, not a rounding beyond it
+    return times
 
 
 @typed_arguments
