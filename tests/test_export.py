@@ -20,9 +20,9 @@ from gekko_tow.simulation.replay import DRIFT_LIMIT_M, flown_mothership
 PROBLEM = gt.TrackingProblem(gt.load_system("flight_test"), gt.ConstantGroundSpeedCircle(100.0, 12.0, 100.0),
                              (0.0, 5.0, 0.0), 10.0, step=2.0)
 HOME = "60,25,150"
-# the equator at Greenwich, 60 deg N, either side of the antimeridian, and high in the south
+# the equator at Greenwich, 60 deg N, either side of the antimeridian, high in the south, and by the pole
 HOMES = [ex.Home(0.0, 0.0, 0.0), ex.Home(60.0, 25.0, 150.0), ex.Home(0.5, 179.999, 30.0),
-         ex.Home(-45.0, -179.9995, 4000.0)]
+         ex.Home(-45.0, -179.9995, 4000.0), ex.Home(89.99, -180.0, 0.0)]
 # WGS-84's meridian radius of curvature at the equator, a(1 - e²): 1 km north there is 1000/M rad of latitude
 MERIDIAN_RADIUS_EQUATOR_M = 6378137.0 * (1 - 0.00669437999014)
 
