@@ -229,7 +229,7 @@ def test_solve_end_to_end(tmp_path, capsys):
     out = tmp_path / "out"
     assert cli.main(["solve", write(tmp_path, SHORT, "short.toml"), "--out", str(out)]) == 0
     names = ["short_accel.png", "short_limits.png", "short_replay.csv", "short_summary.csv",
-             "short_summary.md", "short_trajectory.csv", "short_views.png"]
+             "short_summary.md", "short_tension.png", "short_tracking.png", "short_trajectory.csv", "short_views.png"]
     assert sorted(p.name for p in out.iterdir()) == names
     summary = pd.read_csv(out / "short_summary.csv")
     assert len(summary) == 1 and summary["scenario"][0] == "short"
@@ -269,7 +269,7 @@ def test_a_trajectory_that_breaks_its_limits_is_a_failure(tmp_path, capsys, monk
     assert sorted(p.name for p in out.iterdir()) == [
         "fast_FAILED_accel.png", "fast_FAILED_limits.png", "fast_FAILED_replay.csv",
         "fast_FAILED_solver.log", "fast_FAILED_summary.csv", "fast_FAILED_summary.md",
-        "fast_FAILED_trajectory.csv", "fast_FAILED_views.png"]
+        "fast_FAILED_tension.png", "fast_FAILED_tracking.png", "fast_FAILED_trajectory.csv", "fast_FAILED_views.png"]
     assert (out / "fast_FAILED_summary.md").read_text(encoding="utf-8").count("**NOT A SOLUTION.**") == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fast.toml", "out"]  # no scratch left
 

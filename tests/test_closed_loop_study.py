@@ -31,4 +31,4 @@ def test_quick_study_flies_both_loops_and_writes_its_evidence(quick):
     for words in ("closed-loop drogue RMS ≤ ½ the open-loop RMS", "median real-time factor < 1",
                   "CV reference trajectories from the measured value, TAU 5 s"):
         assert words in text
-    assert all((out / name).is_file() for name in result.figures) and len(result.figures) == 3
+    assert all((out / name).is_file() for name in result.figures) and len(result.figures) == 5

@@ -42,4 +42,5 @@ def test_fly_end_to_end_prints_each_step_and_writes_the_flight(capsys, tmp_path)
     written = {p.name for p in out.iterdir()}
     assert {"sec5a_wind5_given_fly_closed_loop_flight.csv", "sec5a_wind5_given_fly_closed_loop_steps.csv",
             "sec5a_wind5_given_fly_summary.csv"} <= written
-    assert sum(name.endswith(".png") for name in written) == 3
+    assert {f"sec5a_wind5_given_fly_{kind}.png" for kind in ("paths", "error", "limits", "wind", "solve_times")} \
+        == {name for name in written if name.endswith(".png")}

@@ -456,17 +456,12 @@ def _write_solution(result, scenario, scratch: Path, name: str, note: str) -> di
     after ``name``; returns the summary row."""
     from ..reporting import plots
 
-    problem = result.problem
     row = {"scenario": scenario.name, **summarize(result)}
     result.frame.to_csv(scratch / f"{name}_trajectory.csv", index=False)
     result.replay.frame.to_csv(scratch / f"{name}_replay.csv", index=False)
     pd.DataFrame([row]).to_csv(scratch / f"{name}_summary.csv", index=False)
-    figures = [
-        _save(plots.plot_trajectory(result.frame, title=scenario.title), scratch / f"{name}_views.png"),
-        _save(plots.plot_limits(result.frame, problem.cv_bands, replay=result.replay.frame,
-                                title=scenario.title), scratch / f"{name}_limits.png"),
-        _save(plots.plot_acceleration(result.frame, title=scenario.title), scratch / f"{name}_accel.png"),
-    ]
+    figures = [_save(plots.plot_solution(result, kind, title=scenario.title), scratch / f"{name}_{kind}.png")
+               for kind in plots.SOLUTION_FIGURES]
     table = pd.DataFrame({"quantity": list(row), "value": list(row.values())})
     text = [f"# {scenario.title}", "", note, "", markdown_table(table, digits=4), "",
             *(f"![{f}]({f})\n" for f in figures)]

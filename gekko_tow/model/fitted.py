@@ -398,6 +398,7 @@ class WaypointPath(DelegatingPath):
     _curve: FourierPath | SplinePath = field(init=False, repr=False, compare=False)
     _lines: tuple = field(init=False, repr=False, compare=False)
     _times: tuple = field(init=False, repr=False, compare=False)
+    _points: tuple = field(init=False, repr=False, compare=False)
     fit_error_m: float = field(init=False, compare=False)
 
     def __post_init__(self):
@@ -456,6 +457,7 @@ class WaypointPath(DelegatingPath):
         object.__setattr__(self, "_curve", curve)
         object.__setattr__(self, "_lines", tuple(lines))
         object.__setattr__(self, "_times", tuple(float(t) for t in times))
+        object.__setattr__(self, "_points", _as_tuples(points))
         object.__setattr__(self, "fit_error_m", miss)
 
     @property
@@ -483,6 +485,27 @@ class WaypointPath(DelegatingPath):
         """
         k = int(np.clip(np.searchsorted(self._times, t), 1, len(self._times) - 1))
         return f"between lines {self._lines[k - 1]}-{self._lines[k]} of {self.file}"
+
+
+def waypoints_of(path) -> np.ndarray | None:
+    """The waypoints a desired path was drawn through, for figures to mark them.
+
+    Parameters
+    ----------
+    path : DesiredPath
+        Any desired path.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        (k, 3) NED positions, m: a :class:`WaypointPath`'s rows (a loop's return included), a
+        :class:`SplinePath`'s knots (what a saved waypoint path reloads as); None for other paths.
+    """
+    if isinstance(path, WaypointPath):
+        return np.array(path._points)
+    if isinstance(path, SplinePath):
+        return np.array(path.points)
+    return None
 
 
 def _shown(point) -> tuple:

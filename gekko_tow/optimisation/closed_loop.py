@@ -332,6 +332,24 @@ class FlightResult:
         """‖p_dr - p_dr^d‖ on the 0.1 s grid, m."""
         return self.flight["tracking_error_m"].to_numpy()
 
+    def plot(self, kind: str = "paths", **keywords):
+        """A figure of the flight.
+
+        Parameters
+        ----------
+        kind : {"paths", "error", "limits", "wind", "solve_times"}
+            Which figure (:func:`~gekko_tow.reporting.flight_plots.plot_flight`).
+        **keywords
+            Passed to the plot function: ``title``, ``ax`` (or ``fig``) …
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        from ..reporting.flight_plots import plot_flight  # reporting sits above optimisation: imported at call time
+
+        return plot_flight(self, kind, **keywords)
+
     def excursions_pct(self) -> dict[str, float]:
         """Largest excursion of each limit outside its band on the 0.1 s grid.
 

@@ -151,6 +151,24 @@ class TrajectoryResult:
         """
         return self.frame
 
+    def plot(self, kind: str = "views", **keywords):
+        """A figure of the result, drawn from its replay where it has one.
+
+        Parameters
+        ----------
+        kind : {"views", "limits", "tracking", "tension", "accel"}
+            Which figure (:func:`~gekko_tow.reporting.plots.plot_solution`).
+        **keywords
+            Passed to the plot function: ``title``, ``ax`` (or ``fig``) …
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        from ..reporting.plots import plot_solution  # reporting sits above optimisation: imported at call time
+
+        return plot_solution(self, kind, **keywords)
+
     def run_replay(self, output_step: float = 0.1, rtol: float = 1e-8) -> ReplayReport:
         """Replay the optimised accelerations through the integrator from ``start`` (again).
 

@@ -35,7 +35,8 @@ def flight_table(flights: dict) -> pd.DataFrame:
 
 def write_flights(flights: dict, folder: Path, name: str, title: str, intro: str = "") -> list[str]:
     """CSV of every flight (0.1 s grid) and its steps, the summary table (CSV, Markdown) and the
-    three figures, into ``folder``; returns the figure file names.
+    figures (paths, error, limits, wind; solve_times of a closed loop), into ``folder``; returns
+    the figure file names.
 
     Parameters
     ----------
@@ -61,8 +62,12 @@ def write_flights(flights: dict, folder: Path, name: str, title: str, intro: str
     table.to_csv(folder / f"{name}_summary.csv", index=False)
     shown = {label.replace("_", " "): result for label, result in flights.items()}
     figures = {"paths": flight_plots.plot_flight_paths(shown, title=title),
-               "error": flight_plots.plot_tracking_errors(shown, title=title)}
+               "error": flight_plots.plot_tracking_errors(shown, title=title),
+               "limits": flight_plots.plot_flight_limits(shown, title=title)}
     closed = [r for r in flights.values() if r.label == "closed loop"]
+    # The gusts the first flight met (the closed loop's, with the wind its model used).
+    windy = closed[0] if closed else next(iter(flights.values()))
+    figures["wind"] = flight_plots.plot_flight_wind(windy, title=f"{title}: wind, {windy.label}")
     if closed:
         figures["solve_times"] = flight_plots.plot_solve_times(closed[0], title=title)
     names = []

@@ -771,7 +771,7 @@ def case_figures(outcomes: list[Outcome], folder: Path, prefix: str, title: str)
         r = o.result
         label = f"{title}, {o.case.name}"
         figures = {
-            "views": plots.plot_trajectory(r.frame, title=label),
+            "views": plots.plot_solution(r, "views", title=label),
             "limits": plots.plot_limits(r.frame, r.problem.cv_bands,
                                         replay=r.replay.frame if r.replay else None, title=label),
             "accel": plots.plot_acceleration(r.frame, title=label),
