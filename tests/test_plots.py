@@ -237,7 +237,8 @@ def test_the_flight_figures_show_mothership_cable_limits_and_gusts():
     fig = flight_plots.plot_flight_limits(FLIGHTS)
     assert [ax.get_ylabel() for ax in fig.axes] == ["V_a (m/s)", "γ_a (rad)", "dψ/dt (rad/s)", "link tension (N)"]
     assert all(len(ax.patches) == 2 for ax in fig.axes)  # every limit a band
-    assert {"closed loop: largest", "closed loop: smallest", "outside the limits"} <= set(_legend_texts(fig))
+    assert _legend_texts(fig) == ["closed loop", "open loop", "outside the limits", "largest tension over the links",
+                                  "smallest tension over the links"]
     wind = flight_plots.plot_flight_wind(FLIGHTS["closed loop"])
     assert set(_legend_texts(wind)) == {"at the mothership", "at the drogue", "controller's model, at the mothership"}
     assert [ax.get_ylabel() for ax in wind.axes] == ["w_n (m/s)", "w_e (m/s)", "w_d (m/s), down +"]

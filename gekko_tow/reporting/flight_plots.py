@@ -140,10 +140,12 @@ def plot_flight_limits(flights: dict, *, title: str = "", fig=None) -> Figure:
         ax = axes[len(cvs)]
         for k, label, f in flown:
             values = f[[tension_column(j) for j in range(1, links_in(f) + 1)]].to_numpy()
-            ax.plot(f[TIME], values.max(axis=1), color=f"C{k}", lw=1.0, label=f"{label}: largest")
-            ax.plot(f[TIME], values.min(axis=1), color=f"C{k}", lw=0.8, linestyle="--", label=f"{label}: smallest")
+            ax.plot(f[TIME], values.max(axis=1), color=f"C{k}", lw=1.0, label=label)
+            ax.plot(f[TIME], values.min(axis=1), color=f"C{k}", lw=0.8, linestyle="--")
         shade_limits(ax, tension)
         ax.set_ylabel("link tension (N)")
+        for style, words in (("-", "largest"), ("--", "smallest")):
+            ax.plot([], [], color="0.3", linestyle=style, lw=0.9, label=f"{words} tension over the links")
     for ax in axes:
         ax.grid(True, alpha=0.3)
     _legend_below(canvas, *axes)
