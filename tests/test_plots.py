@@ -137,6 +137,10 @@ def test_the_views_are_drawn_from_the_replay_not_through_the_nodes():
     assert _longest_line(plots.plot_trajectory(NODES).axes[0]) == int((NODES[gt.TIME] >= 0).sum())
     tracking = plots.plot_tracking_error(NODES, replay=DENSE).axes[0]
     assert _longest_line(tracking) == len(DENSE)
+    # a replay longer than what was solved (a periodic lap replayed several times) is drawn over the solve's span
+    lap = NODES[NODES[gt.TIME] <= 10.0]
+    within = int(((DENSE[gt.TIME] >= 0) & (DENSE[gt.TIME] <= 10.0 + 1e-9)).sum())
+    assert _longest_line(plots.plot_trajectory(lap, replay=DENSE).axes[0]) == within
 
 
 def _texts(fig):
@@ -217,6 +221,13 @@ def test_limits_are_drawn_as_bands_around_the_data():
     t = ax.transData.inverted()
     edges = sorted(t.transform((0, y))[1] for box in spans for y in (box.y0, box.y1))
     assert edges[1] == pytest.approx(band.low, abs=0.05) and edges[2] == pytest.approx(band.high, abs=0.05)
+
+
+def test_the_acceleration_bound_is_a_band_when_given(result):
+    (ax,) = result.plot("accel").axes
+    assert ax.get_ylim()[0] < -8.0 and ax.get_ylim()[1] > 8.0  # MPCTuning's ±8 m/s²
+    assert len(ax.patches) == 3 and "outside the bound on each component" in _legend_texts(ax.figure)  # + lead-in
+    assert len(plots.plot_acceleration(NODES).axes[0].patches) == 1  # the lead-in only
 
 
 def test_the_tracking_error_figure_states_the_rms_of_the_scored_part():

@@ -20,6 +20,7 @@ from matplotlib.ticker import MaxNLocator
 from ..checks import Choice
 from ..errors import ScenarioValueError
 from ..model.fitted import waypoints_of
+from ..model.system import Band
 from ..model.table import (
     TIME,
     cv_column,
@@ -298,6 +299,15 @@ def plot_cable_snapshots(frame, times, ax, *, horizontal: str = "east",
     return root_figure(ax)
 
 
+def _dense(frame, replay):
+    """What to draw lines from: the replay over the optimised frame's span (a periodic replay
+    flies more laps than the one solved), else the frame itself."""
+    if replay is None:
+        return frame
+    t = replay[TIME]
+    return replay[(t >= frame[TIME].iloc[0] - 1e-9) & (t <= frame[TIME].iloc[-1] + 1e-9)]
+
+
 def _set_equal_3d(ax, xyz) -> None:
     """Limits just around the points and a box whose sides are in proportion to them: 1 m is
     as long on every axis of the 3-D view."""
@@ -347,7 +357,7 @@ def plot_trajectory(frame, *, replay=None, waypoints=None, snapshots: int = 4, t
     grid = canvas.add_gridspec(2, 2, width_ratios=(1, 1.15))
     top = canvas.add_subplot(grid[:, 0])
     ax3, side = canvas.add_subplot(grid[0, 1], projection="3d"), canvas.add_subplot(grid[1, 1])
-    dense = frame if replay is None else replay
+    dense = _dense(frame, replay)
     views = ((top, ("east", "north")), (side, ("east", "altitude")))
 
     def draw(points: dict, **keywords):
@@ -468,7 +478,7 @@ def plot_tracking_error(frame, *, replay=None, title: str = "", ax=None) -> Figu
     matplotlib.figure.Figure
     """
     fig, ax = _single(ax, (8, 3.8))
-    dense = frame if replay is None else replay
+    dense = _dense(frame, replay)
 
     def error(f):
         return {c: coordinate(f, "drogue", c).to_numpy() - coordinate(f, "desired", c).to_numpy()
@@ -517,7 +527,7 @@ def plot_tensions(frame, *, replay=None, bands: dict | None = None, title: str =
     matplotlib.figure.Figure
     """
     fig, ax = _single(ax, (8, 3.8))
-    dense = frame if replay is None else replay
+    dense = _dense(frame, replay)
     links = links_in(frame)
     _shade_lead_in(ax, dense)
     for j in range(1, links + 1):
@@ -537,7 +547,7 @@ def plot_tensions(frame, *, replay=None, bands: dict | None = None, title: str =
     return fig
 
 
-def plot_acceleration(frame, *, title: str = "", ax=None) -> Figure:
+def plot_acceleration(frame, *, bound: float | None = None, title: str = "", ax=None) -> Figure:
     """The mothership's commanded acceleration a_m, linear between time points as GEKKO's
     MV_TYPE=1 applies it: a smooth, flyable input shows no node-to-node zig-zag.
 
@@ -545,6 +555,9 @@ def plot_acceleration(frame, *, title: str = "", ax=None) -> Figure:
     ----------
     frame : pandas.DataFrame
         An optimised trajectory table (``mothership_acc_*`` columns).
+    bound : float or None
+        The optimiser's bound on each component, m/s² (``MPCTuning.max_acceleration``), drawn
+        as the band [-bound, bound].
     title : str
         Figure title (none if empty).
     ax : matplotlib.axes.Axes, optional
@@ -559,6 +572,8 @@ def plot_acceleration(frame, *, title: str = "", ax=None) -> Figure:
     _shade_lead_in(ax, frame)
     for column, axis in zip(vector_columns("mothership_acc", "m_s2"), "NED"):
         ax.plot(frame[TIME], frame[column], ".-", ms=3, label=f"a_{axis}")
+    if bound is not None:
+        shade_limits(ax, Band(-bound, bound), "outside the bound on each component")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("a_m (m/s²)")
     ax.grid(True, alpha=0.3)
@@ -600,7 +615,7 @@ def plot_solution(result, kind: str = "views", **keywords) -> Figure:
         return plot_tracking_error(frame, replay=replay, **keywords)
     if kind == "tension":
         return plot_tensions(frame, replay=replay, bands=bands, **keywords)
-    return plot_acceleration(frame, **keywords)
+    return plot_acceleration(frame, bound=result.tuning.max_acceleration, **keywords)
 
 
 def _positions(values) -> tuple[np.ndarray, list | None]:
