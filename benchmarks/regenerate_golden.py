@@ -7,8 +7,13 @@ message that says why the numbers moved.  Every case is solved with its shipped 
 a case that fails or breaks its limits stops the script and leaves the table untouched.
 
     nice -n 5 python benchmarks/regenerate_golden.py [SCENARIO ...]   # default: every paper case
+    nice -n 5 python benchmarks/regenerate_golden.py --check [SCENARIO ...]
 
-Naming scenarios re-solves only those rows and keeps the others.
+Naming scenarios re-solves only those rows and keeps the others.  ``--check`` writes nothing:
+it solves the cases and exits 1 if one moved outside the tolerances the study tests use.  The
+test suite checks the golden rows of the cases its study tests solve anyway; this checks them
+all, the knife-edge ``sec5b_wind10_free`` (robust, four starts, ~9 min of CPU) included: run it
+before a release.  A scenario with ``[initial] robust = true`` is solved robustly, as shipped.
 """
 from __future__ import annotations
 
@@ -34,6 +39,8 @@ def _shown(value) -> str:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenarios", nargs="*", metavar="SCENARIO", help=f"default: {', '.join(PAPER_CASES)}")
+    parser.add_argument("--check", action="store_true",
+                        help="compare with the golden table and write nothing; exit 1 on a deviation")
     args = parser.parse_args(argv)
     names = args.scenarios or PAPER_CASES
     unknown = [n for n in names if n not in PAPER_CASES]
@@ -44,12 +51,18 @@ def main(argv=None) -> int:
     for name in names:
         scenario = gt.load_scenario(name)
         try:
-            result = gt.solve_trajectory(scenario.problem, scenario.tuning)
+            result = (gt.robust_solve(scenario.problem, scenario.tuning).result if scenario.robust
+                      else gt.solve_trajectory(scenario.problem, scenario.tuning))
         except gt.SolveError as err:
-            print(f"{name}: FAILED, golden table not written: {err}", file=sys.stderr)
+            print(f"{name}: FAILED{'' if args.check else ', golden table not written'}: {err}", file=sys.stderr)
             return 1
         new[name] = {c: v for c, v in golden_row(name, result).items() if c != "scenario"}
         print(f"{name}: solved in {result.wall_time_s:.1f} s", flush=True)
+    if args.check:
+        moved = {name: deviations(old.loc[name], row) for name, row in new.items()}
+        for name, problems in moved.items():
+            print(f"{name}: {'; '.join(problems) or 'within the golden tolerances'}")
+        return int(any(moved.values()))
     table = {n: dict(old.loc[n]) for n in old.index if n not in new} | new
     frame = pd.DataFrame([{"scenario": n, **table[n]} for n in PAPER_CASES if n in table])
     for name, row in new.items():
