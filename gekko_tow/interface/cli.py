@@ -238,6 +238,19 @@ def _parser() -> _Parser:
                           "library's fly-in instead of the open-loop trajectory's state at t = 0)")
     fly.add_argument("--out", metavar="DIR", help=f"output directory (default: {_DEFAULT_OUT}/<scenario>_fly)")
     fly.set_defaults(run=_fly)
+
+    animate = commands.add_parser(
+        "animate", parents=[verbose], help="animate a solved or flown result: GIF (MP4 where ffmpeg exists), 3-D HTML",
+        description="Draw the mothership, the cable's joints, the drogue, the desired path and the wind (with the "
+                    "gusts of a flight) over a saved result: RESULT_DIR is the output folder of 'gekko-tow solve' or "
+                    "'gekko-tow fly', or a folder TrajectoryResult.save or FlightResult.save wrote.  Writes, per "
+                    "result (both flights of a fly folder), <name>_animation.gif (Pillow), <name>_animation.mp4 "
+                    "where ffmpeg is on the PATH, and <name>_3d.html, an interactive 3-D view in one self-contained "
+                    "file (Plotly; opens offline).")
+    animate.add_argument("result_dir", metavar="RESULT_DIR",
+                         help="the output folder of solve or fly, or a saved result or flight")
+    animate.add_argument("--out", metavar="DIR", help="output directory (default: RESULT_DIR)")
+    animate.set_defaults(run=_animate)
     return parser
 
 
@@ -451,15 +464,19 @@ def _save(fig, path: Path) -> str:
     return path.name
 
 
-def _write_solution(result, scenario, scratch: Path, name: str, note: str) -> dict:
+def _write_solution(result, scenario, scratch: Path, name: str, note: str, *, saved: bool = False) -> dict:
     """Trajectory, replay, summary (CSV and Markdown) and figures of ``result``, files named
-    after ``name``; returns the summary row."""
+    after ``name``; returns the summary row.  ``saved``: a solution, so the folder is a saved
+    result (result.json beside the tables) that :meth:`TrajectoryResult.load` reads."""
     from ..reporting import plots
 
     problem = result.problem
     row = {"scenario": scenario.name, **summarize(result)}
-    result.frame.to_csv(scratch / f"{name}_trajectory.csv", index=False)
-    result.replay.frame.to_csv(scratch / f"{name}_replay.csv", index=False)
+    if saved:
+        result.save(scratch, prefix=f"{name}_")
+    else:  # not a solution: its tables for diagnosis, and no result.json that load would take for one
+        result.frame.to_csv(scratch / f"{name}_trajectory.csv", index=False)
+        result.replay.frame.to_csv(scratch / f"{name}_replay.csv", index=False)
     pd.DataFrame([row]).to_csv(scratch / f"{name}_summary.csv", index=False)
     figures = [
         _save(plots.plot_trajectory(result.frame, title=scenario.title), scratch / f"{name}_views.png"),
@@ -529,7 +546,7 @@ def _solve(args) -> int:
     with staged_output(out) as scratch:
         row = _write_solution(result, scenario, scratch, scenario.name,
                               f"Scenario `{scenario.name}`, solved by `gekko-tow solve`."
-                              + (f" {robust.describe()}." if robust else ""))
+                              + (f" {robust.describe()}." if robust else ""), saved=True)
         if robust:
             robust.starts.to_csv(scratch / f"{scenario.name}_starts.csv", index=False)
     if robust:
@@ -720,6 +737,28 @@ def _fly(args) -> int:
         print(f"gekko-tow fly: the closed loop exceeded a limit by more than {100 * BAND_TOLERANCE:g} % of its "
               f"band ({closed.summary()['worst_limit']})", file=sys.stderr)
         return 1
+    return 0
+
+
+def _animate(args) -> int:
+    from ..reporting.animation import write_animation, write_view
+    from ..reporting.saved import load_saved
+
+    out = None if args.out is None else _output_dir(args.out)
+    results = load_saved(args.result_dir)  # every file checked before any drawing
+    out = out or _output_dir(args.result_dir, option="RESULT_DIR")
+    print(f"animating {', '.join(results)} from {args.result_dir}", flush=True)
+    written = []
+    with staged_output(out) as scratch:
+        for name, result in results.items():
+            start = time.perf_counter()
+            files = write_animation(result, scratch, name, title=name)
+            files.append(write_view(result, scratch / f"{name}_3d.html", title=name))
+            written += [f.name for f in files]
+            print(f"  {name}: {', '.join(f.name for f in files)} in {time.perf_counter() - start:.1f} s", flush=True)
+    if not any(name.endswith(".mp4") for name in written):
+        print("no ffmpeg on the PATH: wrote GIFs, no MP4")
+    print(f"wrote {out}/")
     return 0
 
 

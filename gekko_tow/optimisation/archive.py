@@ -1,4 +1,5 @@
-"""Plain-data forms of a trajectory result's parts, for :meth:`TrajectoryResult.save` / ``load``.
+"""Plain-data forms of a saved result's parts, for :meth:`TrajectoryResult.save` / ``load`` and
+:meth:`FlightResult.save` / ``load`` (:func:`save_flight`, :func:`load_flight`).
 
 Each ``*_to_dict`` writes only numbers, strings, booleans, None, lists and dicts, field by
 field, so the JSON holds values and never a live object (a GEKKO model, a function, a numpy
@@ -16,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import io
+import json
 import os
 import types
 import typing
@@ -26,14 +28,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..checks import TABLE_BYTES
-from ..errors import ResultFileError, ScenarioError
-from ..files import read_bytes
+from ..checks import TABLE_BYTES, FilePath
+from ..errors import ResultFileError, ScenarioError, ScenarioValueError
+from ..files import read_bytes, read_text
 from ..model.fitted import FourierPath, SplinePath, WaypointPath
 from ..model.forces import CableModel
 from ..model.path_types import PATH_TYPES
 from ..model.state import CableState, InitialState
-from ..model.system import TowSystem, system_from_dict
+from ..model.system import Band, TowSystem, system_from_dict
+from ..model.table import TIME, cv_column
 from ..simulation.replay import ReplayReport
 from .problem import MPCTuning, TrackingProblem
 from .report import SolveReport
@@ -293,7 +296,7 @@ def write_table(frame: pd.DataFrame, path: Path) -> dict:
             "columns": [str(c) for c in frame.columns]}
 
 
-def read_table(folder: Path, stamp: Any) -> pd.DataFrame:
+def read_table(folder: Path, stamp: Any, text: tuple = ()) -> pd.DataFrame:
     """The table ``stamp`` (from :func:`write_table`) describes, verified against it.
 
     Parameters
@@ -302,6 +305,9 @@ def read_table(folder: Path, stamp: Any) -> pd.DataFrame:
         The saved result's folder.
     stamp : dict
         ``file``, ``sha256``, ``rows``, ``columns``.
+    text : tuple of str
+        Columns that hold text (a flight's step ``status``), read as written (an empty text is
+        no NaN); every other column must be numeric.
 
     Returns
     -------
@@ -322,14 +328,141 @@ def read_table(folder: Path, stamp: Any) -> pd.DataFrame:
     if hashlib.sha256(data).hexdigest() != stamp["sha256"]:
         raise ResultFileError(f"{path}: its SHA-256 differs from the one save() recorded in result.json: the table "
                               f"was cut or changed ({len(data)} bytes)")
+    if stamp["columns"] == [] and stamp["rows"] == 0 and data.strip() == b"":
+        return pd.DataFrame()  # a table with no columns (a flight stopped before its first step)
     # round_trip: the floats read back are the ones written (pandas' default parser may differ in the last bit)
-    frame = pd.read_csv(io.BytesIO(data), float_precision="round_trip")
+    frame = pd.read_csv(io.BytesIO(data), float_precision="round_trip",
+                        converters={c: str for c in text if c in stamp["columns"]})
     if len(frame) != stamp["rows"]:
         raise ResultFileError(f"{path}: {len(frame)} rows where result.json records {_shown(stamp['rows'])}")
     if list(frame.columns) != stamp["columns"]:
         raise ResultFileError(f"{path}: its columns ({', '.join(map(str, frame.columns[:3]))}, …) are not the "
                               f"ones result.json records ({_shown(stamp['columns'])})")
-    text = [c for c in frame.columns if not pd.api.types.is_numeric_dtype(frame[c])]
-    if text:
-        raise ResultFileError(f"{path}: column {text[0]} holds text where numbers belong")
+    words = [c for c in frame.columns if c not in text and not pd.api.types.is_numeric_dtype(frame[c])]
+    if words:
+        raise ResultFileError(f"{path}: column {words[0]} holds text where numbers belong")
     return frame
+
+
+# ---- A flight through the plant (FlightResult.save / load) ----
+FLIGHT_FORMAT, FLIGHT_VERSION = "gekko_tow.FlightResult", 1
+FLIGHT_CSV, STEPS_CSV, FLIGHT_JSON = "flight.csv", "steps.csv", "flight.json"
+_STEP_TEXT = ("status",)  # the steps table's one text column
+_FLIGHT_COLUMNS = (TIME, "tracking_error_m")  # what every flown table has
+_STEP_COLUMNS = (TIME, "solve_time_s", "solver_time_s", "iterations", "status", "fallback")
+
+
+def _folder(method: str, directory) -> Path:
+    return Path(FilePath("a folder").check(f"FlightResult.{method}.directory", directory, ScenarioValueError))
+
+
+def save_flight(flight, directory) -> Path:
+    """Write a :class:`~gekko_tow.optimisation.closed_loop.FlightResult` into ``directory``.
+
+    ``flight.csv`` (the plant on its 0.1 s grid), ``steps.csv`` (one row per control step) and
+    ``flight.json``: the label, the limits checked, the control step, why it stopped, ``info``, and
+    each table's SHA-256, rows and columns.  Every file goes through a temporary name, flight.json
+    last, so an interrupted save is never loaded (the same care as :meth:`TrajectoryResult.save`).
+
+    Parameters
+    ----------
+    flight : FlightResult
+        The flight.
+    directory : str or os.PathLike
+        Where (created if needed; the files of an earlier save are replaced).
+
+    Returns
+    -------
+    pathlib.Path
+        The directory.
+
+    Raises
+    ------
+    ResultFileError
+        If ``directory`` exists and is not a directory, or cannot be written.
+    """
+    folder = _folder("save", directory)
+    if folder.exists() and not folder.is_dir():
+        raise ResultFileError(f"{folder}: exists and is not a directory; save() writes a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / FLIGHT_JSON).unlink(missing_ok=True)  # the old tables' stamps go first
+        data = {"format": FLIGHT_FORMAT, "version": FLIGHT_VERSION,
+                "tables": {"flight": write_table(flight.flight, folder / FLIGHT_CSV),
+                           "steps": write_table(flight.steps, folder / STEPS_CSV)},
+                "label": flight.label, "step": _plain(flight.step), "stopped": flight.stopped,
+                "bands": {name: [_plain(b.low), _plain(b.high)] for name, b in flight.bands.items()},
+                "info": {str(k): _plain(v) for k, v in flight.info.items()}}
+        temporary = folder / f".{FLIGHT_JSON}.tmp"
+        temporary.write_text(json.dumps(data, indent=1, ensure_ascii=False), encoding="utf-8")
+        temporary.replace(folder / FLIGHT_JSON)
+    except OSError as err:
+        raise ResultFileError(f"{folder}: cannot save the flight: {err.strerror or err}") from None
+    return folder
+
+
+def load_flight(directory) -> dict:
+    """The fields of the flight :func:`save_flight` wrote into ``directory``, every one checked.
+
+    Guarantees as :meth:`TrajectoryResult.load`'s: the format and version are this package's;
+    each table's SHA-256, rows and columns are the ones recorded; every value has its type; each
+    band has low < high; the flight has ``time_s``, ``tracking_error_m`` and a column for each
+    band, the steps table the columns every step records.
+
+    Parameters
+    ----------
+    directory : str or os.PathLike
+        The folder :func:`save_flight` wrote.
+
+    Returns
+    -------
+    dict
+        ``label``, ``flight``, ``steps``, ``bands``, ``step``, ``stopped``, ``info``: the
+        arguments of :class:`~gekko_tow.optimisation.closed_loop.FlightResult`.
+
+    Raises
+    ------
+    ResultFileError
+        One line naming the file and what is wrong.
+    """
+    folder = _folder("load", directory)
+    path = folder / FLIGHT_JSON
+    fail = lambda detail: ResultFileError(f"{path}: {detail}")  # noqa: E731
+    try:
+        data = json.loads(read_text(path, "saved flight", TABLE_BYTES, fail))
+    except (json.JSONDecodeError, RecursionError) as err:
+        raise fail(f"not a saved flight (invalid JSON: {err})") from None
+    if not isinstance(data, dict) or data.get("format") != FLIGHT_FORMAT or data.get("version") != FLIGHT_VERSION:
+        raise fail(f"not a saved flight of format {FLIGHT_FORMAT!r} version {FLIGHT_VERSION}")
+    try:
+        _expect_keys("flight.json", data, ("format", "version", "tables", "label", "step", "stopped", "bands", "info"))
+        _expect_keys("tables", data["tables"], ("flight", "steps"))
+        label, stopped = _expect("label", data["label"], "text"), _expect("stopped", data["stopped"], "text or null")
+        step = _expect("step", data["step"], "number")
+        if not (np.isfinite(step) and step > 0):
+            raise ValueError(f"step = {step!r} is not a control step > 0 s")
+        if not isinstance(data["bands"], dict):
+            raise TypeError(f"bands = {_shown(data['bands'])} is not a table")
+        bands = {}
+        for name, band in data["bands"].items():
+            if len(_expect(f"bands.{name}", band, "numbers")) != 2:
+                raise TypeError(f"bands.{name} = {_shown(band)} is not [low, high]")
+            bands[name] = Band(*band)
+        info = data["info"]
+        if not isinstance(info, dict) or not all(v is None or isinstance(v, (str, bool)) or _is_number(v)
+                                                 for v in info.values()):
+            raise TypeError(f"info = {_shown(info)} is not a table of numbers, texts, booleans and nulls")
+        flown = read_table(folder, data["tables"]["flight"])
+        steps = read_table(folder, data["tables"]["steps"], text=_STEP_TEXT)
+    except ResultFileError:
+        raise
+    except (KeyError, TypeError, ValueError) as err:  # ModelError (a band) is a ValueError
+        detail = err.args[0] if isinstance(err, KeyError) and err.args else err
+        raise fail(f"damaged saved flight: {' '.join(str(detail).split())}") from None
+    needed = [*_FLIGHT_COLUMNS, *(cv_column(name) for name in bands)] if len(flown.columns) else []
+    missing = [c for c in needed if c not in flown.columns]
+    missing += [c for c in _STEP_COLUMNS if len(steps.columns) and c not in steps.columns]
+    if missing:
+        raise fail(f"its tables lack column {missing[0]}, which every flight records")
+    return {"label": label, "flight": flown, "steps": steps, "bands": bands, "step": float(step),
+            "stopped": stopped, "info": dict(info)}

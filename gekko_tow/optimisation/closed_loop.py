@@ -61,6 +61,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -74,6 +75,7 @@ from ..model.system import Band
 from ..model.table import TIME, position_columns, vector_columns
 from ..simulation.plant import OUTPUT_STEP, Plant, PlantState, drogue_error, resample_cable
 from ..simulation.replay import BAND_TOLERANCE, cv_column
+from . import archive
 from .backends import backend
 from .control import (
     CONTROLLER_TUNING,
@@ -331,6 +333,17 @@ class FlightResult:
     def errors(self) -> np.ndarray:
         """‖p_dr - p_dr^d‖ on the 0.1 s grid, m."""
         return self.flight["tracking_error_m"].to_numpy()
+
+    def save(self, directory) -> Path:
+        """Write the flight into ``directory``: ``flight.csv``, ``steps.csv`` and ``flight.json``
+        (format: :func:`~gekko_tow.optimisation.archive.save_flight`); returns the directory."""
+        return archive.save_flight(self, directory)
+
+    @classmethod
+    def load(cls, directory) -> FlightResult:
+        """The flight :meth:`save` wrote, every table and value checked
+        (:func:`~gekko_tow.optimisation.archive.load_flight`); a ResultFileError in one line if not."""
+        return cls(**archive.load_flight(directory))
 
     def excursions_pct(self) -> dict[str, float]:
         """Largest excursion of each limit outside its band on the 0.1 s grid.

@@ -168,7 +168,7 @@ class TrajectoryResult:
         """
         return _replay(self.problem, self.tuning, self.frame, self.start, output_step, rtol)
 
-    def save(self, directory) -> Path:
+    def save(self, directory, *, prefix: str = "") -> Path:
         """Write the result into ``directory`` (created if needed; files of an earlier save are replaced).
 
         ``trajectory.csv`` (the time points), ``replay.csv`` (the replay's grid, if replayed) and
@@ -181,6 +181,9 @@ class TrajectoryResult:
         ----------
         directory : str or os.PathLike
             Where to write.
+        prefix : str
+            Put before the tables' names (``gekko-tow solve`` writes ``<scenario>_trajectory.csv``);
+            result.json records them, so :meth:`load` reads either.
 
         Returns
         -------
@@ -193,14 +196,16 @@ class TrajectoryResult:
             If ``directory`` is not a path, or exists and is not a directory, or cannot be written.
         """
         folder = _result_folder("save", directory)
+        if not isinstance(prefix, str) or Path(f"{prefix}x").name != f"{prefix}x" or prefix.startswith("."):
+            raise ScenarioValueError("TrajectoryResult.save.prefix", prefix, "is not the start of a file name")
         if folder.exists() and not folder.is_dir():
             raise ResultFileError(f"{folder}: exists and is not a directory; save() writes a folder")
         try:
             folder.mkdir(parents=True, exist_ok=True)
             (folder / _RESULT_JSON).unlink(missing_ok=True)  # the old tables' stamps go first
-            tables = {"trajectory": archive.write_table(self.frame, folder / _TRAJECTORY_CSV)}
+            tables = {"trajectory": archive.write_table(self.frame, folder / f"{prefix}{_TRAJECTORY_CSV}")}
             if self.replay is not None:
-                tables["replay"] = archive.write_table(self.replay.frame, folder / _REPLAY_CSV)
+                tables["replay"] = archive.write_table(self.replay.frame, folder / f"{prefix}{_REPLAY_CSV}")
             data = {"format": _FORMAT, "version": _VERSION, "tables": tables,
                     "problem": archive.problem_to_dict(self.problem), "tuning": archive.tuning_to_dict(self.tuning),
                     "initial": archive.state_to_dict(self.initial), "start": archive.state_to_dict(self.start),
@@ -282,14 +287,14 @@ def _check_consistent(result: TrajectoryResult, fail) -> None:
     if len(times) != len(grid) or not np.allclose(times, grid, rtol=0.0, atol=1e-9):
         raise fail(f"the trajectory's {len(times)} time points are not the problem's solve grid of {len(grid)} "
                    f"(duration {problem.duration:g} s, step {problem.step:g} s): result.json and "
-                   f"{_TRAJECTORY_CSV} disagree")
+                   "its trajectory table disagree")
     links = problem.system.cable.links
     found = sum(1 for c in frame.columns if re.fullmatch(r"tension\d+_N", str(c)))
     joints = sum(1 for c in frame.columns if re.fullmatch(r"joint\d+_n_m", str(c)))
     states = {len(s.cable.positions) for s in (result.initial, result.start)}
     if found != links or joints != links or states != {links}:
         raise fail(f"the system has {links} links, the trajectory {joints} joints and {found} tensions, the stored "
-                   f"states {sorted(states)} joints: result.json and {_TRAJECTORY_CSV} disagree")
+                   f"states {sorted(states)} joints: result.json and its trajectory table disagree")
 
 
 _FORMAT, _VERSION = "gekko_tow.TrajectoryResult", 2

@@ -34,8 +34,9 @@ def flight_table(flights: dict) -> pd.DataFrame:
 
 
 def write_flights(flights: dict, folder: Path, name: str, title: str, intro: str = "") -> list[str]:
-    """CSV of every flight (0.1 s grid) and its steps, the summary table (CSV, Markdown) and the
-    three figures, into ``folder``; returns the figure file names.
+    """Every flight saved in its own subfolder (``folder/<name>_<label>/``: ``flight.csv`` on the 0.1 s grid,
+    ``steps.csv`` and ``flight.json``, which :meth:`FlightResult.load` reads), the summary table
+    (CSV, Markdown) and the three figures, into ``folder``; returns the figure file names.
 
     Parameters
     ----------
@@ -55,8 +56,7 @@ def write_flights(flights: dict, folder: Path, name: str, title: str, intro: str
     from . import flight_plots
 
     for label, result in flights.items():
-        result.flight.to_csv(folder / f"{name}_{label}_flight.csv", index=False)
-        result.steps.to_csv(folder / f"{name}_{label}_steps.csv", index=False)
+        result.save(folder / f"{name}_{label}")  # a saved flight: flight.csv, steps.csv, flight.json
     table = flight_table(flights)
     table.to_csv(folder / f"{name}_summary.csv", index=False)
     shown = {label.replace("_", " "): result for label, result in flights.items()}

@@ -84,7 +84,8 @@ def staged_output(out_dir) -> Iterator[Path]:
     try:
         yield scratch
         out_dir.mkdir(exist_ok=True)
-        for path in scratch.iterdir():
+        # a saved result's index (result.json, flight.json) last: it is read only once its tables are in
+        for path in sorted(scratch.iterdir(), key=lambda p: p.suffix == ".json"):
             target = out_dir / path.name
             if target.is_dir():
                 shutil.rmtree(target)
