@@ -228,9 +228,10 @@ def test_simulate_writes_trajectory_metrics_and_figures(tmp_path, capsys):
 def test_solve_end_to_end(tmp_path, capsys):
     out = tmp_path / "out"
     assert cli.main(["solve", write(tmp_path, SHORT, "short.toml"), "--out", str(out)]) == 0
-    names = ["short_accel.png", "short_limits.png", "short_replay.csv", "short_summary.csv",
+    names = ["result.json", "short_accel.png", "short_limits.png", "short_replay.csv", "short_summary.csv",
              "short_summary.md", "short_trajectory.csv", "short_views.png"]
     assert sorted(p.name for p in out.iterdir()) == names
+    assert gt.TrajectoryResult.load(out).frame["time_s"].iloc[-1] == 12.0  # the folder is a saved result
     summary = pd.read_csv(out / "short_summary.csv")
     assert len(summary) == 1 and summary["scenario"][0] == "short"
     assert summary["replay_drift_m"][0] <= DRIFT_LIMIT_M

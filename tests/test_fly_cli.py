@@ -2,6 +2,7 @@
 import pytest
 
 from gekko_tow.interface import cli
+from gekko_tow.optimisation.closed_loop import FlightResult
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -40,6 +41,9 @@ def test_fly_end_to_end_prints_each_step_and_writes_the_flight(capsys, tmp_path)
     assert printed.count(" it  error ") == 2 and "t =    2.0 s" in printed  # one progress line per step
     assert "closed_loop: RMS error" in printed and "real-time factor median" in printed
     written = {p.name for p in out.iterdir()}
-    assert {"sec5a_wind5_given_fly_closed_loop_flight.csv", "sec5a_wind5_given_fly_closed_loop_steps.csv",
-            "sec5a_wind5_given_fly_summary.csv"} <= written
+    assert {"sec5a_wind5_given_fly_closed_loop", "sec5a_wind5_given_fly_summary.csv"} <= written
     assert sum(name.endswith(".png") for name in written) == 3
+    flight = FlightResult.load(out / "sec5a_wind5_given_fly_closed_loop")  # a saved flight
+    assert flight.label == "closed loop" and flight.flight["time_s"].iloc[-1] == pytest.approx(4.0)
+    assert sorted(p.name for p in (out / "sec5a_wind5_given_fly_closed_loop").iterdir()) == [
+        "flight.csv", "flight.json", "steps.csv"]

@@ -335,14 +335,35 @@ class FlightResult:
         return self.flight["tracking_error_m"].to_numpy()
 
     def save(self, directory) -> Path:
-        """Write the flight into ``directory``: ``flight.csv``, ``steps.csv`` and ``flight.json``
-        (format: :func:`~gekko_tow.optimisation.archive.save_flight`); returns the directory."""
+        """Write the flight as ``flight.csv``, ``steps.csv`` and ``flight.json``
+        (:func:`~gekko_tow.optimisation.archive.save_flight`).
+
+        Parameters
+        ----------
+        directory : str or os.PathLike
+            Where (created if needed).
+
+        Returns
+        -------
+        pathlib.Path
+            The directory.
+        """
         return archive.save_flight(self, directory)
 
     @classmethod
     def load(cls, directory) -> FlightResult:
         """The flight :meth:`save` wrote, every table and value checked
-        (:func:`~gekko_tow.optimisation.archive.load_flight`); a ResultFileError in one line if not."""
+        (:func:`~gekko_tow.optimisation.archive.load_flight`); a ResultFileError in one line if not.
+
+        Parameters
+        ----------
+        directory : str or os.PathLike
+            The folder :meth:`save` wrote.
+
+        Returns
+        -------
+        FlightResult
+        """
         return cls(**archive.load_flight(directory))
 
     def excursions_pct(self) -> dict[str, float]:

@@ -27,6 +27,7 @@ FPS = 12  # animation frames per second
 DPI = 80  # of the animation's frames: 720 x 400 pixels
 SNAPSHOTS = 8  # cable snapshots in the 3-D view
 TAIL_S = 20.0  # the animation draws the last this-many seconds of each track
+COLOURS = ("C0", "C1", "C2", "0.15", "0.35", "0.55", "0.72")  # mothership, drogue, wind, cable, greys
 
 
 @dataclass(frozen=True)
@@ -176,7 +177,7 @@ def _scene(result: TrajectoryResult | FlightResult, title: str, frames: int | No
 
     # The wind on a compass (north up, east right): the horizontal wind at the mothership, scaled to
     # the strongest of the result, over the mean wind in grey (so a gust is the difference).
-    compass = fig.add_axes((0.015, 0.7, 0.13, 0.18))
+    compass = fig.add_axes((0.01, 0.68, 0.15, 0.2))
     compass.set(xlim=(-1.25, 1.25), ylim=(-1.25, 1.25), aspect="equal")
     compass.axis("off")
     compass.add_patch(Circle((0, 0), 1.0, fill=False, color="0.8", linewidth=0.8))
@@ -197,7 +198,7 @@ def _scene(result: TrajectoryResult | FlightResult, title: str, frames: int | No
 
     span = m.times[picked[-1]] - m.times[picked[0]]
     speed = span / max(len(picked) - 1, 1) * FPS
-    fig.suptitle(title or m.kind, fontsize=11, y=0.975)
+    fig.suptitle(f"{title}: {m.kind}" if title else m.kind, fontsize=11, y=0.975)
     clock = fig.text(0.5, 0.905, "", ha="center", fontsize=9, animated=True)
     moving.append(clock)
     fig.legend(handles=[Line2D([], [], marker="^", **styles["mothership"], label="mothership"),
@@ -236,18 +237,29 @@ def _scene(result: TrajectoryResult | FlightResult, title: str, frames: int | No
     return _Scene(fig, len(picked), draw, moving)
 
 
-def _rendered(scene: _Scene):
-    """Each frame as an (H, W, 4) uint8 RGBA array: the still parts drawn once, the moving ones over them."""
+def _rendered(scene: _Scene, frames):
+    """Frames ``frames`` as (H, W, 4) uint8 RGBA arrays: the still parts drawn once, the moving ones over them."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     canvas = FigureCanvasAgg(scene.figure)
     canvas.draw()  # everything but the animated artists
     background = canvas.copy_from_bbox(scene.figure.bbox)
-    for k in range(scene.count):
+    for k in frames:
         canvas.restore_region(background)
         for artist in scene.draw(k):
             scene.figure.draw_artist(artist)
         yield np.asarray(canvas.buffer_rgba()).copy()
+
+
+def _with_swatch(rgb: np.ndarray) -> np.ndarray:
+    """``rgb`` over a strip of the drawing's colours and their blends into white (the anti-aliased
+    edges), so a palette made from it keeps every colour however few pixels it has in the frame."""
+    from matplotlib.colors import to_rgb
+
+    shades = [(1 - a) * np.array(to_rgb(c)) + a for c in COLOURS for a in (0.0, 0.35, 0.7)]
+    width = rgb.shape[1] // len(shades)
+    strip = np.repeat(np.repeat(np.array([shades]) * 255, 40, axis=0), width, axis=1).round().astype(np.uint8)
+    return np.concatenate([rgb[:, :strip.shape[1]], strip], axis=0)
 
 
 def animation(result: TrajectoryResult | FlightResult, *, title: str = "", frames: int | None = None):
@@ -259,7 +271,7 @@ def animation(result: TrajectoryResult | FlightResult, *, title: str = "", frame
     result : TrajectoryResult or FlightResult
         What to draw.
     title : str
-        Its heading (e.g. the scenario).
+        Its heading (e.g. the scenario), before what it shows.
     frames : int, optional
         At most this many frames (default :data:`MAX_FRAMES`).
 
@@ -310,10 +322,14 @@ def write_animation(result: TrajectoryResult | FlightResult, folder, name: str, 
     gif = Path(folder) / f"{name}_animation.gif"
     mp4 = gif.with_suffix(".mp4") if FFMpegWriter.isAvailable() else None
     partial = {path: path.with_name(f".{path.stem}-partial{path.suffix}") for path in (gif, mp4) if path}
-    encoder = None
+    encoder, palette = None, None
     try:
         images = []
-        for rgba in _rendered(scene):
+        # the last frame first, for the palette: its tracks are drawn in full, so every colour is in it
+        for rgba in _rendered(scene, [scene.count - 1, *range(scene.count)]):
+            if palette is None:
+                palette = Image.fromarray(_with_swatch(rgba[..., :3])).quantize(colors=160, dither=Image.Dither.NONE)
+                continue
             if mp4 is not None and encoder is None:
                 height, width = rgba.shape[:2]
                 encoder = subprocess.Popen(
@@ -323,9 +339,9 @@ def write_animation(result: TrajectoryResult | FlightResult, folder, name: str, 
                     stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
             if encoder is not None:
                 encoder.stdin.write(rgba.tobytes())
-            image = Image.fromarray(rgba[..., :3])
-            # one palette for every frame (the first's): quick, and no colour flicker between frames
-            images.append(image.quantize(colors=96) if not images else image.quantize(palette=images[0]))
+            # one palette for every frame: quick, and no colour flicker between frames; no dithering,
+            # which speckles the flat colours of a chart
+            images.append(Image.fromarray(rgba[..., :3]).quantize(palette=palette, dither=Image.Dither.NONE))
         images[0].save(partial[gif], format="GIF", save_all=True, append_images=images[1:],
                        duration=round(1000 / FPS), loop=0, optimize=False)
         if encoder is not None:
@@ -380,12 +396,12 @@ def view_3d(result: TrajectoryResult | FlightResult, *, title: str = ""):
         fig.add_trace(go.Cone(x=m.mothership[at, 0], y=m.mothership[at, 1], z=m.mothership[at, 2] + 8.0,
                               u=m.wind[at, 0], v=m.wind[at, 1], w=m.wind[at, 2], name="wind at mothership",
                               showlegend=True, showscale=False, colorscale=[[0, "#2ca02c"], [1, "#2ca02c"]],
-                              sizemode="absolute", sizeref=float(np.linalg.norm(m.wind, axis=1).max() or 1.0) / 12,
+                              sizemode="scaled", sizeref=0.6,  # the strongest about half the cones' spacing
                               anchor="tail", customdata=m.times[at],
                               hovertemplate="wind at t = %{customdata:.1f} s<br>%{u:.1f}, %{v:.1f}, %{w:.1f} m/s "
                                             "(east, north, up)<extra></extra>"))
     wind = m.wind.mean(axis=0)
-    heading = title or m.kind
+    heading = f"{title}: {m.kind}" if title else m.kind
     fig.update_layout(
         title=dict(text=f"{heading}<br><sup>mean wind {np.linalg.norm(wind[:2]):.1f} m/s towards "
                         f"{np.degrees(np.arctan2(wind[0], wind[1])) % 360:.0f}° (east of north)</sup>"),
