@@ -741,11 +741,13 @@ def _fly(args) -> int:
 
 
 def _animate(args) -> int:
-    from ..reporting.animation import write_animation, write_view
+    from ..reporting.animation import motion, write_animation, write_view
     from ..reporting.saved import load_saved
 
     out = None if args.out is None else _output_dir(args.out)
     results = load_saved(args.result_dir)  # every file checked before any drawing
+    for result in results.values():
+        motion(result)  # and something to draw in each (a flight that stopped at once has not)
     out = out or _output_dir(args.result_dir, option="RESULT_DIR")
     print(f"animating {', '.join(results)} from {args.result_dir}", flush=True)
     written = []

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ScenarioError
 from ..model.paths import sample
 from ..model.table import TIME, links_in, position_columns, vector_columns
 from ..optimisation.closed_loop import FlightResult
@@ -79,6 +80,8 @@ def motion(result: TrajectoryResult | FlightResult) -> Motion:
     ------
     TypeError
         For anything else.
+    ScenarioError
+        For a flight of fewer than two time points (a plant that stopped at once).
     """
     if isinstance(result, TrajectoryResult):
         last = float(result.frame[TIME].max())
@@ -93,7 +96,7 @@ def motion(result: TrajectoryResult | FlightResult) -> Motion:
     elif isinstance(result, FlightResult):
         frame = result.flight
         if len(frame) < 2:
-            raise ValueError(f"the {result.label} flight has {len(frame)} time points: nothing to animate")
+            raise ScenarioError(f"the {result.label} flight has {len(frame)} time points: nothing to animate")
         times = frame[TIME].to_numpy(dtype=float)
         desired = _enu(frame, "desired")
         wn, we, wd = (frame[c].to_numpy(dtype=float) for c in vector_columns("wind", "m_s"))
@@ -199,7 +202,8 @@ def _scene(result: TrajectoryResult | FlightResult, title: str, frames: int | No
     span = m.times[picked[-1]] - m.times[picked[0]]
     speed = span / max(len(picked) - 1, 1) * FPS
     fig.suptitle(f"{title}: {m.kind}" if title else m.kind, fontsize=11, y=0.975)
-    clock = fig.text(0.5, 0.905, "", ha="center", fontsize=9, animated=True)
+    # an axes' text, not the figure's: matplotlib's own writers draw an axes' animated artists, not a figure's
+    clock = top.text(0.5, 0.905, "", ha="center", fontsize=9, animated=True, transform=fig.transFigure)
     moving.append(clock)
     fig.legend(handles=[Line2D([], [], marker="^", **styles["mothership"], label="mothership"),
                         Line2D([], [], marker="o", markersize=3, **styles["cable"], label="cable (joints)"),
@@ -231,7 +235,7 @@ def _scene(result: TrajectoryResult | FlightResult, title: str, frames: int | No
         gust.set_positions((0, 0), tuple(scale * w[:2]))
         speed_text.set_text(f"wind {np.linalg.norm(w[:2]):.1f} m/s\n{w[2] + 0.0:+.1f} m/s up")  # + 0.0: no -0.0
         clock.set_text(f"t = {m.times[i]:5.1f} s    drogue tracking error {error[i]:5.2f} m    "
-                       f"(×{speed:.2g} speed)")
+                       f"(×{speed:.3g} speed)")
         return moving
 
     return _Scene(fig, len(picked), draw, moving)
@@ -387,7 +391,7 @@ def view_3d(result: TrajectoryResult | FlightResult, *, title: str = ""):
     for k, i in enumerate(_frames(len(m.times), SNAPSHOTS)):
         points = m.cable[i]
         fig.add_trace(go.Scatter3d(x=points[:, 0], y=points[:, 1], z=points[:, 2], mode="lines+markers",
-                                   name=f"cable every {m.times[-1] / max(SNAPSHOTS - 1, 1):.3g} s",
+                                   name=f"cable every {(m.times[-1] - m.times[0]) / max(SNAPSHOTS - 1, 1):.3g} s",
                                    legendgroup="cable", showlegend=k == 0, line=dict(color="black", width=3),
                                    marker=dict(size=3, color="black"), customdata=np.full(len(points), m.times[i]),
                                    hovertemplate=hover + "<extra>cable</extra>"))
