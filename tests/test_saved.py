@@ -5,6 +5,7 @@ No solve: the trajectory is the library's fly-in guess over 6 s (2 links, still 
 flights fly its accelerations open loop through a 4-link plant in moderate turbulence for 6 s.  The
 format and the drawings do not care where the numbers came from, and this keeps the file quick.
 """
+import dataclasses
 import json
 
 import numpy as np
@@ -170,3 +171,13 @@ def test_bad_animate_out_is_one_line_before_loading(tmp_path, capsys):
     err = _one_line(capsys, ["animate", str(tmp_path / "missing"), "--out", str(tmp_path / "file")])
     assert "--out" in err and "exists and is not a directory" in err
     assert [p.name for p in tmp_path.iterdir()] == ["file"]
+
+
+def test_a_flight_that_stopped_at_once_saves_loads_and_is_refused_by_animate(flight, tmp_path, capsys):
+    stopped = dataclasses.replace(flight, flight=pd.DataFrame(), steps=flight.steps.iloc[:1],
+                                  stopped="the cable went non-physical at t = 0.0 s")
+    loaded = FlightResult.load(stopped.save(tmp_path / "stopped"))
+    assert loaded.flight.empty and loaded.stopped == stopped.stopped and len(loaded.steps) == 1
+    err = _one_line(capsys, ["animate", str(tmp_path / "stopped")])
+    assert "the open loop flight has 0 time points: nothing to animate" in err
+    assert sorted(p.name for p in (tmp_path / "stopped").iterdir()) == ["flight.csv", "flight.json", "steps.csv"]

@@ -296,7 +296,7 @@ def write_table(frame: pd.DataFrame, path: Path) -> dict:
             "columns": [str(c) for c in frame.columns]}
 
 
-def read_table(folder: Path, stamp: Any, text: tuple = ()) -> pd.DataFrame:
+def read_table(folder: Path, stamp: Any, text: tuple = (), index: str = "result.json") -> pd.DataFrame:
     """The table ``stamp`` (from :func:`write_table`) describes, verified against it.
 
     Parameters
@@ -308,6 +308,8 @@ def read_table(folder: Path, stamp: Any, text: tuple = ()) -> pd.DataFrame:
     text : tuple of str
         Columns that hold text (a flight's step ``status``), read as written (an empty text is
         no NaN); every other column must be numeric.
+    index : str
+        The file that holds ``stamp``, as errors name it.
 
     Returns
     -------
@@ -326,7 +328,7 @@ def read_table(folder: Path, stamp: Any, text: tuple = ()) -> pd.DataFrame:
     path = folder / name
     data = read_bytes(path, "saved table", TABLE_BYTES, lambda detail: ResultFileError(f"{path}: {detail}"))
     if hashlib.sha256(data).hexdigest() != stamp["sha256"]:
-        raise ResultFileError(f"{path}: its SHA-256 differs from the one save() recorded in result.json: the table "
+        raise ResultFileError(f"{path}: its SHA-256 differs from the one save() recorded in {index}: the table "
                               f"was cut or changed ({len(data)} bytes)")
     if stamp["columns"] == [] and stamp["rows"] == 0 and data.strip() == b"":
         return pd.DataFrame()  # a table with no columns (a flight stopped before its first step)
@@ -334,10 +336,10 @@ def read_table(folder: Path, stamp: Any, text: tuple = ()) -> pd.DataFrame:
     frame = pd.read_csv(io.BytesIO(data), float_precision="round_trip",
                         converters={c: str for c in text if c in stamp["columns"]})
     if len(frame) != stamp["rows"]:
-        raise ResultFileError(f"{path}: {len(frame)} rows where result.json records {_shown(stamp['rows'])}")
+        raise ResultFileError(f"{path}: {len(frame)} rows where {index} records {_shown(stamp['rows'])}")
     if list(frame.columns) != stamp["columns"]:
         raise ResultFileError(f"{path}: its columns ({', '.join(map(str, frame.columns[:3]))}, …) are not the "
-                              f"ones result.json records ({_shown(stamp['columns'])})")
+                              f"ones {index} records ({_shown(stamp['columns'])})")
     words = [c for c in frame.columns if c not in text and not pd.api.types.is_numeric_dtype(frame[c])]
     if words:
         raise ResultFileError(f"{path}: column {words[0]} holds text where numbers belong")
@@ -452,8 +454,8 @@ def load_flight(directory) -> dict:
         if not isinstance(info, dict) or not all(v is None or isinstance(v, (str, bool)) or _is_number(v)
                                                  for v in info.values()):
             raise TypeError(f"info = {_shown(info)} is not a table of numbers, texts, booleans and nulls")
-        flown = read_table(folder, data["tables"]["flight"])
-        steps = read_table(folder, data["tables"]["steps"], text=_STEP_TEXT)
+        flown = read_table(folder, data["tables"]["flight"], index=FLIGHT_JSON)
+        steps = read_table(folder, data["tables"]["steps"], text=_STEP_TEXT, index=FLIGHT_JSON)
     except ResultFileError:
         raise
     except (KeyError, TypeError, ValueError) as err:  # ModelError (a band) is a ValueError
