@@ -11,11 +11,14 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from PIL import Image
+from test_fuzz_results import JUNK, _leaves, _set
 from test_scenario import SHORT
 
 import gekko_tow as gt
-from gekko_tow.errors import ResultFileError
+from gekko_tow.errors import ResultFileError, ScenarioValueError
 from gekko_tow.interface import cli
 from gekko_tow.model.mothership import flight_variables
 from gekko_tow.optimisation.closed_loop import FlightResult, FlightStart, _plant_state, fly_open_loop
@@ -181,3 +184,26 @@ def test_a_flight_that_stopped_at_once_saves_loads_and_is_refused_by_animate(fli
     err = _one_line(capsys, ["animate", str(tmp_path / "stopped")])
     assert "the open loop flight has 0 time points: nothing to animate" in err
     assert sorted(p.name for p in (tmp_path / "stopped").iterdir()) == ["flight.csv", "flight.json", "steps.csv"]
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_any_value_of_flight_json_given_junk_is_loaded_or_refused_in_one_line(flight, tmp_path_factory, data):
+    folder = flight.save(tmp_path_factory.mktemp("fuzz") / "flight")
+    index = json.loads((folder / "flight.json").read_text(encoding="utf-8"))
+    where = data.draw(st.sampled_from([p for p in _leaves(index) if p[0] not in ("format", "version")]))
+    _set(index, where, data.draw(JUNK))
+    (folder / "flight.json").write_text(json.dumps(index), encoding="utf-8")
+    try:
+        loaded = FlightResult.load(folder)
+    except ResultFileError as err:
+        assert "\n" not in str(err) and str(folder) in str(err)
+    else:  # accepted only where the junk is a value of the right kind: the tables still match exactly
+        pd.testing.assert_frame_equal(loaded.flight, flight.flight, check_exact=True)
+
+
+@pytest.mark.parametrize("directory", [5, None, b"run", ["run"], ""])
+def test_flight_load_and_save_refuse_an_argument_that_is_no_path(flight, directory):
+    for call in (FlightResult.load, flight.save):
+        with pytest.raises(ScenarioValueError, match=r"FlightResult\.(load|save)\.directory = .* is not a path"):
+            call(directory)
