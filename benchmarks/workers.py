@@ -38,7 +38,7 @@ def _terminated(signum, frame):
 def run_benchmark(main, name: str) -> None:
     """Run a benchmark's ``main()`` and exit with its code; SIGTERM and Ctrl-C unwind its workers
     and end it with one line and 130.  (A worker may import an old revision, which has no
-    ``gt.run_script``; so the benchmarks, scripts beside the package, carry their own handler.)"""
+    ``gt.study.run_script``; so the benchmarks, scripts beside the package, carry their own handler.)"""
     signal.signal(signal.SIGTERM, _terminated)
     try:
         sys.exit(main())

@@ -9,8 +9,9 @@ The wings, each importing only those listed before it: :mod:`gekko_tow.model`
 (physics), :mod:`gekko_tow.simulation` (integration, equilibria, replay),
 :mod:`gekko_tow.optimisation` (GEKKO), :mod:`gekko_tow.reporting` (tables,
 figures) and :mod:`gekko_tow.interface` (scenario files, command line).
-Everything a user needs is re-exported here; ``gekko_tow.plots`` is loaded on
-first use, since it imports matplotlib.
+Everything a user of the library needs is re-exported here (``__all__``, by
+topic); ``gekko_tow.plots`` is loaded on first use, since it imports matplotlib,
+and so is ``gekko_tow.study``, the harness the paper's studies are written with.
 """
 import importlib
 
@@ -33,13 +34,7 @@ from .interface.scenario import SimulationScenario, TrackingScenario, load_scena
 from .interface.sweep import Sweep, SweepCase, load_sweep, run_sweep, solve_case, sweep_from_dict
 from .model.fitted import FourierPath, SplinePath, WaypointPath
 from .model.forces import CableModel
-from .model.mothership import (
-    LoiterCircle,
-    PiecewiseConstantAcceleration,
-    PiecewiseLinearAcceleration,
-    flight_variables,
-    ground_flight_variables,
-)
+from .model.mothership import LoiterCircle, PiecewiseConstantAcceleration, PiecewiseLinearAcceleration
 from .model.paths import (
     ConstantAirspeedCircle,
     ConstantGroundSpeedCircle,
@@ -51,8 +46,7 @@ from .model.paths import (
 from .model.patterns import FigureEight, Racetrack
 from .model.state import CableState, InitialState
 from .model.system import TowSystem, available_systems, load_system
-from .model.table import TIME, cv_column, links_in, position_columns, tension_column, velocity_columns
-from .optimisation.backends.gekko.gekko_sim import GekkoSimulation, simulate_gekko
+from .model.table import TIME, cv_column, position_columns, tension_column, velocity_columns
 from .optimisation.closed_loop import (
     CONTROLLER_TUNING,
     ClosedLoopSettings,
@@ -69,76 +63,50 @@ from .optimisation.guess import Guess, fly_along, fly_in, fly_onto, initial_gues
 from .optimisation.problem import MPCTuning, TrackingProblem
 from .optimisation.robust import RobustSolve, robust_solve
 from .optimisation.trajectory import TrajectoryResult, solve_trajectory, wind_continuation, with_wind
-from .reporting.flights import flight_table, write_flights
-from .reporting.markdown import markdown_table, staged_output
-from .reporting.study import (
-    BEST_HEADERS,
-    CONTINUED,
-    TABLE_HEADERS,
-    Case,
-    Outcome,
-    StudyResult,
-    WorkerPool,
-    base_case,
-    best_honest,
-    best_section,
-    case_figures,
-    claim,
-    comparison_table,
-    continue_in_wind,
-    honesty_claims,
-    interrupts,
-    mark_best,
-    outcome_table,
-    run_cases,
-    run_script,
-    unsolved_status,
-    write_study,
-    write_trajectories,
-)
-from .reporting.summary import integer_counts, paper_results, summarize
+from .reporting.summary import summarize
 from .simulation.equilibrium import SteadyOrbit, design_steady_orbit, quasi_static_cable, steady_tow
 from .simulation.integrator import SimulationResult, simulate
-from .simulation.orbit import OrbitNotPeriodic, fit_circle, orbit_metrics, simulate_until_periodic
-from .simulation.plant import Plant, PlantState, resample_cable
+from .simulation.orbit import OrbitNotPeriodic, orbit_metrics, simulate_until_periodic
+from .simulation.plant import Plant, PlantState
 from .simulation.replay import DRIFT_LIMIT_M, ReplayReport, replay
 from .simulation.turbulence import DiscreteGust, DrydenScales, DrydenTurbulence
 
+# What a user of the library needs, by topic; the study harness is gekko_tow.study.
 __all__ = [
-    "AltitudeFloor", "CableModel", "CableState", "Case", "ConstantAirspeedCircle", "ConstantGroundSpeedCircle",
-    "DRIFT_LIMIT_M", "DesiredPath", "FigureEight", "FourierPath", "GekkoSimulation", "GekkoTowError", "Guess",
-    "InitialState", "LimitViolation", "LimitsViolated", "LoiterCircle", "MPCTuning", "ModelError", "ModelFileError",
-    "ModelValueError", "ModelVariables", "OrbitNotPeriodic", "OrbitToStraight", "Outcome",
-    "PiecewiseConstantAcceleration", "PiecewiseLinearAcceleration", "Racetrack", "ReplayReport", "ResultFileError",
-    "ScenarioError",
-    "SimulationError", "SimulationResult", "SimulationScenario", "SolveError", "SolverTimeLimit", "SplinePath",
-    "SteadyOrbit", "StraightToOrbit", "StudyResult", "Sweep", "SweepCase", "TABLE_HEADERS", "TIME", "TowSystem",
-    "TrackingProblem", "TrackingScenario", "TrajectoryResult", "WaypointPath", "altitude_floor", "available_systems",
-    "case_figures", "claim", "comparison_table", "cv_column", "design_steady_orbit", "fit_circle", "flight_variables",
-    "fly_along", "fly_in", "fly_onto", "ground_flight_variables", "honesty_claims", "initial_guess", "links_in",
-    "load_scenario", "load_sweep", "load_system", "markdown_table", "orbit_metrics", "outcome_table", "paper_results",
-    "position_columns", "prescribed_start", "quasi_static_cable", "replay", "run_cases", "run_sweep", "sample",
-    "simulate", "simulate_gekko", "simulate_until_periodic", "solve_case", "solve_trajectory", "staged_output",
-    "steady_tow", "summarize", "sweep_from_dict", "tension_column", "velocity_columns", "warm_start",
-    "wind_continuation", "with_wind", "write_study", "write_trajectories",
-]
-
-
-__all__ += ["PoorLocalOptimum", "RobustSolve", "robust_solve"]
-__all__ += [
+    # the system and its state
+    "CableModel", "CableState", "InitialState", "TowSystem", "available_systems", "load_system",
+    # desired drogue paths and prescribed mothership flights
+    "ConstantAirspeedCircle", "ConstantGroundSpeedCircle", "DesiredPath", "FigureEight", "FourierPath",
+    "LoiterCircle", "OrbitToStraight", "PiecewiseConstantAcceleration", "PiecewiseLinearAcceleration", "Racetrack",
+    "SplinePath", "StraightToOrbit", "WaypointPath", "sample",
+    # the problem, its tuning and what may be added to it
+    "AltitudeFloor", "MPCTuning", "ModelVariables", "TrackingProblem", "altitude_floor",
+    # solving, and where a solve starts
+    "Guess", "RobustSolve", "fly_along", "fly_in", "fly_onto", "initial_guess", "prescribed_start", "robust_solve",
+    "solve_trajectory", "warm_start", "wind_continuation", "with_wind",
+    # results, their tables and their check by the integrator
+    "DRIFT_LIMIT_M", "ReplayReport", "TIME", "TrajectoryResult", "cv_column", "position_columns", "replay",
+    "summarize", "tension_column", "velocity_columns",
+    # simulation, equilibria and orbits
+    "SimulationResult", "SteadyOrbit", "design_steady_orbit", "orbit_metrics", "quasi_static_cable", "simulate",
+    "simulate_until_periodic", "steady_tow",
+    # the closed loop, the plant it flies and the turbulence
     "CLOSED_LOOP_WIND_MODES", "CONTROLLER_TUNING", "ClosedLoopSettings", "DiscreteGust", "DrydenScales",
-    "DrydenTurbulence",
-    "FlightResult", "FlightStart",
-    "NonPhysicalPlant", "Plant", "PlantState", "controller_for", "flight_start", "flight_table",
-    "fly_closed_loop", "fly_open_loop", "resample_cable", "write_flights",
+    "DrydenTurbulence", "FlightResult", "FlightStart", "Plant", "PlantState", "controller_for", "flight_start",
+    "fly_closed_loop", "fly_open_loop",
+    # scenario files and sweeps
+    "SimulationScenario", "Sweep", "SweepCase", "TrackingScenario", "load_scenario", "load_sweep", "run_sweep",
+    "solve_case", "sweep_from_dict",
+    # errors
+    "GekkoTowError", "LimitViolation", "LimitsViolated", "ModelError", "ModelFileError", "ModelValueError",
+    "NonPhysicalPlant", "OrbitNotPeriodic", "PoorLocalOptimum", "ResultFileError", "ScenarioError",
+    "SimulationError", "SolveError", "SolverTimeLimit",
 ]
-__all__ += ["WorkerPool", "interrupts", "run_script"]
-__all__ += ["BEST_HEADERS", "CONTINUED", "base_case", "best_honest", "best_section", "continue_in_wind",
-            "integer_counts", "mark_best", "unsolved_status"]
 
+_ON_FIRST_USE = {"plots": ".reporting.plots", "study": ".study"}  # matplotlib; the harness
 
 def __getattr__(name):
-    # ``gekko_tow.plots`` without paying for matplotlib at import time.
-    if name == "plots":
-        return importlib.import_module(".reporting.plots", __name__)
+    # ``gekko_tow.plots`` without paying for matplotlib at import time, ``gekko_tow.study`` when a study needs it.
+    if name in _ON_FIRST_USE:
+        return importlib.import_module(_ON_FIRST_USE[name], __name__)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -34,7 +34,7 @@ def cases(names) -> list:
     out = []
     for name in names:
         scenario = gt.load_scenario(name)
-        out += [gt.Case(f"{name}_{b}", scenario.problem, dataclasses.replace(scenario.tuning, backend=b))
+        out += [gt.study.Case(f"{name}_{b}", scenario.problem, dataclasses.replace(scenario.tuning, backend=b))
                 for b in BACKENDS]
     return out
 
@@ -64,7 +64,7 @@ def crossed(outcomes, names, jobs: int) -> list:
                 todo.append(dataclasses.replace(mine.case, name=f"{mine.case.name}{CROSSED}{other.case.tuning.backend}",
                                                 guess=other.result,
                                                 started_from=f"{other.case.tuning.backend}'s optimum"))
-    return gt.run_cases(todo, jobs=jobs) if todo else []
+    return gt.study.run_cases(todo, jobs=jobs) if todo else []
 
 
 def _verdict(phi: dict, cross: dict) -> str:
@@ -117,7 +117,7 @@ def comparison(outcomes, names) -> pd.DataFrame:
                                                  / row.get("gekko_optimisation_s", np.nan))
         row["verdict"] = _verdict(phi, cross)
         rows.append(row)
-    return gt.integer_counts(pd.DataFrame(rows))
+    return gt.study.integer_counts(pd.DataFrame(rows))
 
 
 HEADERS = {
@@ -141,22 +141,23 @@ def claims(table: pd.DataFrame) -> list:
     same = solved["verdict"].str.startswith("same optimum")
     basins = solved["verdict"].str.startswith("different basins")
     needed = min(6, len(table)) if len(table) >= 8 else len(table)
-    lines.append(gt.claim(f"Φ_tracking within {100 * AGREEMENT:g} % of GEKKO's where both reach the same basin, "
-                          f"in at least {needed} of {len(table)} cases", int(same.sum()) >= needed,
-                          f"{int(same.sum())} same optimum, {int(basins.sum())} different basins, "
-                          f"{len(solved) - int(same.sum()) - int(basins.sum())} transcription differences, "
-                          f"{len(table) - len(solved)} not solved by both"))
+    lines.append(gt.study.claim(f"Φ_tracking within {100 * AGREEMENT:g} % of GEKKO's where both reach the same basin, "
+                                f"in at least {needed} of {len(table)} cases", int(same.sum()) >= needed,
+                                f"{int(same.sum())} same optimum, {int(basins.sum())} different basins, "
+                                f"{len(solved) - int(same.sum()) - int(basins.sum())} transcription differences, "
+                                f"{len(table) - len(solved)} not solved by both"))
     casadi = table[table["casadi_status"] == "ok"]
     if len(casadi):
-        lines.append(gt.claim("every CasADi solution replays within 0.5 m and its limits within 1 %",
-                              bool((casadi["casadi_drift_m"] <= 0.5).all() and (casadi["casadi_worst_pct"] <= 1).all()),
-                              f"worst drift {casadi['casadi_drift_m'].max():.3f} m, worst excursion "
-                              f"{casadi['casadi_worst_pct'].max():.2f} %"))
+        honest = (casadi["casadi_drift_m"] <= 0.5).all() and (casadi["casadi_worst_pct"] <= 1).all()
+        lines.append(gt.study.claim("every CasADi solution replays within 0.5 m and its limits within 1 %",
+                                    bool(honest),
+                                    f"worst drift {casadi['casadi_drift_m'].max():.3f} m, worst excursion "
+                                    f"{casadi['casadi_worst_pct'].max():.2f} %"))
         ratio = solved["casadi_over_gekko_optimisation"]
-        lines.append(gt.claim("the compiled back end's optimisation is faster than GEKKO's in every case",
-                              bool(len(ratio) and (ratio < 1).all()),
-                              f"optimisation wall time CasADi/GEKKO {ratio.min():.2f}–{ratio.max():.2f}"
-                              if len(ratio) else "no case solved by both"))
+        lines.append(gt.study.claim("the compiled back end's optimisation is faster than GEKKO's in every case",
+                                    bool(len(ratio) and (ratio < 1).all()),
+                                    f"optimisation wall time CasADi/GEKKO {ratio.min():.2f}–{ratio.max():.2f}"
+                                    if len(ratio) else "no case solved by both"))
     return lines
 
 
@@ -164,14 +165,14 @@ def run(out_dir="results/backends", *, quick: bool = False, jobs: int = 1, names
     """Solve every case on both back ends (``quick``: the calm free orbit only), cross-warm-start
     where they differ, and write the comparison."""
     names = tuple(names) if names else QUICK_CASES if quick else CASES
-    outcomes = gt.run_cases(cases(names), jobs=jobs)
+    outcomes = gt.study.run_cases(cases(names), jobs=jobs)
     outcomes += crossed(outcomes, names, jobs)
     table = comparison(outcomes, names)
     notes = ("Both back ends start from the same fly-in and run a COLDSTART pass (a_m fixed) before the "
              "optimisation; GEKKO's times include APM's files and start-up, CasADi's build is its NLP's "
              "compilation (once per problem structure and process).",)
-    result = gt.write_study("backends", TITLE, outcomes, table, HEADERS, claims(table), out_dir,
-                            "GEKKO vs CasADi", notes=notes)
+    result = gt.study.write_study("backends", TITLE, outcomes, table, HEADERS, claims(table), out_dir,
+                                  "GEKKO vs CasADi", notes=notes)
     # A case one back end cannot solve is a finding of the comparison, not a failure of the study.
     return dataclasses.replace(result, ok=True, failures=[], findings=result.failures)
 
@@ -190,4 +191,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(gt.run_script(main))
+    sys.exit(gt.study.run_script(main))

@@ -152,27 +152,28 @@ def claims(table: pd.DataFrame) -> list[str]:
     moderate = table[table["turbulence"] == "moderate"]
     if "rms_ratio" in table:
         for row in moderate.itertuples():
-            lines.append(gt.claim(f"{row.case}, moderate turbulence: closed-loop drogue RMS ≤ ½ the open-loop RMS "
-                                  f"on the same gusts", row.rms_ratio <= 0.5,
-                                  f"{row.closed_rms_m:.2f} m vs {row.open_rms_m:.2f} m (ratio {row.rms_ratio:.2f})"))
+            lines.append(gt.study.claim(f"{row.case}, moderate turbulence: closed-loop drogue RMS ≤ ½ the open-loop "
+                                        f"RMS on the same gusts", row.rms_ratio <= 0.5,
+                                        f"{row.closed_rms_m:.2f} m vs {row.open_rms_m:.2f} m "
+                                        f"(ratio {row.rms_ratio:.2f})"))
     for row in table.itertuples():
-        lines.append(gt.claim(f"{row.case}, {row.turbulence}: median real-time factor < 1 (each re-solve faster than "
-                              f"the {STEP:g} s step)", row.rtf_median < 1,
-                              f"median {row.rtf_median:.2f}, max {row.rtf_max:.2f} "
-                              f"(solve median {row.solve_median_s:.2f} s, max {row.solve_max_s:.2f} s)"))
-        lines.append(gt.claim(f"{row.case}, {row.turbulence}: no limit exceeded by more than 1 % of its band in the "
-                              f"plant (closed loop, 0.1 s grid)", row.closed_worst_excursion_pct <= 1.0,
-                              f"worst {row.closed_worst_excursion_pct:.2f} %, outside a limit "
-                              f"{row.closed_time_outside_pct:.1f} % of the time"
-                              + (f"; open loop {row.open_worst_excursion_pct:.2f} %, "
-                                 f"{row.open_time_outside_pct:.1f} % of the time"
-                                 if "open_worst_excursion_pct" in table else "")))
+        lines.append(gt.study.claim(f"{row.case}, {row.turbulence}: median real-time factor < 1 (each re-solve "
+                                    f"faster than the {STEP:g} s step)", row.rtf_median < 1,
+                                    f"median {row.rtf_median:.2f}, max {row.rtf_max:.2f} "
+                                    f"(solve median {row.solve_median_s:.2f} s, max {row.solve_max_s:.2f} s)"))
+        lines.append(gt.study.claim(f"{row.case}, {row.turbulence}: no limit exceeded by more than 1 % of its band "
+                                    f"in the plant (closed loop, 0.1 s grid)", row.closed_worst_excursion_pct <= 1.0,
+                                    f"worst {row.closed_worst_excursion_pct:.2f} %, outside a limit "
+                                    f"{row.closed_time_outside_pct:.1f} % of the time"
+                                    + (f"; open loop {row.open_worst_excursion_pct:.2f} %, "
+                                       f"{row.open_time_outside_pct:.1f} % of the time"
+                                       if "open_worst_excursion_pct" in table else "")))
     return lines
 
 
 def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, seeds: int | None = None,
         intensities=None, names=None, laps: float = LAPS, first_seed: int = 0, settings=None,
-        tuning=None) -> gt.StudyResult:
+        tuning=None) -> gt.study.StudyResult:
     """Fly every case, intensity and seed closed and open loop; write the tables and figures.
 
     ``quick``: the orbit in moderate turbulence, one seed, four steps with a 12 s horizon.
@@ -216,7 +217,7 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, se
         for job in jobs_list:
             done(_fly(job))
     else:
-        with gt.WorkerPool(jobs) as pool:
+        with gt.study.WorkerPool(jobs) as pool:
             for future in concurrent.futures.as_completed([pool.submit(_fly, job) for job in jobs_list]):
                 done(future.result())
     flown.sort(key=lambda item: (item[0], item[1], item[2]))
@@ -226,7 +227,7 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, se
         if item[3].stopped:
             failures.append(f"{item[0]} {item[1]} seed {item[2]}: plant stopped: {item[3].stopped}")
     lines = claims(table)
-    with gt.staged_output(out_dir) as scratch:
+    with gt.study.staged_output(out_dir) as scratch:
         flights.to_csv(scratch / "closed_loop_flights.csv", index=False)
         table.to_csv(scratch / "closed_loop_table.csv", index=False)
         figures = []
@@ -234,8 +235,8 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, se
             if seed != first_seed:
                 continue
             shown = {"closed_loop": closed, **({"open_loop": opened} if opened is not None else {})}
-            figures += gt.write_flights(shown, scratch, f"closed_loop_{name}_{intensity}",
-                                        f"{name}, {intensity} turbulence, seed {seed}")
+            figures += gt.study.write_flights(shown, scratch, f"closed_loop_{name}_{intensity}",
+                                              f"{name}, {intensity} turbulence, seed {seed}")
         notes = [f"Plant: {PLANT_LINKS}-link cable, pushing spring, Dryden gusts at every joint (frozen field, "
                  f"MIL-F-8785C scales at the drogue's altitude); controller and open-loop plan on the "
                  f"{tuning.backend} back end, 2 links, horizon "
@@ -246,11 +247,11 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, se
                  f"errors are means over the seeds, maxima and excursions the worst; 'from 20 s' leaves out "
                  f"the start transient.  Solve times are wall times of each re-solve on this machine (shared).",
                  ""]
-        text = "\n".join([f"# {TITLE}", "", gt.markdown_table(table, {k: v for k, v in HEADERS.items()
+        text = "\n".join([f"# {TITLE}", "", gt.study.markdown_table(table, {k: v for k, v in HEADERS.items()
                                                                     if k in table.columns}), "", *notes,
                           "## Targets", "", *lines, "", "## Figures", "", *[f"![{n}]({n})" for n in figures], ""])
         (scratch / "closed_loop_table.md").write_text(text, encoding="utf-8")
-    return gt.StudyResult("closed_loop", table, text, figures, not failures, failures)
+    return gt.study.StudyResult("closed_loop", table, text, figures, not failures, failures)
 
 
 def main(argv=None) -> int:
@@ -297,4 +298,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(gt.run_script(main))
+    sys.exit(gt.study.run_script(main))

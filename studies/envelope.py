@@ -83,7 +83,7 @@ CASE_HEADERS = {RADIUS: "radius (m)", SPEED: "v_g (m/s)", WIND: "wind (m/s)", "s
 
 
 def run(out_dir="results/envelope", *, quick: bool = False, jobs: int = 1, full: bool = False, radii=None,
-        ground_speeds=None, winds=None, backend: str = BACKEND) -> gt.StudyResult:
+        ground_speeds=None, winds=None, backend: str = BACKEND) -> gt.study.StudyResult:
     """Run the sweep (resuming a table already in ``out_dir``/sweep), then write the envelope.
 
     Parameters
@@ -103,7 +103,7 @@ def run(out_dir="results/envelope", *, quick: bool = False, jobs: int = 1, full:
 
     Returns
     -------
-    gekko_tow.StudyResult
+    gekko_tow.study.StudyResult
         The envelope table and its Markdown; ``ok`` False if a case met an engine error.
     """
     from pathlib import Path
@@ -118,7 +118,7 @@ def run(out_dir="results/envelope", *, quick: bool = False, jobs: int = 1, full:
     figure = "envelope_map.png"
     failures = [f"{row.case}: {row.status}: {row.error}" for row in cases.itertuples()
                 if row.status in ("error", "worker_died")]
-    with gt.staged_output(out_dir) as scratch:
+    with gt.study.staged_output(out_dir) as scratch:
         table.to_csv(scratch / "envelope_table.csv", index=False)
         gt.plots.plot_sweep_map(table.assign(status=np.where(table["max_wind_m_s"].notna(), "ok", "none")),
                                 RADIUS, SPEED, value="max_wind_m_s",
@@ -132,11 +132,11 @@ def run(out_dir="results/envelope", *, quick: bool = False, jobs: int = 1, full:
             f"*Flown*: solved, every limit kept at the "
             f"nodes and in the replay, replay within {gt.DRIFT_LIMIT_M:g} m, RMS tracking error ≤ "
             f"{RMS_LIMIT:g} m.  Winds tried: {', '.join(f'{w:g}' for w in plan['winds'])} m/s.", "",
-            gt.markdown_table(table, HEADERS), "",
-            "## Every case", "", gt.markdown_table(cases, CASE_HEADERS), "",
+            gt.study.markdown_table(table, HEADERS), "",
+            "## Every case", "", gt.study.markdown_table(cases, CASE_HEADERS), "",
             f"![{figure}]({figure})", ""])
         (scratch / "envelope.md").write_text(text, encoding="utf-8")
-    return gt.StudyResult("envelope", table, text, [figure], not failures, failures)
+    return gt.study.StudyResult("envelope", table, text, [figure], not failures, failures)
 
 
 def _floats(text: str) -> list:
@@ -162,4 +162,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(gt.run_script(main))
+    sys.exit(gt.study.run_script(main))

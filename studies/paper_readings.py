@@ -71,7 +71,7 @@ SHORT = {"airspeed": "V_a", "flight_path_angle": "γ_a", "heading_rate": "ψ̇",
 def paper_row(case: str) -> dict:
     """The paper's tabulated numbers of ``case`` (wind, p_m^0, v_m^0, Φ)."""
     table, wind_e, _ = CASES[case]
-    rows = gt.paper_results(table)
+    rows = gt.study.paper_results(table)
     return rows[rows["wind_e_m_s"] == wind_e].iloc[0].to_dict()
 
 
@@ -189,7 +189,7 @@ def solve_all(jobs: list[Job], workers: int = 1, out=sys.stdout, cache: Path | N
             done[job.name] = _solve(job, done.get(job.warm))
             report(done[job.name])
         return done
-    with gt.WorkerPool(workers) as pool:
+    with gt.study.WorkerPool(workers) as pool:
         running = {}
         while pending or running:
             while len(running) < workers and (job := next_ready()) is not None:
@@ -228,7 +228,7 @@ def row(case: str, reading: str, solved: Solved) -> dict:
     out = {"case": case, "reading": reading, "wind_e_m_s": CASES[case][1], "paper_objective": paper["paper_objective"]}
     if solved is None or solved.result is None:
         error = solved.error if solved else "not run"
-        status = "failed" if reading in MUST_SOLVE else gt.unsolved_status(solved and solved.status or error)
+        status = "failed" if reading in MUST_SOLVE else gt.study.unsolved_status(solved and solved.status or error)
         return {**out, "status": status, "tracking_m2s": np.nan, "error": error}
     r = solved.result
     summary = gt.summarize(r)
@@ -313,9 +313,9 @@ def figure_claims(table: pd.DataFrame) -> list[str]:
         want = ", ".join(SHORT[n] for n in claimed) or "none"
         held = [r.reading for r in rows.itertuples() if r.binds.replace("‖v+w‖", "V_a").replace(
             "γ_g", "γ_a").replace("χ̇", "ψ̇") == want]
-        lines.append(gt.claim(f"{case}: {text} (binding: {want})", bool(held),
-                              f"honest readings that match: {', '.join(held) or 'none'}; "
-                              + "; ".join(f"{r.reading} binds {r.binds}" for r in rows.itertuples())))
+        lines.append(gt.study.claim(f"{case}: {text} (binding: {want})", bool(held),
+                                    f"honest readings that match: {', '.join(held) or 'none'}; "
+                                    + "; ".join(f"{r.reading} binds {r.binds}" for r in rows.itertuples())))
     return lines
 
 
@@ -350,7 +350,7 @@ BEST_HEADERS = {"case": "case", "paper_objective": "paper Φ", "best_tracking_m2
 
 
 def run(out_dir="results/paper_readings", *, quick: bool = False, jobs: int = 1, pairs=None,
-        cache=None) -> gt.StudyResult:
+        cache=None) -> gt.study.StudyResult:
     """Solve every (case, reading) pair (``quick``: the calm case, printed and GEKKO's defaults),
     write the table, verdicts and best honest Φ into ``out_dir``, and return the study's result
     (``cache``: a folder to keep solves in and resume from, see :func:`solve_all`)."""
@@ -360,8 +360,8 @@ def run(out_dir="results/paper_readings", *, quick: bool = False, jobs: int = 1,
     # Cheapest horizons first, the continuations (each a chain of solves) after the readings.
     order = sorted(pairs, key=lambda p: (CASES[p[0]][2], p[1] == "continued"))
     solved = solve_all(jobs_for(order), jobs, cache=Path(cache) if cache is not None else None)
-    table = gt.integer_counts(pd.DataFrame([row(case, reading, solved.get(f"{case}_{reading}"))
-                                            for case, reading in pairs]))
+    table = gt.study.integer_counts(pd.DataFrame([row(case, reading, solved.get(f"{case}_{reading}"))
+                                                  for case, reading in pairs]))
     best = best_honest(table)
     notes = ["Φ_tracking is ∫‖p_dr − p_dr^d‖² dt over [0, t1] from GEKKO's solution; every solution is "
              "replayed by the integrator (a_m flown as the optimiser applied it: linear in a step, or held for "
@@ -370,20 +370,20 @@ def run(out_dir="results/paper_readings", *, quick: bool = False, jobs: int = 1,
              "the limits as printed (air-relative). *Binds*: a CV within 3 % of its band's width from a limit "
              "over [0, t1] in the replay. Machine: 2-core shared VM.", "",
              "## Verdict per paper number", "", *verdicts(table), "",
-             "## Best honest Φ under the printed reading", "", gt.markdown_table(best, {
+             "## Best honest Φ under the printed reading", "", gt.study.markdown_table(best, {
                  k: v for k, v in BEST_HEADERS.items() if k in best.columns}, digits=3), ""]
     failures, findings = failures_and_findings(table)
     headers = {k: v for k, v in HEADERS.items() if k in table.columns}
-    text = "\n".join([f"# {TITLE}", "", gt.markdown_table(table, headers, digits=3), "", *notes,
+    text = "\n".join([f"# {TITLE}", "", gt.study.markdown_table(table, headers, digits=3), "", *notes,
                       "## The paper's figure claims", "", *figure_claims(table), ""])
-    with gt.staged_output(out_dir) as scratch:
+    with gt.study.staged_output(out_dir) as scratch:
         table.to_csv(scratch / "paper_readings_table.csv", index=False)
         best.to_csv(scratch / "paper_readings_best.csv", index=False)
         for name, s in solved.items():
             if s.result is not None:
                 s.result.frame.to_csv(scratch / f"paper_readings_{name}.csv", index=False)
         (scratch / "paper_readings_table.md").write_text(text, encoding="utf-8")
-    return gt.StudyResult("paper_readings", table, text, [], not failures, failures, findings)
+    return gt.study.StudyResult("paper_readings", table, text, [], not failures, failures, findings)
 
 
 def main(argv=None) -> int:
@@ -406,4 +406,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(gt.run_script(main))
+    sys.exit(gt.study.run_script(main))

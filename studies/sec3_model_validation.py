@@ -183,7 +183,7 @@ def report(table: pd.DataFrame, settings: dict, quick: bool) -> str:
         "centre (negative east = west). Amplitude is half of (max − min) altitude over the lap. "
         "T1 is the tension of link 1, at the mothership. Wall time covers all laps of the case.",
         "",
-        gt.markdown_table(table, COLUMNS),
+        gt.study.markdown_table(table, COLUMNS),
         "",
         "## Flight test (Section III.B; the data are not published)",
         "",
@@ -242,7 +242,7 @@ def run(out_dir, *, quick: bool = False, jobs: int = 1, links=(1, 2, 5)) -> Stud
     simulations run one after another.
     """
     settings = QUICK if quick else FULL
-    with gt.staged_output(out_dir) as scratch:
+    with gt.study.staged_output(out_dir) as scratch:
         frames, rows = {}, []
         start = time.perf_counter()
         for lift in LIFTS:
@@ -286,9 +286,9 @@ def main(argv=None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 1
     print(f"wrote {args.out}/sec3_validation.md:")
-    print(gt.markdown_table(result.table, COLUMNS))
+    print(gt.study.markdown_table(result.table, COLUMNS))
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(gt.run_script(main))
+    sys.exit(gt.study.run_script(main))

@@ -39,28 +39,28 @@ def case_name(wind_e: float, mode: str) -> str:
 
 def cases(winds=WINDS, modes=MODES) -> list:
     system = gt.load_system("flight_test")
-    return [gt.Case(case_name(w, mode), gt.TrackingProblem(system, PATH, (0.0, w, 0.0), DURATION,
-                                                           initial=mode))
+    return [gt.study.Case(case_name(w, mode), gt.TrackingProblem(system, PATH, (0.0, w, 0.0), DURATION,
+                                                                 initial=mode))
             for mode in modes for w in winds]
 
 
 def continued(outcomes, winds) -> list:
     """The free windy cases again by continuation in the wind (0 → 5 → 10 m/s): each
     warm-started from the continued solution of the wind before it in ``winds``, the first from
-    the calmest wind's own free solution (:func:`gekko_tow.continue_in_wind`)."""
+    the calmest wind's own free solution (:func:`gekko_tow.study.continue_in_wind`)."""
     names = {o.case.name for o in outcomes}
     order = [case_name(w, "free") for w in sorted(winds)]
-    return gt.continue_in_wind(outcomes, {windy: calm for calm, windy in zip(order, order[1:])
-                                          if {calm, windy} <= names})
+    return gt.study.continue_in_wind(outcomes, {windy: calm for calm, windy in zip(order, order[1:])
+                                                if {calm, windy} <= names})
 
 
 def claims(table: pd.DataFrame, outcomes) -> list:
     """The paper's Section V.A claims, each checked against our numbers (the best per wind)."""
-    lines = gt.honesty_claims(table)
+    lines = gt.study.honesty_claims(table)
     ok = table[(table["status"] == "ok") & (table["best"] == "✓")]
 
     def claim(text: str, holds: bool, evidence: str) -> None:
-        lines.append(gt.claim(text, holds, evidence))
+        lines.append(gt.study.claim(text, holds, evidence))
 
     for mode in MODES:
         rows = ok[ok["initial"] == mode].set_index("wind_e_m_s")
@@ -94,12 +94,12 @@ def run(out_dir="results/sec5a", *, quick: bool = False, jobs: int = 1, winds=No
     calm free case only)."""
     winds = winds if winds is not None else QUICK_WINDS if quick else WINDS
     modes = modes if modes is not None else QUICK_MODES if quick else MODES
-    outcomes = gt.run_cases(cases(winds, modes), jobs=jobs)
+    outcomes = gt.study.run_cases(cases(winds, modes), jobs=jobs)
     if "free" in modes:
         outcomes += continued(outcomes, winds)
-    table = gt.mark_best(gt.comparison_table(outcomes, "table2"))
-    return gt.write_study("sec5a", TITLE, outcomes, table, gt.TABLE_HEADERS, claims(table, outcomes), out_dir,
-                          "V.A constant ground speed", notes=gt.best_section(table, "table2"))
+    table = gt.study.mark_best(gt.study.comparison_table(outcomes, "table2"))
+    return gt.study.write_study("sec5a", TITLE, outcomes, table, gt.study.TABLE_HEADERS, claims(table, outcomes),
+                                out_dir, "V.A constant ground speed", notes=gt.study.best_section(table, "table2"))
 
 
 def _floats(text: str) -> tuple:
@@ -121,4 +121,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(gt.run_script(main))
+    sys.exit(gt.study.run_script(main))

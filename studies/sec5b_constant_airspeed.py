@@ -51,8 +51,8 @@ def cases(winds=tuple(HORIZONS), modes=MODES) -> list:
             wind = (0.0, w, 0.0)
             path = gt.ConstantAirspeedCircle(RADIUS, AIRSPEED, ALTITUDE, wind)
             name = case_name(w, mode)
-            out.append(gt.Case(name, gt.TrackingProblem(system, path, wind, HORIZONS[w], initial=mode),
-                               robust=name in FRAGILE))
+            out.append(gt.study.Case(name, gt.TrackingProblem(system, path, wind, HORIZONS[w], initial=mode),
+                                     robust=name in FRAGILE))
     return out
 
 
@@ -69,21 +69,21 @@ def _reached(frame, bands) -> list[str]:
 
 def continued(outcomes) -> list:
     """The free cases again by wind continuation from CONTINUE_FROM's fraction of their wind
-    (:func:`gekko_tow.continue_in_wind`); a robust case's starts include that continuation."""
+    (:func:`gekko_tow.study.continue_in_wind`); a robust case's starts include that continuation."""
     names = {o.case.name for o in outcomes} - FRAGILE
-    return gt.continue_in_wind(outcomes, {case_name(w, "free"): f for w, f in CONTINUE_FROM.items()
-                                          if case_name(w, "free") in names})
+    return gt.study.continue_in_wind(outcomes, {case_name(w, "free"): f for w, f in CONTINUE_FROM.items()
+                                                if case_name(w, "free") in names})
 
 
 def claims(table, outcomes) -> list[str]:
     """The paper's Section V.B claims, each checked against our numbers (each case's best start)."""
-    lines = gt.honesty_claims(table)
+    lines = gt.study.honesty_claims(table)
     chosen = set(table.loc[table["best"] == "✓", "case"])
     # Eq. 23 periods (the paper: 60.51 s and 135.8 s).
     for w, expected, decimals in ((5.0, 60.51, 2), (10.0, 135.8, 1)):
         period = gt.ConstantAirspeedCircle(RADIUS, AIRSPEED, ALTITUDE, (0.0, w, 0.0)).period
-        lines.append(gt.claim(f"orbital period at {w:g} m/s is {expected} s (eq. 23, to the printed digits)",
-                              round(period, decimals) == expected, f"{period:.3f} s"))
+        lines.append(gt.study.claim(f"orbital period at {w:g} m/s is {expected} s (eq. 23, to the printed digits)",
+                                    round(period, decimals) == expected, f"{period:.3f} s"))
     for o in outcomes:
         if not o.ok or o.case.name not in chosen:
             continue
@@ -92,27 +92,27 @@ def claims(table, outcomes) -> list[str]:
         reached = _reached(horizon, r.problem.cv_bands)
         mothership = gt.orbit_metrics(horizon, "mothership")
         if w == 5.0:
-            lines.append(gt.claim(f"{o.case.name}: only the airspeed reaches its limit",
-                                  reached == ["airspeed"], f"reaching a limit: {reached or 'none'}"))
-            lines.append(gt.claim(f"{o.case.name}: mothership altitude amplitude ≈ 10 m (paper; V.A: ≈ 40 m)",
-                                  mothership["altitude_amplitude_m"] < 20,
-                                  f"{mothership['altitude_amplitude_m']:.1f} m"))
+            lines.append(gt.study.claim(f"{o.case.name}: only the airspeed reaches its limit",
+                                        reached == ["airspeed"], f"reaching a limit: {reached or 'none'}"))
+            lines.append(gt.study.claim(f"{o.case.name}: mothership altitude amplitude ≈ 10 m (paper; V.A: ≈ 40 m)",
+                                        mothership["altitude_amplitude_m"] < 20,
+                                        f"{mothership['altitude_amplitude_m']:.1f} m"))
         if w == 10.0:
             frac = float(np.mean(horizon["airspeed_m_s"] >= r.problem.cv_bands["airspeed"].high
                                  - CV_REACHED * 10))
-            lines.append(gt.claim(f"{o.case.name}: airspeed on its upper limit for part of the horizon, "
-                                  f"γ_a and ψ̇ inside",
-                                  0 < frac < 1 and not {"flight_path_angle", "heading_rate"} & set(reached),
-                                  f"V_a at its limit {100 * frac:.0f} % of the time points; reaching a limit: "
-                                  f"{reached or 'none'}"))
+            lines.append(gt.study.claim(f"{o.case.name}: airspeed on its upper limit for part of the horizon, "
+                                        f"γ_a and ψ̇ inside",
+                                        0 < frac < 1 and not {"flight_path_angle", "heading_rate"} & set(reached),
+                                        f"V_a at its limit {100 * frac:.0f} % of the time points; reaching a limit: "
+                                        f"{reached or 'none'}"))
         # Waypoints crowd upwind (flying west, slow over ground) and thin downwind.
         desired = horizon[gt.position_columns("desired")].to_numpy()
         spacing = np.linalg.norm(np.diff(desired, axis=0), axis=1)
         heading_west = np.diff(desired[:, 1]) < 0
-        lines.append(gt.claim(f"{o.case.name}: desired waypoints dense upwind, sparse downwind",
-                              spacing[heading_west].mean() < spacing[~heading_west].mean(),
-                              f"mean spacing {spacing[heading_west].mean():.1f} m flying west, "
-                              f"{spacing[~heading_west].mean():.1f} m flying east"))
+        lines.append(gt.study.claim(f"{o.case.name}: desired waypoints dense upwind, sparse downwind",
+                                    spacing[heading_west].mean() < spacing[~heading_west].mean(),
+                                    f"mean spacing {spacing[heading_west].mean():.1f} m flying west, "
+                                    f"{spacing[~heading_west].mean():.1f} m flying east"))
     return lines
 
 
@@ -120,12 +120,12 @@ def run(out_dir="results/sec5b", *, quick: bool = False, jobs: int = 1, winds=No
         modes=None) -> StudyResult:
     winds = winds if winds is not None else QUICK_WINDS if quick else tuple(HORIZONS)
     modes = modes if modes is not None else QUICK_MODES if quick else MODES
-    outcomes = gt.run_cases(cases(winds, modes), jobs=jobs)
+    outcomes = gt.study.run_cases(cases(winds, modes), jobs=jobs)
     if not quick:
         outcomes += continued(outcomes)
-    table = gt.mark_best(gt.comparison_table(outcomes, "table3"))
-    return gt.write_study("sec5b", TITLE, outcomes, table, gt.TABLE_HEADERS, claims(table, outcomes), out_dir,
-                          "V.B constant airspeed", notes=gt.best_section(table, "table3"))
+    table = gt.study.mark_best(gt.study.comparison_table(outcomes, "table3"))
+    return gt.study.write_study("sec5b", TITLE, outcomes, table, gt.study.TABLE_HEADERS, claims(table, outcomes),
+                                out_dir, "V.B constant airspeed", notes=gt.study.best_section(table, "table3"))
 
 
 def main(argv=None) -> int:
@@ -142,4 +142,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(gt.run_script(main))
+    sys.exit(gt.study.run_script(main))

@@ -35,21 +35,21 @@ TOW_OUT = gt.OrbitToStraight(radius=100.0, ground_speed=12.0, altitude=100.0, t_
 
 def cases(winds=WINDS, tow_out: bool = True) -> list:
     system = gt.load_system("flight_test")
-    out = [gt.Case(f"towin_wind{w:g}", gt.TrackingProblem(system, TOW_IN, (0.0, w, 0.0), DURATION,
-                                                          tension_limits=True))
+    out = [gt.study.Case(f"towin_wind{w:g}", gt.TrackingProblem(system, TOW_IN, (0.0, w, 0.0), DURATION,
+                                                                tension_limits=True))
            for w in winds]
     if tow_out:
-        out.append(gt.Case("towout_wind0", gt.TrackingProblem(system, TOW_OUT, (0.0, 0.0, 0.0), DURATION,
+        out.append(gt.study.Case("towout_wind0", gt.TrackingProblem(system, TOW_OUT, (0.0, 0.0, 0.0), DURATION,
                                                                tension_limits=True)))
     return out
 
 
 def continued(outcomes, winds) -> list:
-    """The windy tow-ins again by wind continuation, 0 → 5 → 10 m/s (:func:`gekko_tow.continue_in_wind`)."""
+    """The windy tow-ins again by wind continuation, 0 → 5 → 10 m/s (:func:`gekko_tow.study.continue_in_wind`)."""
     names = {o.case.name for o in outcomes}
     order = [f"towin_wind{w:g}" for w in sorted(winds)]
-    return gt.continue_in_wind(outcomes, {windy: calm for calm, windy in zip(order, order[1:])
-                                          if {calm, windy} <= names})
+    return gt.study.continue_in_wind(outcomes, {windy: calm for calm, windy in zip(order, order[1:])
+                                                if {calm, windy} <= names})
 
 
 def transition_metrics(result) -> dict:
@@ -73,57 +73,57 @@ def transition_metrics(result) -> dict:
 
 
 def claims(table, outcomes) -> list[str]:
-    lines = gt.honesty_claims(table)
+    lines = gt.study.honesty_claims(table)
     chosen = set(table.loc[table["best"] == "✓", "case"])
     tow_in = {o.case.problem.wind[1]: (o, transition_metrics(o.result))
               for o in outcomes if o.ok and o.case.problem.path is TOW_IN and o.case.name in chosen}
     for w, (o, m) in sorted(tow_in.items()):
         if w == 0.0:
-            lines.append(gt.claim(f"{o.case.name}: the mothership takes about a quarter circle to transition",
-                                  45 <= m["turn_settled_deg"] <= 135,
-                                  f"its turn rate settles {m['turn_settled_deg']:.0f}° into the circle"))
+            lines.append(gt.study.claim(f"{o.case.name}: the mothership takes about a quarter circle to transition",
+                                        45 <= m["turn_settled_deg"] <= 135,
+                                        f"its turn rate settles {m['turn_settled_deg']:.0f}° into the circle"))
         replay = o.result.replay.frame
         low = min(replay[gt.tension_column(j)].min() for j in (1, 2))
         high = max(replay[gt.tension_column(j)].max() for j in (1, 2))
-        lines.append(gt.claim(f"{o.case.name}: tensions stay within [0, 10] N (replay)",
-                              low >= 0 and high <= 10, f"replayed tensions {low:.2f}–{high:.2f} N"))
+        lines.append(gt.study.claim(f"{o.case.name}: tensions stay within [0, 10] N (replay)",
+                                    low >= 0 and high <= 10, f"replayed tensions {low:.2f}–{high:.2f} N"))
     winds = sorted(tow_in)
     if len(winds) > 1:
         amplitude = [tow_in[w][1]["mothership_altitude_oscillation_m"] for w in winds]
-        lines.append(gt.claim("mothership altitude oscillation decreases with wind (paper ≈ 20, 15, 10 m)",
-                              all(a > b for a, b in zip(amplitude, amplitude[1:])),
-                              ", ".join(f"{a:.1f} m at {w:g} m/s" for a, w in zip(amplitude, winds))))
+        lines.append(gt.study.claim("mothership altitude oscillation decreases with wind (paper ≈ 20, 15, 10 m)",
+                                    all(a > b for a, b in zip(amplitude, amplitude[1:])),
+                                    ", ".join(f"{a:.1f} m at {w:g} m/s" for a, w in zip(amplitude, winds))))
         swing = [max(tow_in[w][1][f"tension{j}_oscillation_N"] for j in (1, 2)) for w in winds]
-        lines.append(gt.claim("tension oscillation grows with wind (paper ≈ 1, 2, 3 N)",
-                              all(a < b for a, b in zip(swing, swing[1:])),
-                              ", ".join(f"{s:.2f} N at {w:g} m/s" for s, w in zip(swing, winds))))
+        lines.append(gt.study.claim("tension oscillation grows with wind (paper ≈ 1, 2, 3 N)",
+                                    all(a < b for a, b in zip(swing, swing[1:])),
+                                    ", ".join(f"{s:.2f} N at {w:g} m/s" for s, w in zip(swing, winds))))
     if 10.0 in tow_in:
         o = tow_in[10.0][0]
         top = o.result.horizon["airspeed_m_s"].max()
-        lines.append(gt.claim("at 10 m/s V_a reaches its upper bound",
-                              top >= o.result.problem.cv_bands["airspeed"].high - 0.3, f"max V_a {top:.2f} m/s"))
+        lines.append(gt.study.claim("at 10 m/s V_a reaches its upper bound",
+                                    top >= o.result.problem.cv_bands["airspeed"].high - 0.3, f"max V_a {top:.2f} m/s"))
     return lines
 
 
 def run(out_dir="results/sec5c", *, quick: bool = False, jobs: int = 1, winds=None) -> StudyResult:
     winds = winds if winds is not None else QUICK_WINDS if quick else WINDS
-    outcomes = gt.run_cases(cases(winds, tow_out=not quick), jobs=jobs)
+    outcomes = gt.study.run_cases(cases(winds, tow_out=not quick), jobs=jobs)
     outcomes += continued(outcomes, winds)
-    table = gt.comparison_table(outcomes, "table4")
+    table = gt.study.comparison_table(outcomes, "table4")
     for o, index in zip(outcomes, table.index):
         if o.ok:
             for key, value in transition_metrics(o.result).items():
                 table.loc[index, key] = value
     table.loc[table["case"].str.startswith("towout"), ["paper_p_m0_m", "paper_solve_time_s",
                                                        "paper_objective"]] = np.nan
-    table = gt.mark_best(table)
-    headers = dict(gt.TABLE_HEADERS)
+    table = gt.study.mark_best(table)
+    headers = dict(gt.study.TABLE_HEADERS)
     headers.update({f"tension{j}_{end}_N": f"T{j} {end} (N)" for j in (1, 2) for end in ("min", "max")})
     headers["mothership_altitude_oscillation_m"] = "mothership alt. osc. (m)"
-    return gt.write_study("sec5c", TITLE, outcomes, table, headers, claims(table, outcomes), out_dir,
-                          "V.C transition", notes=("Tensions are from the replay. The tow-out case has "
-                                                   "no counterpart in the paper.", "",
-                                                   *gt.best_section(table, "table4")))
+    return gt.study.write_study("sec5c", TITLE, outcomes, table, headers, claims(table, outcomes), out_dir,
+                                "V.C transition", notes=("Tensions are from the replay. The tow-out case has "
+                                                         "no counterpart in the paper.", "",
+                                                         *gt.study.best_section(table, "table4")))
 
 
 def _floats(text: str) -> tuple:
@@ -143,4 +143,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(gt.run_script(main))
+    sys.exit(gt.study.run_script(main))

@@ -24,7 +24,7 @@ EXCURSIONS = ["worst_excursion_opt_pct", "worst_excursion_replay_pct"]
 P_M0 = ["p_m0_n_m", "p_m0_e_m", "p_m0_d_m"]
 ITERATIONS = ["presolve_iterations", "optimisation_iterations"]  # reported, never checked
 COLUMNS = ("scenario", "status", "tracking_m2s", *P_M0, "replay_drift_m", *EXCURSIONS, *ITERATIONS)
-SOLVED = "ok"               # the status of a solved case (gekko_tow.outcome_table's)
+SOLVED = "ok"               # the status of a solved case (gekko_tow.study.outcome_table's)
 
 TRACKING_REL = 0.05        # Φ_tracking may grow by 5 % (a smaller Φ is not a failure) ...
 TRACKING_FLOOR_M2S = 0.05  # ... or by this much: below it the drogue is within ~3 cm RMS of its path
@@ -75,7 +75,7 @@ def iteration_report(expected: pd.Series | dict, actual: dict) -> str:
     return ", ".join(f"{c.split('_')[0]} {actual[c]} (golden {int(expected[c])})" for c in ITERATIONS)
 
 
-def assert_matches_golden(scenario: str, outcome: gt.Outcome) -> None:
+def assert_matches_golden(scenario: str, outcome: gt.study.Outcome) -> None:
     """The study test's solve of ``scenario`` is within the tolerances of its golden row; its
     iterations are printed beside the golden ones (``pytest -rP`` shows them)."""
     expected = load_golden().loc[scenario]

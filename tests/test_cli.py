@@ -285,9 +285,9 @@ def test_a_trajectory_that_breaks_its_limits_is_a_failure(tmp_path, capsys, monk
 
     # Every consumer of solve_trajectory sees the same failure: run_cases reports it, with the reason.
     monkeypatch.setattr(study, "solve_trajectory", lambda *a, **k: (_ for _ in ()).throw(error))
-    (outcome,) = gt.run_cases([gt.Case("fast", error.result.problem)], out=io.StringIO())
+    (outcome,) = gt.study.run_cases([gt.study.Case("fast", error.result.problem)], out=io.StringIO())
     assert not outcome.ok and outcome.error.startswith("limits violated: airspeed")
-    assert gt.outcome_table([outcome])["status"].tolist() == ["failed"]
+    assert gt.study.outcome_table([outcome])["status"].tolist() == ["failed"]
 
 
 @pytest.mark.slow

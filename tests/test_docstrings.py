@@ -1,12 +1,12 @@
 """The public API is documented in numpydoc form, and docstrings name only things that exist.
 
-Every function, class and public method reachable from ``gekko_tow.__all__`` (and ``gekko_tow.plots``)
-has a docstring; one that takes parameters has a ``Parameters`` section naming each of them, one
-that returns something has a ``Returns`` (or, for a generator, ``Yields``) section.  A class documents
-its constructor's parameters (a dataclass: its fields).  Cross-references (``:func:`…```, a dotted
-``gekko_tow.…`` name) in the package's sources, the README and the manual (docs/) must resolve, so a
-renamed module cannot leave a docstring pointing at nothing.  The checker is itself tested on small
-undocumented examples.
+Every function, class and public method reachable from ``gekko_tow.__all__`` (and
+``gekko_tow.study``, ``gekko_tow.plots``) has a docstring; one that takes parameters has a
+``Parameters`` section naming each of them, one that returns something has a ``Returns`` (or, for
+a generator, ``Yields``) section.  A class documents its constructor's parameters (a dataclass: its
+fields).  Cross-references (``:func:`…```, a dotted ``gekko_tow.…`` name) in the package's sources,
+the README and the manual (docs/) must resolve, so a renamed module cannot leave a docstring
+pointing at nothing.  The checker is itself tested on small undocumented examples.
 """
 from __future__ import annotations
 
@@ -152,6 +152,7 @@ def api_problems(namespace: dict[str, object]) -> list[str]:
 
 def _public_api() -> dict[str, object]:
     api = {name: getattr(gekko_tow, name) for name in gekko_tow.__all__}
+    api.update({f"study.{name}": getattr(gekko_tow.study, name) for name in gekko_tow.study.__all__})
     plots = gekko_tow.plots
     api.update({f"plots.{n}": f for n, f in vars(plots).items()
                 if not n.startswith("_") and inspect.isfunction(f) and f.__module__ == plots.__name__})
@@ -165,7 +166,7 @@ def test_every_public_function_and_class_has_a_numpydoc_docstring():
 
 def test_the_public_api_walked_is_the_whole_api():
     api = _public_api()
-    assert {"solve_trajectory", "TrackingProblem", "simulate", "plots.plot_orbits"} <= set(api)
+    assert {"solve_trajectory", "TrackingProblem", "simulate", "study.run_cases", "plots.plot_orbits"} <= set(api)
     assert len([o for o in api.values() if callable(o)]) > 50
 
 

@@ -5,6 +5,7 @@ import pytest
 
 import gekko_tow as gt
 from gekko_tow.model.table import TIME, joint_name, position_columns, tension_column, velocity_columns
+from gekko_tow.simulation.orbit import fit_circle
 
 
 def noisy_circle(center, radius, arc, sigma, count=400, seed=1):
@@ -18,14 +19,14 @@ def noisy_circle(center, radius, arc, sigma, count=400, seed=1):
 def test_fit_circle_recovers_noisy_circle():
     north, east = noisy_circle((5.0, -20.0), 90.0, 2 * np.pi, sigma=0.5)
     for refine in (False, True):
-        cn, ce, r = gt.fit_circle(north, east, refine=refine)
+        cn, ce, r = fit_circle(north, east, refine=refine)
         assert (cn, ce, r) == pytest.approx((5.0, -20.0, 90.0), abs=0.15)
 
 
 def test_geometric_refinement_removes_algebraic_bias_on_short_arc():
     north, east = noisy_circle((300.0, 400.0), 90.0, np.pi / 3, sigma=2.0)
-    algebraic = gt.fit_circle(north, east, refine=False)[2]
-    geometric = gt.fit_circle(north, east)[2]
+    algebraic = fit_circle(north, east, refine=False)[2]
+    geometric = fit_circle(north, east)[2]
     assert abs(geometric - 90.0) < abs(algebraic - 90.0)
     assert geometric == pytest.approx(90.0, rel=0.05)
 

@@ -7,6 +7,7 @@ from scipy.integrate import solve_ivp
 
 import gekko_tow as gt
 from gekko_tow.errors import ScenarioError
+from gekko_tow.model.mothership import ground_flight_variables
 from gekko_tow.model.table import TIME, position_columns, velocity_columns
 from gekko_tow.optimisation.guess import BLEND
 
@@ -34,7 +35,7 @@ def test_held_acceleration_flies_each_steps_end_value():
 def test_ground_flight_variables_are_those_of_the_inertial_velocity():
     air = np.array([[-9.0], [-8.0], [1.0]])
     accel = np.array([[0.5], [-0.2], [0.0]])
-    ground = gt.ground_flight_variables(air, accel, WIND, 9.81)
+    ground = ground_flight_variables(air, accel, WIND, 9.81)
     inertial = air + WIND[:, None]
     assert ground["ground_speed_m_s"] == pytest.approx(np.linalg.norm(inertial, axis=0))
     assert ground["ground_flight_path_angle_rad"] == pytest.approx(-np.arcsin(inertial[2] / np.linalg.norm(inertial)))

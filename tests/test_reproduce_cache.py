@@ -54,9 +54,9 @@ def solves(monkeypatch):
 
 
 def test_the_key_changes_with_whatever_defines_a_case(monkeypatch):
-    case = gt.Case("free_wind5", PROBLEM)
+    case = gt.study.Case("free_wind5", PROBLEM)
     key = case_key("sec5a", case)
-    assert key == case_key("sec5a", gt.Case("free_wind5", gt.TrackingProblem(SYSTEM, PATH, (0.0, 0.0, 0.0), 8.0)))
+    assert key == case_key("sec5a", gt.study.Case("free_wind5", gt.TrackingProblem(SYSTEM, PATH, (0.0, 0.0, 0.0), 8.0)))
     changed = {
         "study": case_key("sec5b", case),
         "name": case_key("sec5a", dataclasses.replace(case, name="other")),
@@ -86,7 +86,7 @@ def test_a_path_the_archive_cannot_store_is_not_cached(tmp_path, solves):
             t = np.asarray(t, dtype=float)
             return np.array([12.0 + 0 * t, 0 * t, 0 * t])
 
-    case = gt.Case("line", gt.TrackingProblem(SYSTEM, Line(), (0.0, 0.0, 0.0), 8.0))
+    case = gt.study.Case("line", gt.TrackingProblem(SYSTEM, Line(), (0.0, 0.0, 0.0), 8.0))
     assert case_key("mine", case) is None
     cache = ResultCache(tmp_path)
     assert not cache.put("mine", case, instant_result(case.problem)) and cache.get("mine", case) is None
@@ -95,13 +95,13 @@ def test_a_path_the_archive_cannot_store_is_not_cached(tmp_path, solves):
 def run(cases, cache, jobs=1):
     out = io.StringIO()
     with study.running_study(study.StudyRun("sec5a", cache, later_s=120.0, unmeasured=("closed_loop",))):
-        outcomes = gt.run_cases(cases, jobs=jobs, out=out)
+        outcomes = gt.study.run_cases(cases, jobs=jobs, out=out)
     return outcomes, out.getvalue()
 
 
 def test_a_second_run_reuses_what_did_not_change_and_says_so(tmp_path, solves):
-    calm = gt.Case("given_wind0", PROBLEM)
-    windy = gt.Case("given_wind5", gt.with_wind(PROBLEM, (0.0, 5.0, 0.0)))
+    calm = gt.study.Case("given_wind0", PROBLEM)
+    windy = gt.study.Case("given_wind5", gt.with_wind(PROBLEM, (0.0, 5.0, 0.0)))
     first, printed = run([calm, windy], ResultCache(tmp_path))
     assert len(solves) == 2 and all(o.ok for o in first)
     assert "re-used" not in printed
@@ -110,7 +110,7 @@ def test_a_second_run_reuses_what_did_not_change_and_says_so(tmp_path, solves):
     assert "ETA sec5a: " in printed.split("given_wind0: done")[1]  # updated after the first case
     assert "for 0 cases left" not in printed
 
-    changed = gt.Case("given_wind5", gt.with_wind(PROBLEM, (0.0, 6.0, 0.0)))
+    changed = gt.study.Case("given_wind5", gt.with_wind(PROBLEM, (0.0, 6.0, 0.0)))
     second, printed = run([calm, changed], ResultCache(tmp_path))
     assert [p.wind for p in solves[2:]] == [(0.0, 6.0, 0.0)]  # only the changed case was solved
     assert "given_wind0: re-used from the cache" in printed and "given_wind5: re-used" not in printed
@@ -126,7 +126,7 @@ def test_a_second_run_reuses_what_did_not_change_and_says_so(tmp_path, solves):
 
 
 def test_a_damaged_entry_is_solved_again(tmp_path, solves):
-    case = gt.Case("given_wind0", PROBLEM)
+    case = gt.study.Case("given_wind0", PROBLEM)
     run([case], ResultCache(tmp_path))
     (entry,) = (tmp_path / "sec5a").iterdir()
     (entry / "result.json").write_text("{not json", encoding="utf-8")
@@ -141,7 +141,7 @@ def test_failed_cases_are_solved_again_but_their_cost_is_kept(tmp_path, monkeypa
         raise gt.SolveError("Maximum Number of Iterations Exceeded")
 
     monkeypatch.setattr(study, "solve_trajectory", fail)
-    case = gt.Case("starved", PROBLEM)
+    case = gt.study.Case("starved", PROBLEM)
     cache = ResultCache(tmp_path)
     outcomes, _ = run([case], cache)
     assert not outcomes[0].ok and cache.get("sec5a", case) is None
@@ -149,7 +149,7 @@ def test_failed_cases_are_solved_again_but_their_cost_is_kept(tmp_path, monkeypa
 
 
 def test_the_eta_scales_with_the_cases_measured_so_far():
-    cases = [gt.Case(f"c{i}", PROBLEM) for i in range(4)]
+    cases = [gt.study.Case(f"c{i}", PROBLEM) for i in range(4)]
     estimate = study._Estimate(study.StudyRun("s"), cases, jobs=2)
     each = estimate.cost["c0"]
     assert each == pytest.approx(study.EXPECTED_S_PER_POINT_LINK * len(PROBLEM.solve_times) * 2)
@@ -165,10 +165,10 @@ def fake_study(name):
     module.TITLE = f"Fake study {name}"
 
     def run_study(out_dir, *, quick=False, jobs=1):
-        outcomes = gt.run_cases([gt.Case("given_wind0", PROBLEM)], jobs=jobs, out=sys.stdout)
+        outcomes = gt.study.run_cases([gt.study.Case("given_wind0", PROBLEM)], jobs=jobs, out=sys.stdout)
         out_dir.mkdir()
-        return gt.StudyResult(name, pd.DataFrame({"case": [o.case.name for o in outcomes]}), f"# {name}\n", [],
-                              all(o.ok for o in outcomes))
+        return gt.study.StudyResult(name, pd.DataFrame({"case": [o.case.name for o in outcomes]}), f"# {name}\n", [],
+                                    all(o.ok for o in outcomes))
 
     module.run = run_study
     return module
@@ -206,7 +206,7 @@ def test_jobs_default_to_the_machines_cores():
 def test_a_cache_that_cannot_be_written_costs_a_solve_next_time_not_this_run(tmp_path, solves):
     blocker = tmp_path / "file"
     blocker.write_text("not a folder", encoding="utf-8")
-    outcomes, printed = run([gt.Case("given_wind0", PROBLEM)], ResultCache(blocker / "cache"))
+    outcomes, printed = run([gt.study.Case("given_wind0", PROBLEM)], ResultCache(blocker / "cache"))
     assert outcomes[0].ok and "given_wind0: not kept in the cache" in printed
 
 
@@ -223,7 +223,7 @@ def test_a_cache_folder_that_cannot_be_made_is_refused_before_any_work(tmp_path,
 def test_cases_warm_started_from_a_result_are_run_and_counted_down(tmp_path, solves):
     """A case whose guess is a result (a continuation, a cross-check's warm start) is told apart by
     name: its tables have no truth value, so the countdown must not compare cases with ==."""
-    warm = gt.Case("given_wind5", gt.with_wind(PROBLEM, (0.0, 5.0, 0.0)), guess=instant_result(PROBLEM))
-    outcomes, printed = run([gt.Case("given_wind0", PROBLEM), warm], ResultCache(tmp_path), jobs=2)
+    warm = gt.study.Case("given_wind5", gt.with_wind(PROBLEM, (0.0, 5.0, 0.0)), guess=instant_result(PROBLEM))
+    outcomes, printed = run([gt.study.Case("given_wind0", PROBLEM), warm], ResultCache(tmp_path), jobs=2)
     assert [o.ok for o in outcomes] == [True, True]  # solved in the workers (two jobs: the cases come back as copies)
     assert "for 1 case left" in printed

@@ -75,7 +75,7 @@ def test_a_robust_study_case_is_solved_robustly_and_keeps_its_spread(monkeypatch
                              presolve=SimpleNamespace(iterations=1), report=SimpleNamespace(iterations=2))
     asked = []
     monkeypatch.setattr(study, "robust_solve", lambda p, t: asked.append(p) or gt.RobustSolve(result, starts))
-    case = gt.Case("fragile", WINDY, robust=True)
-    [outcome] = gt.run_cases([case])
+    case = gt.study.Case("fragile", WINDY, robust=True)
+    [outcome] = gt.study.run_cases([case])
     assert asked == [WINDY] and outcome.case is case and outcome.result is result
     assert outcome.spread == "robust: best of 2 starts (a); 1 of 2 within 0.1% of its Φ_tracking"

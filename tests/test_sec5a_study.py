@@ -14,16 +14,16 @@ from gekko_tow.interface.cli import load_study
 @pytest.fixture(scope="module")
 def solved():
     study = load_study("sec5a")
-    outcomes = gt.run_cases(study.cases(winds=(0.0, 5.0, 10.0), modes=("free",))
-                            + study.cases(winds=(0.0,), modes=("given",)))
+    outcomes = gt.study.run_cases(study.cases(winds=(0.0, 5.0, 10.0), modes=("free",))
+                                  + study.cases(winds=(0.0,), modes=("given",)))
     outcomes += study.continued(outcomes, (0.0, 5.0, 10.0))  # what the study reports too
     return {o.case.name: o for o in outcomes}
 
 
 def _best(solved, case):
     """The start of ``case`` the study's table marks best (the lower honest Φ_tracking)."""
-    table = gt.mark_best(gt.outcome_table(list(solved.values())))
-    return table.loc[(table["case"].map(gt.base_case) == case) & (table["best"] == "✓"), "case"].item()
+    table = gt.study.mark_best(gt.study.outcome_table(list(solved.values())))
+    return table.loc[(table["case"].map(gt.study.base_case) == case) & (table["best"] == "✓"), "case"].item()
 
 
 @pytest.mark.slow

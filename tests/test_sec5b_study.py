@@ -10,7 +10,7 @@ from gekko_tow.interface.cli import load_study
 @pytest.fixture(scope="module")
 def solved():
     study = load_study("sec5b")
-    return {o.case.name: o for o in gt.run_cases(study.cases(winds=(5.0, 10.0), modes=("free",)))}
+    return {o.case.name: o for o in gt.study.run_cases(study.cases(winds=(5.0, 10.0), modes=("free",)))}
 
 
 @pytest.mark.slow

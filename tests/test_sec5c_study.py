@@ -14,7 +14,7 @@ def study():
 
 @pytest.fixture(scope="module")
 def solved(study):
-    return {o.case.problem.wind[1]: o for o in gt.run_cases(study.cases(tow_out=False))}
+    return {o.case.problem.wind[1]: o for o in gt.study.run_cases(study.cases(tow_out=False))}
 
 
 @pytest.mark.slow

@@ -9,16 +9,16 @@ import gekko_tow as gt
 def test_write_study_on_a_short_solve(tmp_path):
     system = gt.load_system("flight_test")
     path = gt.ConstantGroundSpeedCircle(100.0, 12.0, 100.0)
-    case = gt.Case("given_wind0", gt.TrackingProblem(system, path, (0.0, 0.0, 0.0), 12.0))
-    broken = gt.Case("starved", gt.TrackingProblem(system, path, (0.0, 5.0, 0.0), 12.0),
-                     gt.MPCTuning(max_iter=2))
-    outcomes = gt.run_cases([case, broken])
+    case = gt.study.Case("given_wind0", gt.TrackingProblem(system, path, (0.0, 0.0, 0.0), 12.0))
+    broken = gt.study.Case("starved", gt.TrackingProblem(system, path, (0.0, 5.0, 0.0), 12.0),
+                           gt.MPCTuning(max_iter=2))
+    outcomes = gt.study.run_cases([case, broken])
     assert outcomes[0].ok and not outcomes[1].ok and "Maximum Number of Iterations" in outcomes[1].error
-    table = gt.comparison_table(outcomes, "table2")
+    table = gt.study.comparison_table(outcomes, "table2")
     assert list(table["status"]) == ["ok", "failed"]
     assert table.loc[0, "paper_objective"] == 0.1 and table.loc[1, "paper_objective"] == 0.2
-    result = gt.write_study("secx", "A test study", outcomes, table, gt.TABLE_HEADERS,
-                            gt.honesty_claims(table), tmp_path / "out", "test")
+    result = gt.study.write_study("secx", "A test study", outcomes, table, gt.study.TABLE_HEADERS,
+                                  gt.study.honesty_claims(table), tmp_path / "out", "test")
     assert not result.ok and result.failures[0].startswith("starved")
     files = {p.name for p in (tmp_path / "out").iterdir()}
     assert {"secx_table.csv", "secx_table.md", "secx_given_wind0.csv", "secx_given_wind0_replay.csv",
@@ -37,7 +37,7 @@ def test_the_honesty_claims_cover_a_free_lead_in_reported_apart():
     given = {**row, "case": "given"}
     lead_in = {"lead_in_worst_excursion_opt_pct": 0.3, "lead_in_worst_excursion_replay_pct": 4.0,
                "lead_in_replay_drift_m": 0.7}
-    claims = gt.honesty_claims(pd.DataFrame([{**row, **lead_in}, given]))
+    claims = gt.study.honesty_claims(pd.DataFrame([{**row, **lead_in}, given]))
     assert claims[0].startswith("- ❌") and "worst 0.30 % at nodes, 4.00 % in replay" in claims[0]
     assert claims[1].startswith("- ❌") and "drift 0.700 m" in claims[1]
     assert all(c.startswith("- ✅") for c in claims[2:]) and "worst 0.10 % at nodes, 0.20 % in replay" in claims[2]

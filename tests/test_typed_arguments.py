@@ -13,7 +13,8 @@ from gekko_tow.errors import ScenarioValueError
 
 
 def _public_functions():
-    return [getattr(gt, n) for n in gt.__all__ if inspect.isfunction(getattr(gt, n))]
+    names = [getattr(gt, n) for n in gt.__all__] + [getattr(gt.study, n) for n in gt.study.__all__]
+    return [f for f in names if inspect.isfunction(f)]
 
 
 def _checked_parameters(func):

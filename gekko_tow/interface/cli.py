@@ -132,6 +132,7 @@ def _parser() -> _Parser:
     parser = _Parser(prog="gekko-tow", description=f"Reproduce {PAPER}, solve trajectory-"
                      "generation scenarios and simulate towed-cable flights.",
                      epilog="Run 'gekko-tow COMMAND --help' for a command's options.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     verbose = _Parser(add_help=False)
     verbose.add_argument("--verbose", action="store_true", help="show tracebacks of errors")
