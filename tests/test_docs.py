@@ -1,12 +1,17 @@
-"""The manual's configuration is consistent, without building it (no MkDocs, no network).
+"""The manual builds, and every example in it runs.
 
-``mkdocs build --strict`` (``pip install '.[docs]'``) renders the site and the API reference;
-these fast checks catch what breaks it most often, and what the README shares with it: a page
-in the navigation that does not exist, a page left out of it, a relative link or anchor to
-nothing, a Python example that does not parse, and the README's install and test commands
-drifting from what CI runs.
+``mkdocs build --strict`` renders the site and the API reference; the test extra has what it
+needs, so CI builds it (a slow test, failing on any warning: a broken link, a missing reference),
+and runs every Python example of the site (slow tests too).  The fast checks, without MkDocs,
+catch what breaks the build most often, and what the README shares with it: a page in the
+navigation that does not exist, a page left out of it, a relative link or anchor to nothing, a
+Python example that does not parse, and the README's install and test commands drifting from
+what CI runs.
 """
+import os
 import re
+import subprocess
+import sys
 import unicodedata
 from pathlib import Path
 
@@ -137,7 +142,11 @@ def test_the_slug_matches_python_markdowns_for_the_headings_used():
 
 
 def python_blocks(path: Path) -> list[str]:
-    return re.findall(r"^```python\n(.*?)^```", path.read_text(encoding="utf-8"), re.MULTILINE | re.DOTALL)
+    return python_blocks_of(path.read_text(encoding="utf-8"))
+
+
+def python_blocks_of(text: str) -> list[str]:
+    return re.findall(r"^```python\n(.*?)^```", text, re.MULTILINE | re.DOTALL)
 
 
 def test_the_getting_started_example_is_the_readmes():
@@ -157,3 +166,58 @@ def test_the_readmes_example_runs(tmp_path, monkeypatch, capsys):
     assert drift == result.replay.drift_m <= 0.5 and rms == gt.summarize(result)["tracking_rms_m"]
     assert gt.TrajectoryResult.load(tmp_path / "runs" / "first").frame.equals(result.frame)
     assert (tmp_path / "first.png").stat().st_size > 10_000
+
+
+def run_elsewhere() -> dict[str, str]:
+    """Examples a test of their own runs and checks what they print: not run twice (example → test)."""
+    path_page = (DOCS / "tutorials" / "path.md").read_text(encoding="utf-8")
+    own_path = path_page[path_page.index("## Your own path in Python"):]
+    return {python_blocks(ROOT / "README.md")[0]: "test_the_readmes_example_runs",  # getting-started's too
+            python_blocks_of(own_path)[0]: "test_fitted_paths.py::test_the_manuals_own_path_example_solves"}
+
+
+EXAMPLE_PAGES = [page for page in PAGES if set(python_blocks(page)) - set(run_elsewhere())]
+
+
+def test_the_examples_run_elsewhere_are_run_there():
+    here = Path(__file__).read_text(encoding="utf-8")
+    fitted = (ROOT / "tests" / "test_fitted_paths.py").read_text(encoding="utf-8")
+    assert sorted(run_elsewhere().values()) == ["test_fitted_paths.py::test_the_manuals_own_path_example_solves",
+                                                "test_the_readmes_example_runs"]
+    assert "def test_the_readmes_example_runs(" in here
+    assert "def test_the_manuals_own_path_example_solves(" in fitted
+    assert '_manual_block("tutorials/path.md", "## Your own path in Python")' in fitted
+    assert {"tutorials/python.md", "tutorials/turbulence.md", "backends.md"} <= {
+        page.relative_to(DOCS).as_posix() for page in EXAMPLE_PAGES}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("page", EXAMPLE_PAGES, ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_every_python_example_of_the_site_runs(page, tmp_path, monkeypatch):
+    """A page's examples in order, as a reader runs them (a later one may use an earlier one's
+    names), in an empty working folder of their own; each raises nothing."""
+    import matplotlib.pyplot as plt
+
+    monkeypatch.chdir(tmp_path)
+    namespace, elsewhere = {"__name__": "__main__"}, run_elsewhere()
+    try:
+        for number, block in enumerate(python_blocks(page), 1):
+            if block not in elsewhere:
+                exec(compile(block, f"{page.relative_to(ROOT)} example {number}", "exec"), namespace)
+    finally:
+        plt.close("all")
+
+
+@pytest.mark.slow
+def test_the_site_builds_in_strict_mode_without_a_warning(tmp_path):
+    """``mkdocs build --strict``: any warning (a broken link or anchor, a page left out, an API
+    reference to nothing) fails it; the API reference is generated from the docstrings."""
+    site = tmp_path / "site"
+    build = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--config-file",
+                            str(ROOT / "mkdocs.yml"), "--site-dir", str(site)], capture_output=True, text=True,
+                           env={**os.environ, "NO_MKDOCS_2_WARNING": "1"}, timeout=600)
+    log = build.stdout + build.stderr
+    assert build.returncode == 0, log
+    assert not re.findall(r"^(?:WARNING|ERROR)\b.*$", log, re.MULTILINE), log
+    api = (site / "api" / "optimisation" / "index.html").read_text(encoding="utf-8")
+    assert 'id="gekko_tow.optimisation.trajectory.solve_trajectory"' in api
