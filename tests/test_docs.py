@@ -221,3 +221,7 @@ def test_the_site_builds_in_strict_mode_without_a_warning(tmp_path):
     assert not re.findall(r"^(?:WARNING|ERROR)\b.*$", log, re.MULTILINE), log
     api = (site / "api" / "optimisation" / "index.html").read_text(encoding="utf-8")
     assert 'id="gekko_tow.optimisation.trajectory.solve_trajectory"' in api
+    # the notebook tutorial is published beside its page, which links it (tests/test_notebook.py runs it)
+    notebook = Path("tutorials") / "first-solve.ipynb"
+    assert (site / notebook).read_bytes() == (DOCS / notebook).read_bytes()
+    assert 'href="first-solve.ipynb"' in (site / "tutorials" / "index.html").read_text(encoding="utf-8")
