@@ -15,7 +15,7 @@ from gekko_tow.model.paths import sample
 @pytest.fixture(scope="module")
 def solved():
     study = load_study("sec5b")
-    return {o.case.name: o for o in gt.run_cases(study.cases(winds=(5.0,), modes=("free",)))}
+    return {o.case.name: o for o in gt.study.run_cases(study.cases(winds=(5.0,), modes=("free",)))}
 
 
 @pytest.mark.slow
