@@ -116,7 +116,8 @@ def closed_loop(seconds: float, plant, calls: dict) -> dict:
     start = flight_start(problem, plant, CLOSED_LOOP_HORIZON, initial="given")
     calls.update(nfev=0, njev=0)
     wall = time.perf_counter()
-    flown = fly_closed_loop(problem, plant, settings=ClosedLoopSettings(horizon=CLOSED_LOOP_HORIZON), start=start)
+    flown = fly_closed_loop(problem, plant, settings=ClosedLoopSettings(horizon=CLOSED_LOOP_HORIZON, wind="mean"),
+                             start=start)  # the mean wind, as the figures it reports were measured
     return {**spent, **calls, "flight_wall_s": time.perf_counter() - wall,
             "solve_s": float(flown.steps["solve_time_s"].sum()), "steps": len(flown.steps),
             "stopped": flown.stopped}

@@ -56,14 +56,17 @@ from .optimisation.backends.gekko.gekko_sim import GekkoSimulation, simulate_gek
 from .optimisation.closed_loop import (
     CONTROLLER_TUNING,
     ClosedLoopSettings,
+    Flight,
     FlightResult,
     FlightStart,
     controller_for,
     flight_start,
     fly_closed_loop,
     fly_open_loop,
+    plant_bands,
 )
 from .optimisation.closed_loop import WIND_MODES as CLOSED_LOOP_WIND_MODES
+from .optimisation.estimators import Estimate, Estimator, ExactSensors, Sensing, WindEstimator
 from .optimisation.extensions import AltitudeFloor, ModelVariables, altitude_floor
 from .optimisation.guess import Guess, fly_along, fly_in, fly_onto, initial_guess, prescribed_start, warm_start
 from .optimisation.problem import MPCTuning, TrackingProblem
@@ -132,6 +135,7 @@ __all__ += [
     "NonPhysicalPlant", "Plant", "PlantState", "controller_for", "flight_start", "flight_table",
     "fly_closed_loop", "fly_open_loop", "resample_cable", "write_flights",
 ]
+__all__ += ["Estimate", "Estimator", "ExactSensors", "Flight", "Sensing", "WindEstimator", "plant_bands"]
 __all__ += ["WorkerPool", "interrupts", "run_script"]
 __all__ += ["BEST_HEADERS", "CONTINUED", "base_case", "best_honest", "best_section", "continue_in_wind",
             "integer_counts", "mark_best", "unsolved_status"]

@@ -9,9 +9,9 @@ from gekko_tow.model.paths import ConstantGroundSpeedCircle
 from gekko_tow.model.system import load_system
 from gekko_tow.optimisation.closed_loop import (
     ClosedLoopSettings,
+    Flight,
     Measurement,
     StepRecord,
-    _fly,
     _guess_slice,
     _horizon_problem,
     controller_for,
@@ -146,11 +146,13 @@ def test_a_plant_that_breaks_stops_the_flight_and_keeps_it():
     pm, vg = np.array([0.0, 0.0, -150.0]), np.array([14.0, 5.0, 0.0])
     state = plant.start(0.0, pm, vg, np.zeros(3), quasi_static_cable(plant.system, plant.model, pm, vg, WIND))
 
-    def yank(k, state):  # no solver: a command that overstretches the cable in the second step
+    flight = Flight(plant, state, PATH, 2.0)
+    for k in range(3):  # no solver: a command that overstretches the cable in the second step
         a = np.zeros(3) if k == 0 else np.array([60.0, 0.0, 0.0])
-        return StepRecord(state.time, np.nan, None, "test", False, np.nan, a, a)
-
-    result = _fly(plant, state, 3, 2.0, PATH, yank, None, "test", plant_bands(PROBLEM, plant))
+        if not flight.fly(StepRecord(flight.state.time, np.nan, None, "test", False, np.nan, a, a)):
+            break
+    assert k == 1
+    result = flight.result("test", plant_bands(PROBLEM, plant))
     assert result.stopped is not None and "strained" in result.stopped
     assert 2.0 < result.flight["time_s"].iloc[-1] < 4.0
     assert result.summary()["flown_s"] == pytest.approx(result.flight["time_s"].iloc[-1])

@@ -31,8 +31,8 @@ MPC machinery:
 
 What the controller knows of the wind (``ClosedLoopSettings.wind``):
 
-* ``"mean"`` (default): the mean wind of the scenario.
-* ``"estimate"``: the mothership's ground velocity minus its air velocity (the true wind at
+* ``"mean"``: the mean wind of the scenario.
+* ``"estimate"`` (default): the mothership's ground velocity minus its air velocity (the true wind at
   the mothership) through a first-order low-pass of time constant ``wind_filter``, sampled
   every 0.1 s, taken as the wind all along the cable.
 * ``"air_data"``: the same at the mothership and, from air data on the drogue (its ground
@@ -56,6 +56,18 @@ non-physical (:class:`~gekko_tow.errors.NonPhysicalPlant`), keeping the flight s
 
 The solve is instantaneous in simulated time (the state measured at t_k is flown from t_k):
 whether it could run in real time is what the real-time factor, solve time / Δ, says.
+
+The loop is parts a user can swap (:mod:`gekko_tow.optimisation.estimators`): sensors, an
+estimator, the controller and the plant, each with a ``step``.  :func:`fly_closed_loop` is::
+
+    flight = Flight(plant, start.plant_state, problem.path, problem.step)
+    with controller_for(horizon, tuning, settings, guess) as controller:
+        for k in range(steps):
+            estimate = estimator.step(sensors.step(flight.state), flight.flown)
+            record = controller.step(k, estimate.measurement, estimate.wind)
+            if not flight.fly(record, estimate):  # the plant went non-physical
+                break
+    result = flight.result("closed loop", plant_bands(problem, plant))
 """
 from __future__ import annotations
 
@@ -72,7 +84,7 @@ from ..model.paths import sample
 from ..model.state import InitialState
 from ..model.system import Band
 from ..model.table import TIME, position_columns, vector_columns
-from ..simulation.plant import OUTPUT_STEP, Plant, PlantState, drogue_error, resample_cable
+from ..simulation.plant import Plant, PlantState, drogue_error, resample_cable
 from ..simulation.replay import BAND_TOLERANCE, cv_column
 from .backends import backend
 from .control import (
@@ -85,13 +97,14 @@ from .control import (
     PlanFollower,
     StepRecord,
 )
+from .estimators import Estimate, Estimator, ExactSensors, Sensing, WindEstimator
 from .guess import Guess, initial_guess
 from .problem import MPCTuning, TrackingProblem
 from .trajectory import TrajectoryResult, solve_trajectory
 
-__all__ = ["CONTROLLER_TUNING", "MEASURED_CVS", "SETTLE_TIME", "WIND_MODES", "ClosedLoopSettings", "FlightResult",
-           "FlightStart", "Measurement", "StepRecord", "controller_for", "flight_start", "fly_closed_loop",
-           "fly_open_loop", "plant_bands"]
+__all__ = ["CONTROLLER_TUNING", "MEASURED_CVS", "SETTLE_TIME", "WIND_MODES", "ClosedLoopSettings", "Flight",
+           "FlightResult", "FlightStart", "Measurement", "StepRecord", "controller_for", "flight_start",
+           "fly_closed_loop", "fly_open_loop", "plant_bands"]
 
 
 @typed_arguments
@@ -285,7 +298,19 @@ def _horizon_problem(problem: TrackingProblem, horizon: float) -> TrackingProble
 
 def plant_bands(problem: TrackingProblem, plant: Plant) -> dict[str, Band]:
     """The limits checked in the plant: the mothership's CVs and, with tension limits, every
-    one of the plant's links."""
+    one of the plant's links.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+        The controller's (its bands).
+    plant : Plant
+
+    Returns
+    -------
+    dict
+        Limit name (``airspeed``, ``tension3`` …) → Band.
+    """
     bands = {name: band for name, band in problem.cv_bands.items() if not name.startswith("tension")}
     if problem.tension_limits:
         bands.update({f"tension{j}": problem.system.limits.tension for j in range(1, plant.links + 1)})
@@ -419,32 +444,93 @@ def _with_desired(frame: pd.DataFrame, path) -> pd.DataFrame:
     return frame
 
 
-def _fly(plant: Plant, state: PlantState, steps: int, step: float, path, decide: Callable,
-         progress: Callable | None, label: str, bands: dict, on_flown: Callable | None = None) -> FlightResult:
-    """The loop shared by closed and open loop: decide(k, state) → StepRecord, fly one step."""
-    chunks, records, stopped = [], [], None
-    for k in range(steps):
-        record = decide(k, state)
-        desired = sample(path, [state.time])[:, 0]
-        error = float(np.linalg.norm(state.cable.positions[-1] - desired))
-        record = dataclasses.replace(record, tracking_error_m=error)
-        records.append(record)
-        if progress is not None:
-            progress(record)
+class Flight:
+    """A flight through ``plant`` as it goes: the simulator's side of the loop, and its log.
+
+    :meth:`fly` flies one control step's command from ``state`` and keeps what was flown;
+    :meth:`result` makes the :class:`FlightResult`.
+
+    Parameters
+    ----------
+    plant : Plant
+    state : PlantState
+        Where the flight starts.
+    path : DesiredPath
+        The drogue's desired path (the tracking error is measured against it).
+    step : float
+        The control step Δ, s.
+    progress : callable, optional
+        Called with each step's :class:`StepRecord`, its tracking error filled in, before it is flown.
+
+    Attributes
+    ----------
+    state : PlantState
+        The plant now.
+    flown : pandas.DataFrame or None
+        The plant's samples over the last step flown (both ends); None before the first.
+    stopped : str or None
+        Why the plant went non-physical.
+    """
+
+    def __init__(self, plant: Plant, state: PlantState, path, step: float,
+                 progress: Callable[[StepRecord], None] | None = None):
+        self.plant, self.state, self.path, self.step, self.progress = plant, state, path, step, progress
+        self.flown, self.stopped = None, None
+        self._chunks, self._rows = [], []
+
+    def fly(self, record: StepRecord, estimate: Estimate | None = None) -> bool:
+        """Fly ``record``'s command (linear from ``command_start`` to ``command_end``) for one step.
+
+        Parameters
+        ----------
+        record : StepRecord
+            Its tracking error is filled in from ``state``.
+        estimate : Estimate, optional
+            Its ``parameters`` go into the step's row.
+
+        Returns
+        -------
+        bool
+            False if the plant went non-physical (the samples up to then are kept): the flight is over.
+        """
+        desired = sample(self.path, [self.state.time])[:, 0]
+        record = dataclasses.replace(record, tracking_error_m=float(
+            np.linalg.norm(self.state.cable.positions[-1] - desired)))
+        self._rows.append(_step_row(record, {} if estimate is None else estimate.parameters))
+        if self.progress is not None:
+            self.progress(record)
         try:
-            state, chunk = plant.step(state, record.command_start, record.command_end, step)
+            self.state, self.flown = self.plant.step(self.state, record.command_start, record.command_end, self.step)
         except NonPhysicalPlant as err:
-            stopped = str(err)
+            self.stopped, self.flown = str(err), None
             if err.frame is not None and len(err.frame):
-                chunks.append(err.frame if not chunks else err.frame.iloc[1:])
-            break
-        chunks.append(chunk if not chunks else chunk.iloc[1:])
-        if on_flown is not None:
-            on_flown(chunk)
-    flight = pd.concat(chunks, ignore_index=True) if chunks else pd.DataFrame()
-    if len(flight):
-        flight = _with_desired(flight, path)
-    table = pd.DataFrame([{
+                self._chunks.append(err.frame if not self._chunks else err.frame.iloc[1:])
+            return False
+        self._chunks.append(self.flown if not self._chunks else self.flown.iloc[1:])
+        return True
+
+    def result(self, label: str, bands: dict, info: dict | None = None) -> FlightResult:
+        """The flight so far.
+
+        Parameters
+        ----------
+        label : str
+        bands : dict
+            The limits to check (:func:`plant_bands`).
+        info : dict, optional
+
+        Returns
+        -------
+        FlightResult
+        """
+        flight = pd.concat(self._chunks, ignore_index=True) if self._chunks else pd.DataFrame()
+        if len(flight):
+            flight = _with_desired(flight, self.path)
+        return FlightResult(label, flight, pd.DataFrame(self._rows), bands, self.step, self.stopped, dict(info or {}))
+
+
+def _step_row(r: StepRecord, parameters: dict) -> dict:
+    return {
         "time_s": r.time_s, "solve_time_s": r.solve_time_s, "solver_time_s": r.solver_time_s,
         "iterations": r.iterations, "status": r.status,
         "fallback": r.fallback, "tracking_error_m": r.tracking_error_m,
@@ -453,14 +539,15 @@ def _fly(plant: Plant, state: PlantState, steps: int, step: float, path, decide:
         **dict(zip(vector_columns("model_wind", "m_s"), r.wind[0] if r.wind is not None else [np.nan] * 3)),
         **dict(zip(vector_columns("model_drogue_wind", "m_s"),
                    r.wind[-1] if r.wind is not None else [np.nan] * 3)),
-    } for r in records])
-    return FlightResult(label, flight, table, bands, step, stopped)
+        **{f"estimate_{name}": float(value) for name, value in parameters.items()},
+    }
 
 
 @typed_arguments
 def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning = CONTROLLER_TUNING,
                     settings: ClosedLoopSettings = ClosedLoopSettings(), start: FlightStart | None = None,
-                    progress: Callable[[StepRecord], None] | None = None) -> FlightResult:
+                    progress: Callable[[StepRecord], None] | None = None, sensors: Sensing | None = None,
+                    estimator: Estimator | None = None) -> FlightResult:
     """Fly ``problem.duration`` seconds of ``problem.path`` through ``plant`` under MPC.
 
     Parameters
@@ -477,6 +564,11 @@ def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning
         share it between flights of a case).
     progress : callable, optional
         Called with each step's :class:`StepRecord` before it is flown.
+    sensors : Sensing, optional
+        What reads the plant at t_k (default :class:`ExactSensors`: the state exactly).
+    estimator : Estimator, optional
+        What the controller is told (default :class:`WindEstimator` of ``settings``).  Built
+        for this flight: it keeps state from step to step.
 
     Returns
     -------
@@ -484,47 +576,25 @@ def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning
     """
     steps = _whole_steps(problem.duration, problem.step, "duration")
     _whole_steps(settings.horizon, problem.step, "horizon")
+    links = problem.system.cable.links
+    sensors = ExactSensors(plant, links) if sensors is None else sensors
+    estimator = WindEstimator(settings, problem, plant) if estimator is None else estimator
     if start is None:
         start = flight_start(problem, plant, settings.horizon)  # the optimiser's own tuning
     horizon = _horizon_problem(problem, settings.horizon)
-    rows = len(horizon.solve_times)
-    guess = _guess_slice(start.guess, rows)
-    links = problem.system.cable.links
-    estimate = np.tile(np.asarray(problem.wind, dtype=float), (2, 1))  # at the mothership, at the drogue
-    alpha = OUTPUT_STEP / (settings.wind_filter + OUTPUT_STEP)  # implicit-Euler low-pass per sample
-    place = np.linspace(0.0, 1.0, links + 1)[:, None]  # joint j's place along the cable, j/N
-
-    def filtered(chunk: pd.DataFrame) -> None:
-        nonlocal estimate
-        measured = np.stack([chunk[vector_columns(name, "m_s")].to_numpy()[1:]
-                             for name in ("wind", "drogue_wind")], axis=1)
-        for w in measured:
-            estimate = estimate + alpha * (w - estimate)
-
-    def model_wind(measurement: Measurement):
-        if settings.wind == "estimate":
-            return estimate[0]
-        if settings.wind == "air_data":
-            return (1 - place) * estimate[0] + place * estimate[1]
-        if settings.wind == "true":
-            points = np.vstack([measurement.mothership_position, measurement.cable.positions])
-            return plant.wind_at(points, measurement.time)
-        return None
-
+    guess = _guess_slice(start.guess, len(horizon.solve_times))
+    flight = Flight(plant, start.plant_state, problem.path, problem.step, progress)
     with controller_for(horizon, tuning, settings, guess) as controller:
-        def decide(k: int, state: PlantState) -> StepRecord:
-            if k == 0:
-                return controller.first
-            measurement = Measurement.of(plant, state, links)
-            return controller.update(k, measurement, model_wind(measurement))
-
-        result = _fly(plant, start.plant_state, steps, problem.step, problem.path, decide, progress,
-                      "closed loop", plant_bands(problem, plant), filtered)
+        for k in range(steps):
+            estimate = estimator.step(sensors.step(flight.state), flight.flown)
+            record = controller.step(k, estimate.measurement, estimate.wind)
+            if not flight.fly(record, estimate):
+                break
     first = controller.first
-    return dataclasses.replace(result, info={"horizon_s": settings.horizon, "wind_model": settings.wind,
-                                             "plant_links": plant.links, "controller_links": links,
-                                             "first_solve_time_s": first.solve_time_s,
-                                             "first_solve_status": first.status})
+    return flight.result("closed loop", plant_bands(problem, plant), {
+        "horizon_s": settings.horizon, "wind_model": getattr(estimator, "label", type(estimator).__name__),
+        "plant_links": plant.links, "controller_links": links, "first_solve_time_s": first.solve_time_s,
+        "first_solve_status": first.status})
 
 
 def _whole_steps(value: float, step: float, name: str) -> int:
@@ -559,11 +629,11 @@ def fly_open_loop(problem: TrackingProblem, plant: Plant, start: FlightStart,
     if accel.shape[0] < steps + 1:
         raise ScenarioError(f"open-loop plan covers {accel.shape[0] - 1} steps; the flight needs {steps}")
 
-    def decide(k: int, state: PlantState) -> StepRecord:
-        return StepRecord(state.time, np.nan, None, "open loop", False, np.nan, accel[k], accel[k + 1])
-
-    result = _fly(plant, start.plant_state, steps, problem.step, problem.path, decide, progress, "open loop",
-                  plant_bands(problem, plant))
-    return dataclasses.replace(result, info={"plant_links": plant.links, "plan_note": start.plan_note,
-                                             "plan_solve_time_s": plan.wall_time_s,
-                                             "plan_iterations": plan.iterations})
+    flight = Flight(plant, start.plant_state, problem.path, problem.step, progress)
+    for k in range(steps):
+        if not flight.fly(StepRecord(flight.state.time, np.nan, None, "open loop", False, np.nan, accel[k],
+                                     accel[k + 1])):
+            break
+    return flight.result("open loop", plant_bands(problem, plant), {
+        "plant_links": plant.links, "plan_note": start.plan_note, "plan_solve_time_s": plan.wall_time_s,
+        "plan_iterations": plan.iterations})

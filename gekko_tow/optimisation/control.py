@@ -56,8 +56,8 @@ class ClosedLoopSettings:
     """
 
     horizon: float = 30.0
-    wind: str = "mean"
-    wind_filter: float = 10.0
+    wind: str = "estimate"  # the README's closed-loop tables: the mothership's wind, 5 s low-pass
+    wind_filter: float = 5.0
     time_budget: float = 60.0
     max_iter: int = 200
     feedback: float = 1.0
@@ -157,6 +157,23 @@ class PlanFollower:
         joints = self.problem.system.cable.links + 1
         return np.broadcast_to(np.asarray(self.problem.wind if wind is None else wind, dtype=float),
                                (joints, 3)).copy()
+
+    def step(self, step: int, measurement: Measurement, wind=None) -> StepRecord:
+        """The command for control step ``step``: at step 0 the first solve's (made when the
+        controller was built, from its guess), after it :meth:`update`'s.
+
+        Parameters
+        ----------
+        step : int
+        measurement : Measurement
+        wind : array_like (3,) or (N+1, 3), optional
+            As :meth:`update` takes it.
+
+        Returns
+        -------
+        StepRecord
+        """
+        return self.first if step == 0 else self.update(step, measurement, wind)
 
     def update(self, step: int, measurement: Measurement, wind=None) -> StepRecord:
         """Re-solve at control step ``step`` (t_k = ``measurement.time``) from ``measurement``.
