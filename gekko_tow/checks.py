@@ -301,6 +301,9 @@ DCOST_SLOPE = Real("", 0.0, 10.0)             # GEKKO MV_DCOST_SLOPE
 SLACK_SMOOTHING = Real("", 0.0, 0.1, open="both")
 # ---- The command line ----
 PLANT_LINKS = Integer(1, 50)                  # links of a closed-loop flight's plant (fly --plant-links)
+# fly --plant-drogue-cd-scale: the plant's drogue C_D over the model's; a factor of 4 either way is far
+# beyond any drag uncertainty worth a robustness test (the MHE study tests +-30 %)
+PLANT_DRAG_SCALE = Real("", 0.25, 4.0)
 JOBS = Integer(1, 64)                         # reproduce --jobs, sweep --workers: solver processes at a time
 # A sweep's cases: each is a solve of 20-150 s, so 10 000 keep 64 workers busy for about a day,
 # and a grid beyond that is far more likely a slip (a list of a thousand where ten were meant).

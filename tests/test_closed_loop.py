@@ -209,3 +209,81 @@ def test_a_few_steps_on_the_compiled_back_end(start):
     assert starts[1:] == pytest.approx(ends[:-1], abs=1e-6)
     assert steps["model_wind_d_m_s"].iloc[-1] < -0.2
     assert np.isfinite(result.flight["tracking_error_m"]).all() and result.summary()["fallbacks"] == 0
+
+
+def test_the_loop_from_its_parts_is_fly_closed_loop():
+    """The documented loop — sensors, estimator, controller, plant, each a step — flies the same flight
+    as fly_closed_loop, to the bit; an estimator's parameters go into the step table."""
+    import dataclasses
+
+    import gekko_tow as gt
+    from gekko_tow.optimisation.closed_loop import CONTROLLER_TUNING
+
+    problem = TrackingProblem(SYSTEM, PATH, WIND, 6.0, p_m0=(-67.0, 55.0, -157.0), v_m0=(-9.4, -7.3, 2.0))
+    field = DrydenTurbulence(DrydenScales.low_altitude(100.0, "moderate"), WIND, seed=1)
+    plant = Plant(SYSTEM.with_links(2), WIND, field)
+    tuning = dataclasses.replace(CONTROLLER_TUNING, backend="casadi")
+    settings = ClosedLoopSettings(horizon=4.0)  # the default wind: the mothership's estimate, 5 s low-pass
+    start = flight_start(problem, plant, settings.horizon, initial="given")
+    whole = fly_closed_loop(problem, plant, tuning=tuning, settings=settings, start=start)
+
+    class Labelled:  # any object with step(readings, flown) -> Estimate plugs in
+        label = "labelled"
+
+        def __init__(self):
+            self.inner = gt.WindEstimator(settings, problem, plant)
+
+        def step(self, readings, flown):
+            return dataclasses.replace(self.inner.step(readings, flown), parameters={"drogue_cd": 0.42})
+
+    sensors, estimator = gt.ExactSensors(plant, problem.system.cable.links), Labelled()
+    flight = gt.Flight(plant, start.plant_state, problem.path, problem.step)
+    with start.controller(problem, tuning, settings) as controller:
+        for k in range(3):
+            estimate = estimator.step(sensors.step(flight.state), flight.flown)
+            record = controller.step(k, estimate.measurement, estimate.wind)
+            if not flight.fly(record, estimate):
+                break
+    parts = flight.result("closed loop", gt.plant_bands(problem, plant))
+    pd.testing.assert_frame_equal(parts.flight, whole.flight, check_exact=True)
+    timing = ["solve_time_s", "solver_time_s"]
+    pd.testing.assert_frame_equal(parts.steps.drop(columns=[*timing, "estimate_drogue_cd"]),
+                                  whole.steps.drop(columns=timing), check_exact=True)
+    assert parts.steps["estimate_drogue_cd"].tolist() == [0.42] * 3
+    assert whole.steps["model_wind_d_m_s"].iloc[-1] != WIND[2] and whole.info["wind_model"] == "estimate"
+    flown = fly_closed_loop(problem, plant, tuning=tuning, settings=settings, start=start, estimator=Labelled())
+    assert flown.info["wind_model"] == "labelled" and "estimate_drogue_cd" in flown.steps
+
+
+def test_the_wind_estimator_low_passes_what_was_flown():
+    """WindEstimator: the mean wind until a step is flown, then the implicit-Euler low-pass of the
+    winds read at the mothership and the drogue, blended along the cable for air_data."""
+    import gekko_tow as gt
+
+    plant = Plant(SYSTEM.with_links(5), WIND)
+    state = plant.start(0.0, [0.0, 0.0, -150.0], [14.0, 5.0, 0.0], np.zeros(3),
+                        quasi_static_cable(plant.system, plant.model, np.array([0.0, 0.0, -150.0]),
+                                           np.array([14.0, 5.0, 0.0]), WIND))
+    measurement = gt.ExactSensors(plant, 2).step(state)
+    flown = pd.DataFrame({f"{end}_{c}_m_s": [0.0, 1.0, 2.0] for end in ("wind", "drogue_wind") for c in "ned"})
+    flown[["drogue_wind_n_m_s", "drogue_wind_e_m_s", "drogue_wind_d_m_s"]] = 0.0
+    alpha = 0.1 / (2.0 + 0.1)
+    expected = np.array(WIND, float)
+    for w in (1.0, 2.0):  # the first row is the step's start, read at the end of the step before
+        expected = expected + alpha * (w - expected)
+    for mode in ("mean", "estimate", "air_data"):
+        estimator = gt.WindEstimator(ClosedLoopSettings(wind=mode, wind_filter=2.0), PROBLEM, plant)
+        first = estimator.step(measurement, None)
+        assert first.measurement is measurement and not first.parameters
+        if mode != "mean":
+            assert np.array_equal(np.broadcast_to(first.wind, (3, 3)), np.tile(WIND, (3, 1)))
+        wind = estimator.step(measurement, flown).wind
+        if mode == "mean":
+            assert wind is None and first.wind is None
+        elif mode == "estimate":
+            assert wind == pytest.approx(expected, abs=1e-12)
+        else:
+            drogue = np.array(WIND, float) * (1 - alpha) ** 2
+            assert wind == pytest.approx(np.array([expected, (expected + drogue) / 2, drogue]), abs=1e-12)
+    with pytest.raises(ScenarioError, match="WindEstimator.plant = None is not a Plant"):
+        gt.WindEstimator(ClosedLoopSettings(), PROBLEM, None)

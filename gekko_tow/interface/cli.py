@@ -34,7 +34,7 @@ from typing import Iterator
 
 import pandas as pd
 
-from ..checks import CONNECT_TIMEOUT, JOBS, PLANT_LINKS, TAU
+from ..checks import CONNECT_TIMEOUT, DRAG, JOBS, PLANT_DRAG_SCALE, PLANT_LINKS, TAU, WIND
 from ..errors import (
     LimitsViolated,
     ModelError,
@@ -47,7 +47,7 @@ from ..errors import (
     statement,
 )
 from ..optimisation.backends import BACKENDS
-from ..optimisation.closed_loop import CONTROLLER_TUNING, WIND_MODES
+from ..optimisation.closed_loop import CONTROLLER_TUNING, WIND_MODES, ClosedLoopSettings
 from ..optimisation.problem import MPCTuning
 from ..optimisation.report import OPTIMISATION_LOG
 from ..optimisation.robust import robust_solve
@@ -66,6 +66,7 @@ PAPER = ("Sun, Hedengren & Beard, \"Optimal Trajectory Generation using Model Pr
 
 
 _DEFAULT_OUT = "results"
+ESTIMATORS = ("none", "mhe")  # fly --estimator
 
 
 class _InputError(Exception):
@@ -211,9 +212,13 @@ def _parser() -> _Parser:
                     "more links and the pushing spring, Dryden turbulence at every joint) under "
                     "receding-horizon MPC, re-solved every control step; by default also fly the "
                     "open-loop trajectory through the same gusts.  Writes both flights (0.1 s grid), "
-                    "the per-step table, a summary and figures.  Exit code 1 if the plant goes "
-                    "non-physical (the flight so far is written) or a limit is exceeded by more than "
-                    f"{100 * BAND_TOLERANCE:g} % of its band.",
+                    "the per-step table, every limit's excursions, a summary and figures, and states "
+                    "every excursion (worst, when, where, time outside).  The flights start as the "
+                    "scenario's [initial] says (mode 'given' or 'free', with its lead_in).  Exit code "
+                    "0 when the closed loop flew the whole duration, the plant stayed physical and no "
+                    "hard limit was broken (the cable's tension band, the ground); 1 when not (the "
+                    "flight so far is written); with --strict also 1 when any limit is left by more "
+                    f"than {100 * BAND_TOLERANCE:g} % of its band.",
         epilog=f"Shipped scenarios (give the name instead of a path): {shipped}")
     fly.add_argument("scenario", metavar="SCENARIO", help="a .toml path or a shipped scenario name")
     fly.add_argument("--turbulence", choices=("none", "light", "moderate", "severe"), default="moderate",
@@ -225,10 +230,23 @@ def _parser() -> _Parser:
                      help="seconds to fly (default: the scenario's horizon)")
     fly.add_argument("--horizon", metavar="S", type=_seconds, default=30.0,
                      help="the controller's prediction horizon, s (default: %(default)s)")
-    fly.add_argument("--wind", choices=WIND_MODES, default="mean",
-                     help="the controller's wind: the scenario's mean wind, the mothership's filtered "
-                          "air-data estimate, that and the drogue's (air_data), or the plant's true wind "
-                          "(a bound, not a measurement) (default: %(default)s)")
+    fly.add_argument("--wind", choices=WIND_MODES, default=ClosedLoopSettings().wind,
+                     help="the controller's wind: the scenario's mean wind, the mothership's air-data "
+                          f"estimate low-passed over {ClosedLoopSettings().wind_filter:g} s, that and the "
+                          "drogue's (air_data), or the plant's true wind (a bound, not a measurement) "
+                          "(default: %(default)s)")
+    fly.add_argument("--estimator", choices=ESTIMATORS, default="none",
+                     help="none: the controller is told the measured state and the wind --wind chooses; "
+                          "mhe: the moving-horizon estimator (default: %(default)s)")
+    fly.add_argument("--plant-drogue-cd-scale", metavar="X", type=_drag_scale, default=1.0,
+                     help="the plant's drogue drag coefficient is the model's times X, the controller not "
+                          f"told ({PLANT_DRAG_SCALE.allowed()}; default: %(default)s)")
+    fly.add_argument("--plant-wind", metavar="N,E,D", type=_wind_offset, default=(0.0, 0.0, 0.0),
+                     help="a constant wind added to the plant's (m/s, north, east, down), the controller "
+                          "not told (default: 0,0,0)")
+    fly.add_argument("--strict", action="store_true",
+                     help=f"exit code 1 also when any limit is left by more than {100 * BAND_TOLERANCE:g} % "
+                          "of its band (by default only a hard limit: tension, the ground)")
     fly.add_argument("--tau", metavar="S", type=_tau, default=CONTROLLER_TUNING.tau,
                      help="the CVs' reference trajectories start from the measured value at every solve "
                           "(TR_INIT=2) and close onto the band with this time constant, s; 0: the full "
@@ -256,6 +274,21 @@ def _plant_links(text: str) -> int:
     if not PLANT_LINKS.low <= value <= PLANT_LINKS.high:
         raise argparse.ArgumentTypeError(f"{text!r} must be in [{PLANT_LINKS.low}, {PLANT_LINKS.high}]")
     return value
+
+
+def _drag_scale(text: str) -> float:
+    value = _number(text)
+    if not PLANT_DRAG_SCALE.contains(value):
+        raise argparse.ArgumentTypeError(f"{text!r} must be {PLANT_DRAG_SCALE.allowed()}")
+    return value
+
+
+def _wind_offset(text: str) -> tuple:
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"{text!r} is not three numbers N,E,D (m/s)")
+    return WIND.check("", [_number(part) for part in parts], lambda _, value, problem, unit="":
+                      argparse.ArgumentTypeError(f"{text!r} {problem}"))
 
 
 def _number(text: str) -> float:
@@ -627,7 +660,6 @@ def _fly(args) -> int:
 
     from ..model.paths import sample
     from ..optimisation.closed_loop import (
-        ClosedLoopSettings,
         check_closed_loop,
         flight_start,
         fly_closed_loop,
@@ -635,56 +667,86 @@ def _fly(args) -> int:
         start_problem,
     )
     from ..reporting.flights import flight_table, write_flights
+    from ..simulation.excursions import excursion_lines
     from ..simulation.plant import Plant
 
+    if args.estimator == "mhe":
+        # The hook for the moving-horizon estimator: build it here from (problem, plant, settings)
+        # and pass it to fly_closed_loop(..., estimator=...), as the wind estimator is by default.
+        raise _InputError("--estimator = 'mhe' is not available in this version: use --estimator none "
+                          "(the measured state and the wind --wind chooses)")
     out = None if args.out is None else _output_dir(args.out)
     scenario = load_scenario(args.scenario)
     if not isinstance(scenario, TrackingScenario):
         raise _InputError(f"{args.scenario} is a simulation scenario (it has [mothership]); "
                           f"gekko-tow fly flies trajectory-generation scenarios (with [path])")
-    out = out or _output_dir(str(Path(_DEFAULT_OUT) / f"{scenario.name}_fly"), default=True)
     base = scenario.problem
+    if base.initial == "periodic":
+        raise _InputError(statement("initial.mode", base.initial, "is not flown by gekko-tow fly: a flight starts "
+                                    "from a 'given' or a 'free' initial state (a periodic solve is one lap)"))
+    out = out or _output_dir(str(Path(_DEFAULT_OUT) / f"{scenario.name}_fly"), default=True)
     duration = base.duration if args.duration is None else args.duration
-    initial = "given" if args.no_open_loop else "free"
+    initial, open_loop = base.initial, not args.no_open_loop  # the scenario's own start
     # Every limit that depends on the flight, the lead-in, limits.on or the plant, before any work,
     # in the words of the option or key the user set.
     for check, option in ((lambda: check_closed_loop(base), {"limits_on": "limits.on"}),
-                          (lambda: dataclasses.replace(base, duration=duration, initial="given", lead_in=None),
-                           {"duration": "--duration"}),
+                          (lambda: dataclasses.replace(base, duration=duration),
+                           {"duration": "--duration", "lead_in": "initial.lead_in"}),
                           # the open loop over the flight or one horizon, its lead-in included
-                          (lambda: start_problem(dataclasses.replace(base, duration=duration, initial="given",
-                                                                     lead_in=None), args.horizon, initial),
+                          (lambda: start_problem(dataclasses.replace(base, duration=duration), args.horizon,
+                                                 initial),
                            {"duration": "--duration" if duration >= args.horizon else "--horizon",
-                            "horizon": "--horizon"})):
+                            "horizon": "--horizon", "lead_in": "initial.lead_in"})):
         try:
             check()
         except ScenarioValueError as err:
             raise err.renamed(option) from None
         except ScenarioError as err:
             raise ScenarioError(f"{next(iter(option.values()))}: {err}") from None
-    problem = dataclasses.replace(base, duration=duration, initial="given", lead_in=None)
+    problem = dataclasses.replace(base, duration=duration)
     try:
-        dataclasses.replace(base, duration=args.horizon)  # a whole number of steps, checked now
+        dataclasses.replace(base, duration=args.horizon, initial="given", lead_in=None)  # whole steps, checked now
         settings = ClosedLoopSettings(horizon=args.horizon, wind=args.wind)
     except ScenarioValueError as err:
         raise err.renamed({"duration": "--horizon"}) from None
     except ScenarioError as err:
         raise ScenarioError(f"--horizon: {err}") from None
+    plant_wind = np.asarray(problem.wind) + np.asarray(args.plant_wind)
+    if not WIND.norm.contains(float(np.linalg.norm(plant_wind))):
+        raise _InputError(statement("--plant-wind", list(args.plant_wind), f"makes the plant's wind "
+                                    f"{[round(w, 6) for w in plant_wind.tolist()]} m/s, whose magnitude must be "
+                                    f"{WIND.norm.allowed()}"))
+    drogue = problem.system.drogue
+    drag = drogue.drag_coefficient * args.plant_drogue_cd_scale
+    if not DRAG.contains(drag):
+        raise _InputError(statement("--plant-drogue-cd-scale", args.plant_drogue_cd_scale, f"makes the plant's "
+                                    f"drogue C_D {drag:g}, which must be {DRAG.allowed()}"))
+    system = dataclasses.replace(problem.system, drogue=dataclasses.replace(drogue, drag_coefficient=drag))
     intensity = None if args.turbulence == "none" else args.turbulence
     altitude = float(-sample(problem.path, [0.0])[2, 0])
-    plant = Plant.in_turbulence(problem.system, problem.wind, intensity, seed=args.seed,
+    plant = Plant.in_turbulence(system, tuple(plant_wind.tolist()), intensity, seed=args.seed,
                                 links=args.plant_links, altitude=altitude)
+    offsets = "".join([f", drogue C_D x{args.plant_drogue_cd_scale:g}"] * (args.plant_drogue_cd_scale != 1)
+                      + [f", wind offset {list(args.plant_wind)} m/s"] * any(args.plant_wind))
+    wind = f"{args.wind} wind" + (f" ({settings.wind_filter:g} s low-pass)" if args.wind in ("estimate", "air_data")
+                                  else "")
+    start_words = f"free initial state (lead-in {problem.lead_in:g} s)" if initial == "free" else "given initial state"
     print(f"flying {scenario.name} ({scenario.title}) for {duration:g} s: {args.turbulence} turbulence "
-          f"(seed {args.seed}), plant {args.plant_links} links, controller {problem.system.cable.links} "
-          f"links, horizon {args.horizon:g} s, step {problem.step:g} s, {args.wind} wind", flush=True)
+          f"(seed {args.seed}), plant {args.plant_links} links{offsets}, controller {problem.system.cable.links} "
+          f"links, horizon {args.horizon:g} s, step {problem.step:g} s, {wind}, {start_words}", flush=True)
     if initial == "free":
-        print("open loop: solving the whole flight once (free initial state); the flights start from its "
-              "state at t = 0", flush=True)
+        print("open loop: solving the whole flight once (the scenario's free initial state); the flights start "
+              "from its state at t = 0" + ("" if open_loop else "; the open loop is not flown"), flush=True)
+    elif open_loop:
+        print("open loop: solving the whole flight once from the scenario's given initial state", flush=True)
+    tuning = _tuning(scenario, args)
     try:
-        start = flight_start(problem, plant, args.horizon, _tuning(scenario, args), initial)
+        start = flight_start(problem, plant, args.horizon, tuning, initial, open_loop=open_loop)
     except SolveError as err:
-        print(f"  open-loop solve failed ({err}); flying closed loop only, from the library's fly-in", flush=True)
-        start = flight_start(problem, plant, args.horizon, _tuning(scenario, args), "given")
+        if initial == "free":
+            raise  # no free start without its open-loop solution
+        print(f"  open-loop solve failed ({err}); flying closed loop only, from the same given start", flush=True)
+        start = flight_start(problem, plant, args.horizon, tuning, initial)
     if start.plan_note:
         print(f"  {start.plan_note}", flush=True)
 
@@ -694,31 +756,44 @@ def _fly(args) -> int:
         print(f"  t = {r.time_s:6.1f} s  solve {r.solve_time_s:6.2f} s  {it:>3} it  "
               f"error {r.tracking_error_m:6.2f} m{note}", flush=True)
 
-    tuning = (dataclasses.replace(_tuning(scenario, args), tr_init=CONTROLLER_TUNING.tr_init, tau=args.tau)
-              if args.tau > 0 else dataclasses.replace(_tuning(scenario, args), tr_init=0))
+    tuning = (dataclasses.replace(tuning, tr_init=CONTROLLER_TUNING.tr_init, tau=args.tau)
+              if args.tau > 0 else dataclasses.replace(tuning, tr_init=0))
     flights = {"closed_loop": fly_closed_loop(problem, plant, tuning=tuning, settings=settings,
                                               start=start, progress=progress)}
-    if start.plan is not None:
+    if start.plan is not None and open_loop:
         flights["open_loop"] = fly_open_loop(problem, plant, start)
+    excursions = {label: flight.excursions() for label, flight in flights.items()}
+    said = {label: excursion_lines(table) for label, table in excursions.items()}
     name = f"{scenario.name}_fly"
     title = f"{scenario.title}: {args.turbulence} turbulence, seed {args.seed}"
+    limits = "".join(f"\n\n{label.replace('_', ' ')}, limits left: "
+                     + ("none." if not lines else "\n\n" + "\n".join(f"- {line}" for line in lines))
+                     for label, lines in said.items())
     with staged_output(out) as scratch:
-        write_flights(flights, scratch, name, title,
-                      f"Flown by `gekko-tow {' '.join(args.argv)}`.")
+        write_flights(flights, scratch, name, title, f"Flown by `gekko-tow {' '.join(args.argv)}`." + limits)
+        for label, table in excursions.items():
+            table.to_csv(scratch / f"{name}_{label}_excursions.csv", index=False)
     table = flight_table(flights)
     for row in table.itertuples():
         print(f"{row.flight}: RMS error {row.rms_error_m:.2f} m, max {row.max_error_m:.2f} m, worst limit "
               f"excursion {row.worst_excursion_pct:.2f} % of its band, fallbacks {row.fallbacks}"
               + (f", real-time factor median {row.real_time_factor_median:.2f}"
                  if np.isfinite(row.real_time_factor_median) else ""))
+        for line in said[row.flight] or ["inside every limit"]:
+            print(f"  {line}")
     print(f"wrote {out}/")
-    closed = flights["closed_loop"]
+    closed, judged = flights["closed_loop"], excursions["closed_loop"]
     if closed.stopped:
         print(f"gekko-tow fly: {closed.stopped}; the flight so far is written", file=sys.stderr)
         return 1
-    if not closed.summary()["limits_held"]:
-        print(f"gekko-tow fly: the closed loop exceeded a limit by more than {100 * BAND_TOLERANCE:g} % of its "
-              f"band ({closed.summary()['worst_limit']})", file=sys.stderr)
+    hard = judged[judged["hard"] & judged["broken"]]["limit"].tolist() if len(judged) else []
+    if hard:
+        print(f"gekko-tow fly: the closed loop broke a hard limit ({', '.join(hard)})", file=sys.stderr)
+        return 1
+    left = judged[judged["broken"]]["limit"].tolist() if len(judged) else []
+    if args.strict and left:
+        print(f"gekko-tow fly: --strict: the closed loop left a limit by more than {100 * BAND_TOLERANCE:g} % of "
+              f"its band ({', '.join(left)})", file=sys.stderr)
         return 1
     return 0
 

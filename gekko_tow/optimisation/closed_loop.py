@@ -61,7 +61,7 @@ The loop is parts a user can swap (:mod:`gekko_tow.optimisation.estimators`): se
 estimator, the controller and the plant, each with a ``step``.  :func:`fly_closed_loop` is::
 
     flight = Flight(plant, start.plant_state, problem.path, problem.step)
-    with controller_for(horizon, tuning, settings, guess) as controller:
+    with start.controller(problem, tuning, settings) as controller:
         for k in range(steps):
             estimate = estimator.step(sensors.step(flight.state), flight.flown)
             record = controller.step(k, estimate.measurement, estimate.wind)
@@ -78,12 +78,13 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from ..checks import HORIZON, typed_arguments
+from ..checks import HORIZON, Flag, typed_arguments
 from ..errors import LimitsViolated, NonPhysicalPlant, ScenarioError, ScenarioValueError
 from ..model.paths import sample
 from ..model.state import InitialState
 from ..model.system import Band
 from ..model.table import TIME, position_columns, vector_columns
+from ..simulation.excursions import limit_excursions
 from ..simulation.plant import Plant, PlantState, drogue_error, resample_cable
 from ..simulation.replay import BAND_TOLERANCE, cv_column
 from .backends import backend
@@ -161,6 +162,25 @@ class FlightStart:
     plan: TrajectoryResult | None = None
     plan_note: str = ""
 
+    def controller(self, problem: TrackingProblem, tuning: MPCTuning, settings: ClosedLoopSettings) -> PlanFollower:
+        """The controller of a flight of ``problem`` from this start: :func:`controller_for` over
+        ``settings.horizon``, its first solve from this start's guess.
+
+        Parameters
+        ----------
+        problem : TrackingProblem
+            The flight's (``duration`` = the flight).
+        tuning : MPCTuning
+        settings : ClosedLoopSettings
+
+        Returns
+        -------
+        PlanFollower
+            A context manager that releases the solver.
+        """
+        horizon = _horizon_problem(problem, settings.horizon)
+        return controller_for(horizon, tuning, settings, _guess_slice(self.guess, len(horizon.solve_times)))
+
 
 def _guess_slice(guess: Guess, rows: int) -> Guess:
     return Guess(guess.start, guess.frame.iloc[:rows].reset_index(drop=True), guess.accelerations[:, :rows])
@@ -187,15 +207,17 @@ def _measured_guess(guess: Guess, problem: TrackingProblem, state: PlantState) -
 
 @typed_arguments
 def flight_start(problem: TrackingProblem, plant: Plant, horizon: float, tuning: MPCTuning = MPCTuning(),
-                 initial: str = "free") -> FlightStart:
+                 initial: str = "free", open_loop: bool = False) -> FlightStart:
     """The state every flight of a case starts from, and the controller's first guess.
 
     ``"free"`` (default): the open-loop trajectory over the whole flight is solved with the
     optimiser's free initial state (:func:`solve_trajectory`, reached by flying a lead-in),
     so the drogue starts on its path at the path's speed; the flight starts from its state at
     t = 0 and the controller's first guess is its first horizon.  ``"given"``: the library's
-    fly-in (or fly-along) in the mean wind — cheaper, no open-loop plan, but the drogue is on
-    the path without its velocity, so the first seconds are a transient.  Either way the
+    fly-in (or fly-along, or the problem's ``p_m0``/``v_m0``) in the mean wind — cheaper, no
+    open-loop plan unless ``open_loop`` asks for one from that state, but the drogue is on the
+    path without its velocity, so the first seconds are a transient.  A ``"free"`` start's
+    lead-in is the problem's ``lead_in`` when the problem is free, else the default.  Either way the
     plant's cable is the controller's resampled onto the plant's joints along its straight
     links; it then sags and bows between them (a short transient, the same for every flight
     of the case).
@@ -210,6 +232,9 @@ def flight_start(problem: TrackingProblem, plant: Plant, horizon: float, tuning:
     tuning : MPCTuning
         Of the open-loop solve.
     initial : {"free", "given"}
+    open_loop : bool
+        For a ``"given"`` start, also solve the open-loop plan over the flight from it (a
+        ``"free"`` start always has one: it is taken from it).
 
     Returns
     -------
@@ -218,17 +243,18 @@ def flight_start(problem: TrackingProblem, plant: Plant, horizon: float, tuning:
     Raises
     ------
     SolveError
-        If the open-loop trajectory of a ``"free"`` start cannot be solved.
+        If the open-loop trajectory of a ``"free"`` start (or one ``open_loop`` asks for)
+        cannot be solved.
     """
+    open_loop = Flag().check("flight_start.open_loop", open_loop, ScenarioValueError)
     opening = start_problem(problem, horizon, initial)
-    if initial == "given":
+    if initial == "given" and not open_loop:
         guess = initial_guess(opening)
         state = _plant_state(plant, problem, guess.start, guess.accelerations[:, 0])
         return FlightStart(state, _measured_guess(guess, problem, state))
-    free = opening
     note = ""
     try:
-        plan = solve_trajectory(free, tuning)
+        plan = solve_trajectory(opening, tuning)
     except LimitsViolated as err:
         plan, note = err.result, f"open-loop plan breaks its limits in its own calm replay: {err}"
     horizon_rows = plan.horizon.reset_index(drop=True)
@@ -259,8 +285,9 @@ def check_closed_loop(problem: TrackingProblem) -> None:
 
 @typed_arguments
 def start_problem(problem: TrackingProblem, horizon: float, initial: str = "free") -> TrackingProblem:
-    """The problem :func:`flight_start` solves (``"free"``: the open loop, with its lead-in) or guesses
-    (``"given"``) over the flight and at least one horizon: building it checks its size before any work.
+    """The problem :func:`flight_start` solves (``"free"``: the open loop, with its lead-in — the
+    problem's own when it is free) or guesses (``"given"``) over the flight and at least one
+    horizon: building it checks its size before any work.
 
     Parameters
     ----------
@@ -289,7 +316,8 @@ def start_problem(problem: TrackingProblem, horizon: float, initial: str = "free
     span = problem.step * max(2, int(np.ceil(max(horizon, problem.duration) / problem.step - 1e-9)))
     if initial == "given":
         return _horizon_problem(problem, span)
-    return dataclasses.replace(problem, duration=span, initial="free", lead_in=None)
+    lead_in = problem.lead_in if problem.initial == "free" else None  # None: the default lead-in
+    return dataclasses.replace(problem, duration=span, initial="free", lead_in=lead_in)
 
 
 def _horizon_problem(problem: TrackingProblem, horizon: float) -> TrackingProblem:
@@ -371,6 +399,16 @@ class FlightResult:
             excess = max(0.0, float(np.max(y - band.high)), float(np.max(band.low - y)))
             out[name] = 100 * excess / (band.high - band.low)
         return out
+
+    def excursions(self) -> pd.DataFrame:
+        """Every limit's worst excursion, time outside, when and where
+        (:func:`~gekko_tow.simulation.excursions.limit_excursions`; the ground included).
+
+        Returns
+        -------
+        pandas.DataFrame
+        """
+        return limit_excursions(self.flight, self.bands) if len(self.flight) else pd.DataFrame()
 
     def time_outside_pct(self) -> float:
         """Share of the 0.1 s samples at which some limit is outside its band by more than
@@ -581,10 +619,8 @@ def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning
     estimator = WindEstimator(settings, problem, plant) if estimator is None else estimator
     if start is None:
         start = flight_start(problem, plant, settings.horizon)  # the optimiser's own tuning
-    horizon = _horizon_problem(problem, settings.horizon)
-    guess = _guess_slice(start.guess, len(horizon.solve_times))
     flight = Flight(plant, start.plant_state, problem.path, problem.step, progress)
-    with controller_for(horizon, tuning, settings, guess) as controller:
+    with start.controller(problem, tuning, settings) as controller:
         for k in range(steps):
             estimate = estimator.step(sensors.step(flight.state), flight.flown)
             record = controller.step(k, estimate.measurement, estimate.wind)
@@ -624,7 +660,8 @@ def fly_open_loop(problem: TrackingProblem, plant: Plant, start: FlightStart,
     steps = _whole_steps(problem.duration, problem.step, "duration")
     plan = start.plan
     if plan is None:
-        raise ScenarioError("fly_open_loop: the flight start has no open-loop plan (use initial='free')")
+        raise ScenarioError("fly_open_loop: the flight start has no open-loop plan (use initial='free', "
+                            "or open_loop=True)")
     accel = plan.horizon[vector_columns("mothership_acc", "m_s2")].to_numpy()
     if accel.shape[0] < steps + 1:
         raise ScenarioError(f"open-loop plan covers {accel.shape[0] - 1} steps; the flight needs {steps}")
