@@ -3,6 +3,7 @@ limit that depends on the lead-in, limits.on or the plant refused before any wor
 option or key the user set; the API's typed one-line errors with the ranges of checks.py."""
 import math
 
+import numpy as np
 import pytest
 
 import gekko_tow as gt
@@ -28,11 +29,15 @@ def _refused(capsys, tmp_path, argv, text):
 
 
 @pytest.mark.parametrize("argv, text", [
-    (["--duration", "1990"], "--duration = 1990.0 s is out of range: in steps of step = 2 s and lead_in = 54 s "
-                             f"before t = 0 the solve has 1022 steps, at most {MAX_STEPS}"),
+    # a free initial state (the scenario's) flies its lead-in first: it counts
+    (["sec5a_wind5_free", "--duration", "1990"], "--duration = 1990.0 s is out of range: in steps of step = 2 s "
+                                                 f"and initial.lead_in = 54 s before t = 0 the solve has 1022 steps, "
+                                                 f"at most {MAX_STEPS}"),
+    (["sec5a_wind5_free", "--horizon", "1990"], "--horizon = 1990.0 s is out of range: in steps of step = 2 s and "
+                                                "initial.lead_in = 54 s"),
     (["--duration", "2100", "--no-open-loop"], "--duration = 2100.0 s is out of range"),
     (["--duration", "3"], "--duration = 3.0 s is not a whole number"),
-    (["--horizon", "1990"], "--horizon = 1990.0 s is out of range: in steps of step = 2 s and lead_in"),
+    (["--horizon", "2100"], "--horizon = 2100.0 s is out of range: in steps of step = 2 s the solve has 1050"),
     (["--horizon", "3"], "--horizon = 3.0 s is not a whole number"),
     (["--horizon", "7200"], "--horizon = 7200.0 s is out of range: must be in (0, 3600] s"),
     (["--duration", "0"], "--duration: '0' must be in (0, 1e6) s"),
@@ -45,12 +50,12 @@ def _refused(capsys, tmp_path, argv, text):
     (["--tau", "nan"], "--tau: 'nan' must be 0 or"),
 ])
 def test_fly_options_are_checked_before_any_work(capsys, tmp_path, argv, text):
-    _refused(capsys, tmp_path, ["sec5a_wind5_given", *argv], text)
+    _refused(capsys, tmp_path, argv if argv[0].startswith("sec") else ["sec5a_wind5_given", *argv], text)
 
 
 @pytest.mark.parametrize("edit, text", [
     (lambda s: s + '\n[limits]\non = "ground"\n', "limits.on = 'ground' is not supported in closed loop: only 'air'"),
-    (lambda s: s.replace("duration = 70.0", "duration = 1990.0"), "--duration = 1990.0 s is out of range"),
+    (lambda s: s.replace('mode = "given"', 'mode = "periodic"'), "initial.mode = 'periodic' is not flown"),
 ])
 def test_fly_refuses_scenario_keys_the_closed_loop_cannot_fly_before_any_solve(capsys, tmp_path, edit, text):
     path = tmp_path / "case.toml"
@@ -156,7 +161,24 @@ SURFACE_CALLS = {  # every public callable of the new surfaces, one argument at 
     "Plant.system": lambda j: Plant(j, (0.0, 0.0, 0.0)),
     "Plant.mean_wind": lambda j: Plant(SYSTEM, j),
     "Plant.in_turbulence.intensity": lambda j: Plant.in_turbulence(SYSTEM, (0.0, 0.0, 0.0), j),
+    "WindEstimator.settings": lambda j: gt.WindEstimator(j, PROBLEM, Plant(SYSTEM, (0.0, 5.0, 0.0))),
+    "WindEstimator.problem": lambda j: gt.WindEstimator(ClosedLoopSettings(), j, Plant(SYSTEM, (0.0, 5.0, 0.0))),
+    "WindEstimator.plant": lambda j: gt.WindEstimator(ClosedLoopSettings(), PROBLEM, j),
+    "ExactSensors.plant": lambda j: gt.ExactSensors(j, 2),
+    "ExactSensors.links": lambda j: gt.ExactSensors(Plant(SYSTEM, (0.0, 5.0, 0.0)), j),
+    "Flight.plant": lambda j: gt.Flight(j, None, PROBLEM.path, 2.0),
+    "Flight.step": lambda j: gt.Flight(Plant(SYSTEM, (0.0, 5.0, 0.0)), _state(), PROBLEM.path, j),
+    "fly_closed_loop.sensors": lambda j: gt.fly_closed_loop(PROBLEM, Plant(SYSTEM, (0.0, 5.0, 0.0)), sensors=j),
+    "fly_closed_loop.estimator": lambda j: gt.fly_closed_loop(PROBLEM, Plant(SYSTEM, (0.0, 5.0, 0.0)), estimator=j),
 }
+NONE_IS_THE_DEFAULT = {"Plant.in_turbulence.intensity": "calm air", "fly_closed_loop.sensors": "ExactSensors",
+                       "fly_closed_loop.estimator": "the settings' WindEstimator"}
+
+
+def _state():
+    plant = Plant(SYSTEM, (0.0, 5.0, 0.0))
+    pm, vg = np.array([0.0, 0.0, -150.0]), np.array([14.0, 5.0, 0.0])
+    return plant.start(0.0, pm, vg, np.zeros(3), gt.quasi_static_cable(SYSTEM, plant.model, pm, vg, plant.mean_wind))
 
 
 def _read_waypoints(j):
@@ -179,8 +201,8 @@ def _closed_loop():
 @pytest.mark.parametrize("where", list(SURFACE_CALLS))
 def test_the_new_surfaces_callables_refuse_junk_with_a_typed_line(tmp_path, monkeypatch, where, junk):
     monkeypatch.chdir(tmp_path)
-    if where == "Plant.in_turbulence.intensity" and junk is None:
-        pytest.skip("None is calm air, an intensity the plant accepts")
+    if junk is None and where in NONE_IS_THE_DEFAULT:
+        pytest.skip(f"None is {NONE_IS_THE_DEFAULT[where]}, a value accepted")
     try:
         SURFACE_CALLS[where](junk)
     except gt.GekkoTowError as err:

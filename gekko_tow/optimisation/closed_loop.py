@@ -78,9 +78,9 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from ..checks import HORIZON, Flag, typed_arguments
+from ..checks import HORIZON, STEP, Flag, Instance, typed_arguments
 from ..errors import LimitsViolated, NonPhysicalPlant, ScenarioError, ScenarioValueError
-from ..model.paths import sample
+from ..model.paths import DesiredPath, sample
 from ..model.state import InitialState
 from ..model.system import Band
 from ..model.table import TIME, position_columns, vector_columns
@@ -510,8 +510,11 @@ class Flight:
         Why the plant went non-physical.
     """
 
-    def __init__(self, plant: Plant, state: PlantState, path, step: float,
+    def __init__(self, plant: Plant, state: PlantState, path: DesiredPath, step: float,
                  progress: Callable[[StepRecord], None] | None = None):
+        for name, value, kind in (("plant", plant, Plant), ("state", state, PlantState), ("path", path, DesiredPath)):
+            Instance(kind, f"a {kind.__name__}").check(f"Flight.{name}", value, ScenarioValueError)
+        step = STEP.check("Flight.step", step, ScenarioValueError)
         self.plant, self.state, self.path, self.step, self.progress = plant, state, path, step, progress
         self.flown, self.stopped = None, None
         self._chunks, self._rows = [], []

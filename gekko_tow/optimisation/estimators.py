@@ -25,7 +25,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 import pandas as pd
 
-from ..checks import Instance
+from ..checks import LINKS, Instance
 from ..errors import ScenarioValueError
 from ..model.table import vector_columns
 from ..simulation.plant import OUTPUT_STEP, Plant, PlantState
@@ -109,6 +109,10 @@ class ExactSensors:
 
     plant: Plant
     links: int
+
+    def __post_init__(self):
+        Instance(Plant, "a Plant").check("ExactSensors.plant", self.plant, ScenarioValueError)
+        LINKS.check("ExactSensors.links", self.links, ScenarioValueError)
 
     def step(self, state: PlantState) -> Measurement:
         """The measurement at ``state``.
