@@ -324,6 +324,7 @@ def _horizon_problem(problem: TrackingProblem, horizon: float) -> TrackingProble
     return dataclasses.replace(problem, duration=horizon, initial="given", lead_in=None)
 
 
+@typed_arguments
 def plant_bands(problem: TrackingProblem, plant: Plant) -> dict[str, Band]:
     """The limits checked in the plant: the mothership's CVs and, with tension limits, every
     one of the plant's links.
