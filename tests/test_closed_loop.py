@@ -287,3 +287,38 @@ def test_the_wind_estimator_low_passes_what_was_flown():
             assert wind == pytest.approx(np.array([expected, (expected + drogue) / 2, drogue]), abs=1e-12)
     with pytest.raises(ScenarioError, match="WindEstimator.plant = None is not a Plant"):
         gt.WindEstimator(ClosedLoopSettings(), PROBLEM, None)
+
+
+def test_every_excursion_is_told_how_far_how_long_when_and_where():
+    """limit_excursions: per band the worst excess (unit and % of the width) with its time and the
+    mothership's position, the time outside beyond the 1 % tolerance in spells (first, longest);
+    the ground per lowest joint; tension and the ground are the hard limits."""
+    from gekko_tow.model.system import Band
+    from gekko_tow.simulation.excursions import excursion_lines, is_hard, limit_excursions
+
+    t = np.arange(12) * 0.1
+    frame = pd.DataFrame({"time_s": t,
+                          "airspeed_m_s": [15, 20.05, 20.5, 15, 9.0, 8.0, 7.5, 15, 15, 15, 15, 15],
+                          "tension1_N": [5.0] * 12})
+    for body, down in (("mothership", -100.0), ("joint1", -50.0)):
+        for axis, value in zip("ned", (3.0 * np.arange(12), np.full(12, 7.0), np.full(12, down))):
+            frame[f"{body}_{axis}_m"] = value
+    frame.loc[[9, 10], "joint1_d_m"] = [0.4, 0.2]
+    table = limit_excursions(frame, {"airspeed": Band(10.0, 20.0), "tension1": Band(0.0, 10.0)}).set_index("limit")
+    air = table.loc["airspeed"]
+    assert air["worst_excess"] == pytest.approx(2.5) and air["worst_pct"] == pytest.approx(25.0)
+    assert (air["worst_time_s"], air["worst_n_m"], air["worst_e_m"], air["worst_altitude_m"]) == \
+        pytest.approx((0.6, 18.0, 7.0, 100.0))
+    # 20.05 is within 1 % of the width: outside at 0.2 s, then 0.4-0.6 s
+    assert air["intervals"] == 2 and air["time_outside_s"] == pytest.approx(0.4)
+    assert (air["first_start_s"], air["first_end_s"]) == pytest.approx((0.2, 0.2))
+    assert (air["longest_start_s"], air["longest_end_s"]) == pytest.approx((0.4, 0.6))
+    assert air["broken"] and not air["hard"]
+    assert not table.loc["tension1", "broken"] and table.loc["tension1", "hard"]
+    ground = table.loc["ground"]
+    assert ground["hard"] and ground["broken"] and ground["worst_excess"] == pytest.approx(0.4)
+    assert (ground["worst_time_s"], ground["worst_n_m"], ground["worst_altitude_m"]) == pytest.approx((0.9, 27.0, -0.4))
+    assert is_hard("tension12") and is_hard("ground") and not is_hard("heading_rate")
+    lines = excursion_lines(table.reset_index())
+    assert len(lines) == 2 and lines[0].startswith("airspeed: worst 2.5 m/s (25.0 % of its band) outside at t = 0.6 s")
+    assert "2 spells, first 0.2-0.2 s, longest 0.4-0.6 s" in lines[0] and lines[1].startswith("ground (hard): ")
