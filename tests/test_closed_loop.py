@@ -152,6 +152,8 @@ def test_a_plant_that_breaks_stops_the_flight_and_keeps_it():
         if not flight.fly(StepRecord(flight.state.time, np.nan, None, "test", False, np.nan, a, a)):
             break
     assert k == 1
+    with pytest.raises(ScenarioError, match="the flight is over"):
+        flight.fly(StepRecord(flight.state.time, np.nan, None, "test", False, np.nan, a, a))
     result = flight.result("test", plant_bands(PROBLEM, plant))
     assert result.stopped is not None and "strained" in result.stopped
     assert 2.0 < result.flight["time_s"].iloc[-1] < 4.0

@@ -535,6 +535,8 @@ class Flight:
         bool
             False if the plant went non-physical (the samples up to then are kept): the flight is over.
         """
+        if self.stopped is not None:
+            raise ScenarioError(f"Flight.fly: the flight is over, the plant went non-physical ({self.stopped})")
         desired = sample(self.path, [self.state.time])[:, 0]
         record = dataclasses.replace(record, tracking_error_m=float(
             np.linalg.norm(self.state.cable.positions[-1] - desired)))
