@@ -53,6 +53,14 @@ def test_bad_fly_input_is_one_line_and_exit_2(argv, message, capsys, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_fly_help_names_the_options_and_the_exit_codes(capsys):
+    assert cli.main(["fly", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    for option in ("--estimator {none,mhe}", "--plant-drogue-cd-scale X", "--plant-wind N,E,D", "--strict",
+                   "(default: estimate)", "more than 1 % of its band"):
+        assert option in text
+
+
 def test_reproduce_finds_the_closed_loop_study_after_the_papers():
     names = list(cli.available_studies())
     assert "closed_loop" in names

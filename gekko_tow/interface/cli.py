@@ -245,7 +245,7 @@ def _parser() -> _Parser:
                      help="a constant wind added to the plant's (m/s, north, east, down), the controller "
                           "not told (default: 0,0,0)")
     fly.add_argument("--strict", action="store_true",
-                     help=f"exit code 1 also when any limit is left by more than {100 * BAND_TOLERANCE:g} % "
+                     help=f"exit code 1 also when any limit is left by more than {100 * BAND_TOLERANCE:g} %% "
                           "of its band (by default only a hard limit: tension, the ground)")
     fly.add_argument("--tau", metavar="S", type=_tau, default=CONTROLLER_TUNING.tau,
                      help="the CVs' reference trajectories start from the measured value at every solve "
