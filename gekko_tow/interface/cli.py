@@ -252,8 +252,8 @@ def _parser() -> _Parser:
                           "(TR_INIT=2) and close onto the band with this time constant, s; 0: the full "
                           "band from each t_k (TR_INIT=0) (default: %(default)s)")
     fly.add_argument("--no-open-loop", action="store_true",
-                     help="do not solve and fly the open-loop comparison (the flight then starts from the "
-                          "library's fly-in instead of the open-loop trajectory's state at t = 0)")
+                     help="do not fly the open-loop comparison (a scenario with a given initial state then "
+                          "skips its solve; a free one still solves it: its state at t = 0 is the start)")
     fly.add_argument("--out", metavar="DIR", help=f"output directory (default: {_DEFAULT_OUT}/<scenario>_fly)")
     fly.set_defaults(run=_fly)
     return parser
