@@ -50,14 +50,17 @@ from .model.table import TIME, cv_column, position_columns, tension_column, velo
 from .optimisation.closed_loop import (
     CONTROLLER_TUNING,
     ClosedLoopSettings,
+    Flight,
     FlightResult,
     FlightStart,
     controller_for,
     flight_start,
     fly_closed_loop,
     fly_open_loop,
+    plant_bands,
 )
 from .optimisation.closed_loop import WIND_MODES as CLOSED_LOOP_WIND_MODES
+from .optimisation.estimators import Estimate, Estimator, ExactSensors, Sensing, WindEstimator
 from .optimisation.extensions import AltitudeFloor, ModelVariables, altitude_floor
 from .optimisation.guess import Guess, fly_along, fly_in, fly_onto, initial_guess, prescribed_start, warm_start
 from .optimisation.problem import MPCTuning, TrackingProblem
@@ -92,8 +95,9 @@ __all__ = [
     "simulate_until_periodic", "steady_tow",
     # the closed loop, the plant it flies and the turbulence
     "CLOSED_LOOP_WIND_MODES", "CONTROLLER_TUNING", "ClosedLoopSettings", "DiscreteGust", "DrydenScales",
-    "DrydenTurbulence", "FlightResult", "FlightStart", "Plant", "PlantState", "controller_for", "flight_start",
-    "fly_closed_loop", "fly_open_loop",
+    "DrydenTurbulence", "Estimate", "Estimator", "ExactSensors", "Flight", "FlightResult", "FlightStart", "Plant",
+    "PlantState", "Sensing", "WindEstimator", "controller_for", "flight_start", "fly_closed_loop", "fly_open_loop",
+    "plant_bands",
     # scenario files and sweeps
     "SimulationScenario", "Sweep", "SweepCase", "TrackingScenario", "load_scenario", "load_sweep", "run_sweep",
     "solve_case", "sweep_from_dict",

@@ -9,9 +9,9 @@ from gekko_tow.model.paths import ConstantGroundSpeedCircle
 from gekko_tow.model.system import load_system
 from gekko_tow.optimisation.closed_loop import (
     ClosedLoopSettings,
+    Flight,
     Measurement,
     StepRecord,
-    _fly,
     _guess_slice,
     _horizon_problem,
     controller_for,
@@ -146,11 +146,15 @@ def test_a_plant_that_breaks_stops_the_flight_and_keeps_it():
     pm, vg = np.array([0.0, 0.0, -150.0]), np.array([14.0, 5.0, 0.0])
     state = plant.start(0.0, pm, vg, np.zeros(3), quasi_static_cable(plant.system, plant.model, pm, vg, WIND))
 
-    def yank(k, state):  # no solver: a command that overstretches the cable in the second step
+    flight = Flight(plant, state, PATH, 2.0)
+    for k in range(3):  # no solver: a command that overstretches the cable in the second step
         a = np.zeros(3) if k == 0 else np.array([60.0, 0.0, 0.0])
-        return StepRecord(state.time, np.nan, None, "test", False, np.nan, a, a)
-
-    result = _fly(plant, state, 3, 2.0, PATH, yank, None, "test", plant_bands(PROBLEM, plant))
+        if not flight.fly(StepRecord(flight.state.time, np.nan, None, "test", False, np.nan, a, a)):
+            break
+    assert k == 1
+    with pytest.raises(ScenarioError, match="the flight is over"):
+        flight.fly(StepRecord(flight.state.time, np.nan, None, "test", False, np.nan, a, a))
+    result = flight.result("test", plant_bands(PROBLEM, plant))
     assert result.stopped is not None and "strained" in result.stopped
     assert 2.0 < result.flight["time_s"].iloc[-1] < 4.0
     assert result.summary()["flown_s"] == pytest.approx(result.flight["time_s"].iloc[-1])
@@ -207,3 +211,116 @@ def test_a_few_steps_on_the_compiled_back_end(start):
     assert starts[1:] == pytest.approx(ends[:-1], abs=1e-6)
     assert steps["model_wind_d_m_s"].iloc[-1] < -0.2
     assert np.isfinite(result.flight["tracking_error_m"]).all() and result.summary()["fallbacks"] == 0
+
+
+def test_the_loop_from_its_parts_is_fly_closed_loop():
+    """The documented loop — sensors, estimator, controller, plant, each a step — flies the same flight
+    as fly_closed_loop, to the bit; an estimator's parameters go into the step table."""
+    import dataclasses
+
+    import gekko_tow as gt
+    from gekko_tow.optimisation.closed_loop import CONTROLLER_TUNING
+
+    problem = TrackingProblem(SYSTEM, PATH, WIND, 6.0, p_m0=(-67.0, 55.0, -157.0), v_m0=(-9.4, -7.3, 2.0))
+    field = DrydenTurbulence(DrydenScales.low_altitude(100.0, "moderate"), WIND, seed=1)
+    plant = Plant(SYSTEM.with_links(2), WIND, field)
+    tuning = dataclasses.replace(CONTROLLER_TUNING, backend="casadi")
+    settings = ClosedLoopSettings(horizon=4.0)  # the default wind: the mothership's estimate, 5 s low-pass
+    start = flight_start(problem, plant, settings.horizon, initial="given")
+    whole = fly_closed_loop(problem, plant, tuning=tuning, settings=settings, start=start)
+
+    class Labelled:  # any object with step(readings, flown) -> Estimate plugs in
+        label = "labelled"
+
+        def __init__(self):
+            self.inner = gt.WindEstimator(settings, problem, plant)
+
+        def step(self, readings, flown):
+            return dataclasses.replace(self.inner.step(readings, flown), parameters={"drogue_cd": 0.42})
+
+    sensors, estimator = gt.ExactSensors(plant, problem.system.cable.links), Labelled()
+    flight = gt.Flight(plant, start.plant_state, problem.path, problem.step)
+    with start.controller(problem, tuning, settings) as controller:
+        for k in range(3):
+            estimate = estimator.step(sensors.step(flight.state), flight.flown)
+            record = controller.step(k, estimate.measurement, estimate.wind)
+            if not flight.fly(record, estimate):
+                break
+    parts = flight.result("closed loop", gt.plant_bands(problem, plant))
+    pd.testing.assert_frame_equal(parts.flight, whole.flight, check_exact=True)
+    timing = ["solve_time_s", "solver_time_s"]
+    pd.testing.assert_frame_equal(parts.steps.drop(columns=[*timing, "estimate_drogue_cd"]),
+                                  whole.steps.drop(columns=timing), check_exact=True)
+    assert parts.steps["estimate_drogue_cd"].tolist() == [0.42] * 3
+    assert whole.steps["model_wind_d_m_s"].iloc[-1] != WIND[2] and whole.info["wind_model"] == "estimate"
+    flown = fly_closed_loop(problem, plant, tuning=tuning, settings=settings, start=start, estimator=Labelled())
+    assert flown.info["wind_model"] == "labelled" and "estimate_drogue_cd" in flown.steps
+
+
+def test_the_wind_estimator_low_passes_what_was_flown():
+    """WindEstimator: the mean wind until a step is flown, then the implicit-Euler low-pass of the
+    winds read at the mothership and the drogue, blended along the cable for air_data."""
+    import gekko_tow as gt
+
+    plant = Plant(SYSTEM.with_links(5), WIND)
+    state = plant.start(0.0, [0.0, 0.0, -150.0], [14.0, 5.0, 0.0], np.zeros(3),
+                        quasi_static_cable(plant.system, plant.model, np.array([0.0, 0.0, -150.0]),
+                                           np.array([14.0, 5.0, 0.0]), WIND))
+    measurement = gt.ExactSensors(plant, 2).step(state)
+    flown = pd.DataFrame({f"{end}_{c}_m_s": [0.0, 1.0, 2.0] for end in ("wind", "drogue_wind") for c in "ned"})
+    flown[["drogue_wind_n_m_s", "drogue_wind_e_m_s", "drogue_wind_d_m_s"]] = 0.0
+    alpha = 0.1 / (2.0 + 0.1)
+    expected = np.array(WIND, float)
+    for w in (1.0, 2.0):  # the first row is the step's start, read at the end of the step before
+        expected = expected + alpha * (w - expected)
+    for mode in ("mean", "estimate", "air_data"):
+        estimator = gt.WindEstimator(ClosedLoopSettings(wind=mode, wind_filter=2.0), PROBLEM, plant)
+        first = estimator.step(measurement, None)
+        assert first.measurement is measurement and not first.parameters
+        if mode != "mean":
+            assert np.array_equal(np.broadcast_to(first.wind, (3, 3)), np.tile(WIND, (3, 1)))
+        wind = estimator.step(measurement, flown).wind
+        if mode == "mean":
+            assert wind is None and first.wind is None
+        elif mode == "estimate":
+            assert wind == pytest.approx(expected, abs=1e-12)
+        else:
+            drogue = np.array(WIND, float) * (1 - alpha) ** 2
+            assert wind == pytest.approx(np.array([expected, (expected + drogue) / 2, drogue]), abs=1e-12)
+    with pytest.raises(ScenarioError, match="WindEstimator.plant = None is not a Plant"):
+        gt.WindEstimator(ClosedLoopSettings(), PROBLEM, None)
+
+
+def test_every_excursion_is_told_how_far_how_long_when_and_where():
+    """limit_excursions: per band the worst excess (unit and % of the width) with its time and the
+    mothership's position, the time outside beyond the 1 % tolerance in spells (first, longest);
+    the ground per lowest joint; tension and the ground are the hard limits."""
+    from gekko_tow.model.system import Band
+    from gekko_tow.simulation.excursions import excursion_lines, is_hard, limit_excursions
+
+    t = np.arange(12) * 0.1
+    frame = pd.DataFrame({"time_s": t,
+                          "airspeed_m_s": [15, 20.05, 20.5, 15, 9.0, 8.0, 7.5, 15, 15, 15, 15, 15],
+                          "tension1_N": [5.0] * 12})
+    for body, down in (("mothership", -100.0), ("joint1", -50.0)):
+        for axis, value in zip("ned", (3.0 * np.arange(12), np.full(12, 7.0), np.full(12, down))):
+            frame[f"{body}_{axis}_m"] = value
+    frame.loc[[9, 10], "joint1_d_m"] = [0.4, 0.2]
+    table = limit_excursions(frame, {"airspeed": Band(10.0, 20.0), "tension1": Band(0.0, 10.0)}).set_index("limit")
+    air = table.loc["airspeed"]
+    assert air["worst_excess"] == pytest.approx(2.5) and air["worst_pct"] == pytest.approx(25.0)
+    assert (air["worst_time_s"], air["worst_n_m"], air["worst_e_m"], air["worst_altitude_m"]) == \
+        pytest.approx((0.6, 18.0, 7.0, 100.0))
+    # 20.05 is within 1 % of the width: outside at 0.2 s, then 0.4-0.6 s
+    assert air["intervals"] == 2 and air["time_outside_s"] == pytest.approx(0.4)
+    assert (air["first_start_s"], air["first_end_s"]) == pytest.approx((0.2, 0.2))
+    assert (air["longest_start_s"], air["longest_end_s"]) == pytest.approx((0.4, 0.6))
+    assert air["broken"] and not air["hard"]
+    assert not table.loc["tension1", "broken"] and table.loc["tension1", "hard"]
+    ground = table.loc["ground"]
+    assert ground["hard"] and ground["broken"] and ground["worst_excess"] == pytest.approx(0.4)
+    assert (ground["worst_time_s"], ground["worst_n_m"], ground["worst_altitude_m"]) == pytest.approx((0.9, 27.0, -0.4))
+    assert is_hard("tension12") and is_hard("ground") and not is_hard("heading_rate")
+    lines = excursion_lines(table.reset_index())
+    assert len(lines) == 2 and lines[0].startswith("airspeed: worst 2.5 m/s (25.0 % of its band) outside at t = 0.6 s")
+    assert "2 spells, first 0.2-0.2 s, longest 0.4-0.6 s" in lines[0] and lines[1].startswith("ground (hard): ")
