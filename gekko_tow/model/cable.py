@@ -36,6 +36,16 @@ class CableForces:
     mach_parallel: list
 
 
+class Coefficients(NamedTuple):
+    """Aerodynamic coefficients in place of the system's, e.g. an estimator's unknowns (numbers, or
+    a back end's symbols): the drogue's C_D and C_L, and a factor on every link's drag and lift
+    (eqs. 9-10), the cable drag factor."""
+
+    drogue_drag: object
+    drogue_lift: object
+    cable_drag_factor: object
+
+
 def joint_masses(system: TowSystem) -> List[float]:
     """Mass lumped at joints 1..N: a link's mass at its lower joint, plus the drogue at N."""
     n = system.cable.links
@@ -55,25 +65,33 @@ class _Link(NamedTuple):  # a tuple: made per link per call, 3x cheaper than a f
 
 
 def _link(ns, system: TowSystem, model: CableModel, upper: Vec, lower: Vec, v_upper: Vec, v_lower: Vec,
-          wind: Vec) -> _Link:
+          wind: Vec, drag_factor=None) -> _Link:
     """The forces of the link from joint ``upper`` down to joint ``lower`` in its ``wind``; every
-    component may be an array stacked over links (:func:`stacked_joint_forces`)."""
+    component may be an array stacked over links (:func:`stacked_joint_forces`).  ``drag_factor``
+    (None: 1) multiplies its aerodynamic force."""
     cable, atmosphere = system.cable, system.atmosphere
     rest, stiffness = cable.link_length, cable.link_stiffness  # properties: read once
     l = tuple(ns.named(c) for c in sub(upper, lower))
     length = ns.named(smooth_norm(ns, l, LENGTH_EPS))
     v_rel = sub(scale(0.5, add(v_upper, v_lower)), wind)  # link air-relative velocity
-    return _Link(tension_magnitude(ns, length, rest, stiffness, model), length,
-                 parallel_mach(ns, l, length, v_rel, atmosphere.speed_of_sound),
-                 link_tension(ns, l, length, rest, stiffness, model),
-                 named_vec(ns, link_aerodynamics(ns, l, length, v_rel, atmosphere.air_density,
-                                                 cable.diameter, atmosphere.speed_of_sound, model)))
+    magnitude = tension_magnitude(ns, length, rest, stiffness, model)  # in this order: GEKKO names
+    mach = parallel_mach(ns, l, length, v_rel, atmosphere.speed_of_sound)  # Intermediates as made
+    tension = link_tension(ns, l, length, rest, stiffness, model)
+    aero = link_aerodynamics(ns, l, length, v_rel, atmosphere.air_density, cable.diameter,
+                             atmosphere.speed_of_sound, model)
+    if drag_factor is not None:
+        aero = scale(drag_factor, aero)
+    return _Link(magnitude, length, mach, tension, named_vec(ns, aero))
 
 
-def _on_joints(ns, system: TowSystem, links: Sequence[_Link], v_drogue: Vec) -> CableForces:
+def _on_joints(ns, system: TowSystem, links: Sequence[_Link], v_drogue: Vec,
+               coefficients: Coefficients | None = None) -> CableForces:
     """Newton's sum on joints 1..N: link j's tension pulls joint j, link j+1's holds it back, each
     link's aerodynamic force is shared by its two ends, and joint N carries the drogue."""
     atmosphere, n = system.atmosphere, len(links)
+    drogue = system.drogue
+    lift, drag = (drogue.lift_coefficient, drogue.drag_coefficient) if coefficients is None else \
+        (coefficients.drogue_lift, coefficients.drogue_drag)
     g = atmosphere.gravity
     masses = joint_masses(system)
     forces = []
@@ -84,10 +102,7 @@ def _on_joints(ns, system: TowSystem, links: Sequence[_Link], v_drogue: Vec) -> 
             f = add(f, scale(0.5, add(links[j - 1].aero, links[j].aero)))
         else:
             f = add(f, scale(0.5, links[j - 1].aero))
-            f = add(f, drogue_aerodynamics(ns, v_drogue, atmosphere.air_density,
-                                           system.drogue.lift_coefficient,
-                                           system.drogue.drag_coefficient,
-                                           system.drogue.wing_area))
+            f = add(f, drogue_aerodynamics(ns, v_drogue, atmosphere.air_density, lift, drag, drogue.wing_area))
         forces.append(f)
     return CableForces(joint=forces, tension=[k.magnitude for k in links], length=[k.length for k in links],
                        mach_parallel=[k.mach for k in links])
@@ -95,7 +110,8 @@ def _on_joints(ns, system: TowSystem, links: Sequence[_Link], v_drogue: Vec) -> 
 
 def joint_forces(ns, system: TowSystem, model: CableModel, mothership_position: Vec,
                  mothership_velocity: Vec, positions: Sequence[Vec], velocities: Sequence[Vec],
-                 wind: Vec, joint_wind: Sequence[Vec] | None = None) -> CableForces:
+                 wind: Vec, joint_wind: Sequence[Vec] | None = None,
+                 coefficients: Coefficients | None = None) -> CableForces:
     """Forces of eq. (Newton, Sec. II) on joints 1..N.
 
     ``mothership_velocity`` is inertial (ṗ_m = v_m + w); joint velocities are
@@ -103,6 +119,7 @@ def joint_forces(ns, system: TowSystem, model: CableModel, mothership_position: 
     constant w; ``joint_wind``, if given, replaces it by the wind at each of
     joints 0 (the mothership) .. N: a link then sees the mean of its two ends'
     winds and the drogue its joint's (a gust field, :mod:`gekko_tow.simulation.plant`).
+    ``coefficients``, if given, replace the system's drogue coefficients and scale the links' drag.
     """
     n = system.cable.links
     p = [tuple(mothership_position)] + [tuple(x) for x in positions]
@@ -110,8 +127,10 @@ def joint_forces(ns, system: TowSystem, model: CableModel, mothership_position: 
     link_wind = [wind] * (n + 1) if joint_wind is None else \
         [wind] + [scale(0.5, add(joint_wind[j - 1], joint_wind[j])) for j in range(1, n + 1)]
     drogue_wind = wind if joint_wind is None else joint_wind[n]
-    links = [_link(ns, system, model, p[j - 1], p[j], pdot[j - 1], pdot[j], link_wind[j]) for j in range(1, n + 1)]
-    return _on_joints(ns, system, links, sub(pdot[n], drogue_wind))
+    factor = None if coefficients is None else coefficients.cable_drag_factor
+    links = [_link(ns, system, model, p[j - 1], p[j], pdot[j - 1], pdot[j], link_wind[j], factor)
+             for j in range(1, n + 1)]
+    return _on_joints(ns, system, links, sub(pdot[n], drogue_wind), coefficients)
 
 
 def stacked_joint_forces(system: TowSystem, model: CableModel, points: np.ndarray, velocities: np.ndarray,

@@ -14,7 +14,7 @@ from typing import List
 
 import numpy as np
 
-from ....model.cable import CableForces, joint_forces, joint_masses
+from ....model.cable import CableForces, Coefficients, joint_forces, joint_masses
 from ....model.forces import CableModel
 from ....model.mathns import Vec
 from ....model.system import TowSystem
@@ -70,13 +70,15 @@ def add_mothership(m, wind, position, air_velocity, acceleration) -> MothershipV
 
 
 def add_cable(m, system: TowSystem, model: CableModel, wind, mothership_position: Vec,
-              mothership_velocity: Vec, positions, velocities, joint_wind=None) -> CableVars:
+              mothership_velocity: Vec, positions, velocities, joint_wind=None,
+              coefficients: Coefficients | None = None) -> CableVars:
     """Joints 1..N as states with ṗ_j = v_j and m_j v̇_j = F_j.
 
     ``positions`` and ``velocities`` are (N, 3, T) guesses (first column: the
     initial state); ``mothership_velocity`` is the inertial velocity expression.
     ``joint_wind``, if given, is the wind at joints 0..N (numbers or GEKKO Params)
-    in place of the one ``wind``.
+    in place of the one ``wind``; ``coefficients``, if given, the drogue's C_D, C_L and the cable
+    drag factor (numbers or GEKKO FVs an estimator fits) in place of the system's.
     """
     size = len(m.time)
     n = system.cable.links
@@ -84,7 +86,8 @@ def add_cable(m, system: TowSystem, model: CableModel, wind, mothership_position
     v = [tuple(m.Var(value=_series(velocities[j][i], size)) for i in range(3)) for j in range(n)]
     forces = joint_forces(GekkoMath(m), system, model, mothership_position, mothership_velocity,
                           p, v, tuple(_constant(w) for w in wind),
-                          None if joint_wind is None else [tuple(_constant(w) for w in jw) for jw in joint_wind])
+                          None if joint_wind is None else [tuple(_constant(w) for w in jw) for jw in joint_wind],
+                          coefficients)
     for j, mass in enumerate(joint_masses(system)):
         for i in range(3):
             m.Equation(p[j][i].dt() == v[j][i])
