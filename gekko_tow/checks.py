@@ -299,6 +299,19 @@ SOLVER_OPTIONS = Lines(2, "'name value'")     # lines of the solver's option fil
 DCOST_SLOPE = Real("", 0.0, 10.0)             # GEKKO MV_DCOST_SLOPE
 # ---- CableModel ----
 SLACK_SMOOTHING = Real("", 0.0, 0.1, open="both")
+# ---- Sensors and the moving-horizon estimator ----
+POSITION_NOISE = Real("m", 0.0, 100.0)        # σ of a GNSS position, per axis
+VELOCITY_NOISE = Real("m/s", 0.0, 10.0)       # σ of a GNSS or air-data velocity, per axis
+ACCELERATION_NOISE = Real("m/s^2", 0.0, 10.0)  # σ of an accelerometer, per axis
+TENSION_NOISE = Real("N", 0.0, 100.0)         # σ of a load cell
+NOISE_FLOOR = Real("", 0.0, 1e6, open="low")  # the σ an estimator expects (its weights are 1/σ or 1/σ²)
+PROBABILITY = Real("", 0.0, 1.0)
+OUTLIER_SIZE = Real("m", 0.0, 10_000.0)       # a GNSS glitch's jump
+SEED = Integer(0, 2 ** 63 - 1)                # a numpy Generator's seed
+WINDOW_STEPS = Integer(2, 100)                # control steps in an estimator's window
+GAP_SIGMAS = Real("", 0.0, 100.0)             # an L1 dead-band (MEAS_GAP) in units of the expected σ
+WIND_CHANGE = Real("m/s", 0.0, 50.0, open="low")  # DMAX of a wind estimate per step
+COEFFICIENT_CHANGE = Real("", 0.0, 10.0, open="low")  # DMAX of an estimated coefficient per step
 # ---- The command line ----
 PLANT_LINKS = Integer(1, 50)                  # links of a closed-loop flight's plant (fly --plant-links)
 JOBS = Integer(1, 64)                         # reproduce --jobs, sweep --workers: solver processes at a time

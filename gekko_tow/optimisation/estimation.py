@@ -1,0 +1,250 @@
+"""Moving-horizon estimation of the wind, the drogue's drag and the cable, whichever back end solves it.
+
+The estimator (after Sun, Castagno, Hedengren, Beard, *Parameter Estimation for Towed Cable
+Systems Using Moving Horizon Estimation*) fits the controller's 2-link model — the same builders,
+physics and cable model — to the last ``window_steps`` control steps of sensor readings
+(:mod:`gekko_tow.simulation.sensors`), and reports at the window's end:
+
+* the wind w (three components, one value over the window: slowly varying);
+* the drogue's C_D (and C_L, if asked: it is weakly observable) and the cable drag factor, a
+  factor on every link's drag and lift (eqs. 9-10);
+* the state the controller starts from: the mothership's position and velocity and the cable's
+  joints.
+
+The measured variables and their weights: GNSS position and velocity of the mothership, its air
+data (air-relative velocity, which with the GNSS velocity is the wind triangle), and optionally the
+drogue's GNSS position and the load cell's tension.  Each is weighted by 1/σ (L1, ``ev_type=1``) or
+1/σ² (squared error, ``ev_type=2``) for the σ the settings expect; the L1 form ignores residuals
+inside a dead-band of ``gap_sigmas`` σ (GEKKO's MEAS_GAP) and grows only linearly beyond it, so a
+GNSS glitch pulls on the fit with a bounded force.  The mothership's measured acceleration drives
+the model (eq. 12).
+
+:class:`EstimatorSettings` (how it runs), :class:`Estimate` (one step's result),
+:func:`estimator_for` (the back end's estimator) and :func:`measurement_for` (the controller's
+:class:`~gekko_tow.optimisation.control.Measurement` from the readings and the estimate).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..checks import (
+    COEFFICIENT_CHANGE,
+    GAP_SIGMAS,
+    ITERATIONS,
+    NODES,
+    NOISE_FLOOR,
+    SOLVER_TIME,
+    STEP,
+    WIND,
+    WIND_CHANGE,
+    WINDOW_STEPS,
+    Choice,
+    OneOf,
+    Real,
+    check_fields,
+    checked,
+)
+from ..errors import ScenarioError, ScenarioValueError
+from ..model.forces import CableModel
+from ..model.state import CableState
+from ..model.system import TowSystem
+from ..simulation.sensors import Readings
+from .backends import backend
+from .control import Measurement
+
+PARAMETERS = ("wind", "drogue_cd", "drogue_cl", "cable_drag_factor")
+MEASURED = ("position", "velocity", "air_velocity", "drogue_position", "tension")
+
+
+@dataclass(frozen=True)
+class EstimatorSettings:
+    """How the moving-horizon estimator runs.
+
+    Parameters
+    ----------
+    step : float
+        Control step, s: one reading per step, the window's time step.
+    window_steps : int
+        Steps in the window (its length is ``window_steps × step``).
+    ev_type : {1, 2}
+        GEKKO EV_TYPE: 1 the L1 norm with MEAS_GAP dead-bands, 2 the squared error.
+    gap_sigmas : float
+        MEAS_GAP of every measured variable in units of its σ (``ev_type=1`` only).
+    position_noise, velocity_noise, air_velocity_noise, tension_noise : float
+        The σ the weights are made of (m, m/s, m/s, N); a GNSS position's serves the drogue's too.
+    wmodel : float
+        WMODEL as a fraction of each variable's WMEAS: the pull towards the previous window's
+        prediction (GEKKO's forgetting of what left the window).
+    estimate : tuple of str
+        What is fitted, of ``wind``, ``drogue_cd``, ``drogue_cl``, ``cable_drag_factor``; the others are
+        held at their prior.
+    wind_dmax : float
+        DMAX of each wind component: its largest change per step, m/s.
+    coefficient_dmax : float
+        DMAX of C_D, C_L and the drag factor per step.
+    nodes : int
+        Collocation nodes per step (GEKKO NODES).
+    max_iter : int
+        IPOPT iterations per solve.
+    time_budget : float
+        Wall time a solve may take (GEKKO MAX_TIME), s.
+    backend : {"gekko"}
+        The solver.
+    """
+
+    step: float = checked(STEP, 2.0)
+    window_steps: int = checked(WINDOW_STEPS, 10)
+    ev_type: int = checked(OneOf((1, 2), "1 (L1 with dead-bands), 2 (squared error)"), 1)
+    gap_sigmas: float = checked(GAP_SIGMAS, 2.0)
+    position_noise: float = checked(NOISE_FLOOR, 0.5)
+    velocity_noise: float = checked(NOISE_FLOOR, 0.1)
+    air_velocity_noise: float = checked(NOISE_FLOOR, 0.3)
+    tension_noise: float = checked(NOISE_FLOOR, 0.05)
+    wmodel: float = checked(Real("", 0.0, 0.99), 0.0)
+    estimate: tuple = ("wind", "drogue_cd", "cable_drag_factor")
+    wind_dmax: float = checked(WIND_CHANGE, 1.0)
+    coefficient_dmax: float = checked(COEFFICIENT_CHANGE, 0.1)
+    nodes: int = checked(NODES, 3)
+    max_iter: int = checked(ITERATIONS, 200)
+    time_budget: float = checked(SOLVER_TIME, 10.0)
+    backend: str = checked(Choice(("gekko",)), "gekko")
+
+    def __post_init__(self):
+        check_fields(self, error=ScenarioValueError)
+        chosen = self.estimate
+        if isinstance(chosen, str) or not isinstance(chosen, (tuple, list)) \
+                or not all(isinstance(p, str) and p in PARAMETERS for p in chosen):
+            raise ScenarioValueError("EstimatorSettings.estimate", chosen,
+                                     f"is not a tuple of {', '.join(PARAMETERS)}")
+        object.__setattr__(self, "estimate", tuple(dict.fromkeys(chosen)))
+
+    @property
+    def window(self) -> float:
+        """The window's length, s."""
+        return self.window_steps * self.step
+
+
+@dataclass(frozen=True)
+class Prior:
+    """What the estimator assumes before it has measured anything.
+
+    Parameters
+    ----------
+    wind : tuple
+        NED, m/s.
+    drogue_cd, drogue_cl, cable_drag_factor : float
+        None: the system's C_D and C_L, and a drag factor of 1.
+    """
+
+    wind: tuple = (0.0, 0.0, 0.0)
+    drogue_cd: float | None = None
+    drogue_cl: float | None = None
+    cable_drag_factor: float = 1.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "wind", WIND.check("Prior.wind", self.wind, ScenarioValueError))
+        for name, rule in (("drogue_cd", Real("", 0.0, 10.0, open="low")), ("drogue_cl", Real("", -10.0, 10.0)),
+                           ("cable_drag_factor", Real("", 0.0, 10.0, open="low"))):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, rule.check(f"Prior.{name}", value, ScenarioValueError))
+
+    def coefficients(self, system: TowSystem) -> tuple[float, float, float]:
+        """(C_D, C_L, drag factor), the system's where not given."""
+        cd = system.drogue.drag_coefficient if self.drogue_cd is None else self.drogue_cd
+        cl = system.drogue.lift_coefficient if self.drogue_cl is None else self.drogue_cl
+        return cd, cl, self.cable_drag_factor
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One estimator step: what it makes of the readings up to ``time``.
+
+    Parameters
+    ----------
+    time : float
+        s (the newest reading's).
+    wind : numpy.ndarray (3,)
+        NED, m/s.
+    drogue_cd, drogue_cl, cable_drag_factor : float
+    mothership_position, mothership_velocity : numpy.ndarray (3,)
+        At ``time``, m and inertial m/s.
+    cable : CableState or None
+        The model's joints at ``time``; None until the window has filled once.
+    solve_time_s : float
+        Wall time of this step's solve(s), s (0 while filling).
+    iterations : int or None
+    status : str
+        The solver's status, "filling the window (k/K readings)", or "failed: …".
+    fallback : bool
+        True if this step's solve failed (or overran) and the previous estimate is returned.
+    fallbacks : int
+        Fallbacks so far.
+    """
+
+    time: float
+    wind: np.ndarray
+    drogue_cd: float
+    drogue_cl: float
+    cable_drag_factor: float
+    mothership_position: np.ndarray
+    mothership_velocity: np.ndarray
+    cable: CableState | None
+    solve_time_s: float
+    iterations: int | None
+    status: str
+    fallback: bool
+    fallbacks: int
+
+    @property
+    def ready(self) -> bool:
+        """True once the estimator has a cable state (the window has filled)."""
+        return self.cable is not None
+
+
+def estimator_for(system: TowSystem, model: CableModel = CableModel(slack="tension_only"),
+                  settings: EstimatorSettings = EstimatorSettings(), prior: Prior = Prior()):
+    """The moving-horizon estimator of ``settings.backend`` for ``system``'s cable.
+
+    Parameters
+    ----------
+    system : TowSystem
+        The estimator's model: the controller's (2 links), its C_D and C_L the prior's default.
+    model : CableModel
+        The controller's cable model.
+    settings : EstimatorSettings
+    prior : Prior
+
+    Returns
+    -------
+    object
+        The back end's ``Estimator``: ``step(readings) -> Estimate``, ``close()``; a context manager.
+    """
+    for name, value, kind in (("system", system, TowSystem), ("model", model, CableModel),
+                              ("settings", settings, EstimatorSettings), ("prior", prior, Prior)):
+        if not isinstance(value, kind):
+            raise ScenarioValueError(f"estimator_for.{name}", value, f"is not a {kind.__name__}")
+    return backend(settings.backend).Estimator(system, model, settings, prior)
+
+
+def measurement_for(readings: Readings, estimate: Estimate) -> Measurement:
+    """The controller's measurement at ``readings.time``: the mothership and the cable as the
+    estimate has them (a GNSS glitch does not reach the controller), the air data as read.
+
+    Parameters
+    ----------
+    readings : Readings
+    estimate : Estimate
+        Of the same time, with a cable state (``estimate.ready``).
+
+    Returns
+    -------
+    Measurement
+    """
+    if not estimate.ready:
+        raise ScenarioError(f"estimate at t = {estimate.time:g} s has no cable state yet (the estimator's "
+                            f"window is filling)")
+    return Measurement(readings.time, estimate.mothership_position, estimate.mothership_velocity,
+                       readings.air_velocity, estimate.cable)
