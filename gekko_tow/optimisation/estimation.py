@@ -90,6 +90,8 @@ class EstimatorSettings:
         IPOPT iterations per solve.
     time_budget : float
         Wall time a solve may take (GEKKO MAX_TIME), s.
+    first_time_budget : float
+        The same for the first window's COLDSTART pass and solve, which start from the prior.
     backend : {"gekko"}
         The solver.
     """
@@ -109,6 +111,7 @@ class EstimatorSettings:
     nodes: int = checked(NODES, 3)
     max_iter: int = checked(ITERATIONS, 200)
     time_budget: float = checked(SOLVER_TIME, 10.0)
+    first_time_budget: float = checked(SOLVER_TIME, 300.0)
     backend: str = checked(Choice(("gekko",)), "gekko")
 
     def __post_init__(self):

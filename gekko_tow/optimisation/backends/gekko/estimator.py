@@ -10,8 +10,9 @@ a window of ``window_steps`` control steps and re-solved each step with GEKKO's 
   pull towards the previous solve's prediction, ``MEAS_GAP`` is the L1 dead-band (``EV_TYPE=1``;
   ``EV_TYPE=2`` squares the residuals).
 * **The window** moves with ``TIME_SHIFT=1``: every variable starts from the previous solution one
-  step on (the warm start).  Its grid is the readings' times t_{k-W} … t_k plus one step beyond,
-  t_k + Δ, a one-step prediction: the estimate is the solution at t_k.
+  step on (the warm start; after a failed solve, ``TIME_SHIFT`` is the steps since the last one).
+  Its grid is the readings' times t_{k-W} … t_k plus one step beyond, t_k + Δ, a one-step
+  prediction: the estimate is the solution at t_k.
 * **The measurement history** is the window's readings, given as the CVs' values before each
   solve, with APM's own history file (``est.meas``) removed so that it reads them.  APM's own
   way — each solve's ``MEAS`` appended to the history it keeps — fits a reading taken at t_k at the
@@ -74,7 +75,7 @@ class Estimator:
         self.system, self.model, self.settings, self.prior = system, model, settings, prior
         self.points = settings.window_steps + 2  # the readings' times and a prediction step
         self.readings: deque = deque(maxlen=self.points - 1)
-        self.fallbacks, self.solves = 0, 0
+        self.fallbacks, self.solves, self.since = 0, 0, 0  # since: steps since the last solution
         self.m = new_model("tow_mhe")
         self.built, self.started = False, False
         cd, cl, factor = prior.coefficients(system)
@@ -202,6 +203,7 @@ class Estimator:
                 raise ScenarioError(f"readings at t = {readings.time:g} s: {gap:g} s after the previous, "
                                     f"must be one step ({self.settings.step:g} s)")
         self.readings.append(readings)
+        self.since += 1
         if not self.built:
             self._build(readings)
         if len(self.readings) < self.readings.maxlen:
@@ -213,7 +215,7 @@ class Estimator:
             self.fallbacks += 1
             return self._fallback(readings, f"failed: {err.status}", err.iterations, time.perf_counter() - start)
         elapsed = time.perf_counter() - start
-        if elapsed > self.settings.time_budget:
+        if elapsed > self.settings.time_budget and self.solves > 1:
             self.fallbacks += 1
             return self._fallback(readings, f"overran the {self.settings.time_budget:g} s budget", iterations,
                                   elapsed)
@@ -223,25 +225,26 @@ class Estimator:
     def _solve(self) -> int:
         """One step's solve (after a COLDSTART pass the first time); its iterations."""
         m, s, window = self.m, self.settings, list(self.readings)
-        iterations = 0
+        iterations, budget = 0, s.time_budget
         if not self.started:
+            budget = max(budget, s.first_time_budget)
             self._initialise(window)
             self._drive(window)
             m.options.COLDSTART, m.options.TIME_SHIFT = 1, 0
-            iterations += solve(m, keep_folder=True, max_time=s.time_budget).iterations or 0
-            m.options.COLDSTART = 0
+            iterations += solve(m, keep_folder=True, max_time=budget).iterations or 0
+            m.options.COLDSTART, self.since = 0, 0  # the pass's solution is on this window
             for x in self.states:
                 m.free_initial(x)
             for cvs in self.cvs.values():
                 for cv in cvs:
                     cv.FSTATUS = 1
             self.started = True
-        else:
-            m.options.TIME_SHIFT = 1
+        else:  # the window moves on by the steps since the last solution (more than one after a failure)
+            m.options.TIME_SHIFT = self.since
         self._history(window)
         self._drive(window)
-        report = solve(m, keep_folder=True, max_time=s.time_budget)
-        self.solves += 1
+        report = solve(m, keep_folder=True, max_time=budget)
+        self.solves, self.since = self.solves + 1, 0
         return iterations + (report.iterations or 0)
 
     def _estimate(self, readings: Readings, elapsed: float, iterations) -> Estimate:

@@ -1,0 +1,241 @@
+"""Beyond the paper (a): moving-horizon estimation of the wind and the drogue's drag in flight.
+
+The plant (5-link cable, the paper's pushing spring, light Dryden turbulence) flies its
+mothership on a ground circle that puts the drogue near the paper's 100 m orbit; its drogue's C_D
+is off the nominal one by ±30 % and the mean wind is unknown to the estimator (prior: calm).  The
+sensors (:mod:`gekko_tow.simulation.sensors`) read it every 2 s; the GEKKO moving-horizon
+estimator (2 links, the controller's model) estimates the wind, C_D and the cable drag factor.
+Each case is flown with the L1 dead-band estimator (EV_TYPE=1, MEAS_GAP) and the squared-error one
+(EV_TYPE=2), with and without GNSS glitches, on the same gusts and the same sensor noise.
+
+    python studies/estimation.py [--out results/estimation] [--quick]
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+
+import gekko_tow as gt
+from gekko_tow.optimisation.estimation import EstimatorSettings, Prior, estimator_for
+from gekko_tow.simulation.sensors import Sensors, SensorSettings
+
+TITLE = "Beyond the paper: moving-horizon estimation of the wind and the drogue's drag"
+
+WIND = (1.0, 4.0, 0.0)            # the plant's mean wind, NED m/s; the estimator's prior is calm
+CD_SCALES = (1.3, 0.7)            # the plant's drogue C_D over the nominal one
+DURATION, QUICK_DURATION = 100.0, 40.0
+STEP = 2.0
+SETTLE = 60.0                     # s: the targets hold from here on
+CD_TOLERANCE, WIND_TOLERANCE = 0.05, 0.3
+OUTLIERS = SensorSettings(outlier_probability=0.05, outlier_size=20.0)
+ESTIMATORS = {"L1 dead-band": EstimatorSettings(ev_type=1), "L2": EstimatorSettings(ev_type=2)}
+QUICK_WINDOW = 6
+
+
+def _plant_system(system, scale: float):
+    return dataclasses.replace(system, drogue=dataclasses.replace(
+        system.drogue, drag_coefficient=scale * system.drogue.drag_coefficient))
+
+
+def circle_start(plant: gt.Plant):
+    """The plant on the still-air steady orbit that puts its drogue on the paper's circle (r = 100 m,
+    100 m up, 12 m/s), and the mothership's circle kinematics t -> (p, v, a), NED."""
+    orbit = gt.design_steady_orbit(plant.system, plant.model, 100.0, 100.0, 12.0)
+    radius, altitude, rate = orbit.mothership_radius, orbit.mothership_altitude, orbit.rate
+
+    def kinematics(t: float):
+        theta = rate * t
+        c, s = np.cos(theta), np.sin(theta)
+        return (np.array([radius * c, radius * s, -altitude]), radius * rate * np.array([-s, c, 0.0]),
+                -radius * rate ** 2 * np.array([c, s, 0.0]))
+
+    p, v, a = kinematics(0.0)
+    return plant.start(0.0, p, v, a, orbit.cable), kinematics
+
+
+def fly_readings(plant: gt.Plant, sensors: Sensors, duration: float, step: float = STEP):
+    """Fly the mothership on its circle for ``duration`` s (commanded a_m, open loop); the readings
+    at every step and the true states."""
+    state, kinematics = circle_start(plant)
+    readings, states = [], []
+    for k in range(int(round(duration / step)) + 1):
+        readings.append(sensors.step(state))
+        states.append(state)
+        if k < int(round(duration / step)):
+            state, _ = plant.step(state, kinematics(state.time)[2], kinematics(state.time + step)[2], step)
+    return readings, states
+
+
+def estimate_flight(readings, system, settings: EstimatorSettings, prior: Prior, truth: dict) -> pd.DataFrame:
+    """Run the estimator over ``readings``; one row per step, estimates beside ``truth``
+    (``drogue_cd``, ``wind`` (3,))."""
+    rows = []
+    with estimator_for(system, settings=settings, prior=prior) as estimator:
+        for r in readings:
+            e = estimator.step(r)
+            rows.append({"time_s": e.time, "wind_n_m_s": e.wind[0], "wind_e_m_s": e.wind[1],
+                         "wind_d_m_s": e.wind[2], "drogue_cd": e.drogue_cd, "drogue_cl": e.drogue_cl,
+                         "cable_drag_factor": e.cable_drag_factor, "true_drogue_cd": truth["drogue_cd"],
+                         "wind_error_m_s": float(np.linalg.norm(e.wind - np.asarray(truth["wind"]))),
+                         "cd_error_pct": 100 * (e.drogue_cd / truth["drogue_cd"] - 1),
+                         "solve_time_s": e.solve_time_s, "iterations": e.iterations, "ready": e.ready,
+                         "fallback": e.fallback, "status": e.status})
+    return pd.DataFrame(rows)
+
+
+def settled_within(frame: pd.DataFrame, column: str, tolerance: float) -> float:
+    """The first time from which ``|column| <= tolerance`` at every later step, s (NaN: never)."""
+    ok = (frame[column].abs() <= tolerance).to_numpy() & frame["ready"].to_numpy()
+    bad = np.flatnonzero(~ok)
+    if bad.size == 0:
+        return float(frame["time_s"].iloc[0])
+    return float(frame["time_s"].iloc[bad[-1] + 1]) if bad[-1] + 1 < len(frame) else np.nan
+
+
+def case_row(name: str, frame: pd.DataFrame, settle: float) -> dict:
+    late = frame[(frame["time_s"] >= settle) & frame["ready"]]
+    solved = frame[frame["ready"] & ~frame["fallback"]]
+    return {"case": name,
+            "cd_settled_s": settled_within(frame, "cd_error_pct", 100 * CD_TOLERANCE),
+            "wind_settled_s": settled_within(frame, "wind_error_m_s", WIND_TOLERANCE),
+            "cd_rms_error_pct": float(np.sqrt((late["cd_error_pct"] ** 2).mean())) if len(late) else np.nan,
+            "wind_rms_error_m_s": float(np.sqrt((late["wind_error_m_s"] ** 2).mean())) if len(late) else np.nan,
+            "final_cd_error_pct": float(frame["cd_error_pct"].iloc[-1]),
+            "final_wind_error_m_s": float(frame["wind_error_m_s"].iloc[-1]),
+            "solve_median_s": float(solved["solve_time_s"].median()) if len(solved) else np.nan,
+            "solve_max_s": float(solved["solve_time_s"].max()) if len(solved) else np.nan,
+            "iterations_median": float(solved["iterations"].median()) if len(solved) else np.nan,
+            "fallbacks": int(frame["fallback"].sum())}
+
+
+def plot_estimates(flights: dict, title: str = ""):
+    """Estimates against truth over time: C_D error (%) and wind error (m/s), one line per flight.
+
+    Parameters
+    ----------
+    flights : dict
+        Name -> the table of :func:`estimate_flight`.
+    title : str
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib.pyplot as plt
+
+    fig, (ax_cd, ax_w) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for name, frame in flights.items():
+        ready = frame[frame["ready"]]
+        ax_cd.plot(ready["time_s"], ready["cd_error_pct"], label=name)
+        ax_w.plot(ready["time_s"], ready["wind_error_m_s"], label=name)
+    for ax, tol, label in ((ax_cd, 100 * CD_TOLERANCE, "C_D error (%)"), (ax_w, WIND_TOLERANCE, "wind error (m/s)")):
+        ax.axhline(tol, color="k", lw=0.8, ls="--")
+        if ax is ax_cd:
+            ax.axhline(-tol, color="k", lw=0.8, ls="--")
+        ax.axvline(SETTLE, color="grey", lw=0.8, ls=":")
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    ax_w.set_xlabel("time (s)")
+    ax_cd.legend(fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def claims(table: pd.DataFrame) -> list[str]:
+    """The issue's targets, each checked against the measured table."""
+    lines = []
+    for row in table[~table["case"].str.contains("glitches")].itertuples():
+        lines.append(gt.claim(f"{row.case}: C_D within {100 * CD_TOLERANCE:g} % and wind within "
+                              f"{WIND_TOLERANCE:g} m/s of truth within {SETTLE:g} s",
+                              bool(row.cd_settled_s <= SETTLE and row.wind_settled_s <= SETTLE),
+                              f"C_D from {row.cd_settled_s:g} s, wind from {row.wind_settled_s:g} s"))
+    for scale in sorted({c.split(",")[0] for c in table["case"]}):
+        def degradation(kind: str) -> float:
+            rows = {c: r for c, r in zip(table["case"], table.itertuples()) if c.startswith(scale) and kind in c}
+            clean = next(r for c, r in rows.items() if "glitches" not in c)
+            dirty = next(r for c, r in rows.items() if "glitches" in c)
+            return (dirty.cd_rms_error_pct - clean.cd_rms_error_pct,
+                    dirty.wind_rms_error_m_s - clean.wind_rms_error_m_s)
+        l1, l2 = degradation("L1"), degradation("L2")
+        for i, what in enumerate(("C_D RMS error (%)", "wind RMS error (m/s)")):
+            ok = bool(l1[i] < 0.5 * l2[i]) if l2[i] > 0 else bool(l1[i] <= 0)
+            lines.append(gt.claim(f"{scale}, GNSS glitches: the L1 estimate's {what} degrades by less than half "
+                                  f"the L2 one's", ok, f"L1 +{l1[i]:.3g}, L2 +{l2[i]:.3g}"))
+    return lines
+
+
+def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> gt.StudyResult:
+    """Fly every case and estimator; write the table, the per-step estimates and the figures.
+
+    ``quick``: C_D × 1.3 only, a 40 s flight and a 6-step window.  ``jobs`` is accepted for
+    ``reproduce`` and unused (one flight's estimator at a time).
+    """
+    system = gt.load_system("flight_test")
+    model_system = system.with_links(2)
+    duration = QUICK_DURATION if quick else DURATION
+    scales = CD_SCALES[:1] if quick else CD_SCALES
+    settle = min(SETTLE, duration)
+    flights, rows = {}, []
+    for scale in scales:
+        plant = gt.Plant.in_turbulence(_plant_system(system, scale), WIND, "light", seed=0)
+        truth = {"drogue_cd": scale * system.drogue.drag_coefficient, "wind": WIND}
+        for glitches in (False, True):
+            sensors = Sensors(plant, OUTLIERS if glitches else dataclasses.replace(OUTLIERS, outlier_probability=0.0))
+            began = time.perf_counter()
+            readings, _ = fly_readings(plant, sensors, duration)
+            print(f"[C_D x{scale:g}{' glitches' if glitches else ''}] flown in {time.perf_counter() - began:.0f} s, "
+                  f"{sum(bool(r.glitched) for r in readings)} glitched readings", flush=True)
+            for kind, settings in ESTIMATORS.items():
+                if quick:
+                    settings = dataclasses.replace(settings, window_steps=QUICK_WINDOW)
+                name = f"C_D x{scale:g}, {kind}{', GNSS glitches' if glitches else ''}"
+                began = time.perf_counter()
+                frame = estimate_flight(readings, model_system, settings, Prior(), truth)
+                flights[name] = frame
+                rows.append(case_row(name, frame, settle))
+                print(f"[{name}] final C_D error {frame['cd_error_pct'].iloc[-1]:.1f} %, wind error "
+                      f"{frame['wind_error_m_s'].iloc[-1]:.2f} m/s, solve median {rows[-1]['solve_median_s']:.2f} s "
+                      f"({time.perf_counter() - began:.0f} s)", flush=True)
+    table = pd.DataFrame(rows)
+    lines = claims(table)
+    failures = [f"{name}: {int(f['fallback'].sum())} fallback(s)" for name, f in flights.items() if f["fallback"].any()]
+    with gt.staged_output(out_dir) as scratch:
+        table.to_csv(scratch / "estimation_table.csv", index=False)
+        pd.concat([f.assign(case=n) for n, f in flights.items()]).to_csv(scratch / "estimation_steps.csv", index=False)
+        figures = []
+        for scale in scales:
+            shown = {n: f for n, f in flights.items() if n.startswith(f"C_D x{scale:g},")}
+            fig = plot_estimates(shown, f"Plant C_D × {scale:g}, wind {WIND} m/s unknown, light turbulence")
+            name = f"estimation_cd_x{scale:g}.png".replace(".", "_", 1)
+            fig.savefig(scratch / name, dpi=110)
+            figures.append(name)
+        notes = [f"Plant: 5-link cable, pushing spring, light Dryden turbulence (seed 0), mean wind {WIND} m/s; "
+                 f"mothership on a ground circle (commanded a_m).  Estimator: GEKKO IMODE 5, 2 links, window "
+                 f"{(QUICK_WINDOW if quick else EstimatorSettings().window_steps) * STEP:g} s, prior calm wind and the "
+                 f"nominal C_D.  Glitches: p = {OUTLIERS.outlier_probability:g} per receiver and reading, "
+                 f"{OUTLIERS.outlier_size:g} m.  RMS errors from {settle:g} s; solve times are wall times on this "
+                 f"(shared) machine.", ""]
+        text = "\n".join([f"# {TITLE}", "", gt.markdown_table(table), "", *notes, "## Targets", "", *lines, "",
+                          "## Figures", "", *[f"![{n}]({n})" for n in figures], ""])
+        (scratch / "estimation_table.md").write_text(text, encoding="utf-8")
+    return gt.StudyResult("estimation", table, text, figures, not failures, failures)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="results/estimation")
+    parser.add_argument("--quick", action="store_true", help="one C_D offset, a 40 s flight, a 12 s window")
+    args = parser.parse_args(argv)
+    result = run(args.out, quick=args.quick)
+    print(result.markdown)
+    return 0 if result.ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(gt.run_script(main))

@@ -1,0 +1,150 @@
+"""Sensors and the moving-horizon estimator (GEKKO IMODE 5).
+
+The estimator tests fly a 2-link plant (no turbulence) with the drogue's C_D 1.3 times the
+nominal one and a wind the estimator is not told, read it with noise-free sensors, and feed the
+readings to estimators with a short window: the readings are made once (the plant only), the
+solves are the tests'.
+"""
+import dataclasses
+import os
+
+import numpy as np
+import pytest
+from gekko_tow.studies.estimation import circle_start, fly_readings
+
+import gekko_tow as gt
+from gekko_tow.errors import ScenarioValueError
+from gekko_tow.optimisation.estimation import EstimatorSettings, Prior, estimator_for, measurement_for
+from gekko_tow.simulation.sensors import Readings, Sensors, SensorSettings
+
+WIND = (1.0, 4.0, 0.0)
+SCALE = 1.3
+WINDOW = 4
+QUIET = SensorSettings(position_noise=0.0, velocity_noise=0.0, air_velocity_noise=0.0, acceleration_noise=0.0,
+                       tension_noise=0.0)
+
+
+@pytest.fixture(scope="module")
+def system():
+    return gt.load_system("flight_test").with_links(2)
+
+
+@pytest.fixture(scope="module")
+def plant(system):
+    truth = dataclasses.replace(system, drogue=dataclasses.replace(
+        system.drogue, drag_coefficient=SCALE * system.drogue.drag_coefficient))
+    return gt.Plant.in_turbulence(truth, WIND, None, links=2)
+
+
+@pytest.fixture(scope="module")
+def flight(plant):
+    return fly_readings(plant, Sensors(plant, QUIET), 2.0 * (WINDOW + 4))
+
+
+# -- sensors ------------------------------------------------------------------------------------
+def test_sensors_without_noise_read_the_truth(plant):
+    state, _ = circle_start(plant)
+    r = Sensors(plant, QUIET).step(state)
+    assert np.array_equal(r.mothership_position, state.mothership_position)
+    assert np.allclose(r.air_velocity, plant.air_velocity(state))
+    assert np.allclose(r.wind_triangle, WIND)
+    assert np.array_equal(r.drogue_position, state.cable.positions[-1])
+    assert r.tension > 0 and r.glitched == ()
+
+
+def test_sensor_noise_is_seeded_and_of_its_sigma(plant):
+    state, _ = circle_start(plant)
+    settings = SensorSettings(position_noise=0.5, seed=7)
+    first = [Sensors(plant, settings).step(state) for _ in range(2)]
+    assert np.array_equal(first[0].mothership_position, first[1].mothership_position)
+    sensors = Sensors(plant, settings)
+    errors = np.array([sensors.step(state).mothership_position - state.mothership_position for _ in range(2000)])
+    assert 0.45 < errors.std() < 0.55 and abs(errors.mean()) < 0.05
+
+
+def test_a_glitch_jumps_by_its_size_and_the_noise_stays_the_same(plant):
+    state, _ = circle_start(plant)
+    clean = Sensors(plant, SensorSettings(seed=3)).step(state)
+    glitched = Sensors(plant, SensorSettings(seed=3, outlier_probability=1.0, outlier_size=20.0)).step(state)
+    assert glitched.glitched == ("mothership", "drogue")
+    assert np.linalg.norm(glitched.mothership_position - clean.mothership_position) == pytest.approx(20.0)
+    assert np.array_equal(glitched.mothership_velocity, clean.mothership_velocity)
+
+
+def test_sensor_settings_refuse_bad_values_in_one_line():
+    with pytest.raises(ScenarioValueError, match=r"SensorSettings.outlier_probability = 1.5 .*\[0, 1\]"):
+        SensorSettings(outlier_probability=1.5)
+    with pytest.raises(ScenarioValueError, match="EstimatorSettings.estimate"):
+        EstimatorSettings(estimate=("wind", "mass"))
+    with pytest.raises(ScenarioValueError, match="EstimatorSettings.window_steps"):
+        EstimatorSettings(window_steps=1)
+
+
+# -- the estimator ------------------------------------------------------------------------------
+def _run(system, readings, **changes):
+    changes.setdefault("time_budget", 300.0)  # what is tested is the fit, not this (shared) machine's speed
+    settings = EstimatorSettings(window_steps=WINDOW, **changes)
+    with estimator_for(system, settings=settings, prior=Prior()) as estimator:
+        estimates = [estimator.step(r) for r in readings]
+        folder = estimator.m._path
+    assert not os.path.exists(folder)  # close() removed the run folder
+    return estimates
+
+
+@pytest.mark.slow
+def test_mhe_recovers_the_drogue_drag_and_the_wind(system, plant, flight):
+    readings, states = flight
+    estimates = _run(system, readings)
+    assert [e.ready for e in estimates] == [False] * WINDOW + [True] * (len(readings) - WINDOW)
+    last = estimates[-1]
+    assert not any(e.fallback for e in estimates)
+    assert last.drogue_cd == pytest.approx(plant.system.drogue.drag_coefficient, rel=0.03)
+    assert np.linalg.norm(last.wind - WIND) < 0.15
+    assert np.linalg.norm(last.cable.positions[-1] - states[-1].cable.positions[-1]) < 1.0
+    measured = measurement_for(readings[-1], last)
+    assert np.allclose(measured.mothership_position, readings[-1].mothership_position, atol=0.5)
+
+
+def _shifted(readings: Readings, **offsets) -> Readings:
+    return dataclasses.replace(readings, **{k: getattr(readings, k) + np.asarray(v) for k, v in offsets.items()})
+
+
+@pytest.mark.slow
+def test_the_dead_band_ignores_a_reading_moved_inside_meas_gap(system, flight):
+    readings, _ = flight
+    gap = EstimatorSettings().gap_sigmas * EstimatorSettings().position_noise  # 1 m
+    moved = [*readings[:-1], _shifted(readings[-1], drogue_position=(0.4 * gap, 0.0, 0.0))]
+    for ev_type, changes in ((1, False), (2, True)):
+        base, other = (_run(system, r, ev_type=ev_type)[-1] for r in (readings, moved))
+        change = abs(other.drogue_cd - base.drogue_cd) + np.abs(other.wind - base.wind).sum()
+        assert (change > 1e-4) == changes, (ev_type, change)
+
+
+@pytest.mark.slow
+def test_a_gnss_glitch_moves_the_l1_estimate_less_than_the_l2_one(system, flight):
+    readings, _ = flight
+    glitched = [*readings[:-1], _shifted(readings[-1], drogue_position=(0.0, 20.0, 0.0),
+                                         mothership_position=(20.0, 0.0, 0.0))]
+    moves = {}
+    for ev_type in (1, 2):
+        base, other = (_run(system, r, ev_type=ev_type)[-1] for r in (readings, glitched))
+        moves[ev_type] = abs(other.drogue_cd / base.drogue_cd - 1) + np.linalg.norm(other.wind - base.wind)
+    assert moves[1] < moves[2]
+
+
+def test_a_failed_solve_returns_the_last_estimate_counted(system, flight):
+    readings, _ = flight
+    estimates = _run(system, readings[:WINDOW + 2], max_iter=1)
+    failed = estimates[WINDOW:]
+    assert all(e.fallback and e.status.startswith("failed") for e in failed)
+    assert [e.fallbacks for e in failed] == [1, 2]
+    prior_cd = system.drogue.drag_coefficient
+    assert all(e.drogue_cd == prior_cd and np.array_equal(e.wind, np.zeros(3)) for e in failed)
+
+
+def test_readings_must_come_one_step_apart(system, flight):
+    readings, _ = flight
+    with estimator_for(system, settings=EstimatorSettings(window_steps=WINDOW)) as estimator:
+        estimator.step(readings[0])
+        with pytest.raises(gt.ScenarioError, match="must be one step"):
+            estimator.step(readings[2])
