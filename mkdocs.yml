@@ -79,6 +79,7 @@ nav:
       - "Section V.C: transition": reproduction/sec5c.md
       - "Beyond the paper: wind envelope": reproduction/envelope.md
       - "Beyond the paper: closed loop": reproduction/closed-loop.md
+      - "Beyond the paper: estimation": reproduction/estimation.md
   - Reliability promises: reliability.md
   - Performance: performance.md
   - API reference:

@@ -71,20 +71,28 @@ def fly_readings(plant: gt.Plant, sensors: Sensors, duration: float, step: float
     return readings, states
 
 
-def estimate_flight(readings, system, settings: EstimatorSettings, prior: Prior, truth: dict) -> pd.DataFrame:
+def estimate_flight(readings, system, settings: EstimatorSettings, prior: Prior, truth: dict,
+                    local_wind=None) -> pd.DataFrame:
     """Run the estimator over ``readings``; one row per step, estimates beside ``truth``
-    (``drogue_cd``, ``wind`` (3,))."""
+    (``drogue_cd``, ``wind`` (3,): the mean wind) and, if ``local_wind`` (the true wind at the
+    mothership at each reading, (K, 3)) is given, beside its mean over the estimator's window: what
+    a window-long constant wind can at best be in turbulence."""
     rows = []
     with estimator_for(system, settings=settings, prior=prior) as estimator:
-        for r in readings:
+        for k, r in enumerate(readings):
             e = estimator.step(r)
+            if local_wind is not None:
+                window = np.asarray(local_wind)[max(0, k - settings.window_steps):k + 1].mean(axis=0)
+                rows_extra = {"window_wind_error_m_s": float(np.linalg.norm(e.wind - window))}
+            else:
+                rows_extra = {}
             rows.append({"time_s": e.time, "wind_n_m_s": e.wind[0], "wind_e_m_s": e.wind[1],
                          "wind_d_m_s": e.wind[2], "drogue_cd": e.drogue_cd, "drogue_cl": e.drogue_cl,
                          "cable_drag_factor": e.cable_drag_factor, "true_drogue_cd": truth["drogue_cd"],
                          "wind_error_m_s": float(np.linalg.norm(e.wind - np.asarray(truth["wind"]))),
                          "cd_error_pct": 100 * (e.drogue_cd / truth["drogue_cd"] - 1),
                          "solve_time_s": e.solve_time_s, "iterations": e.iterations, "ready": e.ready,
-                         "fallback": e.fallback, "status": e.status})
+                         "fallback": e.fallback, "status": e.status, **rows_extra})
     return pd.DataFrame(rows)
 
 
@@ -107,6 +115,8 @@ def case_row(name: str, frame: pd.DataFrame, settle: float) -> dict:
             "wind_rms_error_m_s": float(np.sqrt((late["wind_error_m_s"] ** 2).mean())) if len(late) else np.nan,
             "final_cd_error_pct": float(frame["cd_error_pct"].iloc[-1]),
             "final_wind_error_m_s": float(frame["wind_error_m_s"].iloc[-1]),
+            "window_wind_rms_error_m_s": float(np.sqrt((late["window_wind_error_m_s"] ** 2).mean()))
+            if len(late) and "window_wind_error_m_s" in late else np.nan,
             "solve_median_s": float(solved["solve_time_s"].median()) if len(solved) else np.nan,
             "solve_max_s": float(solved["solve_time_s"].max()) if len(solved) else np.nan,
             "iterations_median": float(solved["iterations"].median()) if len(solved) else np.nan,
@@ -188,7 +198,8 @@ def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> 
         for glitches in (False, True):
             sensors = Sensors(plant, OUTLIERS if glitches else dataclasses.replace(OUTLIERS, outlier_probability=0.0))
             began = time.perf_counter()
-            readings, _ = fly_readings(plant, sensors, duration)
+            readings, states = fly_readings(plant, sensors, duration)
+            local = [plant.wind_at(x.mothership_position, x.time) for x in states]
             print(f"[C_D x{scale:g}{' glitches' if glitches else ''}] flown in {time.perf_counter() - began:.0f} s, "
                   f"{sum(bool(r.glitched) for r in readings)} glitched readings", flush=True)
             for kind, settings in ESTIMATORS.items():
@@ -196,7 +207,7 @@ def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> 
                     settings = dataclasses.replace(settings, window_steps=QUICK_WINDOW)
                 name = f"C_D x{scale:g}, {kind}{', GNSS glitches' if glitches else ''}"
                 began = time.perf_counter()
-                frame = estimate_flight(readings, model_system, settings, Prior(), truth)
+                frame = estimate_flight(readings, model_system, settings, Prior(), truth, local)
                 flights[name] = frame
                 rows.append(case_row(name, frame, settle))
                 print(f"[{name}] final C_D error {frame['cd_error_pct'].iloc[-1]:.1f} %, wind error "
