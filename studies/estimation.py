@@ -174,7 +174,9 @@ def claims(table: pd.DataFrame) -> list[str]:
                     dirty.wind_rms_error_m_s - clean.wind_rms_error_m_s)
         l1, l2 = degradation("L1"), degradation("L2")
         for i, what in enumerate(("C_D RMS error (%)", "wind RMS error (m/s)")):
-            ok = bool(l1[i] < 0.5 * l2[i]) if l2[i] > 0 else bool(l1[i] <= 0)
+            # not measured (an estimator with no solution after the settling time) does not hold
+            ok = bool(np.isfinite(l1[i]) and np.isfinite(l2[i])
+                      and (l1[i] < 0.5 * l2[i] if l2[i] > 0 else l1[i] <= 0))
             lines.append(gt.claim(f"{scale}, GNSS glitches: the L1 estimate's {what} degrades by less than half "
                                   f"the L2 one's", ok, f"L1 +{l1[i]:.3g}, L2 +{l2[i]:.3g}"))
     return lines
