@@ -161,7 +161,7 @@ def claims(table: pd.DataFrame) -> list[str]:
     """The issue's targets, each checked against the measured table."""
     lines = []
     for row in table[~table["case"].str.contains("glitches")].itertuples():
-        lines.append(gt.claim(f"{row.case}: C_D within {100 * CD_TOLERANCE:g} % and wind within "
+        lines.append(gt.study.claim(f"{row.case}: C_D within {100 * CD_TOLERANCE:g} % and wind within "
                               f"{WIND_TOLERANCE:g} m/s of truth within {SETTLE:g} s",
                               bool(row.cd_settled_s <= SETTLE and row.wind_settled_s <= SETTLE),
                               f"C_D from {row.cd_settled_s:g} s, wind from {row.wind_settled_s:g} s"))
@@ -177,12 +177,12 @@ def claims(table: pd.DataFrame) -> list[str]:
             # not measured (an estimator with no solution after the settling time) does not hold
             ok = bool(np.isfinite(l1[i]) and np.isfinite(l2[i])
                       and (l1[i] < 0.5 * l2[i] if l2[i] > 0 else l1[i] <= 0))
-            lines.append(gt.claim(f"{scale}, GNSS glitches: the L1 estimate's {what} degrades by less than half "
+            lines.append(gt.study.claim(f"{scale}, GNSS glitches: the L1 estimate's {what} degrades by less than half "
                                   f"the L2 one's", ok, f"L1 +{l1[i]:.3g}, L2 +{l2[i]:.3g}"))
     return lines
 
 
-def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> gt.StudyResult:
+def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> gt.study.StudyResult:
     """Fly every case and estimator; write the table, the per-step estimates and the figures.
 
     ``quick``: C_D × 1.3 only, a 40 s flight and a 6-step window.  ``jobs`` is accepted for
@@ -218,7 +218,7 @@ def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> 
     table = pd.DataFrame(rows)
     lines = claims(table)
     failures = [f"{name}: {int(f['fallback'].sum())} fallback(s)" for name, f in flights.items() if f["fallback"].any()]
-    with gt.staged_output(out_dir) as scratch:
+    with gt.study.staged_output(out_dir) as scratch:
         table.to_csv(scratch / "estimation_table.csv", index=False)
         pd.concat([f.assign(case=n) for n, f in flights.items()]).to_csv(scratch / "estimation_steps.csv", index=False)
         figures = []
@@ -234,10 +234,10 @@ def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> 
                  f"nominal C_D.  Glitches: p = {OUTLIERS.outlier_probability:g} per receiver and reading, "
                  f"{OUTLIERS.outlier_size:g} m.  RMS errors from {settle:g} s; solve times are wall times on this "
                  f"(shared) machine.", ""]
-        text = "\n".join([f"# {TITLE}", "", gt.markdown_table(table), "", *notes, "## Targets", "", *lines, "",
+        text = "\n".join([f"# {TITLE}", "", gt.study.markdown_table(table), "", *notes, "## Targets", "", *lines, "",
                           "## Figures", "", *[f"![{n}]({n})" for n in figures], ""])
         (scratch / "estimation_table.md").write_text(text, encoding="utf-8")
-    return gt.StudyResult("estimation", table, text, figures, not failures, failures)
+    return gt.study.StudyResult("estimation", table, text, figures, not failures, failures)
 
 
 def main(argv=None) -> int:
@@ -251,4 +251,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(gt.run_script(main))
+    sys.exit(gt.study.run_script(main))
