@@ -297,6 +297,8 @@ SOLVER_TIME = Real("s", 0.0, 86_400.0, open="low")
 SOLVER = OneOf((1, 3), "1 (APOPT), 3 (IPOPT)")  # GEKKO SOLVER values the runner can judge
 SOLVER_OPTIONS = Lines(2, "'name value'")     # lines of the solver's option file
 DCOST_SLOPE = Real("", 0.0, 10.0)             # GEKKO MV_DCOST_SLOPE
+BACKOFF = Real("", 0.0, 5.0)                  # ClosedLoopSettings.backoff: k of the bands' k·σ back-off
+MIN_BAND_FRACTION = 0.1                       # a backed-off band keeps at least this share of its true width
 # ---- CableModel ----
 SLACK_SMOOTHING = Real("", 0.0, 0.1, open="both")
 # ---- The command line ----

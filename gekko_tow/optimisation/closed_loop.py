@@ -86,6 +86,7 @@ from .control import (
     StepRecord,
 )
 from .guess import Guess, initial_guess
+from .margins import sized_for
 from .problem import MPCTuning, TrackingProblem
 from .trajectory import TrajectoryResult, solve_trajectory
 
@@ -484,6 +485,7 @@ def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning
     """
     steps = _whole_steps(problem.duration, problem.step, "duration")
     _whole_steps(settings.horizon, problem.step, "horizon")
+    settings = sized_for(settings, problem, plant)  # the back-off's σ: the plant's turbulence unless stated
     if start is None:
         start = flight_start(problem, plant, settings.horizon)  # the optimiser's own tuning
     horizon = _horizon_problem(problem, settings.horizon)

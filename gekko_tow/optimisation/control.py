@@ -13,10 +13,11 @@ from typing import Callable
 
 import numpy as np
 
-from ..checks import SOLVER_OPTIONS
+from ..checks import BACKOFF, SOLVER_OPTIONS
 from ..errors import ScenarioError, ScenarioValueError, SolveError
 from ..model.state import CableState
 from ..simulation.plant import Plant, PlantState, resample_cable
+from ..simulation.turbulence import DrydenScales
 from .problem import MPCTuning
 
 WIND_MODES = ("mean", "estimate", "air_data", "true")
@@ -53,6 +54,12 @@ class ClosedLoopSettings:
         horizon; None holds it (see the module docstring).
     solver_options : tuple of str
         IPOPT options of the re-solves (the first solve keeps the optimiser's).
+    backoff : float
+        k: the controller plans against every band tightened by k·σ at each end, σ the spread
+        gusts give that variable (:mod:`~gekko_tow.optimisation.margins`); 0: the true bands.
+    gusts : DrydenScales or None
+        The turbulence σ is sized for; None: calm (no back-off), except that
+        :func:`~gekko_tow.optimisation.closed_loop.fly_closed_loop` takes the plant's.
     """
 
     horizon: float = 30.0
@@ -63,6 +70,8 @@ class ClosedLoopSettings:
     feedback: float = 1.0
     gust_memory: float | None = None
     solver_options: tuple = ("mu_strategy adaptive",)
+    backoff: float = 0.0
+    gusts: DrydenScales | None = None
 
     def __post_init__(self):
         if self.wind not in WIND_MODES:
@@ -84,6 +93,10 @@ class ClosedLoopSettings:
                                 f"or a finite number > 0")
         object.__setattr__(self, "solver_options", SOLVER_OPTIONS.check(
             "ClosedLoopSettings.solver_options", self.solver_options, ScenarioValueError))
+        object.__setattr__(self, "backoff", BACKOFF.check("ClosedLoopSettings.backoff", self.backoff,
+                                                          ScenarioValueError))
+        if self.gusts is not None and not isinstance(self.gusts, DrydenScales):
+            raise ScenarioValueError("ClosedLoopSettings.gusts", self.gusts, "is not DrydenScales or None")
 
 
 @dataclass(frozen=True)

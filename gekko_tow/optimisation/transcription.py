@@ -9,7 +9,8 @@ in τ between its two time-point values (MV_TYPE = 0: the step's end value at it
 previous one inside), and a Param holds the previous time point's value inside a step.  The CV
 dead-bands are L1 slacks on Σ WSPHI·max(0, y − tr_hi) + WSPLO·max(0, tr_lo − y) with the
 reference trajectories TAU·ṫr + tr = SP (TR_INIT = 0: tr = SP from t = 0; 2: re-centred on
-y(0) ± TR_OPEN·(SPHI − SPLO)/2 at every solve), DCOST is Σ DCOST·|Δu| per time point and DMAX
+y(0) ± TR_OPEN·(SPHI − SPLO)/2 at every solve; we open them only for a CV outside its band at
+t = 0, from y(0) itself, TR_OPEN = 0, see :func:`tr_init_at`), DCOST is Σ DCOST·|Δu| per time point and DMAX
 a hard bound on |Δu|.  These were measured on the local APM (see the README's back-end notes).
 
 GEKKO applies them itself; the CasADi back end builds its NLP from the functions here, so the
@@ -27,7 +28,7 @@ from .problem import MPCTuning, TrackingProblem
 HEADING_RATE_EPS = 1e-2  # (m/s)²: keeps ψ̇'s denominator positive in vertical flight
 AIRSPEED_FLOOR = 1.0  # m/s: V_a's hard lower bound, so γ_a and ψ̇ stay defined
 GAMMA_BOUND = 1.4  # rad: |γ_a|'s hard bound (γ_a is solved from V_a sin γ_a = -v_d)
-TR_OPEN = 1.0  # APM's default: a re-centred reference trajectory opens at the band's width
+TR_OPEN = 0.0  # a re-centred reference trajectory starts at y(0) itself (APM's default 1: the band's width)
 
 
 def lobatto(nodes: int) -> np.ndarray:
@@ -93,7 +94,8 @@ def counted(problem: TrackingProblem, tuning: MPCTuning) -> np.ndarray:
 
 @dataclass(frozen=True)
 class DeadBand:
-    """A CV's optimiser band (the true band narrowed by ``band_margin``) and its L1 weights."""
+    """A CV's optimiser band (the true band narrowed by ``band_margin``, and by a controller's
+    gust back-off) and its L1 weights."""
 
     low: float
     high: float
@@ -104,13 +106,16 @@ class DeadBand:
         return self.high - self.low
 
 
-def dead_bands(problem: TrackingProblem, tuning: MPCTuning) -> dict[str, DeadBand]:
-    """Every CV's SPLO, SPHI and WSPHI = WSPLO, by name."""
+def dead_bands(problem: TrackingProblem, tuning: MPCTuning, backoff: dict | None = None) -> dict[str, DeadBand]:
+    """Every CV's SPLO, SPHI and WSPHI = WSPLO, by name; ``backoff`` (name → amount in the CV's
+    unit, :func:`~gekko_tow.optimisation.margins.backoff_margins`) moves both ends further in.
+    The weight stays that of the true width, so a back-off changes the bands only."""
     out = {}
+    backoff = backoff or {}
     for name, band in problem.cv_bands.items():
         width = band.high - band.low
-        out[name] = DeadBand(band.low + tuning.band_margin * width, band.high - tuning.band_margin * width,
-                             tuning.cv_weight / width)
+        inward = tuning.band_margin * width + backoff.get(name, 0.0)
+        out[name] = DeadBand(band.low + inward, band.high - inward, tuning.cv_weight / width)
     return out
 
 
@@ -128,10 +133,24 @@ def first_order(start: float, target: float, tau: float, times: np.ndarray, node
     return out
 
 
+def tr_init_at(band: DeadBand, y0: float, tuning: MPCTuning) -> int:
+    """The TR_INIT a CV gets in a solve where it starts at ``y0``: ``tuning.tr_init`` if ``y0`` is
+    outside its dead-band, else 0.
+
+    Opened around a value inside the band (APM's TR_OPEN = 1: y(0) ± half the band's width), the
+    reference trajectory lets a plan that starts on the band's edge leave it by up to half its
+    width for the first TAU, which a receding horizon re-opens at every solve: in calm air the
+    controller's plans left the airspeed band by 8.9 % of its width (issue 22).  A CV inside its
+    band keeps the band; one outside (a gust, the plant's mismatch) is led back from where it is.
+    """
+    return tuning.tr_init if tuning.tr_init and not band.low <= y0 <= band.high else 0
+
+
 def reference_trajectories(band: DeadBand, y0: float, times: np.ndarray, tuning: MPCTuning) -> np.ndarray:
-    """(tr_lo, tr_hi) at every step's points, (2, K, n−1): the band itself for TR_INIT = 0, else
-    TAU·ṫr + tr = SP from y(0) ∓ TR_OPEN·(SPHI − SPLO)/2 (TR_INIT = 1 and 2 alike in one solve)."""
-    if tuning.tr_init == 0:
+    """(tr_lo, tr_hi) at every step's points, (2, K, n−1): the band itself for TR_INIT = 0 (or a CV
+    inside its band, :func:`tr_init_at`), else TAU·ṫr + tr = SP from y(0) ∓ TR_OPEN·(SPHI − SPLO)/2
+    (TR_INIT = 1 and 2 alike in one solve)."""
+    if tr_init_at(band, y0, tuning) == 0:
         return np.broadcast_to(np.array([band.low, band.high])[:, None, None],
                                (2, times.size - 1, tuning.nodes - 1)).copy()
     half = TR_OPEN * band.width / 2

@@ -19,6 +19,7 @@ import numpy as np
 from ....errors import SolveError
 from ...control import MEASURED_CVS, ClosedLoopSettings, Measurement, PlanFollower, StepRecord
 from ...guess import Guess
+from ...margins import backoff_margins
 from ...problem import MPCTuning, TrackingProblem
 from ...transcription import first_order, node_times
 from .nlp import Structure, compiled
@@ -39,6 +40,7 @@ class Controller(PlanFollower):
 
     def __init__(self, problem: TrackingProblem, tuning: MPCTuning, settings: ClosedLoopSettings, guess: Guess):
         self.problem, self.tuning, self.settings = problem, tuning, settings
+        self.backoff = backoff_margins(problem, settings.backoff, settings.gusts)
         self.times = problem.solve_times
         resolve = dataclasses.replace(tuning, solver_options=tuple(settings.solver_options))
         structure = Structure.of(problem, resolve, settings.max_iter, settings.time_budget)
@@ -55,7 +57,8 @@ class Controller(PlanFollower):
         states = state_matrix(guess.frame, problem.wind, problem.system.cable.links)
         accelerations = np.asarray(guess.accelerations, dtype=float)
         init = initial_point(nlp, self.times, states, accelerations)
-        p = parameters(nlp, problem, self.tuning, y0=self._cvs(states[:, 0], accelerations[:, 0], None))
+        p = parameters(nlp, problem, self.tuning, y0=self._cvs(states[:, 0], accelerations[:, 0], None),
+                       backoff=self.backoff)
         iterations, status, fallback = 0, "", False
         try:
             start_z, pre = coldstart(nlp, init, p)
@@ -104,7 +107,8 @@ class Controller(PlanFollower):
         bias = np.array([settings.feedback * (measured[name] - y) if name in MEASURED_CVS else 0.0
                          for name, y in zip(nlp.structure.cv_names, predicted)])
         p = parameters(nlp, self.problem, self.tuning, offset=measurement.time,
-                       joint_wind=self._point_wind(model_wind), y0=predicted + bias, bias=bias)
+                       joint_wind=self._point_wind(model_wind), y0=predicted + bias, bias=bias,
+                       backoff=self.backoff)
         z = nlp.shifted("x", self.z, shift)
         z[nlp.x_slices["x0"][0]] = x0
 

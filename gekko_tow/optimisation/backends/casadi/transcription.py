@@ -109,10 +109,11 @@ def with_slacks(nlp: TowNLP, z: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 
 def parameters(nlp: TowNLP, problem: TrackingProblem, tuning: MPCTuning, *, offset: float = 0.0,
-               joint_wind=None, y0=None, bias=None) -> np.ndarray:
+               joint_wind=None, y0=None, bias=None, backoff=None) -> np.ndarray:
     """The parameter vector: the wind at every point (the problem's, or ``joint_wind`` (K, p, N+1, 3)),
     the desired path at ``offset`` + the points' times, the tracking weights, the reference
-    trajectories (from the CVs' values ``y0`` at t₀ when TR_INIT > 0) and the CV biases."""
+    trajectories (from the CVs' values ``y0`` at t₀ when TR_INIT > 0) onto the dead-bands (backed
+    off by ``backoff``, see :func:`~gekko_tow.optimisation.transcription.dead_bands`) and the CV biases."""
     s = nlp.structure
     times = problem.solve_times
     points = imajor(node_times(times, s.nodes))
@@ -121,7 +122,7 @@ def parameters(nlp: TowNLP, problem: TrackingProblem, tuning: MPCTuning, *, offs
         else np.asarray(joint_wind, dtype=float).reshape(total, -1).T
     desired = np.asarray(sample(problem.path, offset + points), dtype=float)
     weight = point_weight(problem, tuning) * imajor(param_at_nodes(counted(problem, tuning), s.nodes))[None, :]
-    bands = dead_bands(problem, tuning)
+    bands = dead_bands(problem, tuning, backoff)
     start = np.zeros(len(bands)) if y0 is None else np.asarray(y0, dtype=float)
     refs = np.array([[imajor(side) for side in reference_trajectories(b, y, times, tuning)]
                      for b, y in zip(bands.values(), start)])

@@ -11,7 +11,9 @@ import numpy as np
 from ....errors import SolveError
 from ...control import MEASURED_CVS, ClosedLoopSettings, Measurement, PlanFollower, StepRecord
 from ...guess import Guess
+from ...margins import backoff_margins
 from ...problem import MPCTuning, TrackingProblem
+from ...transcription import dead_bands, tr_init_at
 from .runner import new_model, solve
 from .transcription import build
 
@@ -25,6 +27,7 @@ class Controller(PlanFollower):
 
     def __init__(self, problem: TrackingProblem, tuning: MPCTuning, settings: ClosedLoopSettings, guess: Guess):
         self.problem, self.tuning, self.settings = problem, tuning, settings
+        self.backoff = backoff_margins(problem, settings.backoff, settings.gusts)
         self.times = problem.solve_times
         self.m = new_model("tow_closed_loop")
         try:
@@ -39,7 +42,8 @@ class Controller(PlanFollower):
                 decay = 1.0 if self.decay is None else self.decay
                 joint_wind = [tuple(m.Intermediate(w + g * decay) for w, g in zip(problem.wind, gust))
                               for gust in self.gusts]
-            self.built = build(m, problem, tuning, guess, None, joint_wind)
+            self.built = build(m, problem, tuning, guess, None, joint_wind, self.backoff)
+            self.bands = dead_bands(problem, tuning, self.backoff)
             for name in MEASURED_CVS:
                 self.built.cvs[name].FSTATUS = 0  # no measurement before the first re-solve
             self._states = self._state_vars()
@@ -118,9 +122,14 @@ class Controller(PlanFollower):
             a.value = self.shifted(plan, shift)
         self.built.clock.value = measurement.time + self.times
         cvs = self.built.cvs
-        for name, value in measurement.measured_cvs().items():
+        measured = measurement.measured_cvs()
+        for name, value in measured.items():
             cvs[name].MEAS = value
             cvs[name].FSTATUS = settings.feedback
+        for name, cv in cvs.items():  # the reference trajectory opens only for a CV outside its band
+            y0 = self.shifted(np.array(list(cv.value), dtype=float), shift)[0]
+            y0 += settings.feedback * (measured[name] - y0) if name in measured else 0.0
+            cv.TR_INIT = tr_init_at(self.bands[name], y0, self.tuning)
 
         def attempt():
             report = solve(m, keep_folder=True, max_time=settings.time_budget, max_iter=settings.max_iter)

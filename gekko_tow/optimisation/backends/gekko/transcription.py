@@ -21,7 +21,16 @@ from ...extensions import Extension, ModelVariables
 from ...guess import Guess
 from ...problem import MPCTuning, TrackingProblem
 from ...report import Solution, headed
-from ...transcription import AIRSPEED_FLOOR, GAMMA_BOUND, HEADING_RATE_EPS, counted, dead_bands, point_weight
+from ...transcription import (
+    AIRSPEED_FLOOR,
+    GAMMA_BOUND,
+    HEADING_RATE_EPS,
+    TR_OPEN,
+    counted,
+    dead_bands,
+    point_weight,
+    tr_init_at,
+)
 from .builder import add_cable, add_mothership
 from .mathns import GekkoMath
 from .runner import guarded_model, solve
@@ -38,10 +47,11 @@ class GekkoModel:
 
 
 def build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend: Extension | None,
-          joint_wind=None) -> GekkoModel:
+          joint_wind=None, backoff=None) -> GekkoModel:
     """The IMODE 6 model; ``joint_wind`` (the wind at joints 0 = the mothership .. N, e.g.
     GEKKO Params a controller re-estimates) replaces ``problem.wind`` in the equations, which
-    the guess is still read with."""
+    the guess is still read with; ``backoff`` narrows the CVs' dead-bands (see
+    :func:`~gekko_tow.optimisation.transcription.dead_bands`)."""
     system, wind = problem.system, problem.wind
     model_wind = wind if joint_wind is None else joint_wind[0]
     times = problem.solve_times
@@ -95,13 +105,14 @@ def build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend: 
             tension = m.CV(value=frame[tension_column(j)].to_numpy())
             m.Equation(tension == cable.forces.tension[j - 1])
             cvs[tension_cv(j)] = tension
-    bands = dead_bands(problem, tuning)
+    bands = dead_bands(problem, tuning, backoff)
     for name, cv in cvs.items():
         band = bands[name]
         cv.STATUS = 1
         cv.SPHI, cv.SPLO = band.high, band.low
         cv.WSPHI = cv.WSPLO = band.weight
-        cv.TAU, cv.TR_INIT = tuning.tau, tuning.tr_init
+        cv.TAU, cv.TR_OPEN = tuning.tau, TR_OPEN
+        cv.TR_INIT = tr_init_at(band, float(np.ravel(np.array(cv.value))[0]), tuning)
     inequalities = ()
     if extend is not None:
         before = len(m._equations)
