@@ -10,8 +10,8 @@ mean time outside any limit and the worst excursion, beside the open loop's in t
 and the spread σ the margins assume against the one measured in the plant (open loop in the gusts
 minus open loop in calm air, from 20 s on).  Figure: tracking against time outside.
 
-    python benchmarks/backoff.py [--backoffs 0,0.5,1,1.5,2] [--turbulence light,moderate]
-                                 [--seeds 3] [--laps 1] [--jobs 2] [--out results/backoff] [--quick]
+    python benchmarks/backoff.py [--grid light:0,0.5,1,1.5,2 moderate:0,0.5,1,1.5,2] [--seeds 3]
+                                 [--laps 1] [--jobs 2] [--out results/backoff] [--quick]
 """
 from __future__ import annotations
 
@@ -67,6 +67,7 @@ def measured_spread(calm, gusty, names) -> dict:
     """σ of (gusty − calm) of each CV on the same 0.1 s grid, from SETTLE_TIME on."""
     rows = min(len(calm.flight), len(gusty.flight))
     keep = calm.flight[gt.TIME].to_numpy()[:rows] >= SETTLE_TIME
+    keep = keep if keep.sum() > 1 else np.ones(rows, bool)  # a flight shorter than the settling: all of it
     return {name: float(np.std(gusty.flight[cv_column(name)].to_numpy()[:rows][keep]
                                - calm.flight[cv_column(name)].to_numpy()[:rows][keep])) for name in names}
 
@@ -107,23 +108,24 @@ def tables(flown: list, problem, settings) -> tuple[pd.DataFrame, pd.DataFrame]:
     return trade, pd.DataFrame(spread)
 
 
-def run(out_dir: str, backoffs, intensities, seeds: int, laps: float, jobs: int, quick: bool) -> pd.DataFrame:
+def run(out_dir: str, grid: dict, seeds: int, laps: float, jobs: int, quick: bool) -> pd.DataFrame:
+    """Fly every (turbulence, k) of ``grid`` (turbulence → ks) and seed; write the table and figure."""
     settings, tuning = study.SETTINGS, study.TUNING
     problem = study.cases(laps=laps)["orbit"]
     if quick:
         problem = dataclasses.replace(problem, duration=study.STEP * QUICK_STEPS)
         settings = dataclasses.replace(settings, horizon=study.QUICK_HORIZON)
-    for k in backoffs:  # every k against every turbulence's bands, before any work
-        for intensity in intensities:
+    for intensity, backoffs in grid.items():  # every k against its turbulence's bands, before any work
+        for k in backoffs:
             gt.ClosedLoopSettings(backoff=k)
             backoff_margins(problem, k, gt.DrydenScales.low_altitude(100.0, intensity))
     calm = gt.Plant.in_turbulence(problem.system, problem.wind, None, links=study.PLANT_LINKS)
     print(f"open-loop plan and start ({problem.duration:g} s, free initial state)", flush=True)
     start = gt.flight_start(problem, calm, settings.horizon, gt.MPCTuning(backend=tuning.backend))
     work = [(_open, (problem, None, 0, start))]
-    work += [(_open, (problem, i, s, start)) for i in intensities for s in range(seeds)]
-    work += [(_closed, (problem, i, s, start, settings, tuning, k)) for k in backoffs for i in intensities
-             for s in range(seeds)]
+    work += [(_open, (problem, i, s, start)) for i in grid for s in range(seeds)]
+    work += [(_closed, (problem, i, s, start, settings, tuning, k)) for i, backoffs in grid.items()
+             for k in backoffs for s in range(seeds)]
     began = time.perf_counter()
     if jobs <= 1:
         flown = [function(job) for function, job in work]
@@ -155,8 +157,8 @@ def run(out_dir: str, backoffs, intensities, seeds: int, laps: float, jobs: int,
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--backoffs", default=",".join(f"{k:g}" for k in BACKOFFS))
-    parser.add_argument("--turbulence", default="light,moderate")
+    parser.add_argument("--grid", nargs="+", metavar="TURBULENCE:K,K",
+                        default=[f"{i}:{','.join(f'{k:g}' for k in BACKOFFS)}" for i in ("light", "moderate")])
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--laps", type=float, default=1.0)
     parser.add_argument("--jobs", type=int, default=2)
@@ -164,13 +166,15 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true", help="moderate, one seed, six steps, k = 0 and 1")
     args = parser.parse_args(argv)
     try:
-        backoffs = QUICK_BACKOFFS if args.quick else tuple(float(k) for k in args.backoffs.split(","))
+        grid = {"moderate": QUICK_BACKOFFS} if args.quick else {
+            item.partition(":")[0]: tuple(float(k) for k in item.partition(":")[2].split(",")) for item in args.grid}
     except ValueError:
-        parser.error(f"--backoffs {args.backoffs!r}: comma-separated numbers")
-    intensities = ("moderate",) if args.quick else tuple(args.turbulence.split(","))
+        parser.error(f"--grid {' '.join(args.grid)}: each TURBULENCE:K,K,... with numbers K")
+    if not set(grid) <= set(W20):
+        parser.error(f"--grid: turbulence must be one of {', '.join(W20)}")
     seeds = 1 if args.quick else args.seeds
     try:
-        run(args.out, backoffs, intensities, seeds, args.laps, args.jobs, args.quick)
+        run(args.out, grid, seeds, args.laps, args.jobs, args.quick)
     except gt.ScenarioError as err:
         parser.error(str(err))
     return 0

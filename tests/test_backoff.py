@@ -13,7 +13,9 @@ from gekko_tow.model.system import load_system
 from gekko_tow.optimisation.closed_loop import (
     CONTROLLER_TUNING,
     ClosedLoopSettings,
+    _guess_slice,
     _horizon_problem,
+    controller_for,
     flight_start,
     fly_closed_loop,
 )
@@ -122,8 +124,6 @@ def test_a_few_casadi_steps_plan_inside_the_backed_off_bands():
     columns = [c for c in plain.steps if c.startswith("command_")]
     assert plain.steps[columns].to_numpy() == pytest.approx(zero.steps[columns].to_numpy(), abs=1e-9)
 
-    from gekko_tow.optimisation.closed_loop import controller_for
-    from gekko_tow.optimisation.closed_loop import _guess_slice
     horizon = _horizon_problem(problem, HORIZON)
     guess = _guess_slice(start.guess, len(horizon.solve_times))
     settings = dataclasses.replace(base, backoff=1.0, gusts=MODERATE)

@@ -34,7 +34,7 @@ from typing import Iterator
 
 import pandas as pd
 
-from ..checks import CONNECT_TIMEOUT, JOBS, PLANT_LINKS, TAU
+from ..checks import BACKOFF, CONNECT_TIMEOUT, JOBS, PLANT_LINKS, TAU
 from ..errors import (
     LimitsViolated,
     ModelError,
@@ -47,7 +47,7 @@ from ..errors import (
     statement,
 )
 from ..optimisation.backends import BACKENDS
-from ..optimisation.closed_loop import CONTROLLER_TUNING, WIND_MODES
+from ..optimisation.closed_loop import CONTROLLER_TUNING, WIND_MODES, ClosedLoopSettings
 from ..optimisation.problem import MPCTuning
 from ..optimisation.report import OPTIMISATION_LOG
 from ..optimisation.robust import robust_solve
@@ -233,6 +233,9 @@ def _parser() -> _Parser:
                      help="the CVs' reference trajectories start from the measured value at every solve "
                           "(TR_INIT=2) and close onto the band with this time constant, s; 0: the full "
                           "band from each t_k (TR_INIT=0) (default: %(default)s)")
+    fly.add_argument("--backoff", metavar="K", type=_backoff, default=ClosedLoopSettings.backoff,
+                     help="the controller plans against every band tightened at each end by K times the "
+                          "spread the turbulence gives that variable (0: the true bands) (default: %(default)s)")
     fly.add_argument("--no-open-loop", action="store_true",
                      help="do not solve and fly the open-loop comparison (the flight then starts from the "
                           "library's fly-in instead of the open-loop trajectory's state at t = 0)")
@@ -284,6 +287,13 @@ def _tau(text: str) -> float:
     value = _number(text)
     if not (value == 0 or TAU.contains(value)):
         raise argparse.ArgumentTypeError(f"{text!r} must be 0 or {TAU.allowed()}")
+    return value
+
+
+def _backoff(text: str) -> float:
+    value = _number(text)
+    if not BACKOFF.contains(value):
+        raise argparse.ArgumentTypeError(f"{text!r} must be {BACKOFF.allowed()}")
     return value
 
 
@@ -634,6 +644,7 @@ def _fly(args) -> int:
         fly_open_loop,
         start_problem,
     )
+    from ..optimisation.margins import sized_for
     from ..reporting.flights import flight_table, write_flights
     from ..simulation.plant import Plant
 
@@ -665,7 +676,7 @@ def _fly(args) -> int:
     problem = dataclasses.replace(base, duration=duration, initial="given", lead_in=None)
     try:
         dataclasses.replace(base, duration=args.horizon)  # a whole number of steps, checked now
-        settings = ClosedLoopSettings(horizon=args.horizon, wind=args.wind)
+        settings = ClosedLoopSettings(horizon=args.horizon, wind=args.wind, backoff=args.backoff)
     except ScenarioValueError as err:
         raise err.renamed({"duration": "--horizon"}) from None
     except ScenarioError as err:
@@ -674,6 +685,10 @@ def _fly(args) -> int:
     altitude = float(-sample(problem.path, [0.0])[2, 0])
     plant = Plant.in_turbulence(problem.system, problem.wind, intensity, seed=args.seed,
                                 links=args.plant_links, altitude=altitude)
+    try:
+        sized_for(settings, problem, plant)  # the back-off against the bands, before any work
+    except ScenarioValueError as err:
+        raise err.renamed({"backoff": "--backoff"}) from None
     print(f"flying {scenario.name} ({scenario.title}) for {duration:g} s: {args.turbulence} turbulence "
           f"(seed {args.seed}), plant {args.plant_links} links, controller {problem.system.cable.links} "
           f"links, horizon {args.horizon:g} s, step {problem.step:g} s, {args.wind} wind", flush=True)

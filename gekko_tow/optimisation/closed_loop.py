@@ -23,9 +23,10 @@ MPC machinery:
   from the commanded a_m, there is nothing independent to measure, so its FSTATUS is 0.
 * The first move of a_m from the value being flown is limited by DMAX, so the applied
   command is continuous; it is linear over each step (MV_TYPE=1).
-* The CVs' dead-bands are approached, not imposed (:data:`CONTROLLER_TUNING`): at every solve
-  each CV's reference trajectory starts from its measured (biased) value and closes onto the
-  band with time constant TAU (GEKKO's TR_INIT=2).  A gust takes V_a or γ_a out of its band
+* The CVs' dead-bands are approached, not imposed (:data:`CONTROLLER_TUNING`): at a solve
+  where a CV's measured (biased) value is outside its band, its reference trajectory starts
+  from that value and closes onto the band with time constant TAU (GEKKO's TR_INIT=2,
+  TR_OPEN=0); inside, the band holds from t_k.  A gust takes V_a or γ_a out of its band
   at once and no command can undo that within a step; with the band imposed from t_k the
   10⁵-weighted excess outweighs tracking and the controller chases the gust.
 

@@ -22,8 +22,9 @@ from .problem import MPCTuning
 
 WIND_MODES = ("mean", "estimate", "air_data", "true")
 CONTROLLER_TUNING = MPCTuning(tr_init=2, tau=5.0)
-"""The controller's default tuning: the optimiser's, except that the CVs' reference trajectories
-start at every solve from the value measured (TR_INIT=2) and close onto the band with TAU = 5 s.
+"""The controller's default tuning: the optimiser's, except that a CV measured outside its band
+is led back onto it from the value measured (TR_INIT=2 with TR_OPEN=0, at that solve) with
+TAU = 5 s; one inside keeps its band (:func:`~gekko_tow.optimisation.transcription.tr_init_at`).
 With the full band from t_k (TR_INIT=0) a gust that takes V_a or γ_a out of its band makes the
 10⁵-weighted penalty outweigh tracking, and the controller chases the gust: in moderate
 turbulence it tracked no better than the open-loop plan (README, closed loop)."""
