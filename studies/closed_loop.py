@@ -34,7 +34,7 @@ INTENSITIES = ("light", "moderate")
 SEEDS = 5
 PLANT_LINKS = 5
 # 30 s horizon; the wind the mothership measures, low-passed over 5 s, held over the horizon; the
-# library's controller tuning (CV reference trajectories from the measured V_a, γ_a, TAU = 5 s).
+# library's controller tuning (CV reference trajectories from a V_a, γ_a measured outside its band, TAU = 5 s).
 SETTINGS = gt.ClosedLoopSettings(wind="estimate", wind_filter=5.0)
 # The compiled back end: a re-solve every control step is where speed is the point (GEKKO's took
 # 3.8 s a 2 s step); --backend gekko flies the reference controller.
@@ -76,9 +76,11 @@ def _controller_note(settings, tuning) -> str:
     if settings.wind != "mean":
         wind += (", held over the horizon" if settings.gust_memory is None
                  else f", its gust forecast to decay over {settings.gust_memory:g} s")
-    limits = (f"CV reference trajectories from the measured value, TAU {tuning.tau:g} s" if tuning.tr_init
+    limits = (f"CV reference trajectories from a measured value outside its band, TAU {tuning.tau:g} s"
+              if tuning.tr_init
               else "the full dead-band from t_k")
-    return f"{wind}; FSTATUS {settings.feedback:g} on V_a and γ_a; {limits}"
+    margins = f"; bands backed off by {settings.backoff:g}·σ of the gusts" if settings.backoff else ""
+    return f"{wind}; FSTATUS {settings.feedback:g} on V_a and γ_a; {limits}{margins}"
 
 
 def cases(quick: bool = False, laps: float = LAPS) -> dict:

@@ -137,3 +137,16 @@ def test_a_few_casadi_steps_plan_inside_the_backed_off_bands():
         for row, band in enumerate(bands.values()):
             assert np.allclose(lows[row], band.low) and np.allclose(highs[row], band.high)
         assert controller.first.status == "Optimal Solution Found"
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--backoff", "-1"], "--backoff: '-1' must be in [0, 5]"),
+    (["--backoff", "3"], "--backoff = 3.0 is too large: it leaves the airspeed band [10, 20] less than 10 %"),
+])
+def test_fly_refuses_a_bad_backoff_in_one_line_before_any_work(argv, message, capsys, tmp_path):
+    from gekko_tow.interface import cli
+
+    assert cli.main(["fly", "sec5a_wind5_given", *argv, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "\n" not in err
+    assert list(tmp_path.iterdir()) == []

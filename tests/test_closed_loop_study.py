@@ -29,6 +29,6 @@ def test_quick_study_flies_both_loops_and_writes_its_evidence(quick):
     assert flights["closed_flown_s"].iloc[0] == pytest.approx(8.0)
     text = (out / "closed_loop_table.md").read_text(encoding="utf-8")
     for words in ("closed-loop drogue RMS ≤ ½ the open-loop RMS", "median real-time factor < 1",
-                  "CV reference trajectories from the measured value, TAU 5 s"):
+                  "CV reference trajectories from a measured value outside its band, TAU 5 s"):
         assert words in text
     assert all((out / name).is_file() for name in result.figures) and len(result.figures) == 3
