@@ -12,6 +12,7 @@ minus open loop in calm air, from 20 s on).  Figure: tracking against time outsi
 
     python benchmarks/backoff.py [--grid light:0,0.5,1,1.5,2 moderate:0,0.5,1,1.5,2] [--seeds 3]
                                  [--laps 1] [--jobs 2] [--out results/backoff] [--quick]
+    python benchmarks/backoff.py --merge DIR DIR ... --out DIR   (the runs' tables together, no flight)
 """
 from __future__ import annotations
 
@@ -92,9 +93,7 @@ def tables(flown: list, problem, settings) -> tuple[pd.DataFrame, pd.DataFrame]:
                      "fallbacks": sum(r["fallbacks"] for r in c),
                      "stopped": sum(bool(r["stopped"]) for r in c),
                      "rtf_median": float(np.median([r["real_time_factor_median"] for r in c]))})
-    order = {name: n for n, name in enumerate(W20)}
-    trade = pd.DataFrame(rows)
-    trade = trade.iloc[np.lexsort((trade["backoff"], trade["turbulence"].map(order)))].reset_index(drop=True)
+    trade = _sorted(pd.DataFrame(rows))
     calm = opened.get((None, 0))
     spread = []
     names = list(problem.cv_bands)
@@ -106,6 +105,11 @@ def tables(flown: list, problem, settings) -> tuple[pd.DataFrame, pd.DataFrame]:
             spread.append({"turbulence": intensity, "limit": name, "sigma_assumed": assumed[name],
                            "sigma_measured_open_loop": float(np.mean([m[name] for m in measured]))})
     return trade, pd.DataFrame(spread)
+
+
+def _sorted(trade: pd.DataFrame) -> pd.DataFrame:
+    order = {name: n for n, name in enumerate(W20)}
+    return trade.iloc[np.lexsort((trade["backoff"], trade["turbulence"].map(order)))].reset_index(drop=True)
 
 
 def run(out_dir: str, grid: dict, seeds: int, laps: float, jobs: int, quick: bool) -> pd.DataFrame:
@@ -155,6 +159,21 @@ def run(out_dir: str, grid: dict, seeds: int, laps: float, jobs: int, quick: boo
     return trade
 
 
+def merged(out_dir: str, dirs) -> pd.DataFrame:
+    """Only the table and figure of earlier runs' tables together (no flight)."""
+    trade = _sorted(pd.concat([pd.read_csv(f"{d}/backoff_table.csv") for d in dirs],
+                              ignore_index=True).fillna({"closed_worst_limit": ""}))
+    with gt.staged_output(out_dir) as scratch:
+        trade.to_csv(scratch / "backoff_table.csv", index=False)
+        plot_backoff_tradeoff(trade, title="margins for gusts: orbit, casadi").savefig(
+            scratch / "backoff_tradeoff.png", dpi=110)
+        text = "\n".join(["# Margins for gusts (merged runs)", "", gt.markdown_table(trade, HEADERS), "",
+                          f"Rows from {', '.join(dirs)}.", "", "![trade-off](backoff_tradeoff.png)", ""])
+        (scratch / "backoff.md").write_text(text, encoding="utf-8")
+    print(text)
+    return trade
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--grid", nargs="+", metavar="TURBULENCE:K,K",
@@ -164,7 +183,12 @@ def main(argv=None) -> int:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", default="results/backoff")
     parser.add_argument("--quick", action="store_true", help="moderate, one seed, six steps, k = 0 and 1")
+    parser.add_argument("--merge", nargs="+", default=(), metavar="DIR",
+                        help="only write the table and figure of these earlier runs' output folders together")
     args = parser.parse_args(argv)
+    if args.merge:
+        merged(args.out, args.merge)
+        return 0
     try:
         grid = {"moderate": QUICK_BACKOFFS} if args.quick else {
             item.partition(":")[0]: tuple(float(k) for k in item.partition(":")[2].split(",")) for item in args.grid}
