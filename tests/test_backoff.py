@@ -109,34 +109,35 @@ def test_the_gekko_model_plans_against_the_backed_off_bands():
 
 
 def test_a_few_casadi_steps_plan_inside_the_backed_off_bands():
-    """k = 1 in moderate gusts: the compiled controller's reference trajectories are the backed-off
-    bands; with k = 0 the same flight flies exactly the commands of the controller without margins."""
+    """The compiled controller: k = 0 flies a few steps in moderate gusts and its parameters are
+    those of the dead-bands without a back-off; with k = 1 its reference trajectories are the
+    bands k·σ inside the true ones."""
     from gekko_tow.optimisation.backends.casadi.transcription import parameters
 
     problem = TrackingProblem(SYSTEM, PATH, WIND, 4.0)
-    calm = Plant(SYSTEM.with_links(5), WIND)
-    start = flight_start(problem, calm, HORIZON, initial="given")
+    start = flight_start(problem, Plant(SYSTEM.with_links(5), WIND), HORIZON, initial="given")
     plant = Plant.in_turbulence(SYSTEM, WIND, "moderate", seed=1)
-    base = ClosedLoopSettings(horizon=HORIZON)
-    plain = fly_closed_loop(problem, plant, tuning=CASADI, settings=base, start=start)
-    zero = fly_closed_loop(problem, plant, tuning=CASADI, settings=dataclasses.replace(base, gusts=MODERATE),
-                           start=start)
-    columns = [c for c in plain.steps if c.startswith("command_")]
-    assert plain.steps[columns].to_numpy() == pytest.approx(zero.steps[columns].to_numpy(), abs=1e-9)
+    base = ClosedLoopSettings(horizon=HORIZON, backoff=0.0)
+    zero = fly_closed_loop(problem, plant, tuning=CASADI, settings=base, start=start)
+    assert zero.stopped is None and len(zero.steps) == 2 and not zero.steps["fallback"].any()
 
     horizon = _horizon_problem(problem, HORIZON)
     guess = _guess_slice(start.guess, len(horizon.solve_times))
     settings = dataclasses.replace(base, backoff=1.0, gusts=MODERATE)
     with controller_for(horizon, CASADI, settings, guess) as controller:
-        margins = backoff_margins(horizon, 1.0, MODERATE)
-        assert controller.backoff == margins
+        nlp, margins = controller.nlp, backoff_margins(horizon, 1.0, MODERATE)
+        assert controller.backoff == margins and controller.first.status == "Optimal Solution Found"
         bands = dead_bands(horizon, CASADI, margins)
         y0 = np.array([(b.low + b.high) / 2 for b in bands.values()])
-        refs = controller.nlp.unpack("p", parameters(controller.nlp, horizon, CASADI, y0=y0, backoff=margins), "R")
-        lows, highs = np.split(np.asarray(refs), 2)
-        for row, band in enumerate(bands.values()):
+        lows, highs = np.split(np.asarray(nlp.unpack("p", parameters(nlp, horizon, CASADI, y0=y0, backoff=margins),
+                                                     "R")), 2)
+        for row, (name, band) in enumerate(bands.items()):
             assert np.allclose(lows[row], band.low) and np.allclose(highs[row], band.high)
-        assert controller.first.status == "Optimal Solution Found"
+            true = dead_bands(horizon, CASADI)[name]
+            assert band.low - true.low == pytest.approx(margins[name]) and margins[name] > 0
+        without = parameters(nlp, horizon, CASADI, y0=y0)
+        assert np.array_equal(without, parameters(nlp, horizon, CASADI, y0=y0,
+                                                  backoff=backoff_margins(horizon, 0.0, MODERATE)))
 
 
 @pytest.mark.parametrize("argv, message", [

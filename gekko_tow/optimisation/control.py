@@ -30,6 +30,11 @@ With the full band from t_k (TR_INIT=0) a gust that takes V_a or γ_a out of its
 turbulence it tracked no better than the open-loop plan (README, closed loop)."""
 SETTLE_TIME = 20.0  # s: the start transient (a fly-in state is not on the path's velocity) is over by then
 MEASURED_CVS = ("airspeed", "flight_path_angle")
+DEFAULT_BACKOFF = 0.5
+"""k of :attr:`ClosedLoopSettings.backoff`, measured (``benchmarks/backoff.py``, the orbit, 3 seeds):
+in moderate turbulence k = 0.5 keeps the closed loop's RMS (11.7 m against 11.7 m at k = 0 and
+13.2 m open loop) and cuts its time outside a limit from 14.5 % to 8.7 % (open loop 17 %); k ≥ 0.75
+reaches ≤ 5 % but tracks no better than the open loop (docs/tutorials/turbulence.md)."""
 
 
 @dataclass(frozen=True)
@@ -57,7 +62,8 @@ class ClosedLoopSettings:
         IPOPT options of the re-solves (the first solve keeps the optimiser's).
     backoff : float
         k: the controller plans against every band tightened by k·σ at each end, σ the spread
-        gusts give that variable (:mod:`~gekko_tow.optimisation.margins`); 0: the true bands.
+        gusts give that variable (:mod:`~gekko_tow.optimisation.margins`); 0: the true bands
+        (default :data:`~gekko_tow.optimisation.control.DEFAULT_BACKOFF`).
     gusts : DrydenScales or None
         The turbulence σ is sized for; None: calm (no back-off), except that
         :func:`~gekko_tow.optimisation.closed_loop.fly_closed_loop` takes the plant's.
@@ -71,7 +77,7 @@ class ClosedLoopSettings:
     feedback: float = 1.0
     gust_memory: float | None = None
     solver_options: tuple = ("mu_strategy adaptive",)
-    backoff: float = 0.0
+    backoff: float = DEFAULT_BACKOFF
     gusts: DrydenScales | None = None
 
     def __post_init__(self):
