@@ -230,9 +230,9 @@ def _parser() -> _Parser:
                           "air-data estimate, that and the drogue's (air_data), or the plant's true wind "
                           "(a bound, not a measurement) (default: %(default)s)")
     fly.add_argument("--tau", metavar="S", type=_tau, default=CONTROLLER_TUNING.tau,
-                     help="the CVs' reference trajectories start from the measured value at every solve "
-                          "(TR_INIT=2) and close onto the band with this time constant, s; 0: the full "
-                          "band from each t_k (TR_INIT=0) (default: %(default)s)")
+                     help="a CV measured outside its band is led back onto it from the measured value "
+                          "(TR_INIT=2, TR_OPEN=0) with this time constant, s; 0: the full band from each "
+                          "t_k (TR_INIT=0) (default: %(default)s)")
     fly.add_argument("--backoff", metavar="K", type=_backoff, default=ClosedLoopSettings.backoff,
                      help="the controller plans against every band tightened at each end by K times the "
                           "spread the turbulence gives that variable (0: the true bands) (default: %(default)s)")
