@@ -34,7 +34,7 @@ from typing import Iterator
 
 import pandas as pd
 
-from ..checks import CONNECT_TIMEOUT, DRAG, JOBS, PLANT_DRAG_SCALE, PLANT_LINKS, TAU, WIND
+from ..checks import BACKOFF, CONNECT_TIMEOUT, DRAG, JOBS, PLANT_DRAG_SCALE, PLANT_LINKS, TAU, WIND
 from ..errors import (
     LimitsViolated,
     ModelError,
@@ -249,9 +249,12 @@ def _parser() -> _Parser:
                      help=f"exit code 1 also when any limit is left by more than {100 * BAND_TOLERANCE:g} %% "
                           "of its band (by default only a hard limit: tension, the ground)")
     fly.add_argument("--tau", metavar="S", type=_tau, default=CONTROLLER_TUNING.tau,
-                     help="the CVs' reference trajectories start from the measured value at every solve "
-                          "(TR_INIT=2) and close onto the band with this time constant, s; 0: the full "
-                          "band from each t_k (TR_INIT=0) (default: %(default)s)")
+                     help="a CV measured outside its band is led back onto it from the measured value "
+                          "(TR_INIT=2, TR_OPEN=0) with this time constant, s; 0: the full band from each "
+                          "t_k (TR_INIT=0) (default: %(default)s)")
+    fly.add_argument("--backoff", metavar="K", type=_backoff, default=ClosedLoopSettings.backoff,
+                     help="the controller plans against every band tightened at each end by K times the "
+                          "spread the turbulence gives that variable (0: the true bands) (default: %(default)s)")
     fly.add_argument("--no-open-loop", action="store_true",
                      help="do not fly the open-loop comparison (a scenario with a given initial state then "
                           "skips its solve; a free one still solves it: its state at t = 0 is the start)")
@@ -351,6 +354,13 @@ def _tau(text: str) -> float:
     value = _number(text)
     if not (value == 0 or TAU.contains(value)):
         raise argparse.ArgumentTypeError(f"{text!r} must be 0 or {TAU.allowed()}")
+    return value
+
+
+def _backoff(text: str) -> float:
+    value = _number(text)
+    if not BACKOFF.contains(value):
+        raise argparse.ArgumentTypeError(f"{text!r} must be {BACKOFF.allowed()}")
     return value
 
 
@@ -699,6 +709,7 @@ def _fly(args) -> int:
         fly_open_loop,
         start_problem,
     )
+    from ..optimisation.margins import sized_for
     from ..reporting.flights import flight_table, write_flights
     from ..simulation.excursions import excursion_lines
     from ..simulation.plant import Plant
@@ -739,7 +750,7 @@ def _fly(args) -> int:
     problem = dataclasses.replace(base, duration=duration)
     try:
         dataclasses.replace(base, duration=args.horizon, initial="given", lead_in=None)  # whole steps, checked now
-        settings = ClosedLoopSettings(horizon=args.horizon, wind=args.wind)
+        settings = ClosedLoopSettings(horizon=args.horizon, wind=args.wind, backoff=args.backoff)
     except ScenarioValueError as err:
         raise err.renamed({"duration": "--horizon"}) from None
     except ScenarioError as err:
@@ -759,6 +770,10 @@ def _fly(args) -> int:
     altitude = float(-sample(problem.path, [0.0])[2, 0])
     plant = Plant.in_turbulence(system, tuple(plant_wind.tolist()), intensity, seed=args.seed,
                                 links=args.plant_links, altitude=altitude)
+    try:
+        sized_for(settings, problem, plant)  # the back-off against the bands, before any work
+    except ScenarioValueError as err:
+        raise err.renamed({"backoff": "--backoff"}) from None
     offsets = "".join([f", drogue C_D x{args.plant_drogue_cd_scale:g}"] * (args.plant_drogue_cd_scale != 1)
                       + [f", wind offset {list(args.plant_wind)} m/s"] * any(args.plant_wind))
     wind = f"{args.wind} wind" + (f" ({settings.wind_filter:g} s low-pass)" if args.wind in ("estimate", "air_data")

@@ -23,9 +23,10 @@ MPC machinery:
   from the commanded a_m, there is nothing independent to measure, so its FSTATUS is 0.
 * The first move of a_m from the value being flown is limited by DMAX, so the applied
   command is continuous; it is linear over each step (MV_TYPE=1).
-* The CVs' dead-bands are approached, not imposed (:data:`CONTROLLER_TUNING`): at every solve
-  each CV's reference trajectory starts from its measured (biased) value and closes onto the
-  band with time constant TAU (GEKKO's TR_INIT=2).  A gust takes V_a or γ_a out of its band
+* The CVs' dead-bands are approached, not imposed (:data:`CONTROLLER_TUNING`): at a solve
+  where a CV's measured (biased) value is outside its band, its reference trajectory starts
+  from that value and closes onto the band with time constant TAU (GEKKO's TR_INIT=2,
+  TR_OPEN=0); inside, the band holds from t_k.  A gust takes V_a or γ_a out of its band
   at once and no command can undo that within a step; with the band imposed from t_k the
   10⁵-weighted excess outweighs tracking and the controller chases the gust.
 
@@ -102,6 +103,7 @@ from .control import (
 )
 from .estimators import Estimate, Estimator, ExactSensors, Sensing, WindEstimator
 from .guess import Guess, initial_guess
+from .margins import sized_for
 from .problem import MPCTuning, TrackingProblem
 from .trajectory import TrajectoryResult, solve_trajectory
 
@@ -672,6 +674,7 @@ def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning
     """
     steps = _whole_steps(problem.duration, problem.step, "duration")
     _whole_steps(settings.horizon, problem.step, "horizon")
+    settings = sized_for(settings, problem, plant)  # the back-off's σ: the plant's turbulence unless stated
     links = problem.system.cable.links
     sensors = ExactSensors(plant, links) if sensors is None else sensors
     estimator = WindEstimator(settings, problem, plant) if estimator is None else estimator

@@ -13,21 +13,28 @@ from typing import Callable
 
 import numpy as np
 
-from ..checks import SOLVER_OPTIONS
+from ..checks import BACKOFF, SOLVER_OPTIONS
 from ..errors import ScenarioError, ScenarioValueError, SolveError
 from ..model.state import CableState
 from ..simulation.plant import Plant, PlantState, resample_cable
+from ..simulation.turbulence import DrydenScales
 from .problem import MPCTuning
 
 WIND_MODES = ("mean", "estimate", "air_data", "true")
 CONTROLLER_TUNING = MPCTuning(tr_init=2, tau=5.0)
-"""The controller's default tuning: the optimiser's, except that the CVs' reference trajectories
-start at every solve from the value measured (TR_INIT=2) and close onto the band with TAU = 5 s.
+"""The controller's default tuning: the optimiser's, except that a CV measured outside its band
+is led back onto it from the value measured (TR_INIT=2 with TR_OPEN=0, at that solve) with
+TAU = 5 s; one inside keeps its band (:func:`~gekko_tow.optimisation.transcription.tr_init_at`).
 With the full band from t_k (TR_INIT=0) a gust that takes V_a or γ_a out of its band makes the
 10⁵-weighted penalty outweigh tracking, and the controller chases the gust: in moderate
 turbulence it tracked no better than the open-loop plan (README, closed loop)."""
 SETTLE_TIME = 20.0  # s: the start transient (a fly-in state is not on the path's velocity) is over by then
 MEASURED_CVS = ("airspeed", "flight_path_angle")
+DEFAULT_BACKOFF = 0.5
+"""k of :attr:`ClosedLoopSettings.backoff`, measured (``benchmarks/backoff.py``, the orbit, 3 seeds):
+in moderate turbulence k = 0.5 keeps the closed loop's RMS (11.7 m against 11.7 m at k = 0 and
+13.2 m open loop) and cuts its time outside a limit from 14.5 % to 8.7 % (open loop 17 %); k ≥ 0.75
+reaches ≤ 5 % but tracks no better than the open loop (docs/tutorials/turbulence.md)."""
 
 
 @dataclass(frozen=True)
@@ -53,6 +60,13 @@ class ClosedLoopSettings:
         horizon; None holds it (see the module docstring).
     solver_options : tuple of str
         IPOPT options of the re-solves (the first solve keeps the optimiser's).
+    backoff : float
+        k: the controller plans against every band tightened by k·σ at each end, σ the spread
+        gusts give that variable (:mod:`~gekko_tow.optimisation.margins`); 0: the true bands
+        (default :data:`~gekko_tow.optimisation.control.DEFAULT_BACKOFF`).
+    gusts : DrydenScales or None
+        The turbulence σ is sized for; None: calm (no back-off), except that
+        :func:`~gekko_tow.optimisation.closed_loop.fly_closed_loop` takes the plant's.
     """
 
     horizon: float = 30.0
@@ -63,6 +77,8 @@ class ClosedLoopSettings:
     feedback: float = 1.0
     gust_memory: float | None = None
     solver_options: tuple = ("mu_strategy adaptive",)
+    backoff: float = DEFAULT_BACKOFF
+    gusts: DrydenScales | None = None
 
     def __post_init__(self):
         if self.wind not in WIND_MODES:
@@ -84,6 +100,10 @@ class ClosedLoopSettings:
                                 f"or a finite number > 0")
         object.__setattr__(self, "solver_options", SOLVER_OPTIONS.check(
             "ClosedLoopSettings.solver_options", self.solver_options, ScenarioValueError))
+        object.__setattr__(self, "backoff", BACKOFF.check("ClosedLoopSettings.backoff", self.backoff,
+                                                          ScenarioValueError))
+        if self.gusts is not None and not isinstance(self.gusts, DrydenScales):
+            raise ScenarioValueError("ClosedLoopSettings.gusts", self.gusts, "is not DrydenScales or None")
 
 
 @dataclass(frozen=True)
