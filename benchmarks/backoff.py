@@ -134,7 +134,7 @@ def run(out_dir: str, grid: dict, seeds: int, laps: float, jobs: int, quick: boo
     if jobs <= 1:
         flown = [function(job) for function, job in work]
     else:
-        with gt.WorkerPool(jobs) as pool:
+        with gt.study.WorkerPool(jobs) as pool:
             flown = [f.result() for f in concurrent.futures.as_completed(
                 [pool.submit(function, job) for function, job in work])]
     trade, spread = tables(flown, problem, settings)
@@ -145,15 +145,15 @@ def run(out_dir: str, grid: dict, seeds: int, laps: float, jobs: int, quick: boo
             f"per turbulence; means over seeds, worst excursions the worst.  {len(work)} flights in "
             f"{time.perf_counter() - began:.0f} s wall with {jobs} job(s); load average at the end "
             f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on {os.cpu_count()} cores.")
-    with gt.staged_output(out_dir) as scratch:
+    with gt.study.staged_output(out_dir) as scratch:
         trade.to_csv(scratch / "backoff_table.csv", index=False)
         spread.to_csv(scratch / "backoff_spread.csv", index=False)
         fig = plot_backoff_tradeoff(trade, title=f"margins for gusts: orbit, {seeds} seed(s), {tuning.backend}")
         fig.savefig(scratch / "backoff_tradeoff.png", dpi=110)
         text = "\n".join(["# Margins for gusts: tracking against time outside a limit", "",
-                          gt.markdown_table(trade, HEADERS), "", note, "",
+                          gt.study.markdown_table(trade, HEADERS), "", note, "",
                           "## The spread the margins assume against the plant's (open loop)", "",
-                          gt.markdown_table(spread), "", "![trade-off](backoff_tradeoff.png)", ""])
+                          gt.study.markdown_table(spread), "", "![trade-off](backoff_tradeoff.png)", ""])
         (scratch / "backoff.md").write_text(text, encoding="utf-8")
     print(text)
     return trade
@@ -163,11 +163,11 @@ def merged(out_dir: str, dirs) -> pd.DataFrame:
     """Only the table and figure of earlier runs' tables together (no flight)."""
     trade = _sorted(pd.concat([pd.read_csv(f"{d}/backoff_table.csv") for d in dirs],
                               ignore_index=True).fillna({"closed_worst_limit": ""}))
-    with gt.staged_output(out_dir) as scratch:
+    with gt.study.staged_output(out_dir) as scratch:
         trade.to_csv(scratch / "backoff_table.csv", index=False)
         plot_backoff_tradeoff(trade, title="margins for gusts: orbit, casadi").savefig(
             scratch / "backoff_tradeoff.png", dpi=110)
-        text = "\n".join(["# Margins for gusts (merged runs)", "", gt.markdown_table(trade, HEADERS), "",
+        text = "\n".join(["# Margins for gusts (merged runs)", "", gt.study.markdown_table(trade, HEADERS), "",
                           f"Rows from {', '.join(dirs)}.", "", "![trade-off](backoff_tradeoff.png)", ""])
         (scratch / "backoff.md").write_text(text, encoding="utf-8")
     print(text)
@@ -205,4 +205,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(gt.run_script(main))
+    sys.exit(gt.study.run_script(main))

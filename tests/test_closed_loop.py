@@ -220,6 +220,7 @@ def test_the_loop_from_its_parts_is_fly_closed_loop():
 
     import gekko_tow as gt
     from gekko_tow.optimisation.closed_loop import CONTROLLER_TUNING
+    from gekko_tow.optimisation.margins import sized_for
 
     problem = TrackingProblem(SYSTEM, PATH, WIND, 6.0, p_m0=(-67.0, 55.0, -157.0), v_m0=(-9.4, -7.3, 2.0))
     field = DrydenTurbulence(DrydenScales.low_altitude(100.0, "moderate"), WIND, seed=1)
@@ -238,6 +239,7 @@ def test_the_loop_from_its_parts_is_fly_closed_loop():
         def step(self, readings, flown):
             return dataclasses.replace(self.inner.step(readings, flown), parameters={"drogue_cd": 0.42})
 
+    settings = sized_for(settings, problem, plant)  # the back-off's σ, as fly_closed_loop sizes it
     sensors, estimator = gt.ExactSensors(plant, problem.system.cable.links), Labelled()
     flight = gt.Flight(plant, start.plant_state, problem.path, problem.step)
     with start.controller(problem, tuning, settings) as controller:
