@@ -90,10 +90,12 @@ def test_fly_end_to_end_prints_each_step_and_writes_the_flight(capsys, tmp_path)
 
 
 def test_a_band_left_is_stated_and_fails_only_with_strict(capsys, tmp_path):
-    """From the paper's start the mothership climbs out of its flight-path-angle band (a soft limit):
-    exit code 0, the excursion stated (worst, when, where, time outside); --strict makes it 1."""
+    """From the paper's start, in a 2 m/s updraft the controller is not told, the mothership climbs out of
+    its flight-path-angle band (a soft limit): exit code 0, the excursion stated (worst, when, where, time
+    outside); --strict makes it 1."""
     scenario = _scenario(tmp_path, "soft")
-    assert cli.main(["fly", scenario, *QUICK, "--out", str(tmp_path / "a")]) == 0
+    updraft = ["--plant-wind", "0,0,-2"]
+    assert cli.main(["fly", scenario, *QUICK, *updraft, "--out", str(tmp_path / "a")]) == 0
     printed = capsys.readouterr().out
     assert "closed_loop: RMS error" in printed and "real-time factor median" in printed
     line = next(x for x in printed.splitlines() if x.strip().startswith("flight_path_angle:"))
@@ -102,7 +104,7 @@ def test_a_band_left_is_stated_and_fails_only_with_strict(capsys, tmp_path):
     assert table.loc["flight_path_angle", "broken"] and not table.loc["flight_path_angle", "hard"]
     assert table.loc["flight_path_angle", "time_outside_s"] > 0 and not table["broken"].drop("flight_path_angle").any()
     assert "flight_path_angle" in (tmp_path / "a" / "soft_fly_summary.md").read_text(encoding="utf-8")
-    assert cli.main(["fly", scenario, *QUICK, "--strict", "--out", str(tmp_path / "b")]) == 1
+    assert cli.main(["fly", scenario, *QUICK, *updraft, "--strict", "--out", str(tmp_path / "b")]) == 1
     err = capsys.readouterr().err.strip()
     assert "--strict: the closed loop left a limit by more than 1 % of its band (flight_path_angle)" in err
 
