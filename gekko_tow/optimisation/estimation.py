@@ -19,7 +19,7 @@ inside a dead-band of ``gap_sigmas`` σ (GEKKO's MEAS_GAP) and grows only linear
 GNSS glitch pulls on the fit with a bounded force.  The mothership's measured acceleration drives
 the model (eq. 12).
 
-:class:`EstimatorSettings` (how it runs), :class:`Estimate` (one step's result),
+:class:`EstimatorSettings` (how it runs), :class:`MovingHorizonEstimate` (one step's result),
 :func:`estimator_for` (the back end's estimator) and :func:`measurement_for` (the controller's
 :class:`~gekko_tow.optimisation.control.Measurement` from the readings and the estimate).
 """
@@ -162,7 +162,7 @@ class Prior:
 
 
 @dataclass(frozen=True)
-class Estimate:
+class MovingHorizonEstimate:
     """One estimator step: what it makes of the readings up to ``time``.
 
     Parameters
@@ -223,7 +223,7 @@ def estimator_for(system: TowSystem, model: CableModel = CableModel(slack="tensi
     Returns
     -------
     object
-        The back end's ``Estimator``: ``step(readings) -> Estimate``, ``close()``; a context manager.
+        The back end's ``Estimator``: ``step(readings) -> MovingHorizonEstimate``, ``close()``; a context manager.
     """
     for name, value, kind in (("system", system, TowSystem), ("model", model, CableModel),
                               ("settings", settings, EstimatorSettings), ("prior", prior, Prior)):
@@ -232,14 +232,14 @@ def estimator_for(system: TowSystem, model: CableModel = CableModel(slack="tensi
     return backend(settings.backend).Estimator(system, model, settings, prior)
 
 
-def measurement_for(readings: Readings, estimate: Estimate) -> Measurement:
+def measurement_for(readings: Readings, estimate: MovingHorizonEstimate) -> Measurement:
     """The controller's measurement at ``readings.time``: the mothership and the cable as the
     estimate has them (a GNSS glitch does not reach the controller), the air data as read.
 
     Parameters
     ----------
     readings : Readings
-    estimate : Estimate
+    estimate : MovingHorizonEstimate
         Of the same time, with a cable state (``estimate.ready``).
 
     Returns

@@ -46,7 +46,7 @@ from ....model.state import CableState
 from ....model.system import TowSystem
 from ....simulation.equilibrium import quasi_static_cable
 from ....simulation.sensors import Readings
-from ...estimation import Estimate, EstimatorSettings, Prior
+from ...estimation import EstimatorSettings, MovingHorizonEstimate, Prior
 from .builder import add_cable, add_mothership
 from .runner import new_model, solve
 
@@ -79,7 +79,7 @@ class Estimator:
         self.m = new_model("tow_mhe")
         self.built, self.started = False, False
         cd, cl, factor = prior.coefficients(system)
-        self.last = Estimate(np.nan, np.array(prior.wind, dtype=float), cd, cl, factor, np.full(3, np.nan),
+        self.last = MovingHorizonEstimate(np.nan, np.array(prior.wind, dtype=float), cd, cl, factor, np.full(3, np.nan),
                              np.full(3, np.nan), None, 0.0, None, "no reading yet", False, 0)
 
     # -- the model -------------------------------------------------------------------------
@@ -182,7 +182,7 @@ class Estimator:
             a.value = values
 
     # -- one step ----------------------------------------------------------------------------
-    def step(self, readings: Readings) -> Estimate:
+    def step(self, readings: Readings) -> MovingHorizonEstimate:
         """Take the newest readings (one control step after the previous) and estimate.
 
         Parameters
@@ -191,7 +191,7 @@ class Estimator:
 
         Returns
         -------
-        Estimate
+        MovingHorizonEstimate
             The prior (no cable state) while the window fills; the previous estimate with
             ``fallback=True`` if the solve fails or overruns its budget.
         """
@@ -247,32 +247,32 @@ class Estimator:
         self.solves, self.since = self.solves + 1, 0
         return iterations + (report.iterations or 0)
 
-    def _estimate(self, readings: Readings, elapsed: float, iterations) -> Estimate:
+    def _estimate(self, readings: Readings, elapsed: float, iterations) -> MovingHorizonEstimate:
         ms, cable = self.ms, self.cable
         now = -2  # t_k: the grid's last point is the prediction step
         end = [float(_values(x)[now]) for x in (*ms.position, *ms.air_velocity)]
         wind = np.array([float(_values(w)[-1]) for w in self.wind])
         positions = np.array([[_values(x)[now] for x in joint] for joint in cable.positions])
         velocities = np.array([[_values(v)[now] for v in joint] for joint in cable.velocities])
-        return Estimate(readings.time, wind, float(_values(self.cd)[-1]), float(_values(self.cl)[-1]),
+        return MovingHorizonEstimate(readings.time, wind, float(_values(self.cd)[-1]), float(_values(self.cl)[-1]),
                         float(_values(self.factor)[-1]), np.array(end[:3]), np.array(end[3:]) + wind,
                         CableState(positions, velocities), elapsed, iterations, "Optimal Solution Found",
                         False, self.fallbacks)
 
-    def _filling(self, readings: Readings) -> Estimate:
+    def _filling(self, readings: Readings) -> MovingHorizonEstimate:
         last = self.last
-        return Estimate(readings.time, last.wind, last.drogue_cd, last.drogue_cl, last.cable_drag_factor,
+        return MovingHorizonEstimate(readings.time, last.wind, last.drogue_cd, last.drogue_cl, last.cable_drag_factor,
                         np.array(readings.mothership_position, dtype=float),
                         np.array(readings.mothership_velocity, dtype=float), None, 0.0, None,
                         f"filling the window ({len(self.readings)}/{self.readings.maxlen} readings)", False,
                         self.fallbacks)
 
-    def _fallback(self, readings: Readings, status: str, iterations, elapsed: float) -> Estimate:
+    def _fallback(self, readings: Readings, status: str, iterations, elapsed: float) -> MovingHorizonEstimate:
         """The previous estimate, at this step's time (its state as the previous step left it)."""
         last = self.last
         position = last.mothership_position if last.ready else np.array(readings.mothership_position, dtype=float)
         velocity = last.mothership_velocity if last.ready else np.array(readings.mothership_velocity, dtype=float)
-        return Estimate(readings.time, last.wind, last.drogue_cd, last.drogue_cl, last.cable_drag_factor,
+        return MovingHorizonEstimate(readings.time, last.wind, last.drogue_cd, last.drogue_cl, last.cable_drag_factor,
                         position, velocity, last.cable, elapsed, iterations, status, True, self.fallbacks)
 
     def close(self) -> None:
