@@ -28,6 +28,7 @@ from .errors import (
     SimulationError,
     SolveError,
     SolverTimeLimit,
+    WorkerDied,
 )
 from .interface.scenario import SimulationScenario, TrackingScenario, load_scenario
 from .interface.sweep import Sweep, SweepCase, load_sweep, run_sweep, solve_case, sweep_from_dict
@@ -70,6 +71,7 @@ from .optimisation.problem import MPCTuning, TrackingProblem
 from .optimisation.robust import RobustSolve, robust_solve
 from .optimisation.trajectory import TrajectoryResult, solve_trajectory, wind_continuation, with_wind
 from .reporting.flights import flight_table, write_flights
+from .reporting.jobs import JobEngine, job_batch
 from .reporting.markdown import markdown_table, staged_output
 from .reporting.study import (
     BEST_HEADERS,
@@ -78,7 +80,6 @@ from .reporting.study import (
     Case,
     Outcome,
     StudyResult,
-    WorkerPool,
     base_case,
     best_honest,
     best_section,
@@ -132,7 +133,7 @@ __all__ += [
     "NonPhysicalPlant", "Plant", "PlantState", "controller_for", "flight_start", "flight_table",
     "fly_closed_loop", "fly_open_loop", "resample_cable", "write_flights",
 ]
-__all__ += ["WorkerPool", "interrupts", "run_script"]
+__all__ += ["JobEngine", "WorkerDied", "interrupts", "job_batch", "run_script"]
 __all__ += ["BEST_HEADERS", "CONTINUED", "base_case", "best_honest", "best_section", "continue_in_wind",
             "integer_counts", "mark_best", "unsolved_status"]
 

@@ -339,6 +339,12 @@ class NonPhysicalPlant(SimulationError):
         return (type(self), (self.time, self.reason, self.frame))
 
 
+class WorkerDied(GekkoTowError, RuntimeError):
+    """The worker process running a job died before it returned — killed, out of memory, crashed —
+    on every attempt (:class:`~gekko_tow.reporting.jobs.JobEngine` runs a job whose worker dies once
+    more); its job has no result, and the others go on."""
+
+
 class Terminated(KeyboardInterrupt):
     """SIGTERM, raised by gekko-tow's handler so that it unwinds exactly like Ctrl-C (children
     killed, run folders and staged output removed); ``gekko-tow`` then exits with 143."""

@@ -13,7 +13,6 @@ gusts and the same plant from the same state.
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
 import dataclasses
 import sys
 import time
@@ -216,9 +215,11 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, se
         for job in jobs_list:
             done(_fly(job))
     else:
-        with gt.WorkerPool(jobs) as pool:
-            for future in concurrent.futures.as_completed([pool.submit(_fly, job) for job in jobs_list]):
-                done(future.result())
+        with gt.job_batch(jobs) as batch:
+            for job in jobs_list:
+                batch.submit(_fly, job)
+            for flight in batch:
+                done(flight.result())
     flown.sort(key=lambda item: (item[0], item[1], item[2]))
     flights = _rows(flown)
     table = summary_table(flights)

@@ -24,7 +24,6 @@ and our best honest Φ under the printed reading, with how it was found.
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
 import pickle
 import sys
 import time
@@ -189,17 +188,22 @@ def solve_all(jobs: list[Job], workers: int = 1, out=sys.stdout, cache: Path | N
             done[job.name] = _solve(job, done.get(job.warm))
             report(done[job.name])
         return done
-    with gt.WorkerPool(workers) as pool:
-        running = {}
-        while pending or running:
-            while len(running) < workers and (job := next_ready()) is not None:
-                running[pool.submit(_solve, job, done.get(job.warm))] = job
-            finished, _ = concurrent.futures.wait(running, return_when=concurrent.futures.FIRST_COMPLETED)
-            for future in finished:
-                solved = future.result()
-                del running[future]
-                done[solved.job.name] = solved
-                report(solved)
+    with gt.job_batch(workers) as batch:
+        running = 0
+
+        def submit_ready() -> None:  # at most `workers` at a time, so that list order decides what runs next
+            nonlocal running
+            while running < workers and (job := next_ready()) is not None:
+                batch.submit(_solve, job, done.get(job.warm))
+                running += 1
+
+        submit_ready()
+        for finished in batch:
+            solved = finished.result()
+            running -= 1
+            done[solved.job.name] = solved
+            report(solved)
+            submit_ready()
     return done
 
 

@@ -220,9 +220,19 @@ def test_a_cache_folder_that_cannot_be_made_is_refused_before_any_work(tmp_path,
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
 
 
-def test_cases_warm_started_from_a_result_are_run_and_counted_down(tmp_path, solves):
+def _instant_solve(case):
+    """study._solve with the stand-in solver, for the engine's worker processes (which import the
+    package afresh, so a monkeypatched solver does not reach them): (outcome, seconds)."""
+    return study.Outcome(case, instant_result(case.problem, case.tuning, case.guess)), 0.01
+
+
+def test_cases_warm_started_from_a_result_are_run_and_counted_down(tmp_path, solves, monkeypatch):
     """A case whose guess is a result (a continuation, a cross-check's warm start) is told apart by
     name: its tables have no truth value, so the countdown must not compare cases with ==."""
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import this file
+    monkeypatch.setattr(study, "_solve", _instant_solve)
     warm = gt.Case("given_wind5", gt.with_wind(PROBLEM, (0.0, 5.0, 0.0)), guess=instant_result(PROBLEM))
     outcomes, printed = run([gt.Case("given_wind0", PROBLEM), warm], ResultCache(tmp_path), jobs=2)
     assert [o.ok for o in outcomes] == [True, True]  # solved in the workers (two jobs: the cases come back as copies)

@@ -53,6 +53,7 @@ from ..optimisation.report import OPTIMISATION_LOG
 from ..optimisation.robust import robust_solve
 from ..optimisation.trajectory import solve_trajectory, solver_log
 from ..reporting.cache import ResultCache, default_cache_dir
+from ..reporting.jobs import shared_engine
 from ..reporting.markdown import markdown_table, staged_output
 from ..reporting.study import StudyResult, StudyRun, duration, interrupts, running_study
 from ..reporting.summary import summarize
@@ -397,7 +398,8 @@ def _reproduce(args) -> int:
           + ("--fresh: solving every case again" if args.fresh else f"re-using unchanged cases from {cache_dir}"),
           flush=True)
     entries = []
-    with staged_output(out) as scratch, _progress_log():
+    # One cluster of --jobs workers for every study's parallel cases, started when first needed.
+    with staged_output(out) as scratch, _progress_log(), shared_engine(args.jobs):
         for index, (name, module) in enumerate(modules.items()):
             measured = {n: _study_cost(cache, n, args.quick) for n in names[index:]}
             costs = {n: seconds for n, (seconds, _) in measured.items()}

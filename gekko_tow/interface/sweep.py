@@ -40,20 +40,15 @@ import hashlib
 import io
 import itertools
 import json
-import logging
 import math
 import os
 import re
-import shutil
-import signal
 import sys
-import tempfile
-import threading
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Callable
 
 import numpy as np
 import pandas as pd
@@ -69,12 +64,21 @@ from ..checks import (
     OrNone,
     typed_arguments,
 )
-from ..errors import LimitsViolated, ModelError, PoorLocalOptimum, ScenarioError, ScenarioValueError, SolveError
+from ..errors import (
+    LimitsViolated,
+    ModelError,
+    PoorLocalOptimum,
+    ScenarioError,
+    ScenarioValueError,
+    SolveError,
+    WorkerDied,
+)
 from ..files import read_text
 from ..model.system import check_keys, is_shipped_name, read_toml
 from ..model.table import cv_column
 from ..optimisation.robust import robust_solve
 from ..optimisation.trajectory import TrajectoryResult, solve_trajectory
+from ..reporting.jobs import CONNECT_TIMEOUT_S, JobEngine, default_workers, shared_engine_of, worker_name
 from ..reporting.summary import integer_counts, summarize
 from .scenario import TrackingScenario, scenario_from_dict, scenarios_dir
 
@@ -84,7 +88,6 @@ VIRTUAL = (WIND_SPEED, WIND_FROM, CABLE_LENGTH)  # keys a sweep understands beyo
 DEFAULT_WIND_FROM = 270.0  # deg: the paper's winds blow from the west
 TABLE, DEFINITION = "table.csv", "sweep.json"
 RETRIED = ("worker_died",)  # statuses a resumed sweep solves again: the case was not at fault
-CONNECT_TIMEOUT_S = 5.0  # s: default wait for an existing scheduler (a closed port answers at once)
 BINDING_SLACK = 0.005  # a CV binds when it comes this fraction of its band beyond the optimiser's narrowed band
 RESULT_COLUMNS = ("status", "error", "tracking_m2s", "tracking_rms_m", "tracking_max_m", "binding_limits",
                   "worst_excursion_opt_pct", "worst_excursion_replay_pct", "replay_drift_m", "iterations",
@@ -469,26 +472,6 @@ def _result_row(result: TrajectoryResult) -> dict:
             "replay_drift_m": row.get("replay_drift_m"), "iterations": row["iterations"]}
 
 
-def _worker_name() -> str:
-    try:
-        from distributed import get_worker
-        return get_worker().name if isinstance(get_worker().name, str) else str(get_worker().name)
-    except (ImportError, ValueError):
-        return f"pid{os.getpid()}"
-
-
-def _private_tempdir() -> Path | None:
-    """On a dask worker, GEKKO's run folders go into the worker's own directory."""
-    try:
-        from distributed import get_worker
-        folder = Path(get_worker().local_directory) / "gekko"
-    except (ImportError, ValueError):
-        return None
-    folder.mkdir(parents=True, exist_ok=True)
-    tempfile.tempdir = str(folder)
-    return folder
-
-
 @typed_arguments
 def solve_case(case: SweepCase) -> dict:
     """Solve and replay one case; its table row (without the axes).
@@ -506,9 +489,8 @@ def solve_case(case: SweepCase) -> dict:
     dict
         The result columns (RESULT_COLUMNS).
     """
-    folder = _private_tempdir()
     start = time.perf_counter()
-    row: dict[str, Any] = {"worker": _worker_name()}
+    row: dict[str, Any] = {"worker": worker_name()}
     try:
         scenario = case.scenario
         result = robust_solve(scenario.problem, scenario.tuning).result if scenario.robust else \
@@ -522,10 +504,6 @@ def solve_case(case: SweepCase) -> dict:
         row.update(status="solve_failed", error=" ".join(str(err).split()), iterations=err.iterations)
     except Exception as err:  # a bug, not the case's verdict: kept as a row all the same
         row.update(status="error", error=f"{type(err).__name__}: {' '.join(str(err).split())}")
-    finally:
-        if folder is not None:  # whatever a crashed solve left behind
-            for leftover in folder.iterdir():
-                shutil.rmtree(leftover, ignore_errors=True)
     row["wall_time_s"] = time.perf_counter() - start
     return row
 
@@ -676,21 +654,6 @@ def check_scheduler(address: Any) -> str:
     return address.strip()
 
 
-@contextlib.contextmanager
-def _workers_ignore_ctrl_c() -> Iterator[None]:
-    """Worker processes started meanwhile ignore SIGINT (a process started with it ignored keeps it so,
-    Python included): a terminal's Ctrl-C reaches the whole process group, and the driver alone
-    stops the sweep, closing the cluster, instead of every worker printing its traceback."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
 def _cell(value: Any) -> Any:
     return json.dumps(value) if isinstance(value, list) else value
 
@@ -737,7 +700,8 @@ class _Progress:
 def run_sweep(sweep: Sweep, out_dir: str | os.PathLike, *, scheduler: str | None = None,
               workers: int | None = None, solve: Callable[[SweepCase], dict] = solve_case,
               out=sys.stdout, connect_timeout: float = CONNECT_TIMEOUT_S) -> pd.DataFrame:
-    """Solve every case not yet in ``out_dir``'s table on dask.distributed; return the whole table.
+    """Solve every case not yet in ``out_dir``'s table on the job engine (dask.distributed,
+    :mod:`gekko_tow.reporting.jobs`); return the whole table.
 
     Everything is checked before anything is written: the arguments, what ``out_dir`` holds,
     and the scheduler, which must answer within ``connect_timeout``.
@@ -749,8 +713,10 @@ def run_sweep(sweep: Sweep, out_dir: str | os.PathLike, *, scheduler: str | None
     out_dir : str or os.PathLike
         Where ``table.csv`` is appended (and resumed from).
     scheduler : str, optional
-        Address of an existing dask scheduler (``tcp://host:8786``); by default a LocalCluster
-        of ``workers`` single-threaded worker processes.
+        Address of an existing dask scheduler (``tcp://host:8786``); by default a local cluster
+        of ``workers`` single-threaded worker processes (inside
+        :func:`~gekko_tow.reporting.jobs.shared_engine` of as many workers, as in ``gekko-tow
+        reproduce``, that one).
     workers : int, optional
         Workers of the local cluster (default: one per core, at most 64), in [1, 64].
     solve : callable
@@ -771,9 +737,6 @@ def run_sweep(sweep: Sweep, out_dir: str | os.PathLike, *, scheduler: str | None
         For a bad argument, an ``out_dir`` holding another sweep's table, or a scheduler that
         does not answer; nothing is written then.
     """
-    from dask import config
-    from distributed import Client, KilledWorker, LocalCluster, as_completed
-
     OrNone(JOBS).check("run_sweep.workers", workers, ScenarioValueError)
     CONNECT_TIMEOUT.check("run_sweep.connect_timeout", connect_timeout, ScenarioValueError)
     if scheduler is not None:
@@ -794,51 +757,31 @@ def run_sweep(sweep: Sweep, out_dir: str | os.PathLike, *, scheduler: str | None
         _start_table(table, rejected, out)
         _report_start(sweep, table, earlier, rejected, todo, out)
         return table.latest()
-    scratch = out_dir / ".dask"
-    fresh = not os.path.lexists(out_dir)  # the local cluster's scratch folder creates it
-    cluster = client = None
-    started = False
-    # One retry when a worker dies (it may not have been the case); then the case is a row.
-    with config.set({"distributed.scheduler.allowed-failures": 1}):
+    with contextlib.ExitStack() as stack:
+        engine = shared_engine_of(workers or default_workers()) if scheduler is None else None
+        if engine is None:  # GEKKO's run folders of a local cluster go below out_dir, in .dask
+            engine = stack.enter_context(JobEngine(workers, scheduler=scheduler, scratch=out_dir / ".dask",
+                                                   connect_timeout=connect_timeout))
         try:
-            if scheduler is None:
-                with _workers_ignore_ctrl_c():
-                    cluster = LocalCluster(n_workers=workers or min(os.cpu_count() or 1, JOBS.high),
-                                           threads_per_worker=1, processes=True, dashboard_address=None,
-                                           local_directory=str(scratch), silence_logs=logging.CRITICAL)
-                client = Client(cluster)
-            else:
+            engine.start()
+        except ScenarioValueError as err:
+            raise err.renamed({"scheduler": "run_sweep.scheduler"}) from None
+        _start_table(table, rejected, out)
+        _report_start(sweep, table, earlier, rejected, todo, out)
+        print(f"solving on {engine.where}", file=out, flush=True)
+        progress = _Progress(len(sweep.cases), len(sweep.cases) - len(todo), out)
+        with engine.batch() as batch:
+            for case in todo:
+                batch.submit(solve, case, tag=case)
+            for job in batch:
                 try:
-                    client = Client(scheduler, timeout=connect_timeout)
-                except (OSError, TimeoutError) as err:
-                    raise ScenarioValueError("run_sweep.scheduler", scheduler, f"did not answer within "
-                                             f"connect_timeout = {connect_timeout:g} s "
-                                             f"({' '.join(str(err).split())[:120]})") from None
-            _start_table(table, rejected, out)
-            started = True
-            _report_start(sweep, table, earlier, rejected, todo, out)
-            where = f"local cluster of {len(cluster.workers)} workers" if cluster is not None else scheduler
-            print(f"solving on {where}", file=out, flush=True)
-            progress = _Progress(len(sweep.cases), len(sweep.cases) - len(todo), out)
-            futures = {client.submit(solve, case, key=f"case-{case.case_id}", pure=False): case for case in todo}
-            for future in as_completed(futures):
-                case = futures[future]
-                try:
-                    row = future.result()
-                except KilledWorker:
+                    row = job.result()
+                except WorkerDied:
                     row = {"status": "worker_died", "error": "the worker solving this case died", "wall_time_s": 0.0}
                 except Exception as err:  # anything else the engine raises for one case
                     row = {"status": "error", "error": f"{type(err).__name__}: {err}", "wall_time_s": 0.0}
-                table.append(case, row)
-                threads = client.nthreads()
-                running = sum(min(len(tasks), threads.get(w, 1)) for w, tasks in client.processing().items())
-                progress.finished(case, row, running)
-        finally:
-            if client is not None:
-                client.close()
-            if cluster is not None:
-                cluster.close()
-            shutil.rmtree(scratch if started or not fresh else out_dir, ignore_errors=True)
+                table.append(job.tag, row)
+                progress.finished(job.tag, row, engine.running())
     return table.latest()
 
 

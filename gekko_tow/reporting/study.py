@@ -1,17 +1,15 @@
 """Running a study's cases: progress on the terminal, parallel processes, failures kept.
 
-A case that fails (the solver gives up, the trajectory breaks its limits) is
-reported with its status and does not stop the others.  An interrupt (Ctrl-C,
-or SIGTERM as :class:`~gekko_tow.errors.Terminated`) stops them all: queued
-cases are cancelled and the worker processes are terminated, each killing its
-``apm`` and removing its run folder before it exits.
+A case that fails (the solver gives up, the trajectory breaks its limits, its worker process
+dies) is reported with its status and does not stop the others.  Cases run in parallel on the
+job engine (:mod:`gekko_tow.reporting.jobs`, the one ``gekko-tow sweep`` runs on); an interrupt
+(Ctrl-C, or SIGTERM as :class:`~gekko_tow.errors.Terminated`) stops them all: queued cases are
+dropped and busy workers end at once, their ``apm`` with them, their run folders removed.
 """
 from __future__ import annotations
 
-import concurrent.futures
 import contextlib
 import contextvars
-import os
 import signal
 import sys
 import threading
@@ -23,12 +21,13 @@ from typing import Callable, Iterator
 import pandas as pd
 
 from ..checks import typed_arguments
-from ..errors import ScenarioError, SolveError, Terminated
+from ..errors import ScenarioError, SolveError, Terminated, WorkerDied
 from ..optimisation.problem import MPCTuning, TrackingProblem
 from ..optimisation.robust import robust_solve
 from ..optimisation.trajectory import TrajectoryResult, solve_trajectory
 from ..simulation.replay import BAND_TOLERANCE, DRIFT_LIMIT_M
 from .cache import ResultCache
+from .jobs import job_batch
 from .markdown import markdown_table, staged_output
 from .summary import integer_counts, paper_results, summarize
 
@@ -105,100 +104,6 @@ def _solve(case: Case) -> tuple[Outcome, float]:
     except SolveError as err:
         outcome = Outcome(case, None, str(err))
     return outcome, time.perf_counter() - start
-
-
-WORKER_EXIT_S = 5.0  # how long terminated workers get to clean up before they are killed
-_solving = False     # in a worker process: a case is being solved (its cleanup must run)
-_stopping = False    # in a worker process: SIGTERM has arrived; take no further case
-
-
-def _start_worker() -> None:
-    """Worker processes leave Ctrl-C to the parent (a terminal sends it to all of them) and
-    turn SIGTERM, which the parent sends to stop them, into :class:`Terminated`."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _worker_terminated)
-
-
-def _worker_terminated(signum, frame) -> None:
-    global _stopping
-    if _stopping:
-        return
-    _stopping = True
-    if _solving:
-        raise Terminated()
-    os._exit(128 + signum)  # idle: nothing to clean up
-
-
-def _in_worker(function: Callable, *args):
-    global _solving
-    if _stopping:
-        os._exit(128 + signal.SIGTERM)
-    _solving = True
-    try:
-        return function(*args)
-    except Terminated:
-        # apm was killed and the run folder removed on the way here; exit without a result.
-        os._exit(128 + signal.SIGTERM)
-    finally:
-        _solving = False
-
-
-def _stop(pool: concurrent.futures.ProcessPoolExecutor) -> None:
-    """Cancel the queued jobs; terminate the workers, then kill any still alive after WORKER_EXIT_S."""
-    # The executor offers no public handle on its processes (and drops it once it is broken).
-    workers = list((pool._processes or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for worker in workers:
-        worker.terminate()
-    deadline = time.monotonic() + WORKER_EXIT_S
-    for worker in workers:
-        worker.join(max(0.0, deadline - time.monotonic()))
-        if worker.is_alive():
-            worker.kill()
-            worker.join()
-
-
-class WorkerPool:
-    """Processes for a study's independent jobs that an interrupt stops cleanly.
-
-    Use it as a context manager and :meth:`submit` jobs.  When the ``with`` block ends in an
-    exception (Ctrl-C, SIGTERM as :class:`~gekko_tow.errors.Terminated`, an error), the queued
-    jobs are cancelled and the workers terminated: each running job unwinds (killing its
-    ``apm``, removing its run folder), and a worker still alive after :data:`WORKER_EXIT_S`
-    is killed.  Workers ignore Ctrl-C, which a terminal also sends them: the parent decides.
-
-    Parameters
-    ----------
-    jobs : int
-        Processes.
-    """
-
-    def __init__(self, jobs: int):
-        self._pool = concurrent.futures.ProcessPoolExecutor(jobs, initializer=_start_worker)
-
-    def submit(self, function: Callable, *args) -> concurrent.futures.Future:
-        """Run ``function(*args)`` in a worker (both picklable).
-
-        Parameters
-        ----------
-        function : callable
-        *args
-            Its arguments.
-
-        Returns
-        -------
-        concurrent.futures.Future
-        """
-        return self._pool.submit(_in_worker, function, *args)
-
-    def __enter__(self) -> WorkerPool:
-        return self
-
-    def __exit__(self, kind, value, traceback) -> None:
-        if kind is None:
-            self._pool.shutdown()
-        else:
-            _stop(self._pool)
 
 
 @contextlib.contextmanager
@@ -354,8 +259,9 @@ class _Estimate:
 def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]:
     """Solve every case (``jobs`` processes at a time), printing each start and finish.
 
-    A :class:`SolveError` (failed solve, or limits violated) becomes a failed :class:`Outcome`,
-    so one bad case does not cost the others.  Inside :func:`running_study` (as ``gekko-tow
+    A :class:`SolveError` (failed solve, or limits violated) or, with ``jobs`` > 1, the death of
+    the worker process solving it (:class:`~gekko_tow.errors.WorkerDied`) becomes a failed
+    :class:`Outcome`, so one bad case does not cost the others.  Inside :func:`running_study` (as ``gekko-tow
     reproduce`` runs a study) a case kept in the run's cache is re-used instead of solved (and
     says so), every solved case is kept, and an ETA line for the study and the whole run is
     printed at the start and after every case.
@@ -365,7 +271,8 @@ def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]
     cases : list of Case
         The cases, independent of each other.
     jobs : int
-        Processes at a time; 1 solves in this process.
+        Processes at a time, on the job engine (:func:`~gekko_tow.reporting.jobs.job_batch`: the
+        run's shared cluster inside ``gekko-tow reproduce``); 1 solves in this process.
     out : file-like
         Where progress lines go.
 
@@ -397,7 +304,7 @@ def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]
     estimate = _Estimate(run, todo, jobs) if run is not None and todo else None
     left = list(todo)
 
-    def finished(outcome: Outcome, seconds: float) -> None:
+    def finished(outcome: Outcome, seconds: float | None) -> None:
         if outcome.ok:
             r = outcome.result
             drift = f", replay drift {r.replay.drift_m:.3f} m" if r.replay else ""
@@ -409,10 +316,10 @@ def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]
                     f"cannot be written); the next run solves it again")
         else:
             say(f"{outcome.case.name}: FAILED — {outcome.error}")
-            if cache is not None:
+            if cache is not None and seconds is not None:
                 cache.record(f"case:{run.study}/{outcome.case.name}", seconds)
         left[:] = [c for c in left if c.name != outcome.case.name]  # by name: a warm start's tables have no ==
-        if estimate is not None:
+        if estimate is not None and seconds is not None:
             estimate.finished(outcome.case, seconds)
             if left:
                 say(estimate.line(left))
@@ -426,12 +333,15 @@ def run_cases(cases: list[Case], jobs: int = 1, out=sys.stdout) -> list[Outcome]
             outcomes[case.name] = outcome
             finished(outcome, seconds)
     elif todo:
-        with WorkerPool(jobs) as pool:
-            futures = [pool.submit(_solve, case) for case in todo]
+        with job_batch(jobs) as batch:
             for case in todo:
+                batch.submit(_solve, case, tag=case)
                 say(f"{case.name}: queued")
-            for future in concurrent.futures.as_completed(futures):
-                outcome, seconds = future.result()
+            for job in batch:
+                try:
+                    outcome, seconds = job.result()
+                except WorkerDied as err:  # no time measured: none is recorded
+                    outcome, seconds = Outcome(job.tag, None, str(err)), None
                 outcomes[outcome.case.name] = outcome
                 finished(outcome, seconds)
     return [outcomes[case.name] for case in cases]
