@@ -78,8 +78,8 @@ class Job:
         from distributed import KilledWorker
 
         if isinstance(self._error, KilledWorker):
-            raise WorkerDied(f"the worker process running {self.tag!r} died {WORKER_RETRIES + 1} times (killed, "
-                             f"out of memory or crashed); it has no result") from None
+            raise WorkerDied(f"the worker process running this job died {WORKER_RETRIES + 1} times (killed, out "
+                             f"of memory or crashed); it has no result") from None
         if self._error is not None:
             raise self._error
         return self._value

@@ -68,12 +68,17 @@ class ApmProcess(subprocess.Popen):
 
     def communicate(self, *args, **kwargs):
         try:
-            return super().communicate(*args, **kwargs)
+            out = super().communicate(*args, **kwargs)
         except BaseException as exc:
             if not isinstance(exc, subprocess.TimeoutExpired):  # GEKKO kills on MAX_TIME itself
                 self.kill()
                 self.wait()
             raise
+        _last_apm.returncode = self.returncode
+        return out
+
+
+_last_apm = threading.local()  # returncode: how this thread's last apm ended (negative: by that signal)
 
 
 # GEKKO calls ``subprocess.Popen``, ``PIPE``, ``TimeoutExpired``, ``call`` through its module's
@@ -138,6 +143,7 @@ def solve(m: GEKKO, *, keep_folder: bool = False, max_time: float | None = None,
     if max_iter is not None:
         m.options.MAX_ITER = max_iter
     log = io.StringIO()
+    _last_apm.returncode = None
     try:
         start = time.perf_counter()
         try:
@@ -145,11 +151,13 @@ def solve(m: GEKKO, *, keep_folder: bool = False, max_time: float | None = None,
                 m.solve(disp=True, debug=1)
         except Exception as exc:
             message = str(exc)
-            if not message.startswith(("@error", "Time Limit Exceeded")):
-                raise
-            raise _failure(message, log.getvalue(), folder, keep_folder) from exc
+            if message.startswith(("@error", "Time Limit Exceeded")):
+                raise _failure(message, log.getvalue(), folder, keep_folder) from exc
+            _check_not_killed(log.getvalue(), folder, keep_folder)
+            raise
         wall_time = time.perf_counter() - start
         text = log.getvalue()
+        _check_not_killed(text, folder, keep_folder)  # GEKKO may have read an earlier solve's files
         exits = _EXIT.findall(text)
         if m.options.APPSTATUS != 1 or (exits and exits[-1] not in _IPOPT_SUCCESS):
             raise _failure(f"APPSTATUS={m.options.APPSTATUS}", text, folder, keep_folder)
@@ -187,6 +195,15 @@ def _failure(message: str, log: str, folder: str, keep_folder: bool) -> SolveErr
     lines = [line.strip() for line in message.removeprefix("@error:").splitlines() if line.strip()]
     reason = ": ".join(lines[:2])
     return SolveError(exits[-1] if exits else reason, **common)
+
+
+def _check_not_killed(log: str, folder: str, keep_folder: bool) -> None:
+    """A SolveError if this thread's apm was ended by a signal (``kill -9``, the out-of-memory
+    killer): GEKKO then fails on missing files, or loads what an earlier solve left in the folder."""
+    code = getattr(_last_apm, "returncode", None)
+    if code is not None and code < 0:
+        raise SolveError(f"apm was killed by {signal.Signals(-code).name}", iterations=_iterations(log),
+                         run_folder=folder, folder_kept=keep_folder, log=log)
 
 
 def _objective(printed: list[str]) -> float | None:
