@@ -11,7 +11,8 @@ engine promises wherever a job runs:
   worker, since the death may not have been the job's doing; if that worker dies too,
   :meth:`Job.result` raises :class:`~gekko_tow.errors.WorkerDied` — a typed failure, not a hang;
 * Ctrl-C, which a terminal sends to the whole process group, is the driver's: local workers
-  ignore it.  When the engine closes on an interrupt (Ctrl-C, SIGTERM as
+  ignore it once started, and one that arrives while the cluster starts is acted on once it has.  When the
+  engine closes on an interrupt (Ctrl-C, SIGTERM as
   :class:`~gekko_tow.errors.Terminated`) or an error, the queued jobs are dropped and a local
   worker still running a job exits at once, its ``apm`` with it (``PR_SET_PDEATHSIG``), instead
   of solving on.
@@ -214,7 +215,7 @@ class JobEngine:
             # worker that dies takes no queued job down with it.
             settings = {"distributed.scheduler.allowed-failures": WORKER_RETRIES,
                         "distributed.scheduler.worker-saturation": 1.0, "temporary-directory": str(scratch)}
-            with config.set(settings), _ctrl_c_ignored():
+            with config.set(settings), _signals_held():
                 self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
                                              dashboard_address=None, local_directory=str(scratch),
                                              preload=[__name__], silence_logs=logging.CRITICAL)
@@ -357,18 +358,25 @@ def worker_name() -> str:
         return f"pid{os.getpid()}"
 
 
+_HELD = {signal.SIGINT, signal.SIGTERM}
+
+
 @contextlib.contextmanager
-def _ctrl_c_ignored() -> Iterator[None]:
-    """Worker processes started meanwhile ignore SIGINT (a process started with it ignored keeps it
-    so, Python included); a worker started later (after a death) is told so by :func:`dask_setup`."""
-    if threading.current_thread() is not threading.main_thread():
+def _signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM held back (blocked, not ignored) in the driver while the local cluster
+    starts, and delivered when it has, so the interrupt stops a whole cluster, not half a one (an
+    ignored Ctrl-C would be lost, and the run go on).  The workers start with no signal blocked
+    (multiprocessing's spawn clears the mask): one still importing when a terminal's Ctrl-C
+    reaches the process group prints its KeyboardInterrupt before it goes; from
+    :func:`dask_setup` on it ignores Ctrl-C."""
+    if not hasattr(signal, "pthread_sigmask"):
         yield
         return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _HELD)
 
 
 def _run(function: Callable, *args) -> Any:
