@@ -17,7 +17,6 @@ minus open loop in calm air, from 20 s on).  Figure: tracking against time outsi
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
 import dataclasses
 import os
 import sys
@@ -134,9 +133,10 @@ def run(out_dir: str, grid: dict, seeds: int, laps: float, jobs: int, quick: boo
     if jobs <= 1:
         flown = [function(job) for function, job in work]
     else:
-        with gt.study.WorkerPool(jobs) as pool:
-            flown = [f.result() for f in concurrent.futures.as_completed(
-                [pool.submit(function, job) for function, job in work])]
+        with gt.study.job_batch(jobs) as batch:
+            for function, job in work:
+                batch.submit(function, job)
+            flown = [finished.result() for finished in batch]
     trade, spread = tables(flown, problem, settings)
     load = os.getloadavg()
     note = (f"Orbit of the closed-loop study ({problem.duration:g} s, step {study.STEP:g} s), controller on the "

@@ -29,6 +29,7 @@ from .errors import (
     SimulationError,
     SolveError,
     SolverTimeLimit,
+    WorkerDied,
 )
 from .interface.scenario import SimulationScenario, TrackingScenario, load_scenario
 from .interface.sweep import Sweep, SweepCase, load_sweep, run_sweep, solve_case, sweep_from_dict
@@ -104,7 +105,7 @@ __all__ = [
     # errors
     "GekkoTowError", "LimitViolation", "LimitsViolated", "ModelError", "ModelFileError", "ModelValueError",
     "NonPhysicalPlant", "OrbitNotPeriodic", "PoorLocalOptimum", "ResultFileError", "ScenarioError",
-    "SimulationError", "SolveError", "SolverTimeLimit",
+    "SimulationError", "SolveError", "SolverTimeLimit", "WorkerDied",
 ]
 
 _ON_FIRST_USE = {"plots": ".reporting.plots", "study": ".study"}  # matplotlib; the harness

@@ -43,7 +43,7 @@ def test_the_top_level_holds_the_library_and_not_the_study_harness():
     assert len(gt.__all__) == len(set(gt.__all__)) and all(hasattr(gt, name) for name in gt.__all__)
     assert gt.study is gekko_tow.study and all(hasattr(gt.study, name) for name in gt.study.__all__)
     assert not set(gt.__all__) & set(gt.study.__all__)
-    assert {"run_cases", "Case", "WorkerPool", "markdown_table", "paper_results"} <= set(gt.study.__all__)
+    assert {"run_cases", "Case", "job_batch", "markdown_table", "paper_results"} <= set(gt.study.__all__)
     assert not [name for name in gt.__all__ if getattr(getattr(gt, name), "__module__", None) == harness.__name__]
     assert {"TrackingProblem", "MPCTuning", "load_system", "solve_trajectory", "TrajectoryResult",
             "fly_closed_loop", "Plant", "summarize", "SolveError"} <= set(gt.__all__)
