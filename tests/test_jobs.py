@@ -40,16 +40,16 @@ def _studies(tmp_path):
     (tmp_path / "tiny.toml").write_text(GRID)
 
     def cases(out_dir, *, quick=False, jobs=1):
-        outcomes = gt.run_cases([gt.Case("a", PROBLEM), gt.Case("b", gt.with_wind(PROBLEM, (0.0, 1.0, 0.0)))],
-                                jobs=jobs, out=sys.stdout)
+        cases = [gt.study.Case("a", PROBLEM), gt.study.Case("b", gt.with_wind(PROBLEM, (0.0, 1.0, 0.0)))]
+        outcomes = gt.study.run_cases(cases, jobs=jobs, out=sys.stdout)
         out_dir.mkdir()
-        return gt.StudyResult("cases", pd.DataFrame({"case": [o.case.name for o in outcomes]}), "# cases\n", [],
+        return gt.study.StudyResult("cases", pd.DataFrame({"case": [o.case.name for o in outcomes]}), "# cases\n", [],
                               all(o.ok for o in outcomes))
 
     def swept(out_dir, *, quick=False, jobs=1):
         table = gt.run_sweep(load_sweep(tmp_path / "tiny.toml"), out_dir / "sweep", workers=jobs, solve=_cheap,
                              out=sys.stdout)
-        return gt.StudyResult("swept", table, "# swept\n", [], bool((table["status"] == "ok").all()))
+        return gt.study.StudyResult("swept", table, "# swept\n", [], bool((table["status"] == "ok").all()))
 
     return {name: types.SimpleNamespace(TITLE=name, run=run) for name, run in (("cases", cases), ("swept", swept))}
 
@@ -94,8 +94,8 @@ def test_reproduce_runs_its_cases_and_its_sweeps_on_one_engine(tmp_path, monkeyp
 def test_a_worker_that_dies_is_a_failed_case_and_the_others_are_solved(monkeypatch):
     monkeypatch.setattr(study, "_solve", _instant_solve)
     start = time.perf_counter()
-    outcomes = gt.run_cases([gt.Case("a", PROBLEM), gt.Case("dies", PROBLEM), gt.Case("b", PROBLEM)], jobs=2,
-                            out=open(os.devnull, "w"))
+    cases = [gt.study.Case("a", PROBLEM), gt.study.Case("dies", PROBLEM), gt.study.Case("b", PROBLEM)]
+    outcomes = gt.study.run_cases(cases, jobs=2, out=open(os.devnull, "w"))
     assert [o.ok for o in outcomes] == [True, False, True]
     assert outcomes[1].error == ("the worker process running this job died 2 times (killed, out of memory or "
                                  "crashed); it has no result")
@@ -120,9 +120,9 @@ def test_a_killed_apm_is_a_failed_case_with_its_reason(tmp_path, monkeypatch):
             time.sleep(0.05)
 
     threading.Thread(target=kill_the_first_apm, daemon=True).start()
-    cases = [gt.Case("a", gt.TrackingProblem(PROBLEM.system, PROBLEM.path, (0.0, 0.0, 0.0), 12.0)),
-             gt.Case("b", gt.TrackingProblem(PROBLEM.system, PROBLEM.path, (0.0, 1.0, 0.0), 12.0))]
-    outcomes = gt.run_cases(cases, jobs=2, out=open(os.devnull, "w"))
+    cases = [gt.study.Case("a", gt.TrackingProblem(PROBLEM.system, PROBLEM.path, (0.0, 0.0, 0.0), 12.0)),
+             gt.study.Case("b", gt.TrackingProblem(PROBLEM.system, PROBLEM.path, (0.0, 1.0, 0.0), 12.0))]
+    outcomes = gt.study.run_cases(cases, jobs=2, out=open(os.devnull, "w"))
     assert killed and sorted(o.ok for o in outcomes) == [False, True]
     failed = next(o for o in outcomes if not o.ok)
     assert failed.error.startswith("solve failed: apm was killed by SIGKILL") and "run folder removed" in failed.error
