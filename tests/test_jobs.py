@@ -114,10 +114,12 @@ def test_a_killed_apm_is_a_failed_case_with_its_reason(tmp_path, monkeypatch):
         while time.monotonic() < deadline and not killed:
             apm = [pid for pid, name in descendants(os.getpid()).items() if name == "apm"]
             if apm:
-                time.sleep(0.5)  # well inside the solve
-                os.kill(apm[0], signal.SIGKILL)
-                killed.append(apm[0])
-            time.sleep(0.05)
+                try:
+                    os.kill(apm[0], signal.SIGKILL)  # at once: a loaded machine may not leave it half a second
+                    killed.append(apm[0])
+                except ProcessLookupError:  # it ended first (its COLDSTART pass): the next apm is killed
+                    pass
+            time.sleep(0.02)
 
     threading.Thread(target=kill_the_first_apm, daemon=True).start()
     cases = [gt.study.Case("a", gt.TrackingProblem(PROBLEM.system, PROBLEM.path, (0.0, 0.0, 0.0), 12.0)),
