@@ -719,8 +719,10 @@ def _fly(args) -> int:
     if args.estimator == "mhe":
         # The hook for the moving-horizon estimator: build it here from (problem, plant, settings)
         # and pass it to fly_closed_loop(..., estimator=...), as the wind estimator is by default.
-        raise _InputError("--estimator = 'mhe' is not available in this version: use --estimator none "
-                          "(the measured state and the wind --wind chooses)")
+        raise _InputError("--estimator = 'mhe' is not available in this version: the moving-horizon "
+                          "estimator is experimental (4-10 s a step, not real time; studies/estimation.py) "
+                          "and not in the loop yet; use --estimator none (the measured state and the wind "
+                          "--wind chooses)")
     out = None if args.out is None else _output_dir(args.out)
     scenario = load_scenario(args.scenario)
     if not isinstance(scenario, TrackingScenario):
