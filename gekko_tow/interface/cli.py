@@ -53,7 +53,7 @@ from ..optimisation.report import OPTIMISATION_LOG
 from ..optimisation.robust import robust_solve
 from ..optimisation.trajectory import solve_trajectory, solver_log
 from ..reporting.cache import ResultCache, default_cache_dir
-from ..reporting.jobs import shared_engine
+from ..reporting.jobs import default_workers, shared_engine
 from ..reporting.markdown import markdown_table, staged_output
 from ..reporting.study import StudyResult, StudyRun, duration, interrupts, running_study
 from ..reporting.summary import summarize
@@ -88,12 +88,6 @@ def _jobs(text: str) -> int:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
     return JOBS.check("--jobs", value, lambda _, value, problem, unit="": argparse.ArgumentTypeError(
         f"{value!r} {problem}"))
-
-
-def _cores() -> int:
-    """The cores this process may run on (its CPU affinity where the system has one), within --jobs' range."""
-    count = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    return max(JOBS.low, min(JOBS.high, count))
 
 
 def _output_dir(text: str, default: bool = False, option: str = "--out") -> Path:
@@ -153,7 +147,7 @@ def _parser() -> _Parser:
                            help="output directory (default: %(default)s)")
     reproduce.add_argument("--only", metavar="LIST",
                            help="comma-separated studies, e.g. sec3,sec5a (default: all available)")
-    reproduce.add_argument("--jobs", metavar="N", type=_jobs, default=_cores(),
+    reproduce.add_argument("--jobs", metavar="N", type=_jobs, default=default_workers(),
                            help="solver processes at a time (default: this machine's cores, %(default)s)")
     reproduce.add_argument("--quick", action="store_true",
                            help="fewer cases and looser tolerances: a smoke test, not for conclusions")
