@@ -354,8 +354,43 @@ _FLIGHT_COLUMNS = (TIME, "tracking_error_m")  # what every flown table has
 _STEP_COLUMNS = (TIME, "solve_time_s", "solver_time_s", "iterations", "status", "fallback")
 
 
-def _folder(method: str, directory) -> Path:
-    return Path(FilePath("a folder").check(f"FlightResult.{method}.directory", directory, ScenarioValueError))
+def saved_folder(owner: str, method: str, directory) -> Path:
+    """``directory`` of ``owner.method`` (``"FlightResult"``, ``"save"``) as a path, refused in one line if not one."""
+    return Path(FilePath("a folder").check(f"{owner}.{method}.directory", directory, ScenarioValueError))
+
+
+def open_saved_folder(folder: Path, index: str) -> None:
+    """Make ``folder`` ready for a save: a directory (created), its index file ``index`` removed
+    first, so that the old tables' stamps never describe the new tables."""
+    if folder.exists() and not folder.is_dir():
+        raise ResultFileError(f"{folder}: exists and is not a directory; save() writes a folder")
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / index).unlink(missing_ok=True)
+
+
+def write_index(folder: Path, index: str, data: dict) -> None:
+    """Write a save's index file last, through a temporary name: an interrupted save is never loaded."""
+    temporary = folder / f".{index}.tmp"
+    temporary.write_text(json.dumps(data, indent=1, ensure_ascii=False), encoding="utf-8")
+    temporary.replace(folder / index)
+
+
+def read_index(folder: Path, index: str, what: str, title: str, form: str, version: int):
+    """A saved folder's index file read carefully and its format and version checked.
+
+    Returns ``(data, fail)``: the index as a dict, and ``fail(detail)``, the one-line
+    ResultFileError naming the index file, for the caller's own checks.  ``what`` names the
+    file (``"saved result"``), ``title`` what the index must be (``"saved trajectory result"``).
+    """
+    path = folder / index
+    fail = lambda detail: ResultFileError(f"{path}: {detail}")  # noqa: E731
+    try:
+        data = json.loads(read_text(path, what, TABLE_BYTES, fail))
+    except (json.JSONDecodeError, RecursionError) as err:
+        raise fail(f"not a {title} (invalid JSON: {err})") from None
+    if not isinstance(data, dict) or data.get("format") != form or data.get("version") != version:
+        raise fail(f"not a {title} of format {form!r} version {version}")
+    return data, fail
 
 
 def save_flight(flight, directory) -> Path:
@@ -383,21 +418,16 @@ def save_flight(flight, directory) -> Path:
     ResultFileError
         If ``directory`` exists and is not a directory, or cannot be written.
     """
-    folder = _folder("save", directory)
-    if folder.exists() and not folder.is_dir():
-        raise ResultFileError(f"{folder}: exists and is not a directory; save() writes a folder")
+    folder = saved_folder("FlightResult", "save", directory)
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        (folder / FLIGHT_JSON).unlink(missing_ok=True)  # the old tables' stamps go first
+        open_saved_folder(folder, FLIGHT_JSON)
         data = {"format": FLIGHT_FORMAT, "version": FLIGHT_VERSION,
                 "tables": {"flight": write_table(flight.flight, folder / FLIGHT_CSV),
                            "steps": write_table(flight.steps, folder / STEPS_CSV)},
                 "label": flight.label, "step": _plain(flight.step), "stopped": flight.stopped,
                 "bands": {name: [_plain(b.low), _plain(b.high)] for name, b in flight.bands.items()},
                 "info": {str(k): _plain(v) for k, v in flight.info.items()}}
-        temporary = folder / f".{FLIGHT_JSON}.tmp"
-        temporary.write_text(json.dumps(data, indent=1, ensure_ascii=False), encoding="utf-8")
-        temporary.replace(folder / FLIGHT_JSON)
+        write_index(folder, FLIGHT_JSON, data)
     except OSError as err:
         raise ResultFileError(f"{folder}: cannot save the flight: {err.strerror or err}") from None
     return folder
@@ -427,15 +457,8 @@ def load_flight(directory) -> dict:
     ResultFileError
         One line naming the file and what is wrong.
     """
-    folder = _folder("load", directory)
-    path = folder / FLIGHT_JSON
-    fail = lambda detail: ResultFileError(f"{path}: {detail}")  # noqa: E731
-    try:
-        data = json.loads(read_text(path, "saved flight", TABLE_BYTES, fail))
-    except (json.JSONDecodeError, RecursionError) as err:
-        raise fail(f"not a saved flight (invalid JSON: {err})") from None
-    if not isinstance(data, dict) or data.get("format") != FLIGHT_FORMAT or data.get("version") != FLIGHT_VERSION:
-        raise fail(f"not a saved flight of format {FLIGHT_FORMAT!r} version {FLIGHT_VERSION}")
+    folder = saved_folder("FlightResult", "load", directory)
+    data, fail = read_index(folder, FLIGHT_JSON, "saved flight", "saved flight", FLIGHT_FORMAT, FLIGHT_VERSION)
     try:
         _expect_keys("flight.json", data, ("format", "version", "tables", "label", "step", "stopped", "bands", "info"))
         _expect_keys("tables", data["tables"], ("flight", "steps"))

@@ -21,7 +21,6 @@ it repeats, so a periodic orbit whose cable state is not physical fails.
 from __future__ import annotations
 
 import dataclasses
-import json
 import re
 import time
 from dataclasses import dataclass
@@ -30,9 +29,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..checks import TABLE_BYTES, FilePath, typed_arguments
+from ..checks import typed_arguments
 from ..errors import LimitsViolated, ResultFileError, ScenarioError, ScenarioValueError
-from ..files import read_text
 from ..model.mothership import flight_variables, ground_flight_variables
 from ..model.paths import sample
 from ..model.state import InitialState
@@ -213,14 +211,11 @@ class TrajectoryResult:
         ResultFileError
             If ``directory`` is not a path, or exists and is not a directory, or cannot be written.
         """
-        folder = _result_folder("save", directory)
+        folder = archive.saved_folder("TrajectoryResult", "save", directory)
         if not isinstance(prefix, str) or Path(f"{prefix}x").name != f"{prefix}x" or prefix.startswith("."):
             raise ScenarioValueError("TrajectoryResult.save.prefix", prefix, "is not the start of a file name")
-        if folder.exists() and not folder.is_dir():
-            raise ResultFileError(f"{folder}: exists and is not a directory; save() writes a folder")
         try:
-            folder.mkdir(parents=True, exist_ok=True)
-            (folder / _RESULT_JSON).unlink(missing_ok=True)  # the old tables' stamps go first
+            archive.open_saved_folder(folder, _RESULT_JSON)
             tables = {"trajectory": archive.write_table(self.frame, folder / f"{prefix}{_TRAJECTORY_CSV}")}
             if self.replay is not None:
                 tables["replay"] = archive.write_table(self.replay.frame, folder / f"{prefix}{_REPLAY_CSV}")
@@ -232,9 +227,7 @@ class TrajectoryResult:
                     "wall_time_s": self.wall_time_s, "timings": dict(self.timings),
                     "replay": None if self.replay is None else archive.replay_to_dict(self.replay),
                     "extension": self.extension}
-            temporary = folder / f".{_RESULT_JSON}.tmp"
-            temporary.write_text(json.dumps(data, indent=1, ensure_ascii=False), encoding="utf-8")
-            temporary.replace(folder / _RESULT_JSON)
+            archive.write_index(folder, _RESULT_JSON, data)
         except OSError as err:
             raise ResultFileError(f"{folder}: cannot save the result: {err.strerror or err}") from None
         return folder
@@ -265,15 +258,9 @@ class TrajectoryResult:
         ResultFileError
             One line naming the file and what is wrong.
         """
-        folder = _result_folder("load", directory)
-        path = folder / _RESULT_JSON
-        fail = lambda detail: ResultFileError(f"{path}: {detail}")  # noqa: E731
-        try:
-            data = json.loads(read_text(path, "saved result", TABLE_BYTES, fail))
-        except (json.JSONDecodeError, RecursionError) as err:
-            raise fail(f"not a saved trajectory result (invalid JSON: {err})") from None
-        if not isinstance(data, dict) or data.get("format") != _FORMAT or data.get("version") != _VERSION:
-            raise fail(f"not a saved trajectory result of format {_FORMAT!r} version {_VERSION}")
+        folder = archive.saved_folder("TrajectoryResult", "load", directory)
+        data, fail = archive.read_index(folder, _RESULT_JSON, "saved result", "saved trajectory result", _FORMAT,
+                                        _VERSION)
         try:
             archive.check_result_values(data)
             tables = data["tables"]
@@ -292,10 +279,6 @@ class TrajectoryResult:
             raise fail(f"damaged saved result: {' '.join(str(detail).split())}") from None
         _check_consistent(result, fail)
         return result
-
-
-def _result_folder(method: str, directory) -> Path:
-    return Path(FilePath("a folder").check(f"TrajectoryResult.{method}.directory", directory, ScenarioValueError))
 
 
 def _check_consistent(result: TrajectoryResult, fail) -> None:
