@@ -197,7 +197,7 @@ def _parser() -> _Parser:
                        help="an existing dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
     sweep.add_argument("--workers", metavar="N", type=_jobs,
                        help="local-cluster worker processes, one thread each (default: one per core)")
-    sweep.add_argument("--connect-timeout", metavar="S", type=_connect_timeout, default=None,
+    sweep.add_argument("--connect-timeout", metavar="S", type=_number_in(CONNECT_TIMEOUT), default=None,
                        help="seconds to wait for --scheduler to answer (default: 5)")
     sweep.add_argument("--out", metavar="DIR", help=f"output directory (default: {_DEFAULT_OUT}/sweeps/<sweep>)")
     sweep.set_defaults(run=_sweep)
@@ -234,7 +234,7 @@ def _parser() -> _Parser:
     fly.add_argument("--estimator", choices=ESTIMATORS, default="none",
                      help="none: the controller is told the measured state and the wind --wind chooses; "
                           "mhe: the moving-horizon estimator (default: %(default)s)")
-    fly.add_argument("--plant-drogue-cd-scale", metavar="X", type=_drag_scale, default=1.0,
+    fly.add_argument("--plant-drogue-cd-scale", metavar="X", type=_number_in(PLANT_DRAG_SCALE), default=1.0,
                      help="the plant's drogue drag coefficient is the model's times X, the controller not "
                           f"told ({PLANT_DRAG_SCALE.allowed()}; default: %(default)s)")
     fly.add_argument("--plant-wind", metavar="N,E,D", type=_wind_offset, default=(0.0, 0.0, 0.0),
@@ -247,7 +247,7 @@ def _parser() -> _Parser:
                      help="a CV measured outside its band is led back onto it from the measured value "
                           "(TR_INIT=2, TR_OPEN=0) with this time constant, s; 0: the full band from each "
                           "t_k (TR_INIT=0) (default: %(default)s)")
-    fly.add_argument("--backoff", metavar="K", type=_backoff, default=ClosedLoopSettings.backoff,
+    fly.add_argument("--backoff", metavar="K", type=_number_in(BACKOFF), default=ClosedLoopSettings.backoff,
                      help="the controller plans against every band tightened at each end by K times the "
                           "spread the turbulence gives that variable (0: the true bands) (default: %(default)s)")
     fly.add_argument("--no-open-loop", action="store_true",
@@ -308,11 +308,15 @@ def _plant_links(text: str) -> int:
     return value
 
 
-def _drag_scale(text: str) -> float:
-    value = _number(text)
-    if not PLANT_DRAG_SCALE.contains(value):
-        raise argparse.ArgumentTypeError(f"{text!r} must be {PLANT_DRAG_SCALE.allowed()}")
-    return value
+def _number_in(rule):
+    """An argparse type: a number within ``rule`` (a range of :mod:`gekko_tow.checks`), refused in one line."""
+    def parse(text: str) -> float:
+        value = _number(text)
+        if not rule.contains(value):
+            raise argparse.ArgumentTypeError(f"{text!r} must be {rule.allowed()}")
+        return value
+
+    return parse
 
 
 def _wind_offset(text: str) -> tuple:
@@ -337,25 +341,11 @@ def _seconds(text: str) -> float:
     return value
 
 
-def _connect_timeout(text: str) -> float:
-    value = _number(text)
-    if not CONNECT_TIMEOUT.contains(value):
-        raise argparse.ArgumentTypeError(f"{text!r} must be {CONNECT_TIMEOUT.allowed()}")
-    return value
-
-
 def _tau(text: str) -> float:
     """0 (the full band from t_k) or a CV TAU in the range MPCTuning accepts."""
     value = _number(text)
     if not (value == 0 or TAU.contains(value)):
         raise argparse.ArgumentTypeError(f"{text!r} must be 0 or {TAU.allowed()}")
-    return value
-
-
-def _backoff(text: str) -> float:
-    value = _number(text)
-    if not BACKOFF.contains(value):
-        raise argparse.ArgumentTypeError(f"{text!r} must be {BACKOFF.allowed()}")
     return value
 
 
