@@ -264,13 +264,22 @@ class JobEngine:
         return sum(min(len(tasks), threads.get(w, 1)) for w, tasks in self.client.processing().items())
 
     def close(self) -> None:
-        """Stop the local workers (a busy one at once) and disconnect; remove the scratch folder."""
+        """Stop the local workers (a busy one at once) and disconnect; remove the scratch folder.
+
+        dask's own loggers are held at CRITICAL while it shuts down: the cluster's ``silence_logs``
+        ends with the cluster, and a comm that a stopping worker closes is otherwise logged with a
+        traceback ("Batched Comm Closed", seen on a sweep's Ctrl-C) before the one line the
+        command prints."""
+        dask_log = logging.getLogger("distributed")
+        level = dask_log.level
+        dask_log.setLevel(logging.CRITICAL)
         try:
             if self.client is not None:
                 self.client.close()
             if self._cluster is not None:
                 self._cluster.close()
         finally:
+            dask_log.setLevel(level)
             self.client = self._cluster = None
             if self._made:
                 shutil.rmtree(self._made[0], ignore_errors=True)
