@@ -216,8 +216,10 @@ class JobEngine:
             settings = {"distributed.scheduler.allowed-failures": WORKER_RETRIES,
                         "distributed.scheduler.worker-saturation": 1.0, "temporary-directory": str(scratch)}
             with config.set(settings), _signals_held():
+                # the dashboard on a free port (":0"): two clusters at once do not collide on 8787, which
+                # dask warns about on stderr, beside the one line a command prints
                 self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                             dashboard_address=None, local_directory=str(scratch),
+                                             dashboard_address=":0", local_directory=str(scratch),
                                              preload=[__name__], silence_logs=logging.CRITICAL)
             self.client = Client(self._cluster)
         except BaseException:
