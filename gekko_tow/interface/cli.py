@@ -34,7 +34,7 @@ from typing import Iterator
 
 import pandas as pd
 
-from ..checks import BACKOFF, CONNECT_TIMEOUT, DRAG, JOBS, PLANT_DRAG_SCALE, PLANT_LINKS, TAU, WIND
+from ..checks import BACKOFF, CONNECT_TIMEOUT, DRAG, JOBS, OFFSET_TIME, PLANT_DRAG_SCALE, PLANT_LINKS, TAU, WIND
 from ..errors import (
     LimitsViolated,
     ModelError,
@@ -250,6 +250,11 @@ def _parser() -> _Parser:
     fly.add_argument("--backoff", metavar="K", type=_number_in(BACKOFF), default=ClosedLoopSettings.backoff,
                      help="the controller plans against every band tightened at each end by K times the "
                           "spread the turbulence gives that variable (0: the true bands) (default: %(default)s)")
+    fly.add_argument("--offset-time", metavar="S", type=_offset_time, default=ClosedLoopSettings.offset_time,
+                     help="offset-free tracking: the drogue's measured bias in the path's frame is integrated "
+                          "with this time constant, s, and the controller aims its model's drogue that much "
+                          f"the other way ({OFFSET_TIME.allowed()}, at least two control steps); 0: none "
+                          "(default: %(default)s)")
     fly.add_argument("--no-open-loop", action="store_true",
                      help="do not fly the open-loop comparison (a scenario with a given initial state then "
                           "skips its solve; a free one still solves it: its state at t = 0 is the start)")
@@ -347,6 +352,14 @@ def _tau(text: str) -> float:
     if not (value == 0 or TAU.contains(value)):
         raise argparse.ArgumentTypeError(f"{text!r} must be 0 or {TAU.allowed()}")
     return value
+
+
+def _offset_time(text: str) -> float | None:
+    """0 (no offset-free tracking: None) or a T_i in the range ClosedLoopSettings accepts."""
+    value = _number(text)
+    if not (value == 0 or OFFSET_TIME.contains(value)):
+        raise argparse.ArgumentTypeError(f"{text!r} must be 0 or {OFFSET_TIME.allowed()}")
+    return None if value == 0 else value
 
 
 @contextlib.contextmanager
@@ -738,11 +751,16 @@ def _fly(args) -> int:
     problem = dataclasses.replace(base, duration=duration)
     try:
         dataclasses.replace(base, duration=args.horizon, initial="given", lead_in=None)  # whole steps, checked now
-        settings = ClosedLoopSettings(horizon=args.horizon, wind=args.wind, backoff=args.backoff)
+        settings = ClosedLoopSettings(horizon=args.horizon, wind=args.wind, backoff=args.backoff,
+                                      offset_time=args.offset_time)
     except ScenarioValueError as err:
         raise err.renamed({"duration": "--horizon"}) from None
     except ScenarioError as err:
         raise ScenarioError(f"--horizon: {err}") from None
+    try:
+        settings.check_step(problem.step)  # T_i against the scenario's control step
+    except ScenarioValueError as err:
+        raise err.renamed({"offset_time": "--offset-time"}) from None
     plant_wind = np.asarray(problem.wind) + np.asarray(args.plant_wind)
     if not WIND.norm.contains(float(np.linalg.norm(plant_wind))):
         raise _InputError(statement("--plant-wind", list(args.plant_wind), f"makes the plant's wind "

@@ -104,6 +104,7 @@ from .control import (
 from .estimators import Estimate, Estimator, ExactSensors, Sensing, WindEstimator
 from .guess import Guess, initial_guess
 from .margins import sized_for
+from .offset import bias_columns
 from .problem import MPCTuning, TrackingProblem
 from .trajectory import TrajectoryResult, solve_trajectory
 
@@ -138,6 +139,7 @@ def controller_for(problem: TrackingProblem, tuning: MPCTuning, settings: Closed
     if problem.initial != "given":
         raise ScenarioError("closed loop: the horizon problem must have initial = 'given' (it is measured)")
     check_closed_loop(problem)
+    settings.check_step(problem.step)
     return backend(tuning.backend).Controller(problem, tuning, settings, guess)
 
 # -- the flight -----------------------------------------------------------------------------
@@ -366,7 +368,8 @@ class FlightResult:
         (APM's own), ``iterations``, ``status``,
         ``fallback``, ``tracking_error_m`` at t_k, the command flown, the wind the
         controller's model used at the mothership (``model_wind_*``) and the drogue
-        (``model_drogue_wind_*``).
+        (``model_drogue_wind_*``), and with offset-free tracking the drogue bias d aimed away
+        (``drogue_bias_along_m``, ``_cross_m``, ``_down_m``; :mod:`~gekko_tow.optimisation.offset`).
     bands : dict
         The limits checked in the plant.
     step : float
@@ -638,6 +641,7 @@ def _step_row(r: StepRecord, parameters: dict) -> dict:
         **dict(zip(vector_columns("model_drogue_wind", "m_s"),
                    r.wind[-1] if r.wind is not None else [np.nan] * 3)),
         **{f"estimate_{name}": float(value) for name, value in parameters.items()},
+        **dict(zip(bias_columns(), r.drogue_bias if r.drogue_bias is not None else [np.nan] * 3)),
     }
 
 
@@ -674,6 +678,7 @@ def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning
     """
     steps = _whole_steps(problem.duration, problem.step, "duration")
     _whole_steps(settings.horizon, problem.step, "horizon")
+    settings.check_step(problem.step)
     settings = sized_for(settings, problem, plant)  # the back-off's σ: the plant's turbulence unless stated
     links = problem.system.cable.links
     sensors = ExactSensors(plant, links) if sensors is None else sensors
@@ -690,6 +695,7 @@ def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning
     first = controller.first
     return flight.result("closed loop", plant_bands(problem, plant), {
         "horizon_s": settings.horizon, "wind_model": getattr(estimator, "label", type(estimator).__name__),
+        "offset_time_s": settings.offset_time,
         "plant_links": plant.links, "controller_links": links, "first_solve_time_s": first.solve_time_s,
         "first_solve_status": first.status})
 

@@ -7,17 +7,20 @@
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Callable
 
 import numpy as np
 
-from ..checks import BACKOFF, SOLVER_OPTIONS
+from ..checks import BACKOFF, OFFSET_TIME, SOLVER_OPTIONS, OrNone
 from ..errors import ScenarioError, ScenarioValueError, SolveError
 from ..model.state import CableState
 from ..simulation.plant import Plant, PlantState, resample_cable
 from ..simulation.turbulence import DrydenScales
+from .offset import DEFAULT_OFFSET_TIME, MIN_OFFSET_STEPS, DrogueBias
 from .problem import MPCTuning
 
 WIND_MODES = ("mean", "estimate", "air_data", "true")
@@ -67,6 +70,10 @@ class ClosedLoopSettings:
     gusts : DrydenScales or None
         The turbulence σ is sized for; None: calm (no back-off), except that
         :func:`~gekko_tow.optimisation.closed_loop.fly_closed_loop` takes the plant's.
+    offset_time : float or None
+        T_i, s: offset-free tracking, the drogue's measured bias integrated with this time
+        constant and aimed away (:mod:`~gekko_tow.optimisation.offset`; at least two control
+        steps); None: none (default :data:`~gekko_tow.optimisation.offset.DEFAULT_OFFSET_TIME`).
     """
 
     horizon: float = 30.0
@@ -79,6 +86,7 @@ class ClosedLoopSettings:
     solver_options: tuple = ("mu_strategy adaptive",)
     backoff: float = DEFAULT_BACKOFF
     gusts: DrydenScales | None = None
+    offset_time: float | None = DEFAULT_OFFSET_TIME
 
     def __post_init__(self):
         if self.wind not in WIND_MODES:
@@ -104,6 +112,16 @@ class ClosedLoopSettings:
                                                           ScenarioValueError))
         if self.gusts is not None and not isinstance(self.gusts, DrydenScales):
             raise ScenarioValueError("ClosedLoopSettings.gusts", self.gusts, "is not DrydenScales or None")
+        object.__setattr__(self, "offset_time", OrNone(OFFSET_TIME).check(
+            "ClosedLoopSettings.offset_time", self.offset_time, ScenarioValueError))
+
+    def check_step(self, step: float) -> None:
+        """Refuse an ``offset_time`` shorter than :data:`~gekko_tow.optimisation.offset.MIN_OFFSET_STEPS`
+        control steps of ``step`` s, in one line (the integrator must be slower than the loop)."""
+        if self.offset_time is not None and self.offset_time < MIN_OFFSET_STEPS * step - 1e-12:
+            raise ScenarioValueError("ClosedLoopSettings.offset_time", self.offset_time,
+                                     f"is out of range: must be >= {MIN_OFFSET_STEPS:g} control steps "
+                                     f"({MIN_OFFSET_STEPS * step:g} s) and <= {OFFSET_TIME.high:g} s", "s")
 
 
 @dataclass(frozen=True)
@@ -143,6 +161,7 @@ class StepRecord:
     command_end: np.ndarray
     wind: np.ndarray | None = None  # the wind the controller's model used at its joints 0..N, (N+1, 3) NED m/s
     solver_time_s: float = np.nan  # of solve_time_s, the solver's own (APM's SOLVETIME, IPOPT's t_wall)
+    drogue_bias: np.ndarray | None = None  # d of the plan flown, (along, cross, down) m; None: no offset-free tracking
 
 
 class PlanFollower:
@@ -193,7 +212,10 @@ class PlanFollower:
         -------
         StepRecord
         """
-        return self.first if step == 0 else self.update(step, measurement, wind)
+        if step:
+            return self.update(step, measurement, wind)
+        return self.first if self.settings.offset_time is None else \
+            dataclasses.replace(self.first, drogue_bias=self.bias.value.copy())
 
     def update(self, step: int, measurement: Measurement, wind=None) -> StepRecord:
         """Re-solve at control step ``step`` (t_k = ``measurement.time``) from ``measurement``.
@@ -213,9 +235,22 @@ class PlanFollower:
         """
         raise NotImplementedError  # each back end's Controller solves it its own way
 
-    def resolved(self, step: int, time_s: float, model_wind: np.ndarray, attempt: Callable) -> StepRecord:
+    @cached_property
+    def bias(self) -> DrogueBias:
+        """d, the drogue's bias offset-free tracking removes (:mod:`~gekko_tow.optimisation.offset`)."""
+        return DrogueBias(self.problem.path, self.problem.step, self.settings.offset_time)
+
+    def target_shift(self, measurement: Measurement) -> tuple[np.ndarray, np.ndarray]:
+        """d updated from ``measurement``'s drogue, and the desired path's shift −R(t) d at the
+        horizon's time points t_k + τ, (3, T) NED m (zeros without offset-free tracking)."""
+        d = self.bias.proposed(measurement.time, measurement.cable.positions[-1])
+        return d, self.bias.target_shift(d, measurement.time + self.problem.solve_times)
+
+    def resolved(self, step: int, time_s: float, model_wind: np.ndarray, attempt: Callable,
+                 bias: np.ndarray | None = None) -> StepRecord:
         """Run one re-solve, ``attempt() -> (SolveReport, adopt)``, and keep its plan (``adopt()``)
-        unless it failed or overran the settings' time budget: then the previous plan flies on."""
+        unless it failed or overran the settings' time budget: then the previous plan flies on.
+        ``bias``, the d the re-solve aimed with, is kept with its plan (held on a fallback)."""
         budget = self.settings.time_budget
         start = time.perf_counter()
         try:
@@ -228,12 +263,14 @@ class PlanFollower:
             else:
                 adopt()
                 self.plan_step = step
+                if bias is not None:
+                    self.bias.keep(bias)
         except SolveError as err:
             elapsed = time.perf_counter() - start
             iterations, status, fallback, solver_time = err.iterations, f"failed: {err.status}", True, np.nan
         a_start, a_end = self.command(step)
         return StepRecord(time_s, elapsed, iterations, status, fallback, np.nan, a_start, a_end, model_wind,
-                          solver_time)
+                          solver_time, None if self.settings.offset_time is None else self.bias.value.copy())
 
     def close(self) -> None:
         """Release what the solver holds (GEKKO: its run folder)."""

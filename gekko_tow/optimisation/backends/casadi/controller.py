@@ -106,9 +106,10 @@ class Controller(PlanFollower):
         measured = measurement.measured_cvs()
         bias = np.array([settings.feedback * (measured[name] - y) if name in MEASURED_CVS else 0.0
                          for name, y in zip(nlp.structure.cv_names, predicted)])
+        drogue_bias, target = self.target_shift(measurement)
         p = parameters(nlp, self.problem, self.tuning, offset=measurement.time,
                        joint_wind=self._point_wind(model_wind), y0=predicted + bias, bias=bias,
-                       backoff=self.backoff)
+                       backoff=self.backoff, target_shift=target)
         z = nlp.shifted("x", self.z, shift)
         z[nlp.x_slices["x0"][0]] = x0
 
@@ -117,4 +118,4 @@ class Controller(PlanFollower):
                               lam_x=nlp.shifted("x", self.lam_x, shift), lam_g=nlp.shifted("g", self.lam_g, shift),
                               label=f"re-solve at {measurement.time:g} s")
             return report, lambda: self._keep(out)
-        return self.resolved(step, measurement.time, model_wind, attempt)
+        return self.resolved(step, measurement.time, model_wind, attempt, drogue_bias)

@@ -109,9 +109,10 @@ def with_slacks(nlp: TowNLP, z: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 
 def parameters(nlp: TowNLP, problem: TrackingProblem, tuning: MPCTuning, *, offset: float = 0.0,
-               joint_wind=None, y0=None, bias=None, backoff=None) -> np.ndarray:
+               joint_wind=None, y0=None, bias=None, backoff=None, target_shift=None) -> np.ndarray:
     """The parameter vector: the wind at every point (the problem's, or ``joint_wind`` (K, p, N+1, 3)),
-    the desired path at ``offset`` + the points' times, the tracking weights, the reference
+    the desired path at ``offset`` + the points' times (plus ``target_shift`` (3, K+1), given at the
+    time points and held over each step as a GEKKO Param is), the tracking weights, the reference
     trajectories (from the CVs' values ``y0`` at t₀ when TR_INIT > 0) onto the dead-bands (backed
     off by ``backoff``, see :func:`~gekko_tow.optimisation.transcription.dead_bands`) and the CV biases."""
     s = nlp.structure
@@ -121,6 +122,8 @@ def parameters(nlp: TowNLP, problem: TrackingProblem, tuning: MPCTuning, *, offs
     wind = np.tile(np.asarray(problem.wind, dtype=float), s.links + 1)[:, None] if joint_wind is None \
         else np.asarray(joint_wind, dtype=float).reshape(total, -1).T
     desired = np.asarray(sample(problem.path, offset + points), dtype=float)
+    if target_shift is not None:
+        desired = desired + np.array([imajor(param_at_nodes(row, s.nodes)) for row in target_shift])
     weight = point_weight(problem, tuning) * imajor(param_at_nodes(counted(problem, tuning), s.nodes))[None, :]
     bands = dead_bands(problem, tuning, backoff)
     start = np.zeros(len(bands)) if y0 is None else np.asarray(y0, dtype=float)

@@ -42,7 +42,9 @@ class Controller(PlanFollower):
                 decay = 1.0 if self.decay is None else self.decay
                 joint_wind = [tuple(m.Intermediate(w + g * decay) for w, g in zip(problem.wind, gust))
                               for gust in self.gusts]
-            self.built = build(m, problem, tuning, guess, None, joint_wind, self.backoff)
+            self.targets = None if settings.offset_time is None else \
+                tuple(m.Param(value=np.zeros(self.times.size)) for _ in range(3))  # −R(t) d, offset-free tracking
+            self.built = build(m, problem, tuning, guess, None, joint_wind, self.backoff, self.targets)
             self.bands = dead_bands(problem, tuning, self.backoff)
             for name in MEASURED_CVS:
                 self.built.cvs[name].FSTATUS = 0  # no measurement before the first re-solve
@@ -121,6 +123,9 @@ class Controller(PlanFollower):
         for a, plan in zip(self.built.mothership.acceleration, self.plan):
             a.value = self.shifted(plan, shift)
         self.built.clock.value = measurement.time + self.times
+        drogue_bias, target = self.target_shift(measurement)
+        for param, values in zip(self.targets or (), target):
+            param.value = values
         cvs = self.built.cvs
         measured = measurement.measured_cvs()
         for name, value in measured.items():
@@ -134,7 +139,7 @@ class Controller(PlanFollower):
         def attempt():
             report = solve(m, keep_folder=True, max_time=settings.time_budget, max_iter=settings.max_iter)
             return report, self._snapshot
-        return self.resolved(step, measurement.time, model_wind, attempt)
+        return self.resolved(step, measurement.time, model_wind, attempt, drogue_bias)
 
     def close(self) -> None:
         """Remove the GEKKO run folder."""

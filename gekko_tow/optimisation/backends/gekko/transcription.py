@@ -47,11 +47,12 @@ class GekkoModel:
 
 
 def build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend: Extension | None,
-          joint_wind=None, backoff=None) -> GekkoModel:
+          joint_wind=None, backoff=None, target_shift=None) -> GekkoModel:
     """The IMODE 6 model; ``joint_wind`` (the wind at joints 0 = the mothership .. N, e.g.
     GEKKO Params a controller re-estimates) replaces ``problem.wind`` in the equations, which
     the guess is still read with; ``backoff`` narrows the CVs' dead-bands (see
-    :func:`~gekko_tow.optimisation.transcription.dead_bands`)."""
+    :func:`~gekko_tow.optimisation.transcription.dead_bands`); ``target_shift`` (three GEKKO
+    Params, north, east, down) is added to the desired path (offset-free tracking)."""
     system, wind = problem.system, problem.wind
     model_wind = wind if joint_wind is None else joint_wind[0]
     times = problem.solve_times
@@ -77,6 +78,8 @@ def build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend: 
                       positions, velocities, joint_wind)
 
     desired = problem.path.position(GekkoMath(m), clock)
+    if target_shift is not None:
+        desired = tuple(x + shift for x, shift in zip(desired, target_shift))
     drogue = cable.positions[-1]
     error = sum((drogue[i] - desired[i]) ** 2 for i in range(3))
     weight = point_weight(problem, tuning)
