@@ -298,7 +298,7 @@ SOLVER = OneOf((1, 3), "1 (APOPT), 3 (IPOPT)")  # GEKKO SOLVER values the runner
 SOLVER_OPTIONS = Lines(2, "'name value'")     # lines of the solver's option file
 DCOST_SLOPE = Real("", 0.0, 10.0)             # GEKKO MV_DCOST_SLOPE
 BACKOFF = Real("", 0.0, 5.0)                  # ClosedLoopSettings.backoff: k of the bands' k·σ back-off
-OFFSET_TIME = Real("s", 1.0, 3600.0)          # ClosedLoopSettings.offset_time: T_i of the drogue bias
+OFFSET_TIME = Real("s", 1.0, 3600.0)          # ClosedLoopSettings.offset_time: T_d of the drogue bias
 MIN_BAND_FRACTION = 0.1                       # a backed-off band keeps at least this share of its true width
 # ---- CableModel ----
 SLACK_SMOOTHING = Real("", 0.0, 0.1, open="both")

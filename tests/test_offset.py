@@ -26,37 +26,40 @@ def test_the_path_frame_is_along_right_and_down():
     assert np.all(np.sign(inward) == np.sign(inward[0]))
 
 
-def _fly_synthetic(bias: DrogueBias, true_bias: np.ndarray, steps: int) -> list:
-    """A plant whose drogue lands at the aimed-at path point plus ``true_bias`` in the path frame:
-    the controller's shift −R d is flown exactly, so the error is R(b − d)."""
+def _fly_synthetic(bias: DrogueBias, true_bias: np.ndarray, steps: int, missed: float = 0.0) -> list:
+    """A plant whose drogue is the model's plus ``true_bias`` in the path frame; the model's plan
+    puts its drogue on its aim (the path shifted by −R d) but for ``missed`` m along-track, what
+    the limits might cost the plan itself."""
     history = []
     for k in range(1, steps + 1):
         t = k * STEP
-        aimed = sample(PATH, [t])[:, 0] + bias.target_shift(bias.value, [t])[:, 0]
-        drogue = aimed + path_frame(PATH, [t])[0] @ true_bias
-        bias.keep(bias.proposed(t, drogue))
+        frame = path_frame(PATH, [t])[0]
+        predicted = sample(PATH, [t])[:, 0] + bias.target_shift(bias.value, [t])[:, 0] + frame @ [missed, 0, 0]
+        bias.keep(bias.proposed(t, predicted + frame @ true_bias, predicted))
         history.append(bias.value.copy())
     return history
 
 
-def test_the_bias_converges_on_a_constant_error_in_the_path_frame():
+@pytest.mark.parametrize("missed", [0.0, 5.0])
+def test_the_bias_converges_on_a_constant_error_in_the_path_frame(missed):
+    """d → b geometrically, (1 − Δ/T_d)^k, whatever the orbit's phase and whatever the plan itself misses."""
     true_bias = np.array([1.5, -2.0, 0.7])  # m: behind/ahead, left, below, the same all round the orbit
     offset_time = 10.0
-    history = _fly_synthetic(DrogueBias(PATH, STEP, offset_time), true_bias, 40)
+    history = _fly_synthetic(DrogueBias(PATH, STEP, offset_time), true_bias, 40, missed)
     gap = [np.linalg.norm(true_bias - d) for d in history]
-    # d_k − b = (1 − Δ/T_i)^k (d_0 − b): geometric, exactly, whatever the orbit's phase
     assert gap == pytest.approx(np.linalg.norm(true_bias) * (1 - STEP / offset_time) ** np.arange(1, 41), rel=1e-9)
     assert gap[-1] < 1e-3
 
 
 def test_the_bias_is_held_off_on_a_bad_measurement_and_clipped():
+    here = sample(PATH, [4.0])[:, 0]
     off = DrogueBias(PATH, STEP, None)
-    assert off.proposed(4.0, np.array([1e3, 0.0, 0.0])) == pytest.approx(np.zeros(3))
+    assert off.proposed(4.0, here + 1e3, here) == pytest.approx(np.zeros(3))
     bias = DrogueBias(PATH, STEP, 4.0)
     bias.keep(np.array([1.0, 2.0, 3.0]))
-    assert bias.proposed(4.0, np.array([np.nan, 0.0, 0.0])) == pytest.approx([1.0, 2.0, 3.0])
-    far = sample(PATH, [4.0])[:, 0] + path_frame(PATH, [4.0])[0] @ np.array([1e4, 0.0, 0.0])
-    assert bias.proposed(4.0, far)[0] == MAX_BIAS
+    assert bias.proposed(4.0, np.array([np.nan, 0.0, 0.0]), here) == pytest.approx([1.0, 2.0, 3.0])
+    far = here + path_frame(PATH, [4.0])[0] @ np.array([1e4, 0.0, 0.0])
+    assert bias.proposed(4.0, far, here)[0] == MAX_BIAS
 
 
 @pytest.mark.parametrize("value, words", [

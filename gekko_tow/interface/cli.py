@@ -355,7 +355,7 @@ def _tau(text: str) -> float:
 
 
 def _offset_time(text: str) -> float | None:
-    """0 (no offset-free tracking: None) or a T_i in the range ClosedLoopSettings accepts."""
+    """0 (no offset-free tracking: None) or a T_d in the range ClosedLoopSettings accepts."""
     value = _number(text)
     if not (value == 0 or OFFSET_TIME.contains(value)):
         raise argparse.ArgumentTypeError(f"{text!r} must be 0 or {OFFSET_TIME.allowed()}")
@@ -758,7 +758,7 @@ def _fly(args) -> int:
     except ScenarioError as err:
         raise ScenarioError(f"--horizon: {err}") from None
     try:
-        settings.check_step(problem.step)  # T_i against the scenario's control step
+        settings.check_step(problem.step)  # T_d against the scenario's control step
     except ScenarioValueError as err:
         raise err.renamed({"offset_time": "--offset-time"}) from None
     plant_wind = np.asarray(problem.wind) + np.asarray(args.plant_wind)

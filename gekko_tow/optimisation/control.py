@@ -71,9 +71,10 @@ class ClosedLoopSettings:
         The turbulence σ is sized for; None: calm (no back-off), except that
         :func:`~gekko_tow.optimisation.closed_loop.fly_closed_loop` takes the plant's.
     offset_time : float or None
-        T_i, s: offset-free tracking, the drogue's measured bias integrated with this time
-        constant and aimed away (:mod:`~gekko_tow.optimisation.offset`; at least two control
-        steps); None: none (default :data:`~gekko_tow.optimisation.offset.DEFAULT_OFFSET_TIME`).
+        T_d, s: offset-free tracking, the drogue's bias (the plant's minus the model's
+        prediction) low-passed with this time constant and aimed away
+        (:mod:`~gekko_tow.optimisation.offset`; at least two control steps); None: none
+        (default :data:`~gekko_tow.optimisation.offset.DEFAULT_OFFSET_TIME`).
     """
 
     horizon: float = 30.0
@@ -240,11 +241,16 @@ class PlanFollower:
         """d, the drogue's bias offset-free tracking removes (:mod:`~gekko_tow.optimisation.offset`)."""
         return DrogueBias(self.problem.path, self.problem.step, self.settings.offset_time)
 
-    def target_shift(self, measurement: Measurement) -> tuple[np.ndarray, np.ndarray]:
-        """d updated from ``measurement``'s drogue, and the desired path's shift −R(t) d at the
-        horizon's time points t_k + τ, (3, T) NED m (zeros without offset-free tracking)."""
-        d = self.bias.proposed(measurement.time, measurement.cable.positions[-1])
+    def target_shift(self, step: int, measurement: Measurement) -> tuple[np.ndarray, np.ndarray]:
+        """d updated at control step ``step`` from ``measurement``'s drogue and the plan's, and the
+        desired path's shift −R(t) d at the horizon's time points t_k + τ, (3, T) NED m (zeros
+        without offset-free tracking)."""
+        d = self.bias.proposed(measurement.time, measurement.cable.positions[-1], self.planned_drogue(step))
         return d, self.bias.target_shift(d, measurement.time + self.problem.solve_times)
+
+    def planned_drogue(self, step: int) -> np.ndarray:
+        """The model's drogue at control step ``step`` in the plan being flown, (3,) NED m."""
+        raise NotImplementedError  # each back end's Controller keeps its plan its own way
 
     def resolved(self, step: int, time_s: float, model_wind: np.ndarray, attempt: Callable,
                  bias: np.ndarray | None = None) -> StepRecord:

@@ -1,41 +1,46 @@
-"""Offset-free tracking: the drogue's steady bias estimated by integral action and aimed away (issue 22).
+"""Offset-free tracking: the drogue's bias, plant minus model, estimated each step and aimed away (issue 22).
 
-The controller's 2-link model and the plant's cable settle their drogues in different places
-for the same mothership flight, so re-initialising the model's state from the measurement each
-step still leaves a steady tracking error (about 2 m RMS in calm air on the 5-link plant).  The
-controller therefore carries a disturbance d, the plant's drogue minus the model's, in the
-desired path's own frame (along-track, cross-track to the right, down: on a steady orbit it is
-constant there, while it turns with the path in NED), and aims its model's drogue at the
-desired path shifted by it, per horizon point: p_dr^d(t) − R(t) d.
+The controller's 2-link model and the plant's cable do not put the drogue in the same place for
+the same mothership flight, and re-initialising the model's state from the measurement each
+step does not remove that: its prediction relaxes towards its own drogue.  The controller
+therefore carries an output disturbance d, the plant's drogue minus the model's, in the desired
+path's own frame (along-track, cross-track to the right, down: on a steady orbit it turns with
+the path in NED and stays put in that frame), and predicts the plant's drogue as the model's
+plus R(t) d.  Its tracking term then aims the model's drogue at p_dr^d(t) − R(t) d, per horizon
+point.
 
-d is integral action on the measured tracking error e_k = R(t_k)ᵀ (p_dr(t_k) − p_dr^d(t_k)),
+d is the standard offset-free estimator (an output disturbance, updated from the prediction
+error), with gain Δ/T_d:
 
-    d_k = d_{k−1} + (Δ / T_i) · e_k,
+    d_k = d_{k−1} + (Δ / T_d) · (R(t_k)ᵀ (p_dr(t_k) − q_k) − d_{k−1}),
 
-T_i the integral time (``ClosedLoopSettings.offset_time``).  At rest e = 0 is the only fixed
-point, so the steady bias goes whatever causes it (cable mismatch, drag, a wind the model
-misses).  Integral action, not a prediction-error estimate (measured drogue minus the model's
-prediction for t_k), because the state is re-initialised from the measurement: the model's
-drogue starts each horizon where the plant's is and relaxes towards its own equilibrium only
-over seconds, so a one-step prediction error sees only part of the bias.
+p_dr(t_k) the measured drogue, q_k the model's drogue at t_k in the plan being flown (made
+from the measurement a step or more before), T_d the estimate's time constant
+(``ClosedLoopSettings.offset_time``): a first-order low-pass of the prediction error.  At its
+fixed point the prediction with d is right, so a plan that puts its model drogue on its target
+puts the plant's on the desired path.  Not integral action on the tracking error
+p_dr − p_dr^d: on the orbit in a wind the tracking error is largest where the limits hold the
+plan itself off the path (the plan's own drogue misses by up to 5 m where V_a sits on its floor,
+measured), which no aim can remove, and an integrator winds up on it (measured: d reached
+1.7 m there and the RMS did not fall; docs/reproduction/closed-loop.md).  The prediction error
+sees only what the model gets wrong.
 
-Stability: the loop from the target to the plant's drogue lags by the cable's and the
-controller's response (several seconds), so T_i must be slower than that; Δ/T_i ≤ ½
-(:data:`MIN_OFFSET_STEPS`) is a hard floor, the default :data:`DEFAULT_OFFSET_TIME` was measured
-(docs/reproduction/closed-loop.md).  Anti-windup: d is kept only when the re-solve that used
-it is flown (a fallback flies the previous plan, made with the previous d, so d is held), a
-non-finite measurement holds it, and each component is clipped to ±:data:`MAX_BIAS`.
+Stability: the loop from the aim to the plant's drogue lags by the cable's and the controller's
+response (seconds), so T_d must be slower than the control step; T_d ≥ :data:`MIN_OFFSET_STEPS`
+steps is a hard floor.  Anti-windup: d is kept only when the re-solve that aimed with it is
+flown (a fallback flies the previous plan, made with the previous d: d is held), a non-finite
+measurement or prediction holds it, and each component is clipped to ±:data:`MAX_BIAS`.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from ..model.paths import DesiredPath, sample
+from ..model.paths import DesiredPath
 
 PATH_AXES = ("along", "cross", "down")
 DEFAULT_OFFSET_TIME = None
-"""T_i of :attr:`~gekko_tow.optimisation.control.ClosedLoopSettings.offset_time` by default, s."""
-MIN_OFFSET_STEPS = 2.0  # T_i ≥ 2 Δ: a gain Δ/T_i ≤ ½ per step, the integrator slower than the loop
+"""T_d of :attr:`~gekko_tow.optimisation.control.ClosedLoopSettings.offset_time` by default, s."""
+MIN_OFFSET_STEPS = 2.0  # T_d ≥ 2 Δ: a gain Δ/T_d ≤ ½ per step, the estimate slower than the loop
 MAX_BIAS = 20.0  # m, per component: twice the cable's sag-scale mismatch worth correcting; beyond it is a gust
 
 
@@ -60,7 +65,7 @@ def path_frame(path: DesiredPath, times) -> np.ndarray:
 
 
 class DrogueBias:
-    """d, the drogue's bias in the path frame, integrated from the measured error (module docstring).
+    """d, the drogue's bias in the path frame, estimated from the prediction error (module docstring).
 
     Parameters
     ----------
@@ -69,19 +74,14 @@ class DrogueBias:
     step : float
         The control step Δ, s.
     offset_time : float or None
-        T_i, s; None: d stays 0 (no offset-free tracking).
+        T_d, s; None: d stays 0 (no offset-free tracking).
     """
 
     def __init__(self, path: DesiredPath, step: float, offset_time: float | None):
         self.path, self.step, self.offset_time = path, float(step), offset_time
         self.value = np.zeros(3)
 
-    def error(self, time: float, drogue: np.ndarray) -> np.ndarray:
-        """e: the measured drogue minus the desired at ``time``, in the path frame there, m."""
-        desired = sample(self.path, [time])[:, 0]
-        return path_frame(self.path, [time])[0].T @ (np.asarray(drogue, dtype=float) - desired)
-
-    def proposed(self, time: float, drogue: np.ndarray) -> np.ndarray:
+    def proposed(self, time: float, drogue: np.ndarray, predicted: np.ndarray) -> np.ndarray:
         """d after this step's update (not kept: :meth:`keep` it once the solve that used it flies).
 
         Parameters
@@ -90,18 +90,21 @@ class DrogueBias:
             t_k, s.
         drogue : numpy.ndarray
             The measured drogue position, (3,) NED m.
+        predicted : numpy.ndarray
+            The model's drogue at t_k in the plan being flown, (3,) NED m.
 
         Returns
         -------
         numpy.ndarray
-            (3,), m: along, cross, down; the held d when off or the measurement is not finite.
+            (3,), m: along, cross, down; the held d when off or a position is not finite.
         """
         if self.offset_time is None:
             return self.value.copy()
-        e = self.error(time, drogue)
-        if not np.all(np.isfinite(e)):
+        error = path_frame(self.path, [time])[0].T @ (np.asarray(drogue, dtype=float) - predicted)
+        if not np.all(np.isfinite(error)):
             return self.value.copy()
-        return np.clip(self.value + self.step / self.offset_time * e, -MAX_BIAS, MAX_BIAS)
+        gain = self.step / self.offset_time
+        return np.clip(self.value + gain * (error - self.value), -MAX_BIAS, MAX_BIAS)
 
     def keep(self, value: np.ndarray) -> None:
         """Adopt ``value`` as d (its re-solve is flown)."""

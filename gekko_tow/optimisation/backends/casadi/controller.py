@@ -23,7 +23,16 @@ from ...margins import backoff_margins
 from ...problem import MPCTuning, TrackingProblem
 from ...transcription import first_order, node_times
 from .nlp import Structure, compiled
-from .transcription import coldstart, cvs_at, imajor, initial_point, parameters, run, state_matrix
+from .transcription import (
+    coldstart,
+    cvs_at,
+    imajor,
+    initial_point,
+    parameters,
+    run,
+    solution,
+    state_matrix,
+)
 
 # A warm start from the shifted optimum, multipliers included: IPOPT starts near the central path.
 WARM_START = (("warm_start_init_point", "yes"), ("warm_start_bound_push", 1e-6),
@@ -83,6 +92,11 @@ class Controller(PlanFollower):
         self.lam_x, self.lam_g = np.asarray(out["lam_x"]).ravel(), np.asarray(out["lam_g"]).ravel()
         self.plan = self.nlp.unpack("x", self.z, "U").copy()
 
+    def planned_drogue(self, step: int) -> np.ndarray:
+        """The model's drogue at control step ``step`` in the plan being flown (see :class:`PlanFollower`)."""
+        drogue = solution(self.nlp, self.problem, self.z)["joint_positions"][-1]
+        return drogue[:, min(step - self.plan_step, drogue.shape[1] - 1)]
+
     def _cvs(self, x0: np.ndarray, a0: np.ndarray, wind) -> np.ndarray:
         """The CVs at t_k of state ``x0`` flying ``a0`` in ``wind`` (joints 0..N; None: the mean)."""
         return cvs_at(self.cold, x0, a0, self.joint_wind(wind))
@@ -106,7 +120,7 @@ class Controller(PlanFollower):
         measured = measurement.measured_cvs()
         bias = np.array([settings.feedback * (measured[name] - y) if name in MEASURED_CVS else 0.0
                          for name, y in zip(nlp.structure.cv_names, predicted)])
-        drogue_bias, target = self.target_shift(measurement)
+        drogue_bias, target = self.target_shift(step, measurement)
         p = parameters(nlp, self.problem, self.tuning, offset=measurement.time,
                        joint_wind=self._point_wind(model_wind), y0=predicted + bias, bias=bias,
                        backoff=self.backoff, target_shift=target)

@@ -96,6 +96,11 @@ class Controller(PlanFollower):
                           self.plan[:, 0], self.plan[:, 1], self.joint_wind(None))
 
     # -- one control step -------------------------------------------------------------------
+    def planned_drogue(self, step: int) -> np.ndarray:
+        """The model's drogue at control step ``step`` in the plan being flown (see :class:`PlanFollower`)."""
+        drogue = len(self.built.cable.positions) - 1
+        return np.array([self.shifted(self._last[f"j{drogue}p{i}"], step - self.plan_step)[0] for i in range(3)])
+
     def _decay_profile(self) -> np.ndarray:
         return np.exp(-self.times / self.settings.gust_memory)
 
@@ -123,7 +128,7 @@ class Controller(PlanFollower):
         for a, plan in zip(self.built.mothership.acceleration, self.plan):
             a.value = self.shifted(plan, shift)
         self.built.clock.value = measurement.time + self.times
-        drogue_bias, target = self.target_shift(measurement)
+        drogue_bias, target = self.target_shift(step, measurement)
         for param, values in zip(self.targets or (), target):
             param.value = values
         cvs = self.built.cvs
