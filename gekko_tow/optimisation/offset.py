@@ -40,6 +40,7 @@ from ..model.paths import DesiredPath
 PATH_AXES = ("along", "cross", "down")
 DEFAULT_OFFSET_TIME = None
 """T_d of :attr:`~gekko_tow.optimisation.control.ClosedLoopSettings.offset_time` by default, s."""
+PREDICTION_AGE = 6.0  # s: the prediction compared is a plan's of about this long before (module docstring)
 MIN_OFFSET_STEPS = 2.0  # T_d ≥ 2 Δ: a gain Δ/T_d ≤ ½ per step, the estimate slower than the loop
 MAX_BIAS = 20.0  # m, per component: twice the cable's sag-scale mismatch worth correcting; beyond it is a gust
 
@@ -80,25 +81,40 @@ class DrogueBias:
     def __init__(self, path: DesiredPath, step: float, offset_time: float | None):
         self.path, self.step, self.offset_time = path, float(step), offset_time
         self.value = np.zeros(3)
+        self.prediction_steps = max(1, round(PREDICTION_AGE / self.step))
+        self.expected = {}  # control step -> the model's drogue there, (3,) NED m, as a plan predicted it
 
-    def proposed(self, time: float, drogue: np.ndarray, predicted: np.ndarray) -> np.ndarray:
+    def expect(self, step: int, predicted: np.ndarray) -> None:
+        """Note the model's drogue at control step ``step`` as the plan flown now predicts it.
+
+        Parameters
+        ----------
+        step : int
+        predicted : numpy.ndarray
+            (3,) NED m.
+        """
+        self.expected[step] = np.asarray(predicted, dtype=float).copy()
+
+    def proposed(self, step: int, time: float, drogue: np.ndarray) -> np.ndarray:
         """d after this step's update (not kept: :meth:`keep` it once the solve that used it flies).
 
         Parameters
         ----------
+        step : int
+            k.
         time : float
             t_k, s.
         drogue : numpy.ndarray
             The measured drogue position, (3,) NED m.
-        predicted : numpy.ndarray
-            The model's drogue at t_k in the plan being flown, (3,) NED m.
 
         Returns
         -------
         numpy.ndarray
-            (3,), m: along, cross, down; the held d when off or a position is not finite.
+            (3,), m: along, cross, down; the held d when off, before a prediction for this step
+            was noted (:meth:`expect`), or when a position is not finite.
         """
-        if self.offset_time is None:
+        predicted = self.expected.pop(step, None)
+        if self.offset_time is None or predicted is None:
             return self.value.copy()
         error = path_frame(self.path, [time])[0].T @ (np.asarray(drogue, dtype=float) - predicted)
         if not np.all(np.isfinite(error)):
