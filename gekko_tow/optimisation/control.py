@@ -243,8 +243,9 @@ class PlanFollower:
 
     def target_shift(self, step: int, measurement: Measurement) -> tuple[np.ndarray, np.ndarray]:
         """d updated at control step ``step`` from ``measurement``'s drogue and the one predicted for
-        it by the plan flown :attr:`DrogueBias.prediction_steps` steps before, and the desired path's shift −R(t) d at the horizon's time points t_k + τ, (3, T) NED m (zeros
-        without offset-free tracking)."""
+        it by the plan flown :attr:`DrogueBias.prediction_steps` steps before, and the desired
+        path's shift −R(t) d at the horizon's time points t_k + τ, (3, T) NED m (zeros without
+        offset-free tracking)."""
         ahead = step + self.bias.prediction_steps - 1  # the plan being flown predicts it n steps ahead of its own
         self.bias.expect(ahead, self.planned_drogue(ahead))
         d = self.bias.proposed(step, measurement.time, measurement.cable.positions[-1])

@@ -14,22 +14,28 @@ error), with gain Δ/T_d:
 
     d_k = d_{k−1} + (Δ / T_d) · (R(t_k)ᵀ (p_dr(t_k) − q_k) − d_{k−1}),
 
-p_dr(t_k) the measured drogue, q_k the model's drogue at t_k in the plan being flown (made
-from the measurement a step or more before), T_d the estimate's time constant
+p_dr(t_k) the measured drogue, q_k the model's drogue at t_k as the plan flown about
+:data:`PREDICTION_AGE` before predicted it (n = round(PREDICTION_AGE/Δ) steps: the plan flown at
+t_{k−n+1}, made at t_{k−n} when no step fell back), T_d the estimate's time constant
 (``ClosedLoopSettings.offset_time``): a first-order low-pass of the prediction error.  At its
 fixed point the prediction with d is right, so a plan that puts its model drogue on its target
-puts the plant's on the desired path.  Not integral action on the tracking error
+puts the plant's on the desired path.  An n-step prediction, not the last step's: each plan
+starts from the measured cable, where the plant's drogue is, and the model's drogue relaxes to
+its own place only over seconds, so a 2 s prediction error sees about a third of the bias
+(measured: a calm flight without wind, 5-link plant, steady error 0.75 m; 0.50 m with the
+2 s prediction, 0.07 m with the 6 s one, T_d = 4 s).  Not integral action on the tracking error
 p_dr − p_dr^d: on the orbit in a wind the tracking error is largest where the limits hold the
-plan itself off the path (the plan's own drogue misses by up to 5 m where V_a sits on its floor,
-measured), which no aim can remove, and an integrator winds up on it (measured: d reached
-1.7 m there and the RMS did not fall; docs/reproduction/closed-loop.md).  The prediction error
-sees only what the model gets wrong.
+plan itself off the path (the plan's own drogue misses by up to 5 m where V_a sits on its
+floor), which no aim can remove, and an integrator winds up on it (measured: d reached 1.7 m
+there and the RMS did not fall; docs/reproduction/closed-loop.md).  The prediction error sees
+only what the model gets wrong.
 
 Stability: the loop from the aim to the plant's drogue lags by the cable's and the controller's
 response (seconds), so T_d must be slower than the control step; T_d ≥ :data:`MIN_OFFSET_STEPS`
 steps is a hard floor.  Anti-windup: d is kept only when the re-solve that aimed with it is
 flown (a fallback flies the previous plan, made with the previous d: d is held), a non-finite
-measurement or prediction holds it, and each component is clipped to ±:data:`MAX_BIAS`.
+measurement or prediction holds it, it is held until a prediction n steps old exists, and each
+component is clipped to ±:data:`MAX_BIAS`.
 """
 from __future__ import annotations
 
@@ -42,7 +48,7 @@ DEFAULT_OFFSET_TIME = None
 """T_d of :attr:`~gekko_tow.optimisation.control.ClosedLoopSettings.offset_time` by default, s."""
 PREDICTION_AGE = 6.0  # s: the prediction compared is a plan's of about this long before (module docstring)
 MIN_OFFSET_STEPS = 2.0  # T_d ≥ 2 Δ: a gain Δ/T_d ≤ ½ per step, the estimate slower than the loop
-MAX_BIAS = 20.0  # m, per component: twice the cable's sag-scale mismatch worth correcting; beyond it is a gust
+MAX_BIAS = 20.0  # m, per component: the mismatches measured are under 4 m (a drogue with 1.5 x the drag); 20 m is a gust
 
 
 def bias_columns() -> list[str]:
