@@ -48,7 +48,7 @@ DEFAULT_OFFSET_TIME = None
 """T_d of :attr:`~gekko_tow.optimisation.control.ClosedLoopSettings.offset_time` by default, s."""
 PREDICTION_AGE = 6.0  # s: the prediction compared is a plan's of about this long before (module docstring)
 MIN_OFFSET_STEPS = 2.0  # T_d ≥ 2 Δ: a gain Δ/T_d ≤ ½ per step, the estimate slower than the loop
-MAX_BIAS = 20.0  # m, per component: the mismatches measured are under 4 m (a drogue with 1.5 x the drag); 20 m is a gust
+MAX_BIAS = 20.0  # m, per component: the mismatches measured are under 4 m; beyond 20 m d is a gust
 
 
 def bias_columns() -> list[str]:
