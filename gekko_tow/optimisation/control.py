@@ -118,7 +118,18 @@ class ClosedLoopSettings:
 
     def check_step(self, step: float) -> None:
         """Refuse an ``offset_time`` shorter than :data:`~gekko_tow.optimisation.offset.MIN_OFFSET_STEPS`
-        control steps of ``step`` s, in one line (the integrator must be slower than the loop)."""
+        control steps of ``step`` s, in one line (the estimate must be slower than the loop).
+
+        Parameters
+        ----------
+        step : float
+            The control step Δ, s.
+
+        Raises
+        ------
+        ScenarioValueError
+            If ``offset_time`` is too short for ``step``.
+        """
         if self.offset_time is not None and self.offset_time < MIN_OFFSET_STEPS * step - 1e-12:
             raise ScenarioValueError("ClosedLoopSettings.offset_time", self.offset_time,
                                      f"is out of range: must be >= {MIN_OFFSET_STEPS:g} control steps "
@@ -242,10 +253,10 @@ class PlanFollower:
         return DrogueBias(self.problem.path, self.problem.step, self.settings.offset_time)
 
     def target_shift(self, step: int, measurement: Measurement) -> tuple[np.ndarray, np.ndarray]:
-        """d updated at control step ``step`` from ``measurement``'s drogue and the one predicted for
-        it by the plan flown :attr:`DrogueBias.prediction_steps` steps before, and the desired
-        path's shift −R(t) d at the horizon's time points t_k + τ, (3, T) NED m (zeros without
-        offset-free tracking)."""
+        """d updated at control step ``step`` from ``measurement``'s drogue and the one predicted
+        for it by the plan flown n steps before (:data:`~gekko_tow.optimisation.offset.PREDICTION_AGE`),
+        and the desired path's shift −R(t) d at the horizon's time points t_k + τ, (3, T) NED m
+        (zeros without offset-free tracking)."""
         ahead = step + self.bias.prediction_steps - 1  # the plan being flown predicts it n steps ahead of its own
         self.bias.expect(ahead, self.planned_drogue(ahead))
         d = self.bias.proposed(step, measurement.time, measurement.cable.positions[-1])
