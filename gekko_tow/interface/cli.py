@@ -251,10 +251,11 @@ def _parser() -> _Parser:
                      help="the controller plans against every band tightened at each end by K times the "
                           "spread the turbulence gives that variable (0: the true bands) (default: %(default)s)")
     fly.add_argument("--offset-time", metavar="S", type=_offset_time, default=ClosedLoopSettings.offset_time,
-                     help="offset-free tracking: the drogue's measured bias in the path's frame is integrated "
-                          "with this time constant, s, and the controller aims its model's drogue that much "
-                          f"the other way ({OFFSET_TIME.allowed()}, at least two control steps); 0: none "
-                          "(default: %(default)s)")
+                     help="offset-free tracking: the drogue's bias in the path's frame (the measured drogue "
+                          "against the model's prediction) is low-passed with this time constant, s, and the "
+                          "controller aims its model's drogue that much the other way "
+                          f"({OFFSET_TIME.allowed()}, at least two control steps); 0: none "
+                          f"(default: {ClosedLoopSettings.offset_time or 0:g})")
     fly.add_argument("--no-open-loop", action="store_true",
                      help="do not fly the open-loop comparison (a scenario with a given initial state then "
                           "skips its solve; a free one still solves it: its state at t = 0 is the start)")
