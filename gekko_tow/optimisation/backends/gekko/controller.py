@@ -42,7 +42,9 @@ class Controller(PlanFollower):
                 decay = 1.0 if self.decay is None else self.decay
                 joint_wind = [tuple(m.Intermediate(w + g * decay) for w, g in zip(problem.wind, gust))
                               for gust in self.gusts]
-            self.built = build(m, problem, tuning, guess, None, joint_wind, self.backoff)
+            self.targets = None if settings.offset_time is None else \
+                tuple(m.Param(value=np.zeros(self.times.size)) for _ in range(3))  # −R(t) d, offset-free tracking
+            self.built = build(m, problem, tuning, guess, None, joint_wind, self.backoff, self.targets)
             self.bands = dead_bands(problem, tuning, self.backoff)
             for name in MEASURED_CVS:
                 self.built.cvs[name].FSTATUS = 0  # no measurement before the first re-solve
@@ -94,6 +96,11 @@ class Controller(PlanFollower):
                           self.plan[:, 0], self.plan[:, 1], self.joint_wind(None))
 
     # -- one control step -------------------------------------------------------------------
+    def planned_drogue(self, step: int) -> np.ndarray:
+        """The model's drogue at control step ``step`` in the plan being flown (see :class:`PlanFollower`)."""
+        drogue = len(self.built.cable.positions) - 1
+        return np.array([self.shifted(self._last[f"j{drogue}p{i}"], step - self.plan_step)[0] for i in range(3)])
+
     def _decay_profile(self) -> np.ndarray:
         return np.exp(-self.times / self.settings.gust_memory)
 
@@ -121,6 +128,9 @@ class Controller(PlanFollower):
         for a, plan in zip(self.built.mothership.acceleration, self.plan):
             a.value = self.shifted(plan, shift)
         self.built.clock.value = measurement.time + self.times
+        drogue_bias, target = self.target_shift(step, measurement)
+        for param, values in zip(self.targets or (), target):
+            param.value = values
         cvs = self.built.cvs
         measured = measurement.measured_cvs()
         for name, value in measured.items():
@@ -134,7 +144,7 @@ class Controller(PlanFollower):
         def attempt():
             report = solve(m, keep_folder=True, max_time=settings.time_budget, max_iter=settings.max_iter)
             return report, self._snapshot
-        return self.resolved(step, measurement.time, model_wind, attempt)
+        return self.resolved(step, measurement.time, model_wind, attempt, drogue_bias)
 
     def close(self) -> None:
         """Remove the GEKKO run folder."""
