@@ -2,8 +2,13 @@
 
 The paper's claims that our model does NOT reproduce (Φ < 0.5 at 5 m/s) are
 recorded in the README with the measured numbers instead of asserted here.
+
+The suite solves the cases that prove the study quickly: still air (free and given) and 5 m/s
+(free).  The 10 m/s claims need the windiest solve and the wind continuation 0 → 5 → 10 m/s (three
+more solves, more than half of the module's solving): ``benchmarks/study_claims.py sec5a`` checks them
+(the continuation's far better optimum at 10 m/s, marked best; the limits binding) and
+``benchmarks/regenerate_golden.py --check`` the 10 m/s golden row, so that the suite stays short.
 """
-import numpy as np
 import pytest
 from golden_table import assert_matches_golden
 
@@ -14,21 +19,13 @@ from gekko_tow.interface.cli import load_study
 @pytest.fixture(scope="module")
 def solved():
     study = load_study("sec5a")
-    outcomes = gt.study.run_cases(study.cases(winds=(0.0, 5.0, 10.0), modes=("free",))
+    outcomes = gt.study.run_cases(study.cases(winds=(0.0, 5.0), modes=("free",))
                                   + study.cases(winds=(0.0,), modes=("given",)))
-    outcomes += study.continued(outcomes, (0.0, 5.0, 10.0))  # what the study reports too
     return {o.case.name: o for o in outcomes}
 
 
-def _best(solved, case):
-    """The start of ``case`` the study's table marks best (the lower honest Φ_tracking)."""
-    table = gt.study.mark_best(gt.study.outcome_table(list(solved.values())))
-    return table.loc[(table["case"].map(gt.study.base_case) == case) & (table["best"] == "✓"), "case"].item()
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["free_wind0", "free_wind5", "free_wind10", "given_wind0",
-                                  "free_wind5_continued", "free_wind10_continued"])
+@pytest.mark.parametrize("name", ["free_wind0", "free_wind5", "given_wind0"])
 def test_solves_stay_within_limits_and_replay(solved, name):
     outcome = solved[name]
     assert outcome.ok, outcome.error
@@ -48,28 +45,6 @@ def test_still_air_orbit_is_tracked_closely(solved):
 
 
 @pytest.mark.slow
-def test_wind_continuation_finds_the_better_optimum_at_10_m_s(solved):
-    """Warm-started 0 → 5 → 10 m/s the optimiser reaches a far lower Φ_tracking at 10 m/s than
-    from the fly-in (measured 4203 against 14817 m²s), and the study reports that one."""
-    cold, warm = (solved[n].result.objective_parts["tracking"] for n in ("free_wind10", "free_wind10_continued"))
-    assert warm < 0.5 * cold
-    assert _best(solved, "free_wind10") == "free_wind10_continued"
-
-
-@pytest.mark.slow
-def test_strong_wind_binds_the_limits(solved):
-    """10 m/s: the limits stop the drogue being placed; the CVs reach but do not exceed them."""
-    calm, strong = (gt.summarize(solved[_best(solved, f"free_wind{w}")].result) for w in (5, 10))
-    assert strong["tracking_m2s"] > 10 * calm["tracking_m2s"]
-    frame = solved["free_wind10"].result.frame
-    limits = solved["free_wind10"].result.problem.cv_bands
-    reached = [name for name, band in limits.items()
-               if np.max(frame[gt.cv_column(name)]) >= band.high - 0.03 * (band.high - band.low)
-               or np.min(frame[gt.cv_column(name)]) <= band.low + 0.03 * (band.high - band.low)]
-    assert len(reached) >= 2, reached
-
-
-@pytest.mark.slow
 def test_windy_mothership_orbit_is_shifted_west_and_inclined(solved):
     result = solved["free_wind5"].result
     mothership = gt.orbit_metrics(result.horizon, "mothership")
@@ -79,6 +54,6 @@ def test_windy_mothership_orbit_is_shifted_west_and_inclined(solved):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("wind", [0, 5, 10])
+@pytest.mark.parametrize("wind", [0, 5])
 def test_free_cases_match_the_golden_table(solved, wind):
     assert_matches_golden(f"sec5a_wind{wind}_free", solved[f"free_wind{wind}"])
