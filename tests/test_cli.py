@@ -1,5 +1,6 @@
 """The gekko-tow command: help, one-line input errors (exit 2), failures that do not stop the
 others (exit 1), Ctrl-C (exit 130) and end-to-end runs of solve, simulate and reproduce."""
+import functools
 import inspect
 import io
 import pickle
@@ -292,7 +293,12 @@ def test_a_trajectory_that_breaks_its_limits_is_a_failure(tmp_path, capsys, monk
 
 
 @pytest.mark.slow
-def test_reproduce_quick_sec3_end_to_end(tmp_path, capsys):
+def test_reproduce_quick_sec3_end_to_end(tmp_path, capsys, monkeypatch):
+    # What reproduce does with a study, on its N = 1 and 2 quick simulations: N = 5's took 4/5 of
+    # this test, and the N trends are checked on two N as on three (test_sec3_study.py runs the
+    # study's script the same way; reproduce's full run simulates N = 5).
+    sec3 = cli.load_study("sec3")
+    monkeypatch.setattr(sec3, "run", functools.partial(sec3.run, links=(1, 2)))
     out = tmp_path / "results"
     assert cli.main(["reproduce", "--only", "sec3", "--quick", "--out", str(out)]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results"]
