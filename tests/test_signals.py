@@ -149,13 +149,16 @@ def test_ctrl_c_of_reproduce_with_two_jobs_stops_everything(tmp_path):
 
 @pytest.mark.slow
 def test_sigterm_to_a_study_script_stops_its_workers_and_leaves_nothing(tmp_path):
-    """A study run as a script (here the closed-loop study on GEKKO, whose flights run in worker
-    processes) gets SIGTERM while a worker's apm solves: the workers unwind, nothing is written."""
+    """A study run as a script with its own worker pool (here the readings study, whose two quick
+    solves go to two workers at once) gets SIGTERM while a worker's apm solves: the workers
+    unwind, nothing is written.  (The closed-loop study's script, on the same job engine and
+    ``run_script``, first solves its open-loop plan in the script itself: a minute before its
+    workers start.)"""
     (tmp_path / "tmp").mkdir()
     (tmp_path / "case.toml").touch()
     env = dict(os.environ, TMPDIR=str(tmp_path / "tmp"))
-    process = subprocess.Popen([sys.executable, "-m", "gekko_tow.studies.closed_loop", "--quick", "--jobs", "2",
-                                "--backend", "gekko", "--out", "out"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+    process = subprocess.Popen([sys.executable, "-m", "gekko_tow.studies.paper_readings", "--quick", "--jobs", "2",
+                                "--out", "out"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 240.0
     while time.monotonic() < deadline:  # an apm whose parent is a worker, not the script itself
