@@ -24,3 +24,19 @@ def pytest_configure(config):
     cache = tempfile.mkdtemp(prefix="gekko_tow-test-cache-")
     os.environ["XDG_CACHE_HOME"] = cache
     atexit.register(shutil.rmtree, cache, True)
+
+
+def pytest_collection_modifyitems(items):
+    """The longest modules first, so that two workers finish together: the study modules (a
+    module-scoped fixture of real solves each, seconds to minutes), then the other modules with
+    slow tests, then the rest, each in file order.  pyproject.toml's ``--no-loadscope-reorder``
+    keeps this order: xdist's own puts the modules with the most tests first, which left the
+    study modules, with few tests, for last, one worker solving them alone at the end."""
+    import re
+
+    slow = {item.module.__name__ for item in items if item.get_closest_marker("slow")}
+
+    def rank(item) -> int:
+        name = item.module.__name__
+        return 0 if re.fullmatch(r"test_\w+_study", name) else 1 if name in slow else 2
+    items.sort(key=rank)  # stable: a module's tests keep their order
