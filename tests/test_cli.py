@@ -294,7 +294,7 @@ def test_a_trajectory_that_breaks_its_limits_is_a_failure(tmp_path, capsys, monk
 
 @pytest.mark.slow
 def test_reproduce_quick_sec3_end_to_end(tmp_path, capsys, monkeypatch):
-    # What reproduce does with a study, on its N = 1 and 2 quick simulations: N = 5's took 4/5 of
+    # What reproduce does with a study, on its N = 1 and 2 quick simulations: N = 5's took 3/4 of
     # this test, and the N trends are checked on two N as on three (test_sec3_study.py runs the
     # study's script the same way; reproduce's full run simulates N = 5).
     sec3 = cli.load_study("sec3")
