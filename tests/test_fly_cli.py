@@ -36,7 +36,6 @@ def _scenario(tmp_path, name: str, initial: str = PRESCRIBED, limits: str = "") 
     (["fly", "sec5a_wind5_given", "--tau", "-1"], "--tau: '-1' must be 0 or in (0, 10000] s"),
     (["fly", "sec3_loiter"], "is a simulation scenario"),
     (["fly", "sec5a_wind5_periodic"], "initial.mode = 'periodic' is not flown by gekko-tow fly"),
-    (["fly", "sec5a_wind5_given", "--estimator", "mhe"], "--estimator = 'mhe' is not available"),
     (["fly", "sec5a_wind5_given", "--estimator", "kalman"], "invalid choice: 'kalman'"),
     (["fly", "sec5a_wind5_given", "--plant-drogue-cd-scale", "0"], "--plant-drogue-cd-scale: '0' must be in [0.25, 4]"),
     (["fly", "sec5a_wind5_given", "--plant-drogue-cd-scale", "x"], "--plant-drogue-cd-scale: 'x' is not a number"),

@@ -684,6 +684,39 @@ def _sweep(args) -> int:
     return 1 if table["status"].isin(("error", "worker_died")).any() else 0
 
 
+def _mhe_settings(problem):
+    """fly --estimator mhe's settings: the controller's control step."""
+    from ..optimisation.estimation import EstimatorSettings
+
+    try:
+        return EstimatorSettings(step=problem.step)
+    except ScenarioValueError as err:
+        raise err.renamed({"step": "step"}) from None
+
+
+def _mhe(problem, settings):
+    """The moving-horizon estimator of the controller's model, its prior the scenario's mean wind
+    and the model's drogue C_D."""
+    from ..optimisation.estimation import MovingHorizonEstimator, Prior
+
+    return MovingHorizonEstimator(problem, settings, Prior(wind=problem.wind))
+
+
+def _estimator_line(flight, drag: float, wind) -> str:
+    """The estimates' final errors against the plant's drogue C_D and mean wind, and the fallbacks."""
+    import numpy as np
+
+    steps = flight.steps
+    last = steps.iloc[-1]
+    both = (steps["solve_time_s"] + steps["estimate_solve_time_s"]).to_numpy(dtype=float)[1:]  # after the first
+    estimated = np.array([last[f"estimate_wind_{axis}_m_s"] for axis in "ned"])
+    return (f"  estimator: final C_D error {100 * (last['estimate_drogue_cd'] / drag - 1):+.1f} %, wind error "
+            f"{np.linalg.norm(estimated - np.asarray(wind)):.2f} m/s from the plant's mean wind, solve median "
+            f"{np.nanmedian(steps['estimate_solve_time_s'].to_numpy(dtype=float)):.2f} s, estimator + controller "
+            f"real-time factor median {np.nanmedian(both) / flight.step:.2f}, fallbacks "
+            f"{int(steps['estimate_fallback'].sum())}")
+
+
 def _fly(args) -> int:
     import numpy as np
 
@@ -699,14 +732,8 @@ def _fly(args) -> int:
     from ..reporting.flights import flight_table, write_flights
     from ..simulation.excursions import excursion_lines
     from ..simulation.plant import Plant
+    from ..simulation.sensors import Sensors, SensorSettings
 
-    if args.estimator == "mhe":
-        # The hook for the moving-horizon estimator: build it here from (problem, plant, settings)
-        # and pass it to fly_closed_loop(..., estimator=...), as the wind estimator is by default.
-        raise _InputError("--estimator = 'mhe' is not available in this version: the moving-horizon "
-                          "estimator is experimental (4-10 s a step, not real time; studies/estimation.py) "
-                          "and not in the loop yet; use --estimator none (the measured state and the wind "
-                          "--wind chooses)")
     out = None if args.out is None else _output_dir(args.out)
     scenario = load_scenario(args.scenario)
     if not isinstance(scenario, TrackingScenario):
@@ -762,10 +789,13 @@ def _fly(args) -> int:
         sized_for(settings, problem, plant)  # the back-off against the bands, before any work
     except ScenarioValueError as err:
         raise err.renamed({"backoff": "--backoff"}) from None
+    mhe = _mhe_settings(problem) if args.estimator == "mhe" else None  # checked before any work
     offsets = "".join([f", drogue C_D x{args.plant_drogue_cd_scale:g}"] * (args.plant_drogue_cd_scale != 1)
                       + [f", wind offset {list(args.plant_wind)} m/s"] * any(args.plant_wind))
     wind = f"{args.wind} wind" + (f" ({settings.wind_filter:g} s low-pass)" if args.wind in ("estimate", "air_data")
                                   else "")
+    if mhe is not None:
+        wind = f"the MHE's state and wind (window {mhe.window:g} s, noisy sensors)"
     start_words = f"free initial state (lead-in {problem.lead_in:g} s)" if initial == "free" else "given initial state"
     print(f"flying {scenario.name} ({scenario.title}) for {duration:g} s: {args.turbulence} turbulence "
           f"(seed {args.seed}), plant {args.plant_links} links{offsets}, controller {problem.system.cable.links} "
@@ -794,8 +824,11 @@ def _fly(args) -> int:
 
     tuning = (dataclasses.replace(tuning, tr_init=CONTROLLER_TUNING.tr_init, tau=args.tau)
               if args.tau > 0 else dataclasses.replace(tuning, tr_init=0))
-    flights = {"closed_loop": fly_closed_loop(problem, plant, tuning=tuning, settings=settings,
-                                              start=start, progress=progress)}
+    with contextlib.ExitStack() as stack:
+        loop = {} if mhe is None else {"sensors": Sensors(plant, SensorSettings(seed=args.seed)),
+                                       "estimator": stack.enter_context(_mhe(problem, mhe))}
+        flights = {"closed_loop": fly_closed_loop(problem, plant, tuning=tuning, settings=settings,
+                                                  start=start, progress=progress, **loop)}
     if start.plan is not None and open_loop:
         flights["open_loop"] = fly_open_loop(problem, plant, start)
     excursions = {label: flight.excursions() for label, flight in flights.items()}
@@ -815,6 +848,8 @@ def _fly(args) -> int:
               f"excursion {row.worst_excursion_pct:.2f} % of its band, fallbacks {row.fallbacks}"
               + (f", real-time factor median {row.real_time_factor_median:.2f}"
                  if np.isfinite(row.real_time_factor_median) else ""))
+        if row.flight == "closed_loop" and mhe is not None:
+            print(_estimator_line(flights["closed_loop"], drag, plant_wind))
         for line in said[row.flight] or ["inside every limit"]:
             print(f"  {line}")
     print(f"wrote {out}/")

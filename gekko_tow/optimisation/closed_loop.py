@@ -491,7 +491,7 @@ class FlightResult:
             RMS/max error (and RMS from :data:`SETTLE_TIME` on), worst limit excursion and the
             share of the flight spent outside a limit, solve
             times, iterations per re-solve, real-time factor (solve time / control step),
-            fallbacks, and ``info``.
+            fallbacks (and the estimator's, if its steps are in the table), and ``info``.
         """
         errors = self.errors
         settled = errors[self.flight[TIME].to_numpy() >= SETTLE_TIME] if errors.size else errors
@@ -524,6 +524,8 @@ class FlightResult:
             "fallbacks": int(self.steps["fallback"].sum()) if len(self.steps) else 0,
             "steps": len(self.steps),
         }
+        if "estimate_fallback" in self.steps:  # an estimator that falls back (the MHE) counts its own
+            row["estimator_fallbacks"] = int(self.steps["estimate_fallback"].sum())
         row.update({f"{k}_excursion_pct": v for k, v in excursions.items()})
         row.update(self.info)
         return row
