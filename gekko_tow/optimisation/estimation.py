@@ -13,11 +13,10 @@ physics and cable model — to the last ``window_steps`` control steps of sensor
 
 The measured variables and their weights: GNSS position and velocity of the mothership, its air
 data (air-relative velocity, which with the GNSS velocity is the wind triangle), and optionally the
-drogue's GNSS position and the load cell's tension.  Each residual is divided by the σ the
-settings expect and enters the objective squared (``ev_type=2``), through the pseudo-Huber loss
-(``ev_type=3``, the default: squared near zero, linear beyond ``gap_sigmas`` σ, so a GNSS glitch
-pulls on the fit with a bounded force), or as its L1 excess over a dead-band of ``gap_sigmas`` σ
-(``ev_type=1``, GEKKO's MEAS_GAP idea; it converges badly, see the docs).  The mothership's measured acceleration drives
+drogue's GNSS position and the load cell's tension.  Each is weighted by 1/σ (L1, ``ev_type=1``) or
+1/σ² (squared error, ``ev_type=2``) for the σ the settings expect; the L1 form ignores residuals
+inside a dead-band of ``gap_sigmas`` σ (GEKKO's MEAS_GAP) and grows only linearly beyond it, so a
+GNSS glitch pulls on the fit with a bounded force.  The mothership's measured acceleration drives
 the model (eq. 12).
 
 :class:`EstimatorSettings` (how it runs), :class:`MovingHorizonEstimate` (one step's result),
@@ -69,16 +68,15 @@ class EstimatorSettings:
         Control step, s: one reading per step, the window's time step.
     window_steps : int
         Steps in the window (its length is ``window_steps × step``).
-    ev_type : {1, 2, 3}
-        The residuals' norm (after GEKKO's EV_TYPE): 1 the L1 norm with dead-bands (MEAS_GAP),
-        2 the squared error, 3 (default) the pseudo-Huber loss: squared within about
-        ``gap_sigmas`` σ, linear beyond, so a GNSS glitch pulls with a bounded force and IPOPT
-        converges as on the squared error (1 does not, on this model: see the docs).
+    ev_type : {1, 2}
+        GEKKO EV_TYPE: 1 the L1 norm with MEAS_GAP dead-bands, 2 the squared error.
     gap_sigmas : float
-        The dead-band (``ev_type=1``) or the pseudo-Huber corner (``ev_type=3``, > 0) of every
-        measured variable in units of its σ.
+        MEAS_GAP of every measured variable in units of its σ (``ev_type=1`` only).
     position_noise, velocity_noise, air_velocity_noise, tension_noise : float
         The σ the weights are made of (m, m/s, m/s, N); a GNSS position's serves the drogue's too.
+    wmodel : float
+        WMODEL as a fraction of each variable's WMEAS: the pull towards the previous window's
+        prediction (GEKKO's forgetting of what left the window).
     estimate : tuple of str
         What is fitted, of ``wind``, ``drogue_cd``, ``drogue_cl``, ``cable_drag_factor``; the others are
         held at their prior.
@@ -87,7 +85,7 @@ class EstimatorSettings:
     coefficient_dmax : float
         DMAX of C_D, C_L and the drag factor per step.
     nodes : int
-        Collocation nodes per interval (GEKKO NODES).
+        Collocation nodes per step (GEKKO NODES).
     max_iter : int
         IPOPT iterations per solve.
     time_budget : float
@@ -100,12 +98,13 @@ class EstimatorSettings:
 
     step: float = checked(STEP, 2.0)
     window_steps: int = checked(WINDOW_STEPS, 10)
-    ev_type: int = checked(OneOf((1, 2, 3), "1 (L1 with dead-bands), 2 (squared error), 3 (pseudo-Huber)"), 3)
+    ev_type: int = checked(OneOf((1, 2), "1 (L1 with dead-bands), 2 (squared error)"), 1)
     gap_sigmas: float = checked(GAP_SIGMAS, 2.0)
     position_noise: float = checked(NOISE_FLOOR, 0.5)
     velocity_noise: float = checked(NOISE_FLOOR, 0.1)
     air_velocity_noise: float = checked(NOISE_FLOOR, 0.3)
     tension_noise: float = checked(NOISE_FLOOR, 0.05)
+    wmodel: float = checked(Real("", 0.0, 0.99), 0.0)
     estimate: tuple = ("wind", "drogue_cd", "cable_drag_factor")
     wind_dmax: float = checked(WIND_CHANGE, 1.0)
     coefficient_dmax: float = checked(COEFFICIENT_CHANGE, 0.1)
@@ -123,9 +122,6 @@ class EstimatorSettings:
             raise ScenarioValueError("EstimatorSettings.estimate", chosen,
                                      f"is not a tuple of {', '.join(PARAMETERS)}")
         object.__setattr__(self, "estimate", tuple(dict.fromkeys(chosen)))
-        if self.ev_type == 3 and self.gap_sigmas == 0:
-            raise ScenarioValueError("EstimatorSettings.gap_sigmas", self.gap_sigmas,
-                                     "must be > 0 with ev_type = 3 (the pseudo-Huber loss's corner)")
 
     @property
     def window(self) -> float:
@@ -255,87 +251,3 @@ def measurement_for(readings: Readings, estimate: MovingHorizonEstimate) -> Meas
                             f"window is filling)")
     return Measurement(readings.time, estimate.mothership_position, estimate.mothership_velocity,
                        readings.air_velocity, estimate.cable)
-
-
-class MovingHorizonEstimator:
-    """The moving-horizon estimator in the closed loop (the
-    :class:`~gekko_tow.optimisation.estimators.Estimator` protocol): it reads the
-    :class:`~gekko_tow.simulation.sensors.Sensors`' readings and tells the controller the state
-    the MHE estimates and its wind (the same at every joint).
-
-    While the window fills, and until the first solve succeeds, the controller is told the
-    mothership as read, the cable quasi-static behind it and the prior's wind; after a failed or
-    overrun solve, the previous estimate (the back end's fallback), each counted in
-    ``fallbacks`` and in the step table's ``estimate_fallback`` column.
-
-    Parameters
-    ----------
-    problem : TrackingProblem
-        The controller's: its system (links), cable model and control step are the estimator's.
-    settings : EstimatorSettings
-        Its ``step`` must be the problem's.
-    prior : Prior
-
-    Notes
-    -----
-    A context manager: :meth:`close` removes the solver's run folder.
-    """
-
-    label = "mhe"
-
-    def __init__(self, problem, settings: EstimatorSettings = EstimatorSettings(), prior: Prior = Prior()):
-        from .problem import TrackingProblem  # the problem sits beside; imported here to keep this module light
-
-        if not isinstance(problem, TrackingProblem):
-            raise ScenarioValueError("MovingHorizonEstimator.problem", problem, "is not a TrackingProblem")
-        if abs(settings.step - problem.step) > 1e-9:
-            raise ScenarioValueError("EstimatorSettings.step", settings.step,
-                                     f"must be the controller's control step, {problem.step:g} s")
-        self.problem, self.prior = problem, prior
-        self.mhe = estimator_for(problem.system, problem.cable_model, settings, prior)
-        self.last: MovingHorizonEstimate | None = None
-
-    @property
-    def fallbacks(self) -> int:
-        """Failed or overrun solves so far."""
-        return self.mhe.fallbacks
-
-    def step(self, readings: Readings, flown=None):
-        """The estimate at ``readings.time``.
-
-        Parameters
-        ----------
-        readings : Readings
-        flown : pandas.DataFrame or None
-            Unused: the MHE reads only the sensors.
-
-        Returns
-        -------
-        Estimate
-        """
-        from ..simulation.equilibrium import quasi_static_cable
-        from .estimators import Estimate
-
-        estimate = self.last = self.mhe.step(readings)
-        parameters = {"drogue_cd": estimate.drogue_cd, "cable_drag_factor": estimate.cable_drag_factor,
-                      **dict(zip(("wind_n_m_s", "wind_e_m_s", "wind_d_m_s"), estimate.wind)),
-                      "fallback": float(estimate.fallback), "solve_time_s": estimate.solve_time_s,
-                      "iterations": np.nan if estimate.iterations is None else float(estimate.iterations)}
-        if estimate.ready:
-            return Estimate(measurement_for(readings, estimate), np.array(estimate.wind), parameters)
-        wind = np.asarray(self.prior.wind, dtype=float)
-        cable = quasi_static_cable(self.problem.system, self.problem.cable_model, readings.mothership_position,
-                                   readings.mothership_velocity, wind)
-        measurement = Measurement(readings.time, np.asarray(readings.mothership_position, dtype=float),
-                                  np.asarray(readings.mothership_velocity, dtype=float), readings.air_velocity, cable)
-        return Estimate(measurement, wind, parameters)
-
-    def close(self) -> None:
-        """Remove the solver's run folder."""
-        self.mhe.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()

@@ -1,35 +1,38 @@
 """The moving-horizon estimator on GEKKO (IMODE 5): the controller's 2-link model built once over
-a window of ``window_steps`` control steps and re-solved each step (see
+a window of ``window_steps`` control steps and re-solved each step with GEKKO's MHE machinery (see
 :mod:`gekko_tow.optimisation.estimation` for what is fitted to what).
 
 * **Parameters** are FVs, one value over the window: the wind (three components), the drogue's
   C_D and C_L and the cable drag factor (the builders take them in place of the system's
   numbers).  ``STATUS=1`` frees those the settings estimate; ``DMAX`` bounds their change
-  from one step to the next, and bounds keep them physical.
-* **Readings** are Params, one per measured quantity, and the objective is written out: each
-  residual over its σ, squared, through the pseudo-Huber loss, or as a slack over its L1
-  dead-band (:meth:`Estimator._measured`), times a mask that is 1 only where a reading was
-  taken.  APM's own MHE objects (CVs with FSTATUS, WMEAS, WMODEL, MEAS_GAP) were measured
-  first: each warm start began 10⁶-10⁷ off (its zero-cost model-change slacks grow from solve
-  to solve) and steps took 80-200 IPOPT iterations, many failing; written out, a warm step
-  takes 5-40.
-* **The grid** is each reading's time t_i and t_i + ε (:attr:`Estimator.times`), then t_k + Δ:
-  APM hands a Param's value at t_i to the interior nodes of the interval after it, which the
-  short interval keeps at the reading's own time; the estimate is the solution at t_k.
-* **The window** moves with ``TIME_SHIFT`` (two grid points a step; after a failed solve, two
-  for every step since the last solution): every variable starts from the previous solution.
+  from one step to the next.
+* **Measured variables** are CVs with ``FSTATUS=1``: ``WMEAS`` weights a residual, ``WMODEL`` the
+  pull towards the previous solve's prediction, ``MEAS_GAP`` is the L1 dead-band (``EV_TYPE=1``;
+  ``EV_TYPE=2`` squares the residuals).
+* **The window** moves with ``TIME_SHIFT=1``: every variable starts from the previous solution one
+  step on (the warm start; after a failed solve, ``TIME_SHIFT`` is the steps since the last one).
+  Its grid is the readings' times t_{k-W} … t_k plus one step beyond, t_k + Δ, a one-step
+  prediction: the estimate is the solution at t_k.
+* **The measurement history** is the window's readings, given as the CVs' values before each
+  solve, with APM's own history file (``est.meas``) removed so that it reads them.  APM's own
+  way — each solve's ``MEAS`` appended to the history it keeps — fits a reading taken at t_k at the
+  newest step's interior collocation nodes too (seen in ``est.meas``: with NODES=3 a GNSS
+  position also at t_k − Δ/2, 14 m off at 28 m/s) and the fits degraded step by step (measured:
+  objective 400 → 710 in 8 noise-free steps, then failed solves).  APM never fits the grid's last
+  point (it flags it bad), hence the prediction point beyond t_k.
 * **The input**, the mothership's measured acceleration (eq. 12), is an MV with STATUS 0 given the
   window's readings (linear between them, MV_TYPE=1, as the plant's command is; held beyond t_k).
 * **The state at the window's start** is free (``free_initial``): the window's readings decide it.
 
 Starting: the estimator reads ``window_steps + 1`` readings before its first estimate (returning
-the prior, without a cable state, meanwhile), then a first pass with every FV and initial state
-fixed (the model driven by the measured accelerations from the guessed state, the wind at the
-window's mean wind triangle; a COLDSTART would refuse the L1 form's slacks) before the first MHE
-solve.
+the prior, without a cable state, meanwhile), then runs a COLDSTART pass (every FV and initial
+state fixed: a simulation driven by the measured accelerations from the first reading, the wind at
+the window's mean wind triangle) before the first MHE solve.
 """
 from __future__ import annotations
 
+import contextlib
+import os
 import shutil
 import time
 from collections import deque
@@ -48,9 +51,6 @@ from .builder import add_cable, add_mothership
 from .runner import new_model, solve
 
 _TIME_TOLERANCE = 1e-6  # s: readings one control step apart
-WIND_BOUND = 30.0  # m/s: each wind FV's bound (far beyond a towing flight's wind)
-SHORT = 0.01  # the interval after each reading, in control steps (see Estimator.times)
-COEFFICIENT_BOUNDS = (0.2, 5.0)  # C_D and the drag factor within these multiples of the prior
 
 
 def _values(var) -> np.ndarray:
@@ -73,9 +73,8 @@ class Estimator:
 
     def __init__(self, system: TowSystem, model: CableModel, settings: EstimatorSettings, prior: Prior):
         self.system, self.model, self.settings, self.prior = system, model, settings, prior
-        self.readings: deque = deque(maxlen=settings.window_steps + 1)
-        self.now = 2 * settings.window_steps  # t_k's grid index: two points a reading, one step predicted
-        self.size = self.now + 3
+        self.points = settings.window_steps + 2  # the readings' times and a prediction step
+        self.readings: deque = deque(maxlen=self.points - 1)
         self.fallbacks, self.solves, self.since = 0, 0, 0  # since: steps since the last solution
         self.m = new_model("tow_mhe")
         self.built, self.started = False, False
@@ -91,80 +90,44 @@ class Estimator:
         return fv
 
     def _measured(self, expression, sigma: float):
-        """A measured quantity's term in the objective, its reading a Param: ``e/σ`` with e >= 0 a
-        slack over the residual's excess beyond the dead-band, ``e >= q·(±(y − z) − gap)``
-        (``ev_type=1``: the L1 norm as IPOPT likes it, linear in e), or ``q·((y − z)/σ)²``
-        (``ev_type=2``); q is the fitted points' mask.  The reading Param is returned."""
         s, m = self.settings, self.m
-        reading = m.Param(value=0.0)
+        cv = m.CV(value=0.0)
+        m.Equation(cv == expression)
+        weight = 1.0 / sigma if s.ev_type == 1 else 1.0 / sigma ** 2
+        cv.FSTATUS, cv.WMEAS, cv.WMODEL = 0, weight, s.wmodel * weight
         if s.ev_type == 1:
-            gap = s.gap_sigmas * sigma
-            excess = m.Var(value=0.0, lb=0.0)
-            m.Equation(excess >= self.mask * (expression - reading - gap))
-            m.Equation(excess >= self.mask * (reading - expression - gap))
-            m.Minimize(excess / sigma)
-        elif s.ev_type == 3:
-            width = s.gap_sigmas * sigma  # the pseudo-Huber loss's corner
-            m.Minimize(self.mask * 2 * (width / sigma) ** 2 * (m.sqrt(1 + ((expression - reading) / width) ** 2) - 1))
-        else:
-            m.Minimize(self.mask * ((expression - reading) / sigma) ** 2)
-        return reading
+            cv.MEAS_GAP = s.gap_sigmas * sigma
+        return cv
 
     def _build(self, first: Readings) -> None:
         """The model, its measured variables those the first reading carries."""
         m, s, system = self.m, self.settings, self.system
-        links = system.cable.links
-        m.time = self.times
+        size, links = self.points, system.cable.links
+        m.time = np.arange(size) * s.step
         opts = m.options
-        opts.IMODE, opts.NODES, opts.MV_TYPE = 5, s.nodes, 1
+        opts.IMODE, opts.EV_TYPE, opts.NODES, opts.MV_TYPE = 5, s.ev_type, s.nodes, 1
         opts.MAX_ITER, opts.SOLVER = s.max_iter, 3
-        m.solver_options = ["mu_strategy adaptive", "acceptable_tol 1e-3", "acceptable_iter 3",
-                            "acceptable_constr_viol_tol 1e-4"]
+        m.solver_options = ["mu_strategy adaptive"]
         prior, last = self.prior, self.last
-        self.wind = tuple(self._fv(w, -WIND_BOUND, WIND_BOUND, "wind", s.wind_dmax) for w in prior.wind)
-        self.cd = self._fv(last.drogue_cd, COEFFICIENT_BOUNDS[0] * last.drogue_cd,
-                           COEFFICIENT_BOUNDS[1] * last.drogue_cd, "drogue_cd", s.coefficient_dmax)
+        self.wind = tuple(self._fv(w, -50.0, 50.0, "wind", s.wind_dmax) for w in prior.wind)
+        self.cd = self._fv(last.drogue_cd, 1e-3, 10.0, "drogue_cd", s.coefficient_dmax)
         self.cl = self._fv(last.drogue_cl, -10.0, 10.0, "drogue_cl", s.coefficient_dmax)
-        self.factor = self._fv(last.cable_drag_factor, COEFFICIENT_BOUNDS[0] * last.cable_drag_factor,
-                               COEFFICIENT_BOUNDS[1] * last.cable_drag_factor, "cable_drag_factor",
-                               s.coefficient_dmax)
-        self.mask = m.Param(value=self._mask())
-        zeros = np.zeros((3, self.size))
+        self.factor = self._fv(last.cable_drag_factor, 0.05, 10.0, "cable_drag_factor", s.coefficient_dmax)
+        zeros = np.zeros((3, size))
         self.ms = add_mothership(m, self.wind, zeros, zeros, zeros)
-        joints = np.zeros((links, 3, self.size))
+        joints = np.zeros((links, 3, size))
         self.cable = add_cable(m, system, self.model, self.wind, self.ms.position, self.ms.inertial_velocity,
                                joints, joints, None, Coefficients(self.cd, self.cl, self.factor))
-        self.measured = {"position": [self._measured(p, s.position_noise) for p in self.ms.position],
-                         "velocity": [self._measured(v, s.velocity_noise) for v in self.ms.inertial_velocity],
-                         "air_velocity": [self._measured(v, s.air_velocity_noise) for v in self.ms.air_velocity]}
+        self.cvs = {"position": [self._measured(p, s.position_noise) for p in self.ms.position],
+                    "velocity": [self._measured(v, s.velocity_noise) for v in self.ms.inertial_velocity],
+                    "air_velocity": [self._measured(v, s.air_velocity_noise) for v in self.ms.air_velocity]}
         if first.drogue_position is not None:
-            self.measured["drogue_position"] = [self._measured(p, s.position_noise)
-                                                for p in self.cable.positions[-1]]
+            self.cvs["drogue_position"] = [self._measured(p, s.position_noise) for p in self.cable.positions[-1]]
         if first.tension is not None:
-            self.measured["tension"] = [self._measured(self.cable.forces.tension[0], s.tension_noise)]
+            self.cvs["tension"] = [self._measured(self.cable.forces.tension[0], s.tension_noise)]
         self.states = [*self.ms.position, *self.ms.air_velocity,
                        *(x for joint in (*self.cable.positions, *self.cable.velocities) for x in joint)]
         self.built = True
-
-    @property
-    def times(self) -> np.ndarray:
-        """The grid from the window's start: each reading's time t_i and t_i + ε, then t_k + Δ.
-
-        APM gives a Param's value at t_i to the interior nodes of the interval that starts at
-        t_i (measured: it holds it), and to the last node of the one ending there.  The short
-        interval [t_i, t_i + ε] makes those nodes the reading's own time, so a reading is fitted
-        where it was taken, and nowhere between readings (the mask is 0 at t_i + ε)."""
-        step = self.settings.step
-        readings = np.arange(self.settings.window_steps + 1) * step
-        return np.append(np.ravel(np.column_stack([readings, readings + SHORT * step])),
-                         (self.settings.window_steps + 1) * step)
-
-    def _mask(self) -> np.ndarray:
-        """1 at the readings t_{k−W+1} … t_k, else 0: the window's first point (its state is free)
-        and the prediction step are not fitted."""
-        q = np.zeros(self.size)
-        q[2:self.now + 1:2] = 1.0
-        return q
 
     @staticmethod
     def _read(readings: Readings, name: str) -> np.ndarray:
@@ -176,46 +139,46 @@ class Estimator:
                                 f"estimator was started with")
         return np.asarray(value, dtype=float)
 
-    def _grid(self, values: list) -> np.ndarray:
-        """Values at the W+1 readings onto the grid: linear between readings, the newest held over
-        the prediction step; (components, grid points)."""
-        values = np.asarray([*values, values[-1]], dtype=float)
-        at = np.arange(len(values)) * self.settings.step
-        return np.array([np.interp(self.times, at, column) for column in values.reshape(len(values), -1).T])
-
     def _initialise(self, history: list) -> None:
-        """The first window's guess: the mothership as read, the wind FVs at the window's mean wind
-        triangle (ground minus air velocity) for the wind estimated (else the prior's), the cable
-        quasi-static behind the mothership in that wind."""
+        """The first window's values: the readings as measurement history and as the states' guess,
+        the wind FVs at the window's mean wind triangle (ground minus air velocity) for the wind
+        estimated (else the prior's), the cable quasi-static behind the mothership in that wind."""
         wind = np.array(self.prior.wind, dtype=float)
         if "wind" in self.settings.estimate:
             wind = np.mean([r.wind_triangle for r in history], axis=0)
             for fv, w in zip(self.wind, wind):
                 fv.value = float(w)
-        positions = self._grid([r.mothership_position for r in history])
-        velocities = self._grid([r.mothership_velocity for r in history])
+        self._history(history)
+        history = [*history, history[-1]]  # the prediction point's guess
+        positions = np.array([r.mothership_position for r in history]).T
+        velocities = np.array([r.mothership_velocity for r in history]).T
         for var, values in zip(self.ms.position, positions):
             var.value = values
         for var, values in zip(self.ms.air_velocity, velocities - wind[:, None]):
             var.value = values
         cables = [quasi_static_cable(self.system, self.model, r.mothership_position, r.mothership_velocity, wind)
                   for r in history]
-        joints = self._grid([np.concatenate([c.positions.ravel(), c.velocities.ravel()]) for c in cables])
-        links = self.system.cable.links
         for j, (pos, vel) in enumerate(zip(self.cable.positions, self.cable.velocities)):
             for i in range(3):
-                pos[i].value = joints[3 * j + i]
-                vel[i].value = joints[3 * (links + j) + i]
+                pos[i].value = np.array([c.positions[j, i] for c in cables])
+                vel[i].value = np.array([c.velocities[j, i] for c in cables])
 
-    def _give(self, window: list) -> None:
-        """The window's readings to their Params, and the measured accelerations, linear between
-        readings as the plant's command is, to the mothership's input (eq. 12); the mask anew
-        (TIME_SHIFT shifts every Param's values with the rest)."""
-        self.mask.value = self._mask()
-        for name, params in self.measured.items():
-            for param, values in zip(params, self._grid([self._read(r, name) for r in window])):
-                param.value = values
-        for a, values in zip(self.ms.acceleration, self._grid([r.mothership_acceleration for r in window])):
+    def _history(self, window: list) -> None:
+        """The window's readings as the measured variables' history, for APM to read afresh (its
+        own file removed); the prediction point's value is not fitted (APM flags it bad)."""
+        with contextlib.suppress(FileNotFoundError):
+            os.remove(os.path.join(self.m._path, "est.meas"))
+        for name, cvs in self.cvs.items():
+            series = np.array([self._read(r, name) for r in window]).T
+            for cv, values in zip(cvs, series):
+                cv.value = np.append(values, values[-1])
+                cv.MEAS = float(values[-1])
+
+    def _drive(self, window: list) -> None:
+        """The measured accelerations over the window drive the mothership (eq. 12), the newest
+        held over the prediction step."""
+        accelerations = np.array([r.mothership_acceleration for r in [*window, window[-1]]]).T
+        for a, values in zip(self.ms.acceleration, accelerations):
             a.value = values
 
     # -- one step ----------------------------------------------------------------------------
@@ -260,34 +223,33 @@ class Estimator:
         return self.last
 
     def _solve(self) -> int:
-        """One step's solve (after the first pass the first time); its iterations."""
+        """One step's solve (after a COLDSTART pass the first time); its iterations."""
         m, s, window = self.m, self.settings, list(self.readings)
         iterations, budget = 0, s.time_budget
         if not self.started:
             budget = max(budget, s.first_time_budget)
             self._initialise(window)
-            self._give(window)
-            m.options.TIME_SHIFT = 0
-            fitted = [fv for fv in (*self.wind, self.cd, self.cl, self.factor) if fv.STATUS]
-            for fv in fitted:  # the first pass: the model flown from the guessed state, nothing fitted
-                fv.STATUS = 0
+            self._drive(window)
+            m.options.COLDSTART, m.options.TIME_SHIFT = 1, 0
             iterations += solve(m, keep_folder=True, max_time=budget).iterations or 0
-            for fv in fitted:
-                fv.STATUS = 1
-            self.since = 0  # the pass's solution is on this window
+            m.options.COLDSTART, self.since = 0, 0  # the pass's solution is on this window
             for x in self.states:
                 m.free_initial(x)
+            for cvs in self.cvs.values():
+                for cv in cvs:
+                    cv.FSTATUS = 1
             self.started = True
         else:  # the window moves on by the steps since the last solution (more than one after a failure)
-            m.options.TIME_SHIFT = 2 * self.since
-        self._give(window)
+            m.options.TIME_SHIFT = self.since
+        self._history(window)
+        self._drive(window)
         report = solve(m, keep_folder=True, max_time=budget)
         self.solves, self.since = self.solves + 1, 0
         return iterations + (report.iterations or 0)
 
     def _estimate(self, readings: Readings, elapsed: float, iterations) -> MovingHorizonEstimate:
         ms, cable = self.ms, self.cable
-        now = self.now
+        now = -2  # t_k: the grid's last point is the prediction step
         end = [float(_values(x)[now]) for x in (*ms.position, *ms.air_velocity)]
         wind = np.array([float(_values(w)[-1]) for w in self.wind])
         positions = np.array([[_values(x)[now] for x in joint] for joint in cable.positions])
