@@ -1,4 +1,4 @@
-"""Sensors and the moving-horizon estimator (GEKKO IMODE 5).
+"""Sensors and the moving-horizon estimator (GEKKO IMODE 5), alone and in the closed loop.
 
 The estimator tests fly a 2-link plant (no turbulence) with the drogue's C_D 1.3 times the
 nominal one and a wind the estimator is not told, read it with noise-free sensors, and feed the
@@ -14,7 +14,13 @@ from gekko_tow.studies.estimation import circle_start, fly_readings
 
 import gekko_tow as gt
 from gekko_tow.errors import ScenarioValueError
-from gekko_tow.optimisation.estimation import EstimatorSettings, Prior, estimator_for, measurement_for
+from gekko_tow.optimisation.estimation import (
+    EstimatorSettings,
+    MovingHorizonEstimator,
+    Prior,
+    estimator_for,
+    measurement_for,
+)
 from gekko_tow.simulation.sensors import Readings, Sensors, SensorSettings
 
 WIND = (1.0, 4.0, 0.0)
@@ -155,3 +161,39 @@ def test_readings_must_come_one_step_apart(system, flight):
         estimator.step(readings[0])
         with pytest.raises(gt.ScenarioError, match="must be one step"):
             estimator.step(readings[2])
+
+
+# -- in the closed loop ---------------------------------------------------------------------------
+def test_the_loop_estimator_counts_a_failed_solve_and_tells_the_last_estimate(system, flight):
+    readings, _ = flight
+    problem = dataclasses.replace(gt.load_scenario("sec5a_wind5_given").problem, system=system)
+    settings = EstimatorSettings(window_steps=WINDOW, max_iter=1)
+    with MovingHorizonEstimator(problem, settings, Prior(wind=WIND)) as estimator:
+        told = [estimator.step(r) for r in readings[:WINDOW + 2]]
+        folder = estimator.mhe.m._path
+    assert not os.path.exists(folder)
+    assert [t.parameters["fallback"] for t in told] == [0.0] * WINDOW + [1.0, 1.0] and estimator.fallbacks == 2
+    for t, r in zip(told, readings):  # no estimate yet: the readings, the cable quasi-static, the prior's wind
+        assert np.array_equal(t.measurement.mothership_position, r.mothership_position)
+        assert np.array_equal(t.wind, WIND) and t.measurement.cable.positions.shape == (2, 3)
+    with pytest.raises(ScenarioValueError, match="EstimatorSettings.step = 1.0 .*control step, 2 s"):
+        MovingHorizonEstimator(problem, EstimatorSettings(step=1.0))
+
+
+@pytest.mark.slow
+def test_fly_with_the_mhe_end_to_end(monkeypatch, capsys, tmp_path):
+    from gekko_tow.interface import cli
+
+    monkeypatch.setattr(cli, "_mhe_settings", lambda problem: EstimatorSettings(step=problem.step, window_steps=2))
+    out = tmp_path / "out"
+    code = cli.main(["fly", "sec5a_wind5_given", "--backend", "casadi", "--duration", "6", "--horizon", "4",
+                     "--plant-links", "2", "--no-open-loop", "--turbulence", "light", "--estimator", "mhe",
+                     "--out", str(out)])
+    printed = capsys.readouterr().out
+    assert code in (0, 1), printed  # the flight's limits are not what is tested
+    assert "closed_loop: RMS error" in printed and "real-time factor median" in printed
+    assert "estimator: final C_D error" in printed and "wind error" in printed
+    steps = gt.FlightResult.load(out / "sec5a_wind5_given_fly_closed_loop").steps
+    assert {"estimate_drogue_cd", "estimate_wind_n_m_s", "estimate_fallback"} <= set(steps.columns)
+    assert len(steps) == 3 and np.isfinite(steps["estimate_drogue_cd"]).all()  # the third step's solve ran
+    assert not [p for p in out.parent.iterdir() if p.name != "out"]  # nothing else left beside the output

@@ -20,8 +20,9 @@ GNSS glitch pulls on the fit with a bounded force.  The mothership's measured ac
 the model (eq. 12).
 
 :class:`EstimatorSettings` (how it runs), :class:`MovingHorizonEstimate` (one step's result),
-:func:`estimator_for` (the back end's estimator) and :func:`measurement_for` (the controller's
-:class:`~gekko_tow.optimisation.control.Measurement` from the readings and the estimate).
+:func:`estimator_for` (the back end's estimator), :func:`measurement_for` (the controller's
+:class:`~gekko_tow.optimisation.control.Measurement` from the readings and the estimate) and
+:class:`MovingHorizonEstimator` (all of it in the closed loop).
 """
 from __future__ import annotations
 
@@ -251,3 +252,87 @@ def measurement_for(readings: Readings, estimate: MovingHorizonEstimate) -> Meas
                             f"window is filling)")
     return Measurement(readings.time, estimate.mothership_position, estimate.mothership_velocity,
                        readings.air_velocity, estimate.cable)
+
+
+class MovingHorizonEstimator:
+    """The moving-horizon estimator in the closed loop (the
+    :class:`~gekko_tow.optimisation.estimators.Estimator` protocol): it reads the
+    :class:`~gekko_tow.simulation.sensors.Sensors`' readings and tells the controller the state
+    the MHE estimates and its wind (the same at every joint).
+
+    While the window fills, and until the first solve succeeds, the controller is told the
+    mothership as read, the cable quasi-static behind it and the prior's wind; after a failed or
+    overrun solve, the previous estimate (the back end's fallback), each counted in
+    ``fallbacks`` and in the step table's ``estimate_fallback`` column.
+
+    Parameters
+    ----------
+    problem : TrackingProblem
+        The controller's: its system (links), cable model and control step are the estimator's.
+    settings : EstimatorSettings
+        Its ``step`` must be the problem's.
+    prior : Prior
+
+    Notes
+    -----
+    A context manager: :meth:`close` removes the solver's run folder.
+    """
+
+    label = "mhe"
+
+    def __init__(self, problem, settings: EstimatorSettings = EstimatorSettings(), prior: Prior = Prior()):
+        from .problem import TrackingProblem  # the problem sits beside; imported here to keep this module light
+
+        if not isinstance(problem, TrackingProblem):
+            raise ScenarioValueError("MovingHorizonEstimator.problem", problem, "is not a TrackingProblem")
+        if abs(settings.step - problem.step) > 1e-9:
+            raise ScenarioValueError("EstimatorSettings.step", settings.step,
+                                     f"must be the controller's control step, {problem.step:g} s")
+        self.problem, self.prior = problem, prior
+        self.mhe = estimator_for(problem.system, problem.cable_model, settings, prior)
+        self.last: MovingHorizonEstimate | None = None
+
+    @property
+    def fallbacks(self) -> int:
+        """Failed or overrun solves so far."""
+        return self.mhe.fallbacks
+
+    def step(self, readings: Readings, flown=None):
+        """The estimate at ``readings.time``.
+
+        Parameters
+        ----------
+        readings : Readings
+        flown : pandas.DataFrame or None
+            Unused: the MHE reads only the sensors.
+
+        Returns
+        -------
+        Estimate
+        """
+        from ..simulation.equilibrium import quasi_static_cable
+        from .estimators import Estimate
+
+        estimate = self.last = self.mhe.step(readings)
+        parameters = {"drogue_cd": estimate.drogue_cd, "cable_drag_factor": estimate.cable_drag_factor,
+                      **dict(zip(("wind_n_m_s", "wind_e_m_s", "wind_d_m_s"), estimate.wind)),
+                      "fallback": float(estimate.fallback), "solve_time_s": estimate.solve_time_s,
+                      "iterations": np.nan if estimate.iterations is None else float(estimate.iterations)}
+        if estimate.ready:
+            return Estimate(measurement_for(readings, estimate), np.array(estimate.wind), parameters)
+        wind = np.asarray(self.prior.wind, dtype=float)
+        cable = quasi_static_cable(self.problem.system, self.problem.cable_model, readings.mothership_position,
+                                   readings.mothership_velocity, wind)
+        measurement = Measurement(readings.time, np.asarray(readings.mothership_position, dtype=float),
+                                  np.asarray(readings.mothership_velocity, dtype=float), readings.air_velocity, cable)
+        return Estimate(measurement, wind, parameters)
+
+    def close(self) -> None:
+        """Remove the solver's run folder."""
+        self.mhe.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
