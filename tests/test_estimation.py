@@ -116,10 +116,11 @@ def _shifted(readings: Readings, **offsets) -> Readings:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="noise-free readings inside the dead-band leave the L1 optimum flat, and "
-                                       "IPOPT then runs to its iteration limit at some steps (measured)")
+@pytest.mark.xfail(strict=True, reason="noise-free readings inside the dead-band leave the L1 optimum flat: a "
+                                       "reading moved 0.4 MEAS_GAP (inside it) still moves C_D + wind by 0.08 "
+                                       "(measured), IPOPT stopping elsewhere on the flat")
 def test_the_dead_band_ignores_a_reading_moved_inside_meas_gap(system, flight):
-    readings, _ = flight
+    readings = flight[0][:WINDOW + 2]  # two solves: the property is the last one's
     gap = EstimatorSettings().gap_sigmas * EstimatorSettings().position_noise  # 1 m
     base = _run(system, readings)[-1]
     for shift, changes in ((0.4 * gap, False), (5.0 * gap, True)):
@@ -131,10 +132,10 @@ def test_the_dead_band_ignores_a_reading_moved_inside_meas_gap(system, flight):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="EV_TYPE=2 solves do not converge on this model (200 iterations, "
-                                       "objective ~1e5), so there is no L2 estimate to compare with")
+@pytest.mark.xfail(strict=True, reason="the EV_TYPE=2 solve of the glitched window runs to 200 iterations "
+                                       "(measured), so there is no L2 estimate to compare with")
 def test_a_gnss_glitch_moves_the_l1_estimate_less_than_the_l2_one(system, flight):
-    readings, _ = flight
+    readings = flight[0][:WINDOW + 2]  # two solves: the property is the last one's
     glitched = [*readings[:-1], _shifted(readings[-1], drogue_position=(0.0, 20.0, 0.0),
                                          mothership_position=(20.0, 0.0, 0.0))]
     moves = {}
