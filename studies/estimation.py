@@ -6,7 +6,9 @@ is off the nominal one by ±30 % and the mean wind is unknown to the estimator (
 sensors (:mod:`gekko_tow.simulation.sensors`) read it every 2 s; the GEKKO moving-horizon
 estimator (2 links, the controller's model) estimates the wind, C_D and the cable drag factor.
 Each case is flown with the L1 dead-band estimator (EV_TYPE=1, MEAS_GAP) and the squared-error one
-(EV_TYPE=2), with and without GNSS glitches, on the same gusts and the same sensor noise.
+(EV_TYPE=2), with and without GNSS glitches, on the same gusts and the same sensor noise.  Part (b) flies the closed
+loop told the estimator's state and wind against the one told the measured state and the
+air-data wind, calm, light and moderate.
 
     python studies/estimation.py [--out results/estimation] [--quick]
 """
@@ -21,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 import gekko_tow as gt
-from gekko_tow.optimisation.estimation import EstimatorSettings, Prior, estimator_for
+from gekko_tow.optimisation.estimation import EstimatorSettings, MovingHorizonEstimator, Prior, estimator_for
 from gekko_tow.simulation.sensors import Sensors, SensorSettings
 
 TITLE = "Beyond the paper: moving-horizon estimation of the wind and the drogue's drag"
@@ -35,6 +37,12 @@ CD_TOLERANCE, WIND_TOLERANCE = 0.05, 0.3
 OUTLIERS = SensorSettings(outlier_probability=0.05, outlier_size=20.0)
 ESTIMATORS = {"L1 dead-band": EstimatorSettings(ev_type=1), "L2": EstimatorSettings(ev_type=2)}
 QUICK_WINDOW = 6
+# Part (b): the closed loop told the MHE's state and wind against the one told the measured state
+# and the low-passed air-data wind (the closed-loop study's controller), the orbit of that study.
+LOOP_INTENSITIES = (None, "light", "moderate")
+LOOP_SEEDS, LOOP_LAPS = 5, 1
+LOOP_WINDOW = 5
+QUICK_LOOP_DURATION = 20.0
 
 
 def _plant_system(system, scale: float):
@@ -182,10 +190,73 @@ def claims(table: pd.DataFrame) -> list[str]:
     return lines
 
 
+def fly_with_and_without(problem: gt.TrackingProblem, start, intensity, seed: int, window: int) -> list[dict]:
+    """Part (b): one plant (5 links, the study's C_D × 1.3, ``intensity``, ``seed``) flown twice from
+    ``start`` by the closed-loop study's controller: told the measured state and the low-passed
+    air-data wind, and told the MHE's estimate from noisy sensors; one summary row each."""
+    from gekko_tow.studies.closed_loop import PLANT_LINKS, SETTINGS, TUNING
+
+    settings = dataclasses.replace(SETTINGS, horizon=min(SETTINGS.horizon, problem.duration))
+    altitude = float(-gt.sample(problem.path, [0.0])[2, 0])
+    truth = _plant_system(problem.system, CD_SCALES[0])
+    plant = gt.Plant.in_turbulence(truth, problem.wind, intensity, seed=seed, links=PLANT_LINKS, altitude=altitude)
+    rows = []
+    for told in ("air-data wind", "MHE"):
+        began = time.process_time()
+        if told == "MHE":
+            with MovingHorizonEstimator(problem, EstimatorSettings(step=problem.step, window_steps=window),
+                                        Prior(wind=problem.wind)) as mhe:
+                flight = gt.fly_closed_loop(problem, plant, tuning=TUNING, settings=settings, start=start,
+                                            sensors=Sensors(plant, SensorSettings(seed=seed)), estimator=mhe)
+        else:
+            flight = gt.fly_closed_loop(problem, plant, tuning=TUNING, settings=settings, start=start)
+        row = {"turbulence": intensity or "calm", "seed": seed, "told": told, **{
+            k: flight.summary()[k] for k in ("rms_error_m", "max_error_m", "worst_excursion_pct",
+                                             "real_time_factor_median", "fallbacks")}}
+        steps = flight.steps
+        if "estimate_drogue_cd" in steps:
+            last = steps.iloc[-1]
+            wind = np.array([last[f"estimate_wind_{a}_m_s"] for a in "ned"])
+            solved = steps[steps["estimate_solve_time_s"] > 0]  # not filling the window
+            both = (solved["solve_time_s"] + solved["estimate_solve_time_s"]).to_numpy(dtype=float)
+            row.update({"final_cd_error_pct": 100 * (last["estimate_drogue_cd"] / truth.drogue.drag_coefficient - 1),
+                        "final_wind_error_m_s": float(np.linalg.norm(wind - np.asarray(problem.wind))),
+                        "estimator_solve_median_s": float(np.median(solved["estimate_solve_time_s"])),
+                        "estimator_iterations_median": float(np.nanmedian(solved["estimate_iterations"])),
+                        "loop_real_time_factor_median": float(np.nanmedian(both)) / problem.step,
+                        "estimator_fallbacks": int(steps["estimate_fallback"].sum())})
+        row["cpu_s"] = time.process_time() - began  # this process's: the controller; APM's runs are children
+        rows.append(row)
+        print(f"[(b) {row['turbulence']} seed {seed}, {told}] RMS error {row['rms_error_m']:.2f} m"
+              + (f", final C_D error {row['final_cd_error_pct']:+.1f} %, wind error {row['final_wind_error_m_s']:.2f}"
+                 f" m/s, fallbacks {row['estimator_fallbacks']}" if told == "MHE" else ""), flush=True)
+    return rows
+
+
+def closed_loop_part(quick: bool) -> pd.DataFrame:
+    """Part (b) over calm, light and moderate turbulence, :data:`LOOP_SEEDS` seeds each, one lap of
+    the closed-loop study's orbit (``quick``: light, one seed, a 20 s flight, a 4-step window)."""
+    from gekko_tow.studies.closed_loop import ORBIT, _laps_duration
+    from gekko_tow.studies.closed_loop import STEP as LOOP_STEP
+    from gekko_tow.studies.closed_loop import WIND as LOOP_WIND
+
+    system = gt.load_system("flight_test")
+    duration = QUICK_LOOP_DURATION if quick else _laps_duration(ORBIT, LOOP_LAPS)
+    problem = gt.TrackingProblem(system, ORBIT, LOOP_WIND, duration, LOOP_STEP)
+    calm = gt.Plant.in_turbulence(system, problem.wind, None, links=5)
+    start = gt.flight_start(problem, calm, 30.0, initial="given")
+    rows = []
+    for intensity in (("light",) if quick else LOOP_INTENSITIES):
+        for seed in range(1 if quick else LOOP_SEEDS):
+            rows += fly_with_and_without(problem, start, intensity, seed, 4 if quick else LOOP_WINDOW)
+    return pd.DataFrame(rows)
+
+
 def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> gt.study.StudyResult:
     """Fly every case and estimator; write the table, the per-step estimates and the figures.
 
-    ``quick``: C_D × 1.3 only, a 40 s flight and a 6-step window.  ``jobs`` is accepted for
+    ``quick``: C_D × 1.3 only, a 40 s flight and a 6-step window; part (b) one light-turbulence flight
+    of 20 s each way, a 4-step window.  ``jobs`` is accepted for
     ``reproduce`` and unused (one flight's estimator at a time).
     """
     system = gt.load_system("flight_test")
@@ -217,9 +288,11 @@ def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> 
                       f"({time.perf_counter() - began:.0f} s)", flush=True)
     table = pd.DataFrame(rows)
     lines = claims(table)
+    loop = closed_loop_part(quick)
     failures = [f"{name}: {int(f['fallback'].sum())} fallback(s)" for name, f in flights.items() if f["fallback"].any()]
     with gt.study.staged_output(out_dir) as scratch:
         table.to_csv(scratch / "estimation_table.csv", index=False)
+        loop.to_csv(scratch / "estimation_closed_loop.csv", index=False)
         pd.concat([f.assign(case=n) for n, f in flights.items()]).to_csv(scratch / "estimation_steps.csv", index=False)
         figures = []
         for scale in scales:
@@ -234,7 +307,13 @@ def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> 
                  f"nominal C_D.  Glitches: p = {OUTLIERS.outlier_probability:g} per receiver and reading, "
                  f"{OUTLIERS.outlier_size:g} m.  RMS errors from {settle:g} s; solve times are wall times on this "
                  f"(shared) machine.", ""]
+        loop_note = ("Part (b): the closed-loop study's orbit and controller (CasADi), plant C_D x"
+                     f"{CD_SCALES[0]:g}; 'MHE': told the estimator's state and wind from noisy sensors "
+                     f"(window {4 if quick else LOOP_WINDOW} steps), 'air-data wind': the measured state and "
+                     "the low-passed air-data wind.  Real-time factors are wall times on this (shared) machine.")
         text = "\n".join([f"# {TITLE}", "", gt.study.markdown_table(table), "", *notes, "## Targets", "", *lines, "",
+                          "## (b) The closed loop with and without the estimator", "",
+                          gt.study.markdown_table(loop), "", loop_note, "",
                           "## Figures", "", *[f"![{n}]({n})" for n in figures], ""])
         (scratch / "estimation_table.md").write_text(text, encoding="utf-8")
     return gt.study.StudyResult("estimation", table, text, figures, not failures, failures)

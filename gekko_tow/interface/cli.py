@@ -708,12 +708,13 @@ def _estimator_line(flight, drag: float, wind) -> str:
 
     steps = flight.steps
     last = steps.iloc[-1]
-    both = (steps["solve_time_s"] + steps["estimate_solve_time_s"]).to_numpy(dtype=float)[1:]  # after the first
+    solved = steps[steps["estimate_solve_time_s"] > 0]  # the steps the estimator solved (not filling its window)
+    both = (solved["solve_time_s"] + solved["estimate_solve_time_s"]).to_numpy(dtype=float)
     estimated = np.array([last[f"estimate_wind_{axis}_m_s"] for axis in "ned"])
     return (f"  estimator: final C_D error {100 * (last['estimate_drogue_cd'] / drag - 1):+.1f} %, wind error "
             f"{np.linalg.norm(estimated - np.asarray(wind)):.2f} m/s from the plant's mean wind, solve median "
-            f"{np.nanmedian(steps['estimate_solve_time_s'].to_numpy(dtype=float)):.2f} s, estimator + controller "
-            f"real-time factor median {np.nanmedian(both) / flight.step:.2f}, fallbacks "
+            f"{np.median(solved['estimate_solve_time_s']) if len(solved) else np.nan:.2f} s, estimator + controller "
+            f"real-time factor median {np.median(both) / flight.step if len(both) else np.nan:.2f}, fallbacks "
             f"{int(steps['estimate_fallback'].sum())}")
 
 
