@@ -24,8 +24,8 @@ GRID = 'base = "sec5a_wind0_given"\n[set]\n"horizon.duration" = 4.0\n[grid]\n"pa
 
 
 def _instant_solve(case):
-    """study._solve with an instant stand-in for the solver; a case named ``dies`` kills its worker."""
-    if case.name == "dies":
+    """study._solve with an instant stand-in for the solver; a case named ``dies…`` kills its worker."""
+    if case.name.startswith("dies"):
         os._exit(1)
     return study.Outcome(case, instant_result(case.problem, case.tuning, case.guess)), 0.01
 
@@ -100,6 +100,33 @@ def test_a_worker_that_dies_is_a_failed_case_and_the_others_are_solved(monkeypat
     assert outcomes[1].error == ("the worker process running this job died 2 times (killed, out of memory or "
                                  "crashed); it has no result")
     assert time.perf_counter() - start < 300
+
+
+@pytest.mark.slow
+def test_a_cluster_left_without_workers_fails_the_waiting_jobs_instead_of_hanging(monkeypatch):
+    """Seen once under load 15+: a dead worker's restart failed and the driver waited for ever.  Here
+    both workers die and every restart fails (the nannies live in this process): the jobs left
+    fail as WorkerDied."""
+    from distributed.nanny import Nanny
+
+    monkeypatch.setattr(study, "_solve", _instant_solve)
+    monkeypatch.setattr(jobs, "NO_WORKER_GRACE_S", 3.0)
+    instantiate, calls = Nanny.instantiate, []
+
+    async def first_start_only(self):
+        calls.append(self)
+        if len(calls) > 2:  # the cluster's two first starts go through
+            raise RuntimeError("restart refused by the test")
+        return await instantiate(self)
+
+    monkeypatch.setattr(Nanny, "instantiate", first_start_only)
+    start = time.perf_counter()
+    cases = [gt.study.Case("dies 1", PROBLEM), gt.study.Case("dies 2", PROBLEM), gt.study.Case("a", PROBLEM)]
+    outcomes = gt.study.run_cases(cases, jobs=2, out=open(os.devnull, "w"))
+    assert [o.ok for o in outcomes] == [False, False, False]
+    assert all("no worker was left to run this job" in o.error for o in outcomes), [o.error for o in outcomes]
+    assert len(calls) >= 3  # a restart was tried
+    assert time.perf_counter() - start < 120
 
 
 @pytest.mark.slow

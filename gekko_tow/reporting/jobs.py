@@ -10,6 +10,9 @@ engine promises wherever a job runs:
 * a job whose worker process dies (killed, out of memory, crashed) runs once more, on a fresh
   worker, since the death may not have been the job's doing; if that worker dies too,
   :meth:`Job.result` raises :class:`~gekko_tow.errors.WorkerDied` — a typed failure, not a hang;
+* a local cluster whose workers are all gone and not restarted (a restart failed) for
+  :data:`NO_WORKER_GRACE_S` fails the jobs still waiting with :class:`~gekko_tow.errors.WorkerDied`
+  instead of waiting for a worker that will not come;
 * Ctrl-C, which a terminal sends to the whole process group, is the driver's: local workers
   ignore it once started, and one that arrives while the cluster starts is acted on once it has.  When the
   engine closes on an interrupt (Ctrl-C, SIGTERM as
@@ -29,6 +32,7 @@ import shutil
 import signal
 import tempfile
 import threading
+import time
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
@@ -36,6 +40,10 @@ from ..checks import CONNECT_TIMEOUT, JOBS, FilePath, OrNone
 from ..errors import ScenarioValueError, WorkerDied
 
 WORKER_RETRIES = 1           # runs more of a job whose worker died (dask's allowed-failures)
+NO_WORKER_GRACE_S = 300.0    # s a local cluster may have no worker while jobs wait, before they fail
+WORKER_START_TIMEOUT = "120s"  # a (re)started worker's connection to the scheduler: a loaded machine is slow
+POLL_S = 0.05                # s between looks for a finished job
+WORKER_CHECK_S = 2.0         # s between asking the scheduler whether the cluster still has a worker
 CONNECT_TIMEOUT_S = 5.0      # s: default wait for an existing scheduler (a closed port answers at once)
 _busy = 0                    # in a worker process: jobs running now
 _ENGINE: contextvars.ContextVar[JobEngine | None] = contextvars.ContextVar("gekko_tow_engine", default=None)
@@ -122,7 +130,17 @@ class Batch:
         return job
 
     def __iter__(self) -> Iterator[Job]:
-        for future, value in self._finished:
+        workerless, checked = None, time.monotonic()  # workerless: when the cluster was first seen without one
+        while not self._finished.is_empty():
+            if not self._finished.has_ready():
+                if time.monotonic() - checked > WORKER_CHECK_S:
+                    workerless, checked = self._engine.workerless_since(workerless), time.monotonic()
+                    if workerless is not None and checked - workerless > NO_WORKER_GRACE_S:
+                        yield from self._abandoned()
+                        return
+                time.sleep(POLL_S)
+                continue
+            future, value = next(self._finished)
             job, _ = self._jobs.pop(future.key)
             if future.status == "error":
                 job._error = value[1].with_traceback(value[2])  # (type, exception, traceback)
@@ -131,6 +149,15 @@ class Batch:
             else:
                 job._value = value
             future.release()
+            yield job
+
+    def _abandoned(self) -> Iterator[Job]:
+        """Every job still waiting, failed: the local cluster has had no worker for too long."""
+        waiting = list(self._jobs.values())
+        self.cancel()
+        for job, _ in waiting:
+            job._error = WorkerDied(f"no worker was left to run this job: the local cluster's workers died and "
+                                    f"were not restarted within {NO_WORKER_GRACE_S:g} s; it has no result")
             yield job
 
     def cancel(self) -> None:
@@ -214,7 +241,8 @@ class JobEngine:
             # A worker is given one job at a time (saturation 1: the rest wait at the scheduler), so a
             # worker that dies takes no queued job down with it.
             settings = {"distributed.scheduler.allowed-failures": WORKER_RETRIES,
-                        "distributed.scheduler.worker-saturation": 1.0, "temporary-directory": str(scratch)}
+                        "distributed.scheduler.worker-saturation": 1.0, "temporary-directory": str(scratch),
+                        "distributed.comm.timeouts.connect": WORKER_START_TIMEOUT}
             with config.set(settings), _signals_held():
                 # the dashboard on a free port (":0"): two clusters at once do not collide on 8787, which
                 # dask warns about on stderr, beside the one line a command prints
@@ -254,6 +282,24 @@ class JobEngine:
                 with contextlib.suppress(Exception):
                     batch.cancel()
             raise
+
+    def workerless_since(self, since: float | None) -> float | None:
+        """When this local cluster was first seen without a worker, for :class:`Batch`'s watchdog.
+
+        Parameters
+        ----------
+        since : float or None
+            The answer of the previous look (``time.monotonic()``), or None.
+
+        Returns
+        -------
+        float or None
+            ``since``, or now if it was None, while the cluster has no worker; None while it has one,
+            or for an existing scheduler's engine (whose workers come and go).
+        """
+        if self._cluster is None or self.client.nthreads():
+            return None
+        return time.monotonic() if since is None else since
 
     def running(self) -> int:
         """Jobs being run by a worker now (not queued).
