@@ -10,7 +10,7 @@ tables and all-or-nothing output folders (:mod:`~gekko_tow.reporting.markdown`),
 engine (:mod:`~gekko_tow.reporting.jobs`) and the closed-loop flights' report (:mod:`~gekko_tow.reporting.flights`).
 """
 from .reporting.flights import flight_table, write_flights
-from .reporting.jobs import JobEngine, job_batch
+from .reporting.jobs import JobEngine, each, job_batch
 from .reporting.markdown import markdown_table, staged_output
 from .reporting.study import (
     BEST_HEADERS,
@@ -41,7 +41,7 @@ from .reporting.summary import integer_counts, paper_results
 __all__ = [
     "BEST_HEADERS", "CONTINUED", "TABLE_HEADERS", "Case", "Outcome", "StudyResult", "JobEngine", "base_case",
     "best_honest", "best_section", "case_figures", "claim", "comparison_table", "continue_in_wind",
-    "flight_table", "honesty_claims", "integer_counts", "interrupts", "job_batch", "mark_best", "markdown_table",
-    "outcome_table", "paper_results", "run_cases", "run_script", "staged_output", "unsolved_status",
+    "each", "flight_table", "honesty_claims", "integer_counts", "interrupts", "job_batch", "mark_best",
+    "markdown_table", "outcome_table", "paper_results", "run_cases", "run_script", "staged_output", "unsolved_status",
     "write_flights", "write_study", "write_trajectories",
 ]

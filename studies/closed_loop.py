@@ -214,15 +214,7 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, jobs: int = 1, se
         print(f"[{name} {intensity} seed {seed}] closed-loop RMS {s['rms_error_m']:.2f} m{other}, solve median "
               f"{s['solve_time_median_s']:.2f} s, fallbacks {s['fallbacks']} ({wall:.0f} s)", flush=True)
 
-    if jobs <= 1:
-        for job in jobs_list:
-            done(_fly(job))
-    else:
-        with gt.study.job_batch(jobs) as batch:
-            for job in jobs_list:
-                batch.submit(_fly, job)
-            for flight in batch:
-                done(flight.result())
+    gt.study.each(_fly, jobs_list, jobs, done)
     flown.sort(key=lambda item: (item[0], item[1], item[2]))
     flights = _rows(flown)
     table = summary_table(flights)

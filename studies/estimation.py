@@ -233,7 +233,20 @@ def fly_with_and_without(problem: gt.TrackingProblem, start, intensity, seed: in
     return rows
 
 
-def closed_loop_part(quick: bool) -> pd.DataFrame:
+def _estimate(job) -> tuple:
+    """One part (a) estimation: (name, its per-step frame, wall time s)."""
+    name, readings, model_system, settings, truth, local = job
+    began = time.perf_counter()
+    frame = estimate_flight(readings, model_system, settings, Prior(), truth, local)
+    return name, frame, time.perf_counter() - began
+
+
+def _fly_both(job) -> list[dict]:
+    """One part (b) plant flown with and without the estimator (:func:`fly_with_and_without`)."""
+    return fly_with_and_without(*job)
+
+
+def closed_loop_part(quick: bool, jobs: int = 1) -> pd.DataFrame:
     """Part (b) over calm, light and moderate turbulence, :data:`LOOP_SEEDS` seeds each, one lap of
     the closed-loop study's orbit (``quick``: light, one seed, a 20 s flight, a 4-step window)."""
     from gekko_tow.studies.closed_loop import ORBIT, _laps_duration
@@ -245,26 +258,25 @@ def closed_loop_part(quick: bool) -> pd.DataFrame:
     problem = gt.TrackingProblem(system, ORBIT, LOOP_WIND, duration, LOOP_STEP)
     calm = gt.Plant.in_turbulence(system, problem.wind, None, links=5)
     start = gt.flight_start(problem, calm, 30.0, initial="given")
-    rows = []
-    for intensity in (("light",) if quick else LOOP_INTENSITIES):
-        for seed in range(1 if quick else LOOP_SEEDS):
-            rows += fly_with_and_without(problem, start, intensity, seed, 4 if quick else LOOP_WINDOW)
-    return pd.DataFrame(rows)
+    flights = [(problem, start, intensity, seed, 4 if quick else LOOP_WINDOW)
+               for intensity in (("light",) if quick else LOOP_INTENSITIES)
+               for seed in range(1 if quick else LOOP_SEEDS)]
+    return pd.DataFrame([row for rows in gt.study.each(_fly_both, flights, jobs) for row in rows])
 
 
 def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> gt.study.StudyResult:
     """Fly every case and estimator; write the table, the per-step estimates and the figures.
 
     ``quick``: C_D × 1.3 only, a 40 s flight and a 6-step window; part (b) one light-turbulence flight
-    of 20 s each way, a 4-step window.  ``jobs`` is accepted for
-    ``reproduce`` and unused (one flight's estimator at a time).
+    of 20 s each way, a 4-step window.  ``jobs``: estimations and flights at a time (each its own
+    GEKKO estimator; a step's time budget is wall time, so more jobs than cores make more fallbacks).
     """
     system = gt.load_system("flight_test")
     model_system = system.with_links(2)
     duration = QUICK_DURATION if quick else DURATION
     scales = CD_SCALES[:1] if quick else CD_SCALES
     settle = min(SETTLE, duration)
-    flights, rows = {}, []
+    flights, rows, estimations = {}, [], []
     for scale in scales:
         plant = gt.Plant.in_turbulence(_plant_system(system, scale), WIND, "light", seed=0)
         truth = {"drogue_cd": scale * system.drogue.drag_coefficient, "wind": WIND}
@@ -279,16 +291,20 @@ def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> 
                 if quick:
                     settings = dataclasses.replace(settings, window_steps=QUICK_WINDOW)
                 name = f"C_D x{scale:g}, {kind}{', GNSS glitches' if glitches else ''}"
-                began = time.perf_counter()
-                frame = estimate_flight(readings, model_system, settings, Prior(), truth, local)
-                flights[name] = frame
-                rows.append(case_row(name, frame, settle))
-                print(f"[{name}] final C_D error {frame['cd_error_pct'].iloc[-1]:.1f} %, wind error "
-                      f"{frame['wind_error_m_s'].iloc[-1]:.2f} m/s, solve median {rows[-1]['solve_median_s']:.2f} s "
-                      f"({time.perf_counter() - began:.0f} s)", flush=True)
+                estimations.append((name, readings, model_system, settings, truth, local))
+
+    def estimated(item) -> None:
+        name, frame, wall = item
+        print(f"[{name}] final C_D error {frame['cd_error_pct'].iloc[-1]:.1f} %, wind error "
+              f"{frame['wind_error_m_s'].iloc[-1]:.2f} m/s, solve median "
+              f"{case_row(name, frame, settle)['solve_median_s']:.2f} s ({wall:.0f} s)", flush=True)
+
+    for name, frame, _ in gt.study.each(_estimate, estimations, jobs, estimated):
+        flights[name] = frame
+        rows.append(case_row(name, frame, settle))
     table = pd.DataFrame(rows)
     lines = claims(table)
-    loop = closed_loop_part(quick)
+    loop = closed_loop_part(quick, jobs)
     failures = [f"{name}: {int(f['fallback'].sum())} fallback(s)" for name, f in flights.items() if f["fallback"].any()]
     with gt.study.staged_output(out_dir) as scratch:
         table.to_csv(scratch / "estimation_table.csv", index=False)
@@ -323,8 +339,9 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="results/estimation")
     parser.add_argument("--quick", action="store_true", help="one C_D offset, a 40 s flight, a 12 s window")
+    parser.add_argument("--jobs", type=int, default=1, help="estimations and flights at a time (default: 1)")
     args = parser.parse_args(argv)
-    result = run(args.out, quick=args.quick)
+    result = run(args.out, quick=args.quick, jobs=args.jobs)
     print(result.markdown)
     return 0 if result.ok else 1
 

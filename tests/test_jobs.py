@@ -102,6 +102,17 @@ def test_a_worker_that_dies_is_a_failed_case_and_the_others_are_solved(monkeypat
     assert time.perf_counter() - start < 300
 
 
+def _square(x):
+    return x * x
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_each_returns_in_the_order_given_and_tells_each_result_as_it_arrives(workers):
+    told = []
+    assert jobs.each(_square, [3, 1, 2], workers, told.append) == [9, 1, 4]
+    assert sorted(told) == [1, 4, 9]
+
+
 @pytest.mark.slow
 def test_a_cluster_left_without_workers_fails_the_waiting_jobs_instead_of_hanging(monkeypatch):
     """Seen once under load 15+: a dead worker's restart failed and the driver waited for ever.  Here

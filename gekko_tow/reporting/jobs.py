@@ -385,6 +385,52 @@ def job_batch(workers: int) -> Iterator[Batch]:
             yield batch
 
 
+def each(function: Callable, items, workers: int, done: Callable | None = None) -> list:
+    """``function(item)`` for every item, ``workers`` at a time (in this process for 1), in order.
+
+    A study's independent flights or estimations written once: with one worker nothing starts a
+    cluster; with more they run on :func:`job_batch`'s engine.  ``done(result)`` is called as
+    each one finishes (in the order they finish), e.g. to print its line.
+
+    Parameters
+    ----------
+    function : callable
+        Picklable and importable on a worker (a module-level function of an installed module).
+    items : iterable
+        Its arguments, one per job.
+    workers : int
+        Worker processes, in [1, 64].
+    done : callable, optional
+        Called with each result as it arrives.
+
+    Returns
+    -------
+    list
+        The results in the order of ``items``.
+
+    Raises
+    ------
+    Exception
+        What a job raised (:class:`~gekko_tow.errors.WorkerDied` if its worker died on every attempt).
+    """
+    items = list(items)
+    results = [None] * len(items)
+    if workers <= 1:
+        for i, item in enumerate(items):
+            results[i] = function(item)
+            if done is not None:
+                done(results[i])
+        return results
+    with job_batch(workers) as batch:
+        for i, item in enumerate(items):
+            batch.submit(function, item, tag=i)
+        for job in batch:
+            results[job.tag] = job.result()
+            if done is not None:
+                done(results[job.tag])
+    return results
+
+
 def shared_engine_of(workers: int) -> JobEngine | None:
     """The :func:`shared_engine` of the enclosing block, if it has ``workers`` workers.
 
