@@ -359,7 +359,8 @@ def _offset_time(text: str) -> float | None:
     """0 (no offset-free tracking: None) or a T_d in the range ClosedLoopSettings accepts."""
     value = _number(text)
     if not (value == 0 or OFFSET_TIME.contains(value)):
-        raise argparse.ArgumentTypeError(f"{text!r} must be 0 or {OFFSET_TIME.allowed()}")
+        raise argparse.ArgumentTypeError(f"{text!r} must be 0 or {OFFSET_TIME.allowed()}, and at least two "
+                                         f"control steps")
     return None if value == 0 else value
 
 
