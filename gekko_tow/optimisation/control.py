@@ -252,11 +252,13 @@ class PlanFollower:
         """d, the drogue's bias offset-free tracking removes (:mod:`~gekko_tow.optimisation.offset`)."""
         return DrogueBias(self.problem.path, self.problem.step, self.settings.offset_time)
 
-    def target_shift(self, step: int, measurement: Measurement) -> tuple[np.ndarray, np.ndarray]:
+    def target_shift(self, step: int, measurement: Measurement) -> tuple[np.ndarray | None, np.ndarray | None]:
         """d updated at control step ``step`` from ``measurement``'s drogue and the one predicted
         for it by the plan flown n steps before (:data:`~gekko_tow.optimisation.offset.PREDICTION_AGE`),
-        and the desired path's shift −R(t) d at the horizon's time points t_k + τ, (3, T) NED m
-        (zeros without offset-free tracking)."""
+        and the desired path's shift −R(t) d at the horizon's time points t_k + τ, (3, T) NED m;
+        (None, None) without offset-free tracking, which then costs a re-solve nothing."""
+        if self.settings.offset_time is None:
+            return None, None
         ahead = step + self.bias.prediction_steps - 1  # the plan being flown predicts it n steps ahead of its own
         self.bias.expect(ahead, self.planned_drogue(ahead))
         d = self.bias.proposed(step, measurement.time, measurement.cable.positions[-1])

@@ -129,8 +129,9 @@ class Controller(PlanFollower):
             a.value = self.shifted(plan, shift)
         self.built.clock.value = measurement.time + self.times
         drogue_bias, target = self.target_shift(step, measurement)
-        for param, values in zip(self.targets or (), target):
-            param.value = values
+        if self.targets is not None:
+            for param, values in zip(self.targets, target):
+                param.value = values
         cvs = self.built.cvs
         measured = measurement.measured_cvs()
         for name, value in measured.items():
