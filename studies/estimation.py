@@ -23,7 +23,13 @@ import numpy as np
 import pandas as pd
 
 import gekko_tow as gt
-from gekko_tow.optimisation.estimation import EstimatorSettings, MovingHorizonEstimator, Prior, estimator_for
+from gekko_tow.optimisation.estimation import (
+    EstimatorSettings,
+    MovingHorizonEstimator,
+    Prior,
+    estimator_errors,
+    estimator_for,
+)
 from gekko_tow.simulation.sensors import Sensors, SensorSettings
 
 TITLE = "Beyond the paper: moving-horizon estimation of the wind and the drogue's drag"
@@ -213,18 +219,8 @@ def fly_with_and_without(problem: gt.TrackingProblem, start, intensity, seed: in
         row = {"turbulence": intensity or "calm", "seed": seed, "told": told, **{
             k: flight.summary()[k] for k in ("rms_error_m", "max_error_m", "worst_excursion_pct",
                                              "real_time_factor_median", "fallbacks")}}
-        steps = flight.steps
-        if "estimate_drogue_cd" in steps:
-            last = steps.iloc[-1]
-            wind = np.array([last[f"estimate_wind_{a}_m_s"] for a in "ned"])
-            solved = steps[steps["estimate_solve_time_s"] > 0]  # not filling the window
-            both = (solved["solve_time_s"] + solved["estimate_solve_time_s"]).to_numpy(dtype=float)
-            row.update({"final_cd_error_pct": 100 * (last["estimate_drogue_cd"] / truth.drogue.drag_coefficient - 1),
-                        "final_wind_error_m_s": float(np.linalg.norm(wind - np.asarray(problem.wind))),
-                        "estimator_solve_median_s": float(np.median(solved["estimate_solve_time_s"])),
-                        "estimator_iterations_median": float(np.nanmedian(solved["estimate_iterations"])),
-                        "loop_real_time_factor_median": float(np.nanmedian(both)) / problem.step,
-                        "estimator_fallbacks": int(steps["estimate_fallback"].sum())})
+        if "estimate_drogue_cd" in flight.steps:
+            row.update(estimator_errors(flight, truth.drogue.drag_coefficient, problem.wind))
         row["cpu_s"] = time.process_time() - began  # this process's: the controller; APM's runs are children
         rows.append(row)
         print(f"[(b) {row['turbulence']} seed {seed}, {told}] RMS error {row['rms_error_m']:.2f} m"

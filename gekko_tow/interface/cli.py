@@ -719,18 +719,13 @@ def _mhe(problem, settings):
 
 def _estimator_line(flight, drag: float, wind) -> str:
     """The estimates' final errors against the plant's drogue C_D and mean wind, and the fallbacks."""
-    import numpy as np
+    from ..optimisation.estimation import estimator_errors
 
-    steps = flight.steps
-    last = steps.iloc[-1]
-    solved = steps[steps["estimate_solve_time_s"] > 0]  # the steps the estimator solved (not filling its window)
-    both = (solved["solve_time_s"] + solved["estimate_solve_time_s"]).to_numpy(dtype=float)
-    estimated = np.array([last[f"estimate_wind_{axis}_m_s"] for axis in "ned"])
-    return (f"  estimator: final C_D error {100 * (last['estimate_drogue_cd'] / drag - 1):+.1f} %, wind error "
-            f"{np.linalg.norm(estimated - np.asarray(wind)):.2f} m/s from the plant's mean wind, solve median "
-            f"{np.median(solved['estimate_solve_time_s']) if len(solved) else np.nan:.2f} s, estimator + controller "
-            f"real-time factor median {np.median(both) / flight.step if len(both) else np.nan:.2f}, fallbacks "
-            f"{int(steps['estimate_fallback'].sum())}")
+    e = estimator_errors(flight, drag, wind)
+    return (f"  estimator: final C_D error {e['final_cd_error_pct']:+.1f} %, wind error "
+            f"{e['final_wind_error_m_s']:.2f} m/s from the plant's mean wind, solve median "
+            f"{e['estimator_solve_median_s']:.2f} s, estimator + controller real-time factor median "
+            f"{e['loop_real_time_factor_median']:.2f}, fallbacks {e['estimator_fallbacks']}")
 
 
 def _fly(args) -> int:

@@ -336,3 +336,39 @@ class MovingHorizonEstimator:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def estimator_errors(flight, drogue_cd: float, wind) -> dict:
+    """How a flight's moving-horizon estimates ended against the truth, and what they cost.
+
+    Parameters
+    ----------
+    flight : FlightResult
+        A closed-loop flight told :class:`MovingHorizonEstimator`'s estimates (its step table has
+        the ``estimate_*`` columns).
+    drogue_cd : float
+        The plant's drogue C_D.
+    wind : array_like
+        The plant's mean wind, (3,) NED m/s.
+
+    Returns
+    -------
+    dict
+        ``final_cd_error_pct``, ``final_wind_error_m_s`` (the last step's), and over the steps the
+        estimator solved (not filling its window) ``estimator_solve_median_s``,
+        ``estimator_iterations_median`` and ``loop_real_time_factor_median`` (estimator and
+        controller together, per control step); ``estimator_fallbacks``.
+    """
+    steps = flight.steps
+    last = steps.iloc[-1]
+    solved = steps[steps["estimate_solve_time_s"] > 0]
+    both = (solved["solve_time_s"] + solved["estimate_solve_time_s"]).to_numpy(dtype=float)
+    estimated = np.array([last[f"estimate_wind_{axis}_m_s"] for axis in "ned"])
+    return {"final_cd_error_pct": 100 * (last["estimate_drogue_cd"] / drogue_cd - 1),
+            "final_wind_error_m_s": float(np.linalg.norm(estimated - np.asarray(wind, dtype=float))),
+            "estimator_solve_median_s": float(np.median(solved["estimate_solve_time_s"])) if len(solved) else np.nan,
+            "estimator_iterations_median": float(np.nanmedian(solved["estimate_iterations"]))
+            if len(solved) and solved["estimate_iterations"].notna().any() else np.nan,
+            "loop_real_time_factor_median": float(np.median(both)) / flight.step if len(both) else np.nan,
+            "estimator_fallbacks": int(steps["estimate_fallback"].sum())}
+
