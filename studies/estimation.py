@@ -211,8 +211,9 @@ def fly_with_and_without(problem: gt.TrackingProblem, start, intensity, seed: in
         began = time.process_time()
         if told == "MHE":
             with MovingHorizonEstimator(problem, EstimatorSettings(step=problem.step, window_steps=window),
-                                        Prior(wind=problem.wind)) as mhe:
-                flight = gt.fly_closed_loop(problem, plant, tuning=TUNING, settings=settings, start=start,
+                                        Prior(wind=problem.wind)) as mhe:  # the controller adapts to its C_D
+                flight = gt.fly_closed_loop(problem, plant, tuning=TUNING, settings=dataclasses.replace(
+                                            settings, adapt=True), start=start,
                                             sensors=Sensors(plant, SensorSettings(seed=seed)), estimator=mhe)
         else:
             flight = gt.fly_closed_loop(problem, plant, tuning=TUNING, settings=settings, start=start)

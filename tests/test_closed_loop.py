@@ -162,7 +162,7 @@ def test_a_plant_that_breaks_stops_the_flight_and_keeps_it():
 
 @pytest.mark.parametrize("kwargs, field", [
     (dict(wind="guess"), "wind"), (dict(horizon=0.0), "horizon"), (dict(feedback=2.0), "feedback"),
-    (dict(max_iter=0), "max_iter"), (dict(time_budget=float("nan")), "time_budget"),
+    (dict(max_iter=0), "max_iter"), (dict(time_budget=float("nan")), "time_budget"), (dict(adapt=1), "adapt"),
 ])
 def test_bad_settings_are_rejected(kwargs, field):
     with pytest.raises(ScenarioError, match=field):
@@ -245,7 +245,7 @@ def test_the_loop_from_its_parts_is_fly_closed_loop():
     with start.controller(problem, tuning, settings) as controller:
         for k in range(3):
             estimate = estimator.step(sensors.step(flight.state), flight.flown)
-            record = controller.step(k, estimate.measurement, estimate.wind)
+            record = controller.step(k, estimate.measurement, estimate.wind, estimate.parameters)
             if not flight.fly(record, estimate):
                 break
     parts = flight.result("closed loop", gt.plant_bands(problem, plant))
@@ -257,6 +257,35 @@ def test_the_loop_from_its_parts_is_fly_closed_loop():
     assert whole.steps["model_wind_d_m_s"].iloc[-1] != WIND[2] and whole.info["wind_model"] == "estimate"
     flown = fly_closed_loop(problem, plant, tuning=tuning, settings=settings, start=start, estimator=Labelled())
     assert flown.info["wind_model"] == "labelled" and "estimate_drogue_cd" in flown.steps
+
+
+@pytest.mark.parametrize("backend", ["casadi", "gekko"])
+def test_an_adapting_controller_plans_with_the_estimated_drag(backend):
+    """With ``adapt`` the controller's model takes the estimate's drogue C_D: from one measured state
+    its re-solve predicts the drogue a controller built for that C_D predicts, not the one a
+    controller with the system's C_D does.  (Not to the centimetre: each flies on from its own first
+    plan's a_m, which the DMAX-limited first move keeps.)"""
+    import dataclasses
+
+    from gekko_tow.optimisation.closed_loop import CONTROLLER_TUNING
+
+    problem = TrackingProblem(SYSTEM, PATH, WIND, 4.0, p_m0=(-67.0, 55.0, -157.0), v_m0=(-9.4, -7.3, 2.0))
+    cd = 1.3 * SYSTEM.drogue.drag_coefficient
+    draggy = dataclasses.replace(problem, system=dataclasses.replace(
+        SYSTEM, drogue=dataclasses.replace(SYSTEM.drogue, drag_coefficient=cd)))
+    plant = Plant(SYSTEM.with_links(2), WIND)
+    tuning = dataclasses.replace(CONTROLLER_TUNING, backend=backend)
+    start = flight_start(problem, plant, 4.0, initial="given")
+    measurement = Measurement.of(plant, start.plant_state, 2)
+    drogue = {}
+    for name, horizon, adapt in (("adapted", problem, True), ("built for it", draggy, False),
+                                 ("nominal", problem, False)):
+        with start.controller(horizon, tuning, ClosedLoopSettings(horizon=4.0, adapt=adapt)) as controller:
+            controller.step(1, measurement, None, {"drogue_cd": cd})
+            drogue[name] = controller.planned_drogue(3)  # at the horizon's end
+    apart = np.linalg.norm(drogue["nominal"] - drogue["built for it"])
+    assert apart > 1.0  # 30 % more drag trails the drogue metres further
+    assert np.linalg.norm(drogue["adapted"] - drogue["built for it"]) < 0.25 * apart
 
 
 def test_the_wind_estimator_low_passes_what_was_flown():

@@ -810,8 +810,9 @@ def _fly(args) -> int:
                       + [f", wind offset {list(args.plant_wind)} m/s"] * any(args.plant_wind))
     wind = f"{args.wind} wind" + (f" ({settings.wind_filter:g} s low-pass)" if args.wind in ("estimate", "air_data")
                                   else "")
-    if mhe is not None:
-        wind = f"the MHE's state and wind (window {mhe.window:g} s, noisy sensors)"
+    if mhe is not None:  # the controller adapts to the MHE's drogue C_D and cable drag factor
+        settings = dataclasses.replace(settings, adapt=True)
+        wind = f"the MHE's state, wind and drag (window {mhe.window:g} s, noisy sensors)"
     start_words = f"free initial state (lead-in {problem.lead_in:g} s)" if initial == "free" else "given initial state"
     print(f"flying {scenario.name} ({scenario.title}) for {duration:g} s: {args.turbulence} turbulence "
           f"(seed {args.seed}), plant {args.plant_links} links{offsets}, controller {problem.system.cable.links} "

@@ -45,6 +45,11 @@ class Coefficients(NamedTuple):
     drogue_lift: object
     cable_drag_factor: object
 
+    @classmethod
+    def of(cls, system: TowSystem) -> Coefficients:
+        """The system's own: its drogue's C_D and C_L, the cable's drag unscaled."""
+        return cls(system.drogue.drag_coefficient, system.drogue.lift_coefficient, 1.0)
+
 
 def joint_masses(system: TowSystem) -> List[float]:
     """Mass lumped at joints 1..N: a link's mass at its lower joint, plus the drogue at N."""

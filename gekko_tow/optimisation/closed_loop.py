@@ -65,7 +65,7 @@ estimator, the controller and the plant, each with a ``step``.  :func:`fly_close
     with start.controller(problem, tuning, settings) as controller:
         for k in range(steps):
             estimate = estimator.step(sensors.step(flight.state), flight.flown)
-            record = controller.step(k, estimate.measurement, estimate.wind)
+            record = controller.step(k, estimate.measurement, estimate.wind, estimate.parameters)
             if not flight.fly(record, estimate):  # the plant went non-physical
                 break
     result = flight.result("closed loop", plant_bands(problem, plant))
@@ -134,7 +134,7 @@ def controller_for(problem: TrackingProblem, tuning: MPCTuning, settings: Closed
     -------
     PlanFollower
         The back end's ``Controller``: ``first`` (the first solve's record), ``command(step)``,
-        ``update(step, measurement, wind)``; a context manager that releases the solver.
+        ``update(step, measurement, wind, parameters)``; a context manager that releases the solver.
     """
     if problem.initial != "given":
         raise ScenarioError("closed loop: the horizon problem must have initial = 'given' (it is measured)")
@@ -691,7 +691,7 @@ def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning
     with start.controller(problem, tuning, settings) as controller:
         for k in range(steps):
             estimate = estimator.step(sensors.step(flight.state), flight.flown)
-            record = controller.step(k, estimate.measurement, estimate.wind)
+            record = controller.step(k, estimate.measurement, estimate.wind, estimate.parameters)
             if not flight.fly(record, estimate):
                 break
     first = controller.first

@@ -15,8 +15,9 @@ from typing import Callable
 
 import numpy as np
 
-from ..checks import BACKOFF, OFFSET_TIME, SOLVER_OPTIONS, OrNone
+from ..checks import BACKOFF, OFFSET_TIME, SOLVER_OPTIONS, Flag, OrNone
 from ..errors import ScenarioError, ScenarioValueError, SolveError
+from ..model.cable import Coefficients
 from ..model.state import CableState
 from ..simulation.plant import Plant, PlantState, resample_cable
 from ..simulation.turbulence import DrydenScales
@@ -24,6 +25,9 @@ from .offset import DEFAULT_OFFSET_TIME, MIN_OFFSET_STEPS, DrogueBias
 from .problem import MPCTuning
 
 WIND_MODES = ("mean", "estimate", "air_data", "true")
+ADAPTED = Coefficients("drogue_cd", "drogue_cl", "cable_drag_factor")
+"""The estimate's parameters an adapting controller takes on (:attr:`ClosedLoopSettings.adapt`), by
+their names in an :class:`~gekko_tow.optimisation.estimators.Estimate`'s ``parameters``."""
 CONTROLLER_TUNING = MPCTuning(tr_init=2, tau=5.0)
 """The controller's default tuning: the optimiser's, except that a CV measured outside its band
 is led back onto it from the value measured (TR_INIT=2 with TR_OPEN=0, at that solve) with
@@ -75,6 +79,10 @@ class ClosedLoopSettings:
         prediction) low-passed with this time constant and aimed away
         (:mod:`~gekko_tow.optimisation.offset`; at least two control steps); None: none
         (default :data:`~gekko_tow.optimisation.offset.DEFAULT_OFFSET_TIME`).
+    adapt : bool
+        The controller's model takes the estimator's drogue C_D, C_L and cable drag factor
+        (:data:`ADAPTED`, whichever the estimate gives) at every re-solve, in place of the
+        system's; False: the system's always.
     """
 
     horizon: float = 30.0
@@ -88,6 +96,7 @@ class ClosedLoopSettings:
     backoff: float = DEFAULT_BACKOFF
     gusts: DrydenScales | None = None
     offset_time: float | None = DEFAULT_OFFSET_TIME
+    adapt: bool = False
 
     def __post_init__(self):
         if self.wind not in WIND_MODES:
@@ -115,6 +124,7 @@ class ClosedLoopSettings:
             raise ScenarioValueError("ClosedLoopSettings.gusts", self.gusts, "is not DrydenScales or None")
         object.__setattr__(self, "offset_time", OrNone(OFFSET_TIME).check(
             "ClosedLoopSettings.offset_time", self.offset_time, ScenarioValueError))
+        object.__setattr__(self, "adapt", Flag().check("ClosedLoopSettings.adapt", self.adapt, ScenarioValueError))
 
     def check_step(self, step: float) -> None:
         """Refuse an ``offset_time`` shorter than :data:`~gekko_tow.optimisation.offset.MIN_OFFSET_STEPS`
@@ -209,7 +219,17 @@ class PlanFollower:
         return np.broadcast_to(np.asarray(self.problem.wind if wind is None else wind, dtype=float),
                                (joints, 3)).copy()
 
-    def step(self, step: int, measurement: Measurement, wind=None) -> StepRecord:
+    def coefficients(self, parameters: dict | None = None) -> Coefficients:
+        """The drogue's C_D, C_L and the cable drag factor the model flies with: the system's, each
+        replaced by a finite estimate in ``parameters`` (named as :data:`ADAPTED`) when the
+        settings adapt."""
+        values = Coefficients.of(self.problem.system)
+        if not self.settings.adapt or not parameters:
+            return values
+        return Coefficients(*(float(parameters[name]) if np.isfinite(parameters.get(name, np.nan)) else value
+                              for name, value in zip(ADAPTED, values)))
+
+    def step(self, step: int, measurement: Measurement, wind=None, parameters: dict | None = None) -> StepRecord:
         """The command for control step ``step``: at step 0 the first solve's (made when the
         controller was built, from its guess), after it :meth:`update`'s.
 
@@ -219,17 +239,19 @@ class PlanFollower:
         measurement : Measurement
         wind : array_like (3,) or (N+1, 3), optional
             As :meth:`update` takes it.
+        parameters : dict, optional
+            The estimate's parameters, as :meth:`update` takes them.
 
         Returns
         -------
         StepRecord
         """
         if step:
-            return self.update(step, measurement, wind)
+            return self.update(step, measurement, wind, parameters)
         return self.first if self.settings.offset_time is None else \
             dataclasses.replace(self.first, drogue_bias=self.bias.value.copy())
 
-    def update(self, step: int, measurement: Measurement, wind=None) -> StepRecord:
+    def update(self, step: int, measurement: Measurement, wind=None, parameters: dict | None = None) -> StepRecord:
         """Re-solve at control step ``step`` (t_k = ``measurement.time``) from ``measurement``.
 
         Parameters
@@ -239,6 +261,9 @@ class PlanFollower:
         wind : array_like (3,) or (N+1, 3), optional
             The wind at the controller's joints 0..N (one vector: the same at all), when the
             settings ask for one; else the problem's wind.
+        parameters : dict, optional
+            The estimate's parameters: with ``settings.adapt`` the model takes those of
+            :data:`ADAPTED` (:meth:`coefficients`).
 
         Returns
         -------

@@ -28,11 +28,11 @@ from .transcription import (
     cvs_at,
     imajor,
     initial_point,
-    parameters,
     run,
     solution,
     state_matrix,
 )
+from .transcription import parameters as parameter_vector
 
 # A warm start from the shifted optimum, multipliers included: IPOPT starts near the central path.
 WARM_START = (("warm_start_init_point", "yes"), ("warm_start_bound_push", 1e-6),
@@ -66,7 +66,7 @@ class Controller(PlanFollower):
         states = state_matrix(guess.frame, problem.wind, problem.system.cable.links)
         accelerations = np.asarray(guess.accelerations, dtype=float)
         init = initial_point(nlp, self.times, states, accelerations)
-        p = parameters(nlp, problem, self.tuning, y0=self._cvs(states[:, 0], accelerations[:, 0], None),
+        p = parameter_vector(nlp, problem, self.tuning, y0=self._cvs(states[:, 0], accelerations[:, 0], None),
                        backoff=self.backoff)
         iterations, status, fallback = 0, "", False
         try:
@@ -97,9 +97,9 @@ class Controller(PlanFollower):
         drogue = solution(self.nlp, self.problem, self.z)["joint_positions"][-1]
         return drogue[:, min(step - self.plan_step, drogue.shape[1] - 1)]
 
-    def _cvs(self, x0: np.ndarray, a0: np.ndarray, wind) -> np.ndarray:
+    def _cvs(self, x0: np.ndarray, a0: np.ndarray, wind, coefficients=None) -> np.ndarray:
         """The CVs at t_k of state ``x0`` flying ``a0`` in ``wind`` (joints 0..N; None: the mean)."""
-        return cvs_at(self.cold, x0, a0, self.joint_wind(wind))
+        return cvs_at(self.cold, x0, a0, self.joint_wind(wind), coefficients)
 
     def _point_wind(self, model_wind: np.ndarray) -> np.ndarray:
         """The wind at every point and joint, (points, N+1, 3): mean + gust × decay."""
@@ -107,23 +107,24 @@ class Controller(PlanFollower):
         gust = model_wind - mean[None, :]
         return mean[None, None, :] + self.decay[:, None, None] * gust[None, :, :]
 
-    def update(self, step: int, measurement: Measurement, wind=None) -> StepRecord:
+    def update(self, step: int, measurement: Measurement, wind=None, parameters: dict | None = None) -> StepRecord:
         """Re-solve at control step ``step`` (see :meth:`PlanFollower.update`)."""
         nlp, settings = self.nlp, self.settings
+        coefficients = self.coefficients(parameters)
         shift = step - self.plan_step
         model_wind = self.joint_wind(wind)
         cable = measurement.cable
         x0 = np.concatenate([measurement.mothership_position, measurement.mothership_velocity - model_wind[0],
                              cable.positions.ravel(), cable.velocities.ravel()])
         a0 = self.command(step)[0]
-        predicted = self._cvs(x0, a0, model_wind)
+        predicted = self._cvs(x0, a0, model_wind, coefficients)
         measured = measurement.measured_cvs()
         bias = np.array([settings.feedback * (measured[name] - y) if name in MEASURED_CVS else 0.0
                          for name, y in zip(nlp.structure.cv_names, predicted)])
         drogue_bias, target = self.target_shift(step, measurement)
-        p = parameters(nlp, self.problem, self.tuning, offset=measurement.time,
+        p = parameter_vector(nlp, self.problem, self.tuning, offset=measurement.time,
                        joint_wind=self._point_wind(model_wind), y0=predicted + bias, bias=bias,
-                       backoff=self.backoff, target_shift=target)
+                       backoff=self.backoff, target_shift=target, coefficients=coefficients)
         z = nlp.shifted("x", self.z, shift)
         z[nlp.x_slices["x0"][0]] = x0
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ....model.cable import joint_forces, joint_masses
+from ....model.cable import Coefficients, joint_forces, joint_masses
 from ....model.forces import CableModel
 from ....model.system import TowSystem
 from ...problem import MPCTuning, TrackingProblem
@@ -114,7 +114,9 @@ def _ipopt_options(lines) -> tuple:
 
 @functools.lru_cache(maxsize=8)
 def point_function(structure: Structure) -> ca.Function:
-    """(x, a_m, wind at joints 0..N) → (rhs, the CVs, the drogue's position) at one point.
+    """(x, a_m, wind at joints 0..N, coefficients) → (rhs, the CVs, the drogue's position) at one
+    point; the coefficients are the drogue's C_D, C_L and the cable drag factor
+    (:class:`~gekko_tow.model.cable.Coefficients`), a parameter so that a controller can adapt them.
 
     The dynamics are in GEKKO's form: ṗ_m = v_m + w (11), v̇_m = a_m (12), ṗ_j = v_j and
     m_j v̇_j = F_j, F_j from the shared :func:`~gekko_tow.model.cable.joint_forces`.
@@ -123,12 +125,14 @@ def point_function(structure: Structure) -> ca.Function:
     x = ca.SX.sym("x", structure.states)
     a = ca.SX.sym("a", 3)
     w = ca.SX.sym("w", 3 * (n + 1))
+    c = ca.SX.sym("c", 3)
     pm, vm = [x[i] for i in range(3)], [x[3 + i] for i in range(3)]
     pos = [tuple(x[6 + 3 * j + i] for i in range(3)) for j in range(n)]
     vel = [tuple(x[6 + 3 * n + 3 * j + i] for i in range(3)) for j in range(n)]
     winds = [tuple(w[3 * j + i] for i in range(3)) for j in range(n + 1)]
     inertial = tuple(v + wi for v, wi in zip(vm, winds[0]))
-    forces = joint_forces(CASADI, system, structure.cable_model, tuple(pm), inertial, pos, vel, winds[0], winds)
+    forces = joint_forces(CASADI, system, structure.cable_model, tuple(pm), inertial, pos, vel, winds[0], winds,
+                          Coefficients(c[0], c[1], c[2]))
     rhs = [*inertial, *[a[i] for i in range(3)], *[c for v in vel for c in v],
            *[c for f in forces.joint for c in f]]
     vn, ve, vd = inertial if structure.ground else vm
@@ -136,7 +140,7 @@ def point_function(structure: Structure) -> ca.Function:
     gamma = ca.atan2(-vd, ca.sqrt(vn ** 2 + ve ** 2))  # V sin γ = -v_d, |γ| < π/2
     heading_rate = (a[1] * vn - a[0] * ve) / (vn ** 2 + ve ** 2 + HEADING_RATE_EPS)
     cvs = [speed, gamma, heading_rate] + (list(forces.tension) if structure.tension_limits else [])
-    return ca.Function("point", [x, a, w], [ca.vertcat(*rhs), ca.vertcat(*cvs), ca.vertcat(*pos[-1])])
+    return ca.Function("point", [x, a, w, c], [ca.vertcat(*rhs), ca.vertcat(*cvs), ca.vertcat(*pos[-1])])
 
 
 def collocation_residuals(structure: Structure, starts, points: list, rhs: list) -> list:
@@ -154,15 +158,16 @@ def collocation_residuals(structure: Structure, starts, points: list, rhs: list)
 @functools.lru_cache(maxsize=8)
 def step_simulator(structure: Structure) -> ca.Function:
     """Newton on one step's collocation equations: (X guess, [x₀, a_m at both ends, wind at the
-    points]) → X, the states at the step's points (the COLDSTART pass, step by step)."""
+    points, coefficients]) → X, the states at the step's points (the COLDSTART pass, step by step)."""
     s, n, p = structure, structure.links, structure.points
     x0, xs = ca.SX.sym("x0", s.states), ca.SX.sym("X", s.states, p)
     ua, ub, w = ca.SX.sym("ua", 3), ca.SX.sym("ub", 3), ca.SX.sym("w", 3 * (n + 1), p)
+    c = ca.SX.sym("c", 3)
     weights = mv_weights(s.nodes, s.mv_type)
     f = point_function(s)
-    rhs = [f(xs[:, i], weights[i, 0] * ua + weights[i, 1] * ub, w[:, i])[0] for i in range(p)]
+    rhs = [f(xs[:, i], weights[i, 0] * ua + weights[i, 1] * ub, w[:, i], c)[0] for i in range(p)]
     residuals = collocation_residuals(s, x0, [xs[:, i] for i in range(p)], rhs)
-    g = ca.Function("step", [ca.vec(xs), ca.vertcat(x0, ua, ub, ca.vec(w))], [ca.vertcat(*residuals)])
+    g = ca.Function("step", [ca.vec(xs), ca.vertcat(x0, ua, ub, ca.vec(w), c)], [ca.vertcat(*residuals)])
     return ca.rootfinder("step_newton", "newton", g, {"abstol": 1e-9, "max_iter": 60, "error_on_fail": False})
 
 
@@ -184,11 +189,12 @@ class TowNLP:
         u, e, d = sym("U", 3, k + 1), sym("E", 2 * ncv, total), sym("D", 3, k)
         wind, desired = sym("W", 3 * (n + 1), total), sym("P", 3, total)
         weight, refs, bias = sym("Q", 1, total), sym("R", 2 * ncv, total), sym("B", ncv)
+        coefficients = sym("C", 3)
 
         at = [slice(i * k, (i + 1) * k) for i in range(p)]  # point i of every step
         weights = mv_weights(s.nodes, s.mv_type)  # (p, 2)
         u_points = ca.horzcat(*[weights[i, 0] * u[:, :-1] + weights[i, 1] * u[:, 1:] for i in range(p)])
-        rhs, cvs, drogue = point_function(s).map(total)(xs, u_points, wind)
+        rhs, cvs, drogue = point_function(s).map(total)(xs, u_points, wind, ca.repmat(coefficients, 1, total))
 
         starts = ca.horzcat(x0, xs[:, at[-1]][:, :-1])  # the state at every step's first point
         residuals = [ca.vec(r) for r in collocation_residuals(s, starts, [xs[:, a] for a in at],
@@ -226,7 +232,7 @@ class TowNLP:
         for name, var in parts.items():
             self.x_slices[name] = (slice(offset, offset + var.numel()), var.shape)
             offset += var.numel()
-        params = {"W": wind, "P": desired, "Q": weight, "R": refs, "B": bias}
+        params = {"W": wind, "P": desired, "Q": weight, "R": refs, "B": bias, "C": coefficients}
         self.p_slices, offset = {}, 0
         for name, var in params.items():
             self.p_slices[name] = (slice(offset, offset + var.numel()), var.shape)

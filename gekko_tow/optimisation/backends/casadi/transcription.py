@@ -10,6 +10,7 @@ import time
 import numpy as np
 
 from ....errors import SolveError, SolverTimeLimit
+from ....model.cable import Coefficients
 from ....model.paths import sample
 from ....model.table import joint_arrays, position_columns, vector_columns
 from ...guess import Guess
@@ -43,11 +44,11 @@ def initial_point(nlp: TowNLP, times: np.ndarray, states: np.ndarray, accelerati
     return {"x0": states[:, 0], "X": interpolated, "U": accelerations, "D": moves}
 
 
-def collocated_flight(nlp: TowNLP, init: dict, wind: np.ndarray) -> tuple[dict, SolveReport]:
+def collocated_flight(nlp: TowNLP, init: dict, wind: np.ndarray, coefficients) -> tuple[dict, SolveReport]:
     """The COLDSTART pass as GEKKO runs it in effect: the guess's a_m fixed, the collocation
     equations solved step by step by Newton from the guess's points (a collocated simulation), so
     the optimisation starts from a point that satisfies the transcription.  ``wind`` is the point
-    wind, (3(N+1), K·p) in the NLP's order."""
+    wind, (3(N+1), K·p) in the NLP's order; ``coefficients`` the model's (3,), as the NLP's "C"."""
     s = nlp.structure
     k, p = s.steps, s.points
     newton = step_simulator(s)
@@ -61,7 +62,7 @@ def collocated_flight(nlp: TowNLP, init: dict, wind: np.ndarray) -> tuple[dict, 
         if j:  # from the state reached, moved with the guess's own change over the step
             guess = guess - xs[:, -1:, j - 1] + state[:, None]
         solved = newton(guess.ravel(order="F"), np.concatenate([state, u[:, j], u[:, j + 1],
-                                                                w[:, :, j].ravel(order="F")]))
+                                                                w[:, :, j].ravel(order="F"), coefficients]))
         stats = newton.stats()
         iterations += int(stats.get("iter_count", 0))
         if not stats.get("success", False):
@@ -75,11 +76,13 @@ def collocated_flight(nlp: TowNLP, init: dict, wind: np.ndarray) -> tuple[dict, 
     return {**init, "X": xs.reshape(s.states, p * k)}, report
 
 
-def cvs_at(nlp: TowNLP, x0: np.ndarray, a0: np.ndarray, joint_wind) -> np.ndarray:
-    """The CVs of state ``x0`` flying ``a0`` in the wind at joints 0..N, (N+1, 3): the point
-    function at one instant (t₀, for the reference trajectories and the measured CVs' bias)."""
+def cvs_at(nlp: TowNLP, x0: np.ndarray, a0: np.ndarray, joint_wind, coefficients=None) -> np.ndarray:
+    """The CVs of state ``x0`` flying ``a0`` in the wind at joints 0..N, (N+1, 3), with the model's
+    ``coefficients`` (default the system's): the point function at one instant (t₀, for the
+    reference trajectories and the measured CVs' bias)."""
     wind = np.asarray(joint_wind, dtype=float).ravel()
-    return np.asarray(point_function(nlp.structure)(x0, a0, wind)[1]).ravel()
+    c = Coefficients.of(nlp.structure.system) if coefficients is None else coefficients
+    return np.asarray(point_function(nlp.structure)(x0, a0, wind, np.asarray(c, dtype=float))[1]).ravel()
 
 
 def coldstart(nlp: TowNLP, init: dict, p: np.ndarray) -> tuple[np.ndarray, SolveReport]:
@@ -87,7 +90,7 @@ def coldstart(nlp: TowNLP, init: dict, p: np.ndarray) -> tuple[np.ndarray, Solve
     step by step with its slacks set, or, if Newton loses a step, the pass as one NLP with every
     a_m fixed by its bounds.  Returns the NLP vector the optimisation starts from."""
     try:
-        flown, presolve = collocated_flight(nlp, init, nlp.unpack("p", p, "W"))
+        flown, presolve = collocated_flight(nlp, init, nlp.unpack("p", p, "W"), nlp.unpack("p", p, "C").ravel())
         return with_slacks(nlp, nlp.pack("x", flown), p), presolve
     except SolveError as newton:
         presolved, presolve = run(nlp, nlp.pack("x", init), p, nlp.bounds(
@@ -109,12 +112,14 @@ def with_slacks(nlp: TowNLP, z: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 
 def parameters(nlp: TowNLP, problem: TrackingProblem, tuning: MPCTuning, *, offset: float = 0.0,
-               joint_wind=None, y0=None, bias=None, backoff=None, target_shift=None) -> np.ndarray:
+               joint_wind=None, y0=None, bias=None, backoff=None, target_shift=None,
+               coefficients=None) -> np.ndarray:
     """The parameter vector: the wind at every point (the problem's, or ``joint_wind`` (K, p, N+1, 3)),
     the desired path at ``offset`` + the points' times (plus ``target_shift`` (3, K+1), given at the
     time points and held over each step as a GEKKO Param is), the tracking weights, the reference
     trajectories (from the CVs' values ``y0`` at t₀ when TR_INIT > 0) onto the dead-bands (backed
-    off by ``backoff``, see :func:`~gekko_tow.optimisation.transcription.dead_bands`) and the CV biases."""
+    off by ``backoff``, see :func:`~gekko_tow.optimisation.transcription.dead_bands`), the CV biases
+    and the model's coefficients (default the system's, :class:`~gekko_tow.model.cable.Coefficients`)."""
     s = nlp.structure
     times = problem.solve_times
     points = imajor(node_times(times, s.nodes))
@@ -131,7 +136,8 @@ def parameters(nlp: TowNLP, problem: TrackingProblem, tuning: MPCTuning, *, offs
                      for b, y in zip(bands.values(), start)])
     refs = np.vstack([refs[:, 0, :], refs[:, 1, :]])  # rows: tr_lo of every CV, then tr_hi
     return nlp.pack("p", {"W": wind, "P": desired, "Q": weight, "R": refs,
-                          "B": np.zeros(len(bands)) if bias is None else bias})
+                          "B": np.zeros(len(bands)) if bias is None else bias,
+                          "C": Coefficients.of(s.system) if coefficients is None else coefficients})
 
 
 def run(nlp: TowNLP, x_init: np.ndarray, p: np.ndarray, bounds: tuple, *, lam_x=None, lam_g=None,

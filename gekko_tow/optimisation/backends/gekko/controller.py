@@ -9,6 +9,7 @@ import time
 import numpy as np
 
 from ....errors import SolveError
+from ....model.cable import Coefficients
 from ...control import MEASURED_CVS, ClosedLoopSettings, Measurement, PlanFollower, StepRecord
 from ...guess import Guess
 from ...margins import backoff_margins
@@ -44,7 +45,9 @@ class Controller(PlanFollower):
                               for gust in self.gusts]
             self.targets = None if settings.offset_time is None else \
                 tuple(m.Param(value=np.zeros(self.times.size)) for _ in range(3))  # −R(t) d, offset-free tracking
-            self.built = build(m, problem, tuning, guess, None, joint_wind, self.backoff, self.targets)
+            # an adapting model's drogue C_D, C_L and cable drag factor: Params set each re-solve
+            self.adapted = Coefficients(*(m.Param(value=v) for v in self.coefficients())) if settings.adapt else None
+            self.built = build(m, problem, tuning, guess, None, joint_wind, self.backoff, self.targets, self.adapted)
             self.bands = dead_bands(problem, tuning, self.backoff)
             for name in MEASURED_CVS:
                 self.built.cvs[name].FSTATUS = 0  # no measurement before the first re-solve
@@ -104,9 +107,12 @@ class Controller(PlanFollower):
     def _decay_profile(self) -> np.ndarray:
         return np.exp(-self.times / self.settings.gust_memory)
 
-    def update(self, step: int, measurement: Measurement, wind=None) -> StepRecord:
+    def update(self, step: int, measurement: Measurement, wind=None, parameters: dict | None = None) -> StepRecord:
         """Re-solve at control step ``step`` (see :meth:`PlanFollower.update`)."""
         m, settings = self.m, self.settings
+        if self.adapted is not None:
+            for param, value in zip(self.adapted, self.coefficients(parameters)):
+                param.value = value
         shift = step - self.plan_step
         model_wind = self.joint_wind(wind)
         if self.gusts is not None:

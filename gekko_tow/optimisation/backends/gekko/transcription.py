@@ -47,12 +47,14 @@ class GekkoModel:
 
 
 def build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend: Extension | None,
-          joint_wind=None, backoff=None, target_shift=None) -> GekkoModel:
+          joint_wind=None, backoff=None, target_shift=None, coefficients=None) -> GekkoModel:
     """The IMODE 6 model; ``joint_wind`` (the wind at joints 0 = the mothership .. N, e.g.
     GEKKO Params a controller re-estimates) replaces ``problem.wind`` in the equations, which
     the guess is still read with; ``backoff`` narrows the CVs' dead-bands (see
     :func:`~gekko_tow.optimisation.transcription.dead_bands`); ``target_shift`` (three GEKKO
-    Params, north, east, down) is added to the desired path (offset-free tracking)."""
+    Params, north, east, down) is added to the desired path (offset-free tracking);
+    ``coefficients`` (:class:`~gekko_tow.model.cable.Coefficients` of GEKKO Params) replace the
+    system's drogue C_D, C_L and scale the cable's drag (a controller that adapts)."""
     system, wind = problem.system, problem.wind
     model_wind = wind if joint_wind is None else joint_wind[0]
     times = problem.solve_times
@@ -75,7 +77,7 @@ def build(m, problem: TrackingProblem, tuning: MPCTuning, guess: Guess, extend: 
         a.LOWER, a.UPPER = -tuning.max_acceleration, tuning.max_acceleration
     positions, velocities = joint_arrays(frame, system.cable.links)
     cable = add_cable(m, system, problem.cable_model, model_wind, ms.position, ms.inertial_velocity,
-                      positions, velocities, joint_wind)
+                      positions, velocities, joint_wind, coefficients)
 
     desired = problem.path.position(GekkoMath(m), clock)
     if target_shift is not None:
