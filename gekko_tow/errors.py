@@ -40,7 +40,7 @@ class ModelError(GekkoTowError, ValueError):
     def __init__(self, detail: str, path: str | os.PathLike | Traversable | None = None):
         self.detail = detail
         self.path = path
-        super().__init__(detail if path is None else f"{path}: {detail}")
+        super().__init__(detail if path is None else f"{shown_path(path)}: {detail}")
 
     def in_file(self, path: str | os.PathLike | Traversable) -> ModelError:
         """The same error, re-issued so that its message names the file it came from.
@@ -63,6 +63,13 @@ class ModelFileError(ModelError):
 
 
 SHOWN_CHARACTERS = 60  # a value longer than this is cut in an error message, which stays one line
+
+
+def shown_path(path: str | os.PathLike | Traversable) -> str:
+    """A path as a message shows it: as it is, or as its repr if it has a character a terminal
+    would not print (a message stays one printable line)."""
+    text = str(path)
+    return text if text.isprintable() else repr(text)
 
 
 def statement(field: str, value: Any, problem: str, unit: str = "") -> str:

@@ -309,3 +309,12 @@ def test_any_key_of_a_scenario_given_junk_is_refused_by_the_packages_error(data)
     except ScenarioError as err:
         assert str(err).isprintable(), str(err)  # one line, whatever the junk held
     # A junk value can happen to be valid (a bool for clockwise, a text title): then it loads.
+
+
+def test_a_model_path_with_a_control_character_is_refused_in_one_printable_line():
+    """Found by the test above on a CI machine: the file's path was printed raw in the message."""
+    parsed = tomllib.loads(SHORT)
+    parsed["system"]["model"] = "/\x1f"
+    with pytest.raises(ScenarioError) as caught:
+        scenario_from_dict(parsed, "junk")
+    assert str(caught.value).isprintable() and "no such model file" in str(caught.value), str(caught.value)

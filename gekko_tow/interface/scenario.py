@@ -37,7 +37,7 @@ from ..checks import (
     check_fields,
     checked,
 )
-from ..errors import ModelError, ModelValueError, ScenarioError, ScenarioValueError
+from ..errors import ModelError, ModelValueError, ScenarioError, ScenarioValueError, shown_path
 from ..model.forces import CableModel
 from ..model.mothership import LoiterCircle
 from ..model.path_types import PATH_TYPES
@@ -392,8 +392,8 @@ def load_scenario(source: str | os.PathLike) -> TrackingScenario | SimulationSce
     else:
         path = Path(source)
         name = path.stem
-    data = read_toml(path, "scenario", lambda detail: ScenarioError(f"{path}: {detail}"))
+    data = read_toml(path, "scenario", lambda detail: ScenarioError(f"{shown_path(path)}: {detail}"))
     try:
         return scenario_from_dict(data, name, Path(str(path)).parent)
     except ScenarioError as err:
-        raise ScenarioError(f"{path}: {err}") from None
+        raise ScenarioError(f"{shown_path(path)}: {err}") from None

@@ -72,6 +72,7 @@ from ..errors import (
     ScenarioValueError,
     SolveError,
     WorkerDied,
+    shown_path,
 )
 from ..files import read_text
 from ..model.system import check_keys, is_shipped_name, read_toml
@@ -182,7 +183,7 @@ def _base_data(folder: Path, file: str, base: Any) -> tuple[dict, str, Path]:
             raise _fail(file, f"base = {base!r}: no shipped scenario of that name")
     else:
         path = folder / base
-    data = read_toml(path, "scenario", lambda detail: _fail(file, f"base = {base!r}: {path}: {detail}"))
+    data = read_toml(path, "scenario", lambda detail: _fail(file, f"base = {base!r}: {shown_path(path)}: {detail}"))
     if "path" not in data:
         raise _fail(file, f"base = {base!r} is not a trajectory-generation scenario (it has no [path])")
     return data, Path(base).stem, Path(str(path)).parent

@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from ..checks import TABLE_BYTES, FilePath
-from ..errors import ResultFileError, ScenarioError, ScenarioValueError
+from ..errors import ResultFileError, ScenarioError, ScenarioValueError, shown_path
 from ..files import read_bytes, read_text
 from ..model.fitted import FourierPath, SplinePath, WaypointPath
 from ..model.forces import CableModel
@@ -326,23 +326,23 @@ def read_table(folder: Path, stamp: Any, text: tuple = (), index: str = "result.
     if Path(name).name != name or name.startswith("."):
         raise TypeError(f"table.file = {_shown(name)} is not a file name in the result's folder")
     path = folder / name
-    data = read_bytes(path, "saved table", TABLE_BYTES, lambda detail: ResultFileError(f"{path}: {detail}"))
+    data = read_bytes(path, "saved table", TABLE_BYTES, lambda detail: ResultFileError(f"{shown_path(path)}: {detail}"))
     if hashlib.sha256(data).hexdigest() != stamp["sha256"]:
-        raise ResultFileError(f"{path}: its SHA-256 differs from the one save() recorded in {index}: the table "
-                              f"was cut or changed ({len(data)} bytes)")
+        raise ResultFileError(f"{shown_path(path)}: its SHA-256 differs from the one save() recorded in {index}: "
+                              f"the table was cut or changed ({len(data)} bytes)")
     if stamp["columns"] == [] and stamp["rows"] == 0 and data.strip() == b"":
         return pd.DataFrame()  # a table with no columns (a flight stopped before its first step)
     # round_trip: the floats read back are the ones written (pandas' default parser may differ in the last bit)
     frame = pd.read_csv(io.BytesIO(data), float_precision="round_trip",
                         converters={c: str for c in text if c in stamp["columns"]})
     if len(frame) != stamp["rows"]:
-        raise ResultFileError(f"{path}: {len(frame)} rows where {index} records {_shown(stamp['rows'])}")
+        raise ResultFileError(f"{shown_path(path)}: {len(frame)} rows where {index} records {_shown(stamp['rows'])}")
     if list(frame.columns) != stamp["columns"]:
-        raise ResultFileError(f"{path}: its columns ({', '.join(map(str, frame.columns[:3]))}, …) are not the "
-                              f"ones {index} records ({_shown(stamp['columns'])})")
+        raise ResultFileError(f"{shown_path(path)}: its columns ({', '.join(map(str, frame.columns[:3]))}, …) are "
+                              f"not the ones {index} records ({_shown(stamp['columns'])})")
     words = [c for c in frame.columns if c not in text and not pd.api.types.is_numeric_dtype(frame[c])]
     if words:
-        raise ResultFileError(f"{path}: column {words[0]} holds text where numbers belong")
+        raise ResultFileError(f"{shown_path(path)}: column {words[0]} holds text where numbers belong")
     return frame
 
 
@@ -383,7 +383,7 @@ def read_index(folder: Path, index: str, what: str, title: str, form: str, versi
     file (``"saved result"``), ``title`` what the index must be (``"saved trajectory result"``).
     """
     path = folder / index
-    fail = lambda detail: ResultFileError(f"{path}: {detail}")  # noqa: E731
+    fail = lambda detail: ResultFileError(f"{shown_path(path)}: {detail}")  # noqa: E731
     try:
         data = json.loads(read_text(path, what, TABLE_BYTES, fail))
     except (json.JSONDecodeError, RecursionError) as err:

@@ -51,7 +51,7 @@ from ..checks import (
     checked,
     typed_arguments,
 )
-from ..errors import ScenarioError, ScenarioValueError, SetpointCheckFailed
+from ..errors import ScenarioError, ScenarioValueError, SetpointCheckFailed, shown_path
 from ..files import read_text
 from ..model.mothership import SampledSetpoints
 from ..model.paths import sample
@@ -548,7 +548,7 @@ class Export:
 
 
 def _read_back(path: Path) -> pd.DataFrame:
-    text = read_text(path, "setpoints", TABLE_BYTES, lambda detail: ScenarioError(f"{path}: {detail}"))
+    text = read_text(path, "setpoints", TABLE_BYTES, lambda detail: ScenarioError(f"{shown_path(path)}: {detail}"))
     return pd.read_csv(io.StringIO(text))
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ..errors import ResultFileError, ScenarioValueError
+from ..errors import ResultFileError, ScenarioValueError, shown_path
 from ..optimisation.archive import FLIGHT_JSON
 from ..optimisation.closed_loop import FlightResult
 from ..optimisation.trajectory import _RESULT_JSON as RESULT_JSON  # TrajectoryResult.save's index
@@ -42,9 +42,9 @@ def load_saved(folder) -> dict[str, TrajectoryResult | FlightResult]:
         raise ScenarioValueError("load_saved.folder", folder, "is not a path to a folder")
     path = Path(folder)
     if not path.exists():
-        raise ResultFileError(f"{path}: no such folder")
+        raise ResultFileError(f"{shown_path(path)}: no such folder")
     if not path.is_dir():
-        raise ResultFileError(f"{path}: is not a folder; give the output folder of gekko-tow solve or fly")
+        raise ResultFileError(f"{shown_path(path)}: is not a folder; give the output folder of gekko-tow solve or fly")
     name = path.resolve().name or "result"
     found: dict[str, TrajectoryResult | FlightResult] = {}
     if (path / RESULT_JSON).exists():
@@ -55,9 +55,10 @@ def load_saved(folder) -> dict[str, TrajectoryResult | FlightResult]:
         try:
             flights = sorted(p for p in path.iterdir() if p.is_dir() and (p / FLIGHT_JSON).exists())
         except OSError as err:
-            raise ResultFileError(f"{path}: cannot read the folder: {err.strerror or err}") from None
+            raise ResultFileError(f"{shown_path(path)}: cannot read the folder: {err.strerror or err}") from None
         found = {p.name: FlightResult.load(p) for p in flights}
     if not found:
-        raise ResultFileError(f"{path}: holds no saved result ({RESULT_JSON}) and no saved flight ({FLIGHT_JSON}, "
-                              f"or a subfolder with one): give the output folder of gekko-tow solve or fly")
+        raise ResultFileError(f"{shown_path(path)}: holds no saved result ({RESULT_JSON}) and no saved flight "
+                              f"({FLIGHT_JSON}, or a subfolder with one): give the output folder of gekko-tow solve "
+                              f"or fly")
     return found
