@@ -1,7 +1,7 @@
 """Check the paper studies' claims that need the long solves the test suite leaves out.
 
 The suite (``python -m pytest``) proves each study on the cases that solve quickly: V.A in
-still air (free and given) and at 5 m/s, V.B at 5 m/s, V.C's tow-in at 0 and 10 m/s.  What needs
+still air (free and given) and at 5 m/s, V.B at 5 m/s, V.C's tow-in at 10 m/s.  What needs
 the windiest or the warm-started solves is checked here, on the real solver, with the same
 assertions the study tests made (~10 min of CPU on a quiet 2-core machine; the golden rows of the
 same cases: ``benchmarks/regenerate_golden.py --check``).  Run both before a release:
@@ -10,8 +10,8 @@ same cases: ``benchmarks/regenerate_golden.py --check``).  Run both before a rel
   fly-in (measured 4203 against 14817 m²s), and the study's table marks it best; at 10 m/s the
   limits stop the drogue being placed (Φ_tracking > 10 × the 5 m/s one, at least two CVs reach
   their band), every solve within its limits and replayed;
-* ``sec5c``: the tow-in's tension swing grows with the wind through 0, 5 and 10 m/s, and the 5 m/s
-  tow-in keeps its tensions within [0, 10] N and replays.
+* ``sec5c``: the tow-in's tension swing grows with the wind through 0, 5 and 10 m/s, and the
+  tow-ins at 0 and 5 m/s keep their tensions within [0, 10] N and replay.
 
     nice -n 5 python benchmarks/study_claims.py [sec5a] [sec5c]   # default: both; exit 1 if a claim fails
 """
@@ -80,10 +80,11 @@ def sec5c() -> list[str]:
     failed = [p for wind, o in solved.items() for p in _honest(f"towin_wind{wind:g}", o)]
     if failed:
         return failed
-    replay = solved[5.0].result.replay.frame
-    for j in (1, 2):
-        if not (0.0 <= replay[tension_column(j)].min() and replay[tension_column(j)].max() <= 10.0):
-            failed.append(f"sec5c: towin_wind5's T{j} leaves [0, 10] N in the replay")
+    for wind in (0.0, 5.0):
+        replay = solved[wind].result.replay.frame
+        for j in (1, 2):
+            if not (0.0 <= replay[tension_column(j)].min() and replay[tension_column(j)].max() <= 10.0):
+                failed.append(f"sec5c: towin_wind{wind:g}'s T{j} leaves [0, 10] N in the replay")
     swing = [study.transition_metrics(solved[w].result)["tension1_oscillation_N"] for w in (0.0, 5.0, 10.0)]
     if not swing[0] < swing[1] < swing[2]:
         shown = ", ".join(f"{s:.3g}" for s in swing)

@@ -3,7 +3,9 @@
 The estimator tests fly a 2-link plant (no turbulence) with the drogue's C_D 1.3 times the
 nominal one and a wind the estimator is not told, read it with noise-free sensors, and feed the
 readings to estimators with a short window: the readings are made once (the plant only), the
-solves are the tests'.
+solves are the tests'.  Two properties that do not hold yet (a reading moved inside MEAS_GAP
+leaves the L1 estimate alone; a GNSS outlier moves it less than the L2 one) are measured by
+``benchmarks/mhe_properties.py`` instead of failing here.
 """
 import dataclasses
 import os
@@ -21,7 +23,7 @@ from gekko_tow.optimisation.estimation import (
     estimator_for,
     measurement_for,
 )
-from gekko_tow.simulation.sensors import Readings, Sensors, SensorSettings
+from gekko_tow.simulation.sensors import Sensors, SensorSettings
 
 WIND = (1.0, 4.0, 0.0)
 SCALE = 1.3
@@ -109,41 +111,6 @@ def test_mhe_recovers_the_drogue_drag_and_the_wind(system, plant, flight):
     assert np.linalg.norm(last.cable.positions[-1] - states[-1].cable.positions[-1]) < 1.0
     measured = measurement_for(readings[-1], last)
     assert np.allclose(measured.mothership_position, readings[-1].mothership_position, atol=0.5)
-
-
-def _shifted(readings: Readings, **offsets) -> Readings:
-    return dataclasses.replace(readings, **{k: getattr(readings, k) + np.asarray(v) for k, v in offsets.items()})
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="noise-free readings inside the dead-band leave the L1 optimum flat: a "
-                                       "reading moved 0.4 MEAS_GAP (inside it) still moves C_D + wind by 0.08 "
-                                       "(measured), IPOPT stopping elsewhere on the flat")
-def test_the_dead_band_ignores_a_reading_moved_inside_meas_gap(system, flight):
-    readings = flight[0][:WINDOW + 2]  # two solves: the property is the last one's
-    gap = EstimatorSettings().gap_sigmas * EstimatorSettings().position_noise  # 1 m
-    base = _run(system, readings)[-1]
-    for shift, changes in ((0.4 * gap, False), (5.0 * gap, True)):
-        moved = [*readings[:-1], _shifted(readings[-1], drogue_position=(shift, 0.0, 0.0))]
-        other = _run(system, moved)[-1]
-        assert not other.fallback
-        change = abs(other.drogue_cd - base.drogue_cd) + np.abs(other.wind - base.wind).sum()
-        assert (change > 1e-4) == changes, (shift, change)
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the EV_TYPE=2 solve of the glitched window runs to 200 iterations "
-                                       "(measured), so there is no L2 estimate to compare with")
-def test_a_gnss_glitch_moves_the_l1_estimate_less_than_the_l2_one(system, flight):
-    readings = flight[0][:WINDOW + 2]  # two solves: the property is the last one's
-    glitched = [*readings[:-1], _shifted(readings[-1], drogue_position=(0.0, 20.0, 0.0),
-                                         mothership_position=(20.0, 0.0, 0.0))]
-    moves = {}
-    for ev_type in (1, 2):
-        base, other = (_run(system, r, ev_type=ev_type)[-1] for r in (readings, glitched))
-        assert not (base.fallback or other.fallback)
-        moves[ev_type] = abs(other.drogue_cd / base.drogue_cd - 1) + np.linalg.norm(other.wind - base.wind)
-    assert moves[1] < moves[2]
 
 
 def test_a_failed_solve_returns_the_last_estimate_counted(system, flight):

@@ -66,3 +66,20 @@ def test_fly_along_tow_out_in_wind_with_a_lead_in():
                               initial="free", lead_in=10.0)
     guess = _check_guess(problem, 30.0)
     assert guess.frame[TIME].iloc[0] == -10.0
+
+
+def test_a_problem_flown_again_gets_the_kept_flight_as_its_own_copy():
+    """The second fly-along of one problem is the first's, not flown again, and a caller's changes
+    to it reach no other caller."""
+    from gekko_tow.optimisation import guess
+
+    problem = TrackingProblem(SYSTEM, StraightToOrbit(), (0.0, 2.0, 0.0), 20.0, cable_model=MODEL)
+    first = fly_along(problem)
+    kept = guess._flown_along.cache_info()
+    again = fly_along(problem)
+    assert guess._flown_along.cache_info().hits == kept.hits + 1  # kept, not flown again
+    assert again.frame.equals(first.frame) and np.array_equal(again.accelerations, first.accelerations)
+    first.frame.iloc[:, 1] = np.nan
+    first.accelerations[:] = np.nan
+    third = fly_along(problem)
+    assert third.frame.equals(again.frame) and np.isfinite(third.accelerations).all()

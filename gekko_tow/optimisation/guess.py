@@ -8,9 +8,16 @@ straight tow, the mothership leading the desired drogue path by that tow's
 offset).  :func:`initial_guess` picks the one that fits the path.  A
 prescribed start (``p_m0``, ``v_m0``) and a warm start from an earlier
 solution both :func:`fly_onto` a mothership track from the problem's start.
+
+A fly-in or fly-along is a deterministic simulation of its problem, and the same problem asks for
+it again and again (each start of a robust solve, the quality gate's reference orbit, every flight
+of a case): the last :data:`KEPT_GUESSES` are kept, and each caller gets its own copy.  In the test
+suite half the fly-ins' CPU (75 of 142 s) went on ones already flown.
 """
 from __future__ import annotations
 
+import copy
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,6 +63,9 @@ def _rotate(phi: float, vectors: np.ndarray) -> np.ndarray:
     return vectors @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T
 
 
+KEPT_GUESSES = 32
+
+
 @typed_arguments
 def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
     """Fly the mothership into the orbit in forward simulation.
@@ -92,6 +102,11 @@ def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
     ScenarioError
         If the path is not a circle.
     """
+    return copy.deepcopy(_flown_in(problem, corrections))
+
+
+@functools.lru_cache(maxsize=KEPT_GUESSES)
+def _flown_in(problem: TrackingProblem, corrections: int | None) -> Guess:
     path, system, model = problem.path, problem.system, problem.cable_model
     if not isinstance(path, CIRCLES):
         raise ScenarioError(f"fly_in needs a circular desired path, not {type(path).__name__}")
@@ -169,6 +184,11 @@ def fly_along(problem: TrackingProblem) -> Guess:
     ScenarioError
         If the desired drogue is at rest at the start (steady tow needs a moving drogue).
     """
+    return copy.deepcopy(_flown_along(problem))
+
+
+@functools.lru_cache(maxsize=KEPT_GUESSES)
+def _flown_along(problem: TrackingProblem) -> Guess:
     path, system, model = problem.path, problem.system, problem.cable_model
     wind = np.array(problem.wind)
     times = problem.solve_times
