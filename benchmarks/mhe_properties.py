@@ -8,12 +8,13 @@ estimator is not told, noise-free readings and a 4-step window; each property is
 second solve.
 
 * **dead-band**: a drogue reading moved 0.4 MEAS_GAP (inside the dead-band) should leave the L1
-  estimate where it was, one moved 5 MEAS_GAP should move it.  Measured: the inside move still
-  moves C_D + wind by about 0.08, because noise-free readings inside the dead-band leave the L1
-  optimum flat and IPOPT stops elsewhere on it (GEKKO's FVs have no DCOST to pin it).
+  estimate where it was, one moved 5 MEAS_GAP should move it.  Measured (2026-12-21, this
+  project's 2-core VM): the inside move still moves C_D + wind by 0.079 (the outside one by
+  0.98), because noise-free readings inside the dead-band leave the L1 optimum flat and IPOPT
+  stops elsewhere on it (GEKKO's FVs have no DCOST to pin it).
 * **outlier**: a 20 m GNSS glitch should move the L1 estimate less than the L2 one.  Measured: the
-  EV_TYPE=2 solve of the glitched window runs to its 200-iteration limit, so there is no L2
-  estimate to compare with.
+  glitched window's L1 solve and both L2 solves (clean and glitched) ran to the 200-iteration
+  limit, so there is no pair of estimates to compare.
 
     nice -n 5 python benchmarks/mhe_properties.py     # prints the figures; exit 1 while one fails
 """
@@ -21,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import sys
-import time
 
 import numpy as np
 from gekko_tow.studies.estimation import fly_readings
@@ -54,7 +54,6 @@ def main() -> int:
     readings = fly_readings(plant, Sensors(plant, QUIET), 2.0 * (WINDOW + 4))[0][:WINDOW + 2]
     failed = []
 
-    began = time.process_time()
     gap = EstimatorSettings().gap_sigmas * EstimatorSettings().position_noise
     base = _estimate(system, readings)
     for share, should_move in ((0.4, False), (5.0, True)):
@@ -65,7 +64,6 @@ def main() -> int:
               f"({other.iterations} iterations){'' if moved == should_move else '  <- fails'}", flush=True)
         if moved != should_move:
             failed.append(f"dead-band at {share:g} MEAS_GAP")
-    print(f"  {time.process_time() - began:.1f} s of CPU here (APM's not counted)", flush=True)
 
     glitched = [*readings[:-1], _shifted(readings[-1], drogue_position=(0.0, 20.0, 0.0),
                                          mothership_position=(20.0, 0.0, 0.0))]
