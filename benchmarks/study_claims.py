@@ -1,7 +1,7 @@
 """Check the paper studies' claims that need the long solves the test suite leaves out.
 
-The suite (``python -m pytest``) proves each study on the cases that solve quickly: V.A in
-still air (free and given) and at 5 m/s, V.B at 5 m/s, V.C's tow-in at 10 m/s.  What needs
+The suite (``python -m pytest``) proves each study on the cases that solve quickly: V.A's free
+orbit in still air and at 5 m/s, V.B at 5 m/s, V.C's tow-in at 10 m/s.  What needs
 the windiest or the warm-started solves is checked here, on the real solver, with the same
 assertions the study tests made (~10 min of CPU on a quiet 2-core machine; the golden rows of the
 same cases: ``benchmarks/regenerate_golden.py --check``).  Run both before a release:
@@ -9,7 +9,8 @@ same cases: ``benchmarks/regenerate_golden.py --check``).  Run both before a rel
 * ``sec5a``: wind continuation 0 → 5 → 10 m/s reaches a far lower Φ_tracking at 10 m/s than the
   fly-in (measured 4203 against 14817 m²s), and the study's table marks it best; at 10 m/s the
   limits stop the drogue being placed (Φ_tracking > 10 × the 5 m/s one, at least two CVs reach
-  their band), every solve within its limits and replayed;
+  their band); the given start's still-air orbit tracked within 0.5 m; every solve within its
+  limits and replayed;
 * ``sec5c``: the tow-in's tension swing grows with the wind through 0, 5 and 10 m/s, and the
   tow-ins at 0 and 5 m/s keep their tensions within [0, 10] N and replay.
 
@@ -48,6 +49,7 @@ def sec5a() -> list[str]:
     study = load_study("sec5a")
     outcomes = gt.study.run_cases(study.cases(winds=(0.0, 5.0, 10.0), modes=("free",)))
     outcomes += study.continued(outcomes, (0.0, 5.0, 10.0))
+    outcomes += gt.study.run_cases(study.cases(winds=(0.0,), modes=("given",)))
     solved = {o.case.name: o for o in outcomes}
     failed = [p for name, o in solved.items() for p in _honest(name, o)]
     if failed:
@@ -63,6 +65,10 @@ def sec5a() -> list[str]:
     calm, strong = (gt.summarize(solved[best[c]].result)["tracking_m2s"] for c in ("free_wind5", "free_wind10"))
     if not strong > 10 * calm:
         failed.append(f"sec5a: Φ_tracking at 10 m/s {strong:.4g} not above 10 × the 5 m/s {calm:.4g}")
+    given = gt.summarize(solved["given_wind0"].result)
+    if not (given["tracking_m2s"] < 0.5 and given["tracking_max_m"] < 0.5):
+        failed.append(f"sec5a: the given start's still-air orbit: Φ_tracking {given['tracking_m2s']:.3g} m²s, "
+                      f"worst {given['tracking_max_m']:.3g} m (both should be < 0.5)")
     result = solved["free_wind10"].result
     frame, bands = result.frame, result.problem.cv_bands
     reached = [name for name, band in bands.items()

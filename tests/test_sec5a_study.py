@@ -3,11 +3,12 @@
 The paper's claims that our model does NOT reproduce (Φ < 0.5 at 5 m/s) are
 recorded in the README with the measured numbers instead of asserted here.
 
-The suite solves the cases that prove the study quickly: still air (free and given) and 5 m/s
-(free).  The 10 m/s claims need the windiest solve and the wind continuation 0 → 5 → 10 m/s (three
-more solves, more than half of the module's solving): ``benchmarks/study_claims.py sec5a`` checks them
-(the continuation's far better optimum at 10 m/s, marked best; the limits binding) and
-``benchmarks/regenerate_golden.py --check`` the 10 m/s golden row, so that the suite stays short.
+The suite solves the cases that prove the study quickly: the free orbit in still air and at 5 m/s.
+The 10 m/s claims need the windiest solve and the wind continuation 0 → 5 → 10 m/s (three more
+solves, more than half of the module's solving), the given-start case is one more:
+``benchmarks/study_claims.py sec5a`` checks them (the continuation's far better optimum at 10 m/s,
+marked best; the limits binding; the given start's still-air orbit) and
+``benchmarks/regenerate_golden.py --check`` their golden rows, so that the suite stays short.
 """
 import pytest
 from golden_table import assert_matches_golden
@@ -19,13 +20,12 @@ from gekko_tow.interface.cli import load_study
 @pytest.fixture(scope="module")
 def solved():
     study = load_study("sec5a")
-    outcomes = gt.study.run_cases(study.cases(winds=(0.0, 5.0), modes=("free",))
-                                  + study.cases(winds=(0.0,), modes=("given",)))
+    outcomes = gt.study.run_cases(study.cases(winds=(0.0, 5.0), modes=("free",)))
     return {o.case.name: o for o in outcomes}
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["free_wind0", "free_wind5", "given_wind0"])
+@pytest.mark.parametrize("name", ["free_wind0", "free_wind5"])
 def test_solves_stay_within_limits_and_replay(solved, name):
     outcome = solved[name]
     assert outcome.ok, outcome.error
@@ -39,9 +39,8 @@ def test_solves_stay_within_limits_and_replay(solved, name):
 
 @pytest.mark.slow
 def test_still_air_orbit_is_tracked_closely(solved):
-    for name in ("free_wind0", "given_wind0"):
-        row = gt.summarize(solved[name].result)
-        assert row["tracking_m2s"] < 0.5 and row["tracking_max_m"] < 0.5
+    row = gt.summarize(solved["free_wind0"].result)
+    assert row["tracking_m2s"] < 0.5 and row["tracking_max_m"] < 0.5
 
 
 @pytest.mark.slow
