@@ -697,7 +697,7 @@ def fly_closed_loop(problem: TrackingProblem, plant: Plant, *, tuning: MPCTuning
     first = controller.first
     return flight.result("closed loop", plant_bands(problem, plant), {
         "horizon_s": settings.horizon, "wind_model": getattr(estimator, "label", type(estimator).__name__),
-        "offset_time_s": settings.offset_time,
+        "offset_time_s": settings.offset_time, "adapted_coefficients": settings.adapt,
         "plant_links": plant.links, "controller_links": links, "first_solve_time_s": first.solve_time_s,
         "first_solve_status": first.status})
 
