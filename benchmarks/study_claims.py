@@ -1,13 +1,15 @@
 """Check the paper studies' claims that need the long solves the test suite leaves out.
 
 The suite (``python -m pytest``) proves each study on the cases that solve quickly: V.A's free
-orbit in still air and at 5 m/s, V.B at 5 m/s, V.C's tow-in at 10 m/s.  What needs
+orbit in still air, V.B at 5 m/s, V.C's tow-in at 10 m/s.  What needs
 the windiest or the warm-started solves is checked here, on the real solver, with the same
 assertions the study tests made (~10 min of CPU on a quiet 2-core machine; the golden rows of the
 same cases: ``benchmarks/regenerate_golden.py --check``).  Run both before a release:
 
-* ``sec5a``: wind continuation 0 → 5 → 10 m/s reaches a far lower Φ_tracking at 10 m/s than the
-  fly-in (measured 4203 against 14817 m²s), and the study's table marks it best; at 10 m/s the
+* ``sec5a``: at 5 m/s the mothership's orbit is shifted upwind (west) of the drogue's by more than
+  5 m and inclined (altitude swing over 5 m); wind continuation 0 → 5 → 10 m/s reaches a far
+  lower Φ_tracking at 10 m/s than the fly-in (measured 4203 against 14817 m²s), and the study's
+  table marks it best; at 10 m/s the
   limits stop the drogue being placed (Φ_tracking > 10 × the 5 m/s one, at least two CVs reach
   their band); the given start's still-air orbit tracked within 0.5 m; every solve within its
   limits and replayed;
@@ -45,7 +47,8 @@ def _honest(name: str, outcome) -> list[str]:
 
 
 def sec5a() -> list[str]:
-    """V.A at 10 m/s: the continuation's better optimum, and the limits binding."""
+    """V.A in wind: the 5 m/s orbit shifted and inclined, the continuation's better optimum at 10 m/s
+    and the limits binding; the given start in still air."""
     study = load_study("sec5a")
     outcomes = gt.study.run_cases(study.cases(winds=(0.0, 5.0, 10.0), modes=("free",)))
     outcomes += study.continued(outcomes, (0.0, 5.0, 10.0))
@@ -65,6 +68,12 @@ def sec5a() -> list[str]:
     calm, strong = (gt.summarize(solved[best[c]].result)["tracking_m2s"] for c in ("free_wind5", "free_wind10"))
     if not strong > 10 * calm:
         failed.append(f"sec5a: Φ_tracking at 10 m/s {strong:.4g} not above 10 × the 5 m/s {calm:.4g}")
+    windy = solved["free_wind5"].result
+    mothership, drogue = (gt.orbit_metrics(windy.horizon, body) for body in ("mothership", "drogue"))
+    if not (mothership["center_e_m"] < drogue["center_e_m"] - 5 and mothership["altitude_amplitude_m"] > 5):
+        failed.append(f"sec5a: at 5 m/s the mothership's orbit centre east {mothership['center_e_m']:.3g} m "
+                      f"(drogue's {drogue['center_e_m']:.3g} m), altitude swing "
+                      f"{mothership['altitude_amplitude_m']:.3g} m: not shifted west and inclined")
     given = gt.summarize(solved["given_wind0"].result)
     if not (given["tracking_m2s"] < 0.5 and given["tracking_max_m"] < 0.5):
         failed.append(f"sec5a: the given start's still-air orbit: Φ_tracking {given['tracking_m2s']:.3g} m²s, "
