@@ -26,6 +26,16 @@ def pytest_configure(config):
     atexit.register(shutil.rmtree, cache, True)
 
 
+def pytest_xdist_auto_num_workers(config):
+    """``-n auto`` (pyproject.toml): a worker per core, and one more.  Some tests wait on a
+    subprocess, a signal or a worker's death with their core idle (measured on 2 cores: the suite
+    kept both busy 89 % of its run); the extra worker's solves fill that time."""
+    import os
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return cores + 1
+
+
 def pytest_collection_modifyitems(items):
     """The longest modules first, so that two workers finish together: the study modules (a
     module-scoped fixture of real solves each, seconds to minutes), then the other modules with
