@@ -149,6 +149,28 @@ def test_the_loop_estimator_counts_a_failed_solve_and_tells_the_last_estimate(sy
 
 
 @pytest.mark.slow
+def test_after_a_failed_solve_the_loop_is_told_the_state_as_read_and_the_last_wind(system, flight, monkeypatch):
+    """Not the last solved step's state, which is a step (28 m at 14 m/s) or more behind."""
+    from gekko_tow.errors import SolveError
+
+    readings, _ = flight
+    problem = dataclasses.replace(gt.load_scenario("sec5a_wind5_given").problem, system=system)
+    settings = EstimatorSettings(window_steps=WINDOW, time_budget=300.0)
+    with MovingHorizonEstimator(problem, settings, Prior()) as estimator:
+        told = [estimator.step(r) for r in readings[:WINDOW + 1]]
+
+        def fail():
+            raise SolveError("forced", 0)
+        monkeypatch.setattr(estimator.mhe, "_solve", fail)
+        after = estimator.step(readings[WINDOW + 1])
+    solved = told[-1]
+    assert solved.parameters["fallback"] == 0.0 and after.parameters["fallback"] == 1.0
+    assert np.array_equal(after.measurement.mothership_position, readings[WINDOW + 1].mothership_position)
+    assert np.array_equal(after.wind, solved.wind) and not np.array_equal(after.wind, np.zeros(3))
+    assert after.parameters["drogue_cd"] == solved.parameters["drogue_cd"]
+
+
+@pytest.mark.slow
 def test_fly_with_the_mhe_end_to_end(monkeypatch, capsys, tmp_path):
     from gekko_tow.interface import cli
 

@@ -262,8 +262,8 @@ class MovingHorizonEstimator:
 
     While the window fills, and until the first solve succeeds, the controller is told the
     mothership as read, the cable quasi-static behind it and the prior's wind; after a failed or
-    overrun solve, the previous estimate (the back end's fallback), each counted in
-    ``fallbacks`` and in the step table's ``estimate_fallback`` column.
+    overrun solve the same, with the last estimate's wind and drag (the back end's fallback), each
+    counted in ``fallbacks`` and in the step table's ``estimate_fallback`` column.
 
     Parameters
     ----------
@@ -318,9 +318,12 @@ class MovingHorizonEstimator:
                       **dict(zip(("wind_n_m_s", "wind_e_m_s", "wind_d_m_s"), estimate.wind)),
                       "fallback": float(estimate.fallback), "solve_time_s": estimate.solve_time_s,
                       "iterations": np.nan if estimate.iterations is None else float(estimate.iterations)}
-        if estimate.ready:
+        if estimate.ready and not estimate.fallback:
             return Estimate(measurement_for(readings, estimate), np.array(estimate.wind), parameters)
-        wind = np.asarray(self.prior.wind, dtype=float)
+        # No estimate of this step: the state as read, the cable quasi-static behind the mothership,
+        # and the last estimate's wind (the prior's while the window fills).  A failed or late solve's
+        # state would be the last solved step's, the mothership tens of metres back along its path.
+        wind = np.asarray(estimate.wind if estimate.ready else self.prior.wind, dtype=float)
         cable = quasi_static_cable(self.problem.system, self.problem.cable_model, readings.mothership_position,
                                    readings.mothership_velocity, wind)
         measurement = Measurement(readings.time, np.asarray(readings.mothership_position, dtype=float),
