@@ -102,11 +102,13 @@ def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
     ScenarioError
         If the path is not a circle.
     """
+    if corrections is None:  # resolved before the cache, so the default and its value share a flight
+        corrections = 0 if problem.initial == "periodic" else 2
     return copy.deepcopy(_flown_in(problem, corrections))
 
 
 @functools.lru_cache(maxsize=KEPT_GUESSES)
-def _flown_in(problem: TrackingProblem, corrections: int | None) -> Guess:
+def _flown_in(problem: TrackingProblem, corrections: int) -> Guess:
     path, system, model = problem.path, problem.system, problem.cable_model
     if not isinstance(path, CIRCLES):
         raise ScenarioError(f"fly_in needs a circular desired path, not {type(path).__name__}")
@@ -117,8 +119,6 @@ def _flown_in(problem: TrackingProblem, corrections: int | None) -> Guess:
     target = sample(path, [0.0])[:, 0]
     center, altitude = np.array(path.center_ne, dtype=float), orbit.mothership_altitude
     best = None
-    if corrections is None:
-        corrections = 0 if problem.initial == "periodic" else 2
     for _ in range(corrections + 1):
         loiter = LoiterCircle(tuple(center), orbit.mothership_radius, altitude,
                               orbit.mothership_airspeed, np.array(problem.wind), "air", path.clockwise,
