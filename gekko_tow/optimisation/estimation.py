@@ -57,6 +57,9 @@ from .control import Measurement
 
 PARAMETERS = ("wind", "drogue_cd", "drogue_cl", "cable_drag_factor")
 MEASURED = ("position", "velocity", "air_velocity", "drogue_position", "tension")
+# Where each estimated parameter may go (NED m/s for each wind component).
+PARAMETER_BOUNDS = {"wind": (-50.0, 50.0), "drogue_cd": (1e-3, 10.0), "drogue_cl": (-10.0, 10.0),
+                    "cable_drag_factor": (0.05, 10.0)}
 
 
 @dataclass(frozen=True)
@@ -128,6 +131,18 @@ class EstimatorSettings:
     def window(self) -> float:
         """The window's length, s."""
         return self.window_steps * self.step
+
+    @property
+    def sigmas(self) -> dict:
+        """The σ of each measured variable (:data:`MEASURED`); a GNSS position's serves the drogue's too."""
+        return {"position": self.position_noise, "velocity": self.velocity_noise,
+                "air_velocity": self.air_velocity_noise, "drogue_position": self.position_noise,
+                "tension": self.tension_noise}
+
+    @property
+    def weights(self) -> dict:
+        """WMEAS of each measured variable: 1/σ (L1) or 1/σ² (squared error)."""
+        return {name: 1.0 / sigma if self.ev_type == 1 else 1.0 / sigma ** 2 for name, sigma in self.sigmas.items()}
 
 
 @dataclass(frozen=True)
