@@ -1,4 +1,5 @@
-"""Sensors and the moving-horizon estimator (GEKKO IMODE 5), alone and in the closed loop.
+"""Sensors and the moving-horizon estimator (GEKKO IMODE 5, and the same problem compiled by
+CasADi, cross-checked against it), alone and in the closed loop.
 
 The estimator tests fly a 2-link plant (no turbulence) with the drogue's C_D 1.3 times the
 nominal one and a wind the estimator is not told, read it with noise-free sensors, and feed the
@@ -86,6 +87,8 @@ def test_sensor_settings_refuse_bad_values_in_one_line():
         EstimatorSettings(estimate=("wind", "mass"))
     with pytest.raises(ScenarioValueError, match="EstimatorSettings.window_steps"):
         EstimatorSettings(window_steps=1)
+    with pytest.raises(ScenarioValueError, match=r"EstimatorSettings.wmodel = 0.5 .*backend='casadi'"):
+        EstimatorSettings(backend="casadi", wmodel=0.5)
 
 
 # -- the estimator ------------------------------------------------------------------------------
@@ -94,15 +97,30 @@ def _run(system, readings, **changes):
     settings = EstimatorSettings(window_steps=WINDOW, **changes)
     with estimator_for(system, settings=settings, prior=Prior()) as estimator:
         estimates = [estimator.step(r) for r in readings]
-        folder = estimator.m._path
-    assert not os.path.exists(folder)  # close() removed the run folder
+        folder = getattr(estimator, "m", None) and estimator.m._path  # GEKKO's run folder; CasADi has none
+    assert not folder or not os.path.exists(folder)  # close() removed the run folder
     return estimates
 
 
-@pytest.mark.slow
-def test_mhe_recovers_the_drogue_drag_and_the_wind(system, plant, flight):
+BACKENDS = [pytest.param("gekko", marks=pytest.mark.slow), "casadi"]
+
+
+@pytest.fixture(scope="module")
+def noise_free_estimates(system, flight):
+    """Each back end's estimates of the noise-free flight (no dead-band to leave the optimum flat)."""
+    kept = {}
+
+    def of(backend):
+        if backend not in kept:
+            kept[backend] = _run(system, flight[0], gap_sigmas=0.0, backend=backend)
+        return kept[backend]
+    return of
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_mhe_recovers_the_drogue_drag_and_the_wind(system, plant, flight, noise_free_estimates, backend):
     readings, states = flight
-    estimates = _run(system, readings, gap_sigmas=0.0)  # noise-free: no dead-band to leave the optimum flat
+    estimates = noise_free_estimates(backend)
     assert [e.ready for e in estimates] == [False] * WINDOW + [True] * (len(readings) - WINDOW)
     last = estimates[-1]
     assert not any(e.fallback for e in estimates)
@@ -113,9 +131,22 @@ def test_mhe_recovers_the_drogue_drag_and_the_wind(system, plant, flight):
     assert np.allclose(measured.mothership_position, readings[-1].mothership_position, atol=0.5)
 
 
-def test_a_failed_solve_returns_the_last_estimate_counted(system, flight):
+@pytest.mark.slow
+def test_the_compiled_estimator_agrees_with_gekko(noise_free_estimates):
+    """The same problem on both back ends: the same estimates at every step after the first two
+    (measured: C_D within 0.3 %, wind within 0.03 m/s, the drogue within 0.1 m)."""
+    pairs = list(zip(noise_free_estimates("gekko"), noise_free_estimates("casadi")))[WINDOW + 2:]
+    assert pairs and all(g.ready and c.ready and not g.fallback and not c.fallback for g, c in pairs)
+    for g, c in pairs:
+        assert c.drogue_cd == pytest.approx(g.drogue_cd, rel=0.01)
+        assert np.linalg.norm(c.wind - g.wind) < 0.1
+        assert np.linalg.norm(c.cable.positions[-1] - g.cable.positions[-1]) < 0.5
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_failed_solve_returns_the_last_estimate_counted(system, flight, backend):
     readings, _ = flight
-    estimates = _run(system, readings[:WINDOW + 2], max_iter=1)
+    estimates = _run(system, readings[:WINDOW + 2], max_iter=1, backend=backend)
     failed = estimates[WINDOW:]
     assert all(e.fallback and e.status.startswith("failed") for e in failed)
     assert [e.fallbacks for e in failed] == [1, 2]

@@ -15,8 +15,8 @@ The measured variables and their weights: GNSS position and velocity of the moth
 data (air-relative velocity, which with the GNSS velocity is the wind triangle), and optionally the
 drogue's GNSS position and the load cell's tension.  Each is weighted by 1/σ (L1, ``ev_type=1``) or
 1/σ² (squared error, ``ev_type=2``) for the σ the settings expect; the L1 form ignores residuals
-inside a dead-band of ``gap_sigmas`` σ (GEKKO's MEAS_GAP) and grows only linearly beyond it, so a
-GNSS glitch pulls on the fit with a bounded force.  The mothership's measured acceleration drives
+inside a dead-band ``gap_sigmas`` σ wide (GEKKO's MEAS_GAP: ±half of it) and grows only linearly
+beyond it, so a GNSS glitch pulls on the fit with a bounded force.  The mothership's measured acceleration drives
 the model (eq. 12).
 
 :class:`EstimatorSettings` (how it runs), :class:`MovingHorizonEstimate` (one step's result),
@@ -75,7 +75,8 @@ class EstimatorSettings:
     ev_type : {1, 2}
         GEKKO EV_TYPE: 1 the L1 norm with MEAS_GAP dead-bands, 2 the squared error.
     gap_sigmas : float
-        MEAS_GAP of every measured variable in units of its σ (``ev_type=1`` only).
+        MEAS_GAP of every measured variable in units of its σ (``ev_type=1`` only): the dead-band's
+        width, a residual within ±half of it costs nothing.
     position_noise, velocity_noise, air_velocity_noise, tension_noise : float
         The σ the weights are made of (m, m/s, m/s, N); a GNSS position's serves the drogue's too.
     wmodel : float
@@ -96,8 +97,9 @@ class EstimatorSettings:
         Wall time a solve may take (GEKKO MAX_TIME), s.
     first_time_budget : float
         The same for the first window's COLDSTART pass and solve, which start from the prior.
-    backend : {"gekko"}
-        The solver.
+    backend : {"gekko", "casadi"}
+        The solver: GEKKO's IMODE 5 (the reference) or the same problem compiled by CasADi (for a
+        loop that must keep up with the flight); ``wmodel`` must be 0 on ``casadi``.
     """
 
     step: float = checked(STEP, 2.0)
@@ -116,7 +118,7 @@ class EstimatorSettings:
     max_iter: int = checked(ITERATIONS, 200)
     time_budget: float = checked(SOLVER_TIME, 10.0)
     first_time_budget: float = checked(SOLVER_TIME, 300.0)
-    backend: str = checked(Choice(("gekko",)), "gekko")
+    backend: str = checked(Choice(("gekko", "casadi")), "gekko")
 
     def __post_init__(self):
         check_fields(self, error=ScenarioValueError)
@@ -126,6 +128,9 @@ class EstimatorSettings:
             raise ScenarioValueError("EstimatorSettings.estimate", chosen,
                                      f"is not a tuple of {', '.join(PARAMETERS)}")
         object.__setattr__(self, "estimate", tuple(dict.fromkeys(chosen)))
+        if self.backend == "casadi" and self.wmodel != 0:
+            raise ScenarioValueError("EstimatorSettings.wmodel", self.wmodel,
+                                     "must be 0 with backend='casadi' (WMODEL is GEKKO's alone)")
 
     @property
     def window(self) -> float:

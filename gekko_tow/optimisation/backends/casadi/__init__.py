@@ -9,6 +9,7 @@ import os
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from .controller import Controller  # noqa: E402  (after the thread count is set)
+from .estimator import Estimator  # noqa: E402
 from .transcription import EXTENDS, solve_problem  # noqa: E402
 
-__all__ = ["EXTENDS", "Controller", "solve_problem"]
+__all__ = ["EXTENDS", "Controller", "Estimator", "solve_problem"]

@@ -73,7 +73,7 @@ class Controller(PlanFollower):
             start_z, pre = coldstart(nlp, init, p)
             iterations += pre.iterations
             bounds = nlp.bounds(start=states[:, 0], first_move=accelerations[:, 0], moves=None, periodic=False)
-            out, report = run(nlp, start_z, p, bounds)
+            out, report = run(nlp.solver, start_z, p, bounds)
             iterations += report.iterations
             status = report.status
             self._keep(out)
@@ -129,7 +129,7 @@ class Controller(PlanFollower):
         z[nlp.x_slices["x0"][0]] = x0
 
         def attempt():
-            out, report = run(nlp, z, p, nlp.bounds(start=x0, first_move=a0, moves=None, periodic=False),
+            out, report = run(nlp.solver, z, p, nlp.bounds(start=x0, first_move=a0, moves=None, periodic=False),
                               lam_x=nlp.shifted("x", self.lam_x, shift), lam_g=nlp.shifted("g", self.lam_g, shift),
                               label=f"re-solve at {measurement.time:g} s")
             return report, lambda: self._keep(out)

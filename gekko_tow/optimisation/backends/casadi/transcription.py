@@ -93,7 +93,7 @@ def coldstart(nlp: TowNLP, init: dict, p: np.ndarray) -> tuple[np.ndarray, Solve
         flown, presolve = collocated_flight(nlp, init, nlp.unpack("p", p, "W"), nlp.unpack("p", p, "C").ravel())
         return with_slacks(nlp, nlp.pack("x", flown), p), presolve
     except SolveError as newton:
-        presolved, presolve = run(nlp, nlp.pack("x", init), p, nlp.bounds(
+        presolved, presolve = run(nlp.solver, nlp.pack("x", init), p, nlp.bounds(
             start=init["x0"], first_move=None, moves=init["U"], periodic=False), label="COLDSTART pass")
         presolve = dataclasses.replace(presolve, log=f"{newton.log}; then as one NLP:\n{presolve.log}")
         return np.asarray(presolved["x"]).ravel(), presolve
@@ -140,18 +140,19 @@ def parameters(nlp: TowNLP, problem: TrackingProblem, tuning: MPCTuning, *, offs
                           "C": Coefficients.of(s.system) if coefficients is None else coefficients})
 
 
-def run(nlp: TowNLP, x_init: np.ndarray, p: np.ndarray, bounds: tuple, *, lam_x=None, lam_g=None,
+def run(solver, x_init: np.ndarray, p: np.ndarray, bounds: tuple, *, lam_x=None, lam_g=None,
         label: str = "optimisation") -> tuple[dict, SolveReport]:
-    """One IPOPT solve; a failure raises SolveError (SolverTimeLimit at the wall-time limit)."""
+    """One IPOPT solve of a compiled ``solver`` (``casadi.nlpsol``); a failure raises SolveError
+    (SolverTimeLimit at the wall-time limit)."""
     lbx, ubx, lbg, ubg = bounds
     x_init = np.clip(x_init, lbx, ubx)
     args = {"x0": x_init, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
     if lam_x is not None:
         args.update(lam_x0=lam_x, lam_g0=lam_g)
     start = time.perf_counter()
-    out = nlp.solver(**args)
+    out = solver(**args)
     wall = time.perf_counter() - start
-    stats = nlp.solver.stats()
+    stats = solver.stats()
     status = stats.get("return_status", "unknown")
     iterations = int(stats.get("iter_count", 0))
     objective = float(out["f"])
@@ -212,7 +213,7 @@ def solve_problem(problem: TrackingProblem, tuning: MPCTuning, guess: Guess, *, 
     bounds = nlp.bounds(start=None if periodic else states[:, 0], first_move=None if periodic else accelerations[:, 0],
                         moves=None, periodic=periodic)
     try:
-        optimised, report = run(nlp, start, p, bounds)
+        optimised, report = run(nlp.solver, start, p, bounds)
     except SolveError as err:
         raise headed(err, presolve) from None
     timings.update(presolve=presolve.wall_time_s, optimisation=report.wall_time_s)
