@@ -3,12 +3,14 @@
 The plant (5-link cable, the paper's pushing spring, light Dryden turbulence) flies its
 mothership on a ground circle that puts the drogue near the paper's 100 m orbit; its drogue's C_D
 is off the nominal one by ±30 % and the mean wind is unknown to the estimator (prior: calm).  The
-sensors (:mod:`gekko_tow.simulation.sensors`) read it every 2 s; the GEKKO moving-horizon
-estimator (2 links, the controller's model) estimates the wind, C_D and the cable drag factor.
-Each case is flown with the L1 dead-band estimator (EV_TYPE=1, MEAS_GAP) and the squared-error one
-(EV_TYPE=2), with and without GNSS glitches, on the same gusts and the same sensor noise.  Part (b) flies the closed
-loop told the estimator's state and wind against the one told the measured state and the
-air-data wind, calm, light and moderate.
+sensors (:mod:`gekko_tow.simulation.sensors`) read it every 2 s; the moving-horizon estimator (2
+links, the controller's model) estimates the wind, C_D and the cable drag factor.  Each case is
+read by the L1 dead-band estimator (EV_TYPE=1, MEAS_GAP) and the squared-error one (EV_TYPE=2),
+with and without GNSS glitches, on the same gusts and the same sensor noise, each on GEKKO (IMODE 5,
+the reference) and on CasADi (the same problem compiled), and the two back ends' estimates are
+compared step by step.  Part (b) flies the closed loop told the estimator's state and wind (the
+compiled estimator and controller: a loop that must keep up with the flight) against the one told
+the measured state and the air-data wind, calm, light and moderate.
 
     python studies/estimation.py [--out results/estimation] [--quick]
 """
@@ -42,6 +44,8 @@ SETTLE = 60.0                     # s: the targets hold from here on
 CD_TOLERANCE, WIND_TOLERANCE = 0.05, 0.3
 OUTLIERS = SensorSettings(outlier_probability=0.05, outlier_size=20.0)
 ESTIMATORS = {"L1 dead-band": EstimatorSettings(ev_type=1), "L2": EstimatorSettings(ev_type=2)}
+BACKENDS = ("gekko", "casadi")    # part (a): every estimation on both, GEKKO the reference
+LOOP_BACKEND = "casadi"           # part (b): the estimator beside the closed-loop study's controller
 QUICK_WINDOW = 6
 # Part (b): the closed loop told the MHE's state and wind against the one told the measured state
 # and the low-passed air-data wind (the closed-loop study's controller), the orbit of that study.
@@ -122,7 +126,8 @@ def settled_within(frame: pd.DataFrame, column: str, tolerance: float) -> float:
 def case_row(name: str, frame: pd.DataFrame, settle: float) -> dict:
     late = frame[(frame["time_s"] >= settle) & frame["ready"]]
     solved = frame[frame["ready"] & ~frame["fallback"]]
-    return {"case": name,
+    case, backend = name.rsplit(" on ", 1)
+    return {"case": case, "backend": backend,
             "cd_settled_s": settled_within(frame, "cd_error_pct", 100 * CD_TOLERANCE),
             "wind_settled_s": settled_within(frame, "wind_error_m_s", WIND_TOLERANCE),
             "cd_rms_error_pct": float(np.sqrt((late["cd_error_pct"] ** 2).mean())) if len(late) else np.nan,
@@ -155,8 +160,9 @@ def plot_estimates(flights: dict, title: str = ""):
     fig, (ax_cd, ax_w) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for name, frame in flights.items():
         ready = frame[frame["ready"]]
-        ax_cd.plot(ready["time_s"], ready["cd_error_pct"], label=name)
-        ax_w.plot(ready["time_s"], ready["wind_error_m_s"], label=name)
+        style = "--" if name.endswith("on casadi") else "-"  # the compiled estimator dashed beside GEKKO's
+        ax_cd.plot(ready["time_s"], ready["cd_error_pct"], style, label=name)
+        ax_w.plot(ready["time_s"], ready["wind_error_m_s"], style, label=name)
     for ax, tol, label in ((ax_cd, 100 * CD_TOLERANCE, "C_D error (%)"), (ax_w, WIND_TOLERANCE, "wind error (m/s)")):
         ax.axhline(tol, color="k", lw=0.8, ls="--")
         if ax is ax_cd:
@@ -175,13 +181,15 @@ def claims(table: pd.DataFrame) -> list[str]:
     """The issue's targets, each checked against the measured table."""
     lines = []
     for row in table[~table["case"].str.contains("glitches")].itertuples():
-        lines.append(gt.study.claim(f"{row.case}: C_D within {100 * CD_TOLERANCE:g} % and wind within "
-                              f"{WIND_TOLERANCE:g} m/s of truth within {SETTLE:g} s",
+        lines.append(gt.study.claim(f"{row.case} on {row.backend}: C_D within {100 * CD_TOLERANCE:g} % and wind "
+                              f"within {WIND_TOLERANCE:g} m/s of truth within {SETTLE:g} s",
                               bool(row.cd_settled_s <= SETTLE and row.wind_settled_s <= SETTLE),
                               f"C_D from {row.cd_settled_s:g} s, wind from {row.wind_settled_s:g} s"))
-    for scale in sorted({c.split(",")[0] for c in table["case"]}):
+    for scale, backend in sorted({(c.split(",")[0], b) for c, b in zip(table["case"], table["backend"])}):
+        mine = table[table["backend"] == backend]
+
         def degradation(kind: str) -> float:
-            rows = {c: r for c, r in zip(table["case"], table.itertuples()) if c.startswith(scale) and kind in c}
+            rows = {c: r for c, r in zip(mine["case"], mine.itertuples()) if c.startswith(scale) and kind in c}
             clean = next(r for c, r in rows.items() if "glitches" not in c)
             dirty = next(r for c, r in rows.items() if "glitches" in c)
             return (dirty.cd_rms_error_pct - clean.cd_rms_error_pct,
@@ -191,9 +199,31 @@ def claims(table: pd.DataFrame) -> list[str]:
             # not measured (an estimator with no solution after the settling time) does not hold
             ok = bool(np.isfinite(l1[i]) and np.isfinite(l2[i])
                       and (l1[i] < 0.5 * l2[i] if l2[i] > 0 else l1[i] <= 0))
-            lines.append(gt.study.claim(f"{scale}, GNSS glitches: the L1 estimate's {what} degrades by less than half "
-                                  f"the L2 one's", ok, f"L1 +{l1[i]:.3g}, L2 +{l2[i]:.3g}"))
+            lines.append(gt.study.claim(f"{scale} on {backend}, GNSS glitches: the L1 estimate's {what} degrades by "
+                                  f"less than half the L2 one's", ok, f"L1 +{l1[i]:.3g}, L2 +{l2[i]:.3g}"))
     return lines
+
+
+def backends_apart(flights: dict) -> pd.DataFrame:
+    """Per estimation, how far the CasADi estimates are from GEKKO's at the steps both solved."""
+    rows = []
+    for name, gekko in flights.items():
+        case, backend = name.rsplit(" on ", 1)
+        other = flights.get(f"{case} on casadi")
+        if backend != "gekko" or other is None:
+            continue
+        both = gekko["ready"] & ~gekko["fallback"] & other["ready"] & ~other["fallback"]
+        cd = 100 * (other["drogue_cd"] / gekko["drogue_cd"] - 1).abs()[both]
+        wind = np.linalg.norm(other[["wind_n_m_s", "wind_e_m_s", "wind_d_m_s"]].to_numpy()
+                              - gekko[["wind_n_m_s", "wind_e_m_s", "wind_d_m_s"]].to_numpy(), axis=1)[both]
+        solved = [f[f["ready"] & ~f["fallback"]]["solve_time_s"].median() for f in (gekko, other)]
+        rows.append({"case": case, "steps_both_solved": int(both.sum()),
+                     "cd_apart_median_pct": float(cd.median()) if both.any() else np.nan,
+                     "cd_apart_max_pct": float(cd.max()) if both.any() else np.nan,
+                     "wind_apart_median_m_s": float(np.median(wind)) if both.any() else np.nan,
+                     "wind_apart_max_m_s": float(wind.max()) if both.any() else np.nan,
+                     "solve_median_ratio_gekko_over_casadi": solved[0] / solved[1]})
+    return pd.DataFrame(rows)
 
 
 def fly_with_and_without(problem: gt.TrackingProblem, start, intensity, seed: int, window: int) -> list[dict]:
@@ -210,7 +240,8 @@ def fly_with_and_without(problem: gt.TrackingProblem, start, intensity, seed: in
     for told in ("air-data wind", "MHE"):
         began = time.process_time()
         if told == "MHE":
-            with MovingHorizonEstimator(problem, EstimatorSettings(step=problem.step, window_steps=window),
+            with MovingHorizonEstimator(problem, EstimatorSettings(step=problem.step, window_steps=window,
+                                                                   backend=LOOP_BACKEND),
                                         Prior(wind=problem.wind)) as mhe:  # the controller adapts to its C_D
                 flight = gt.fly_closed_loop(problem, plant, tuning=TUNING, settings=dataclasses.replace(
                                             settings, adapt=True), start=start,
@@ -285,10 +316,11 @@ def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> 
             print(f"[C_D x{scale:g}{' glitches' if glitches else ''}] flown in {time.perf_counter() - began:.0f} s, "
                   f"{sum(bool(r.glitched) for r in readings)} glitched readings", flush=True)
             for kind, settings in ESTIMATORS.items():
-                if quick:
-                    settings = dataclasses.replace(settings, window_steps=QUICK_WINDOW)
-                name = f"C_D x{scale:g}, {kind}{', GNSS glitches' if glitches else ''}"
-                estimations.append((name, readings, model_system, settings, truth, local))
+                for backend in BACKENDS:
+                    chosen = dataclasses.replace(settings, backend=backend,
+                                                 **({"window_steps": QUICK_WINDOW} if quick else {}))
+                    name = f"C_D x{scale:g}, {kind}{', GNSS glitches' if glitches else ''} on {backend}"
+                    estimations.append((name, readings, model_system, chosen, truth, local))
 
     def estimated(item) -> None:
         name, frame, wall = item
@@ -301,11 +333,13 @@ def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> 
         rows.append(case_row(name, frame, settle))
     table = pd.DataFrame(rows)
     lines = claims(table)
+    apart = backends_apart(flights)
     loop = closed_loop_part(quick, jobs)
     failures = [f"{name}: {int(f['fallback'].sum())} fallback(s)" for name, f in flights.items() if f["fallback"].any()]
     with gt.study.staged_output(out_dir) as scratch:
         table.to_csv(scratch / "estimation_table.csv", index=False)
         loop.to_csv(scratch / "estimation_closed_loop.csv", index=False)
+        apart.to_csv(scratch / "estimation_backends.csv", index=False)
         pd.concat([f.assign(case=n) for n, f in flights.items()]).to_csv(scratch / "estimation_steps.csv", index=False)
         figures = []
         for scale in scales:
@@ -315,16 +349,22 @@ def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> 
             fig.savefig(scratch / name, dpi=110)
             figures.append(name)
         notes = [f"Plant: 5-link cable, pushing spring, light Dryden turbulence (seed 0), mean wind {WIND} m/s; "
-                 f"mothership on a ground circle (commanded a_m).  Estimator: GEKKO IMODE 5, 2 links, window "
+                 f"mothership on a ground circle (commanded a_m).  Estimator: GEKKO IMODE 5 and the same problem "
+                 f"compiled by CasADi, 2 links, window "
                  f"{(QUICK_WINDOW if quick else EstimatorSettings().window_steps) * STEP:g} s, prior calm wind and the "
                  f"nominal C_D.  Glitches: p = {OUTLIERS.outlier_probability:g} per receiver and reading, "
                  f"{OUTLIERS.outlier_size:g} m.  RMS errors from {settle:g} s; solve times are wall times on this "
                  f"(shared) machine.", ""]
         loop_note = ("Part (b): the closed-loop study's orbit and controller (CasADi), plant C_D x"
-                     f"{CD_SCALES[0]:g}; 'MHE': told the estimator's state and wind from noisy sensors "
-                     f"(window {4 if quick else LOOP_WINDOW} steps), 'air-data wind': the measured state and "
+                     f"{CD_SCALES[0]:g}; 'MHE': told the estimator's ({LOOP_BACKEND}) state and wind from noisy "
+                     f"sensors (window {4 if quick else LOOP_WINDOW} steps), 'air-data wind': the measured state and "
                      "the low-passed air-data wind.  Real-time factors are wall times on this (shared) machine.")
-        text = "\n".join([f"# {TITLE}", "", gt.study.markdown_table(table), "", *notes, "## Targets", "", *lines, "",
+        apart_note = ("Each estimation's CasADi estimates against GEKKO's, at the steps both back ends solved "
+                      "(C_D in % of GEKKO's, the wind as the norm of the difference), and the ratio of their median "
+                      "solve times in this run.")
+        text = "\n".join([f"# {TITLE}", "", gt.study.markdown_table(table), "", *notes,
+                          "## The two back ends", "", gt.study.markdown_table(apart), "", apart_note, "",
+                          "## Targets", "", *lines, "",
                           "## (b) The closed loop with and without the estimator", "",
                           gt.study.markdown_table(loop), "", loop_note, "",
                           "## Figures", "", *[f"![{n}]({n})" for n in figures], ""])

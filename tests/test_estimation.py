@@ -205,7 +205,8 @@ def test_after_a_failed_solve_the_loop_is_told_the_state_as_read_and_the_last_wi
 def test_fly_with_the_mhe_end_to_end(monkeypatch, capsys, tmp_path):
     from gekko_tow.interface import cli
 
-    monkeypatch.setattr(cli, "_mhe_settings", lambda problem: EstimatorSettings(step=problem.step, window_steps=2))
+    monkeypatch.setattr(cli, "_mhe_settings", lambda problem, backend: EstimatorSettings(
+        step=problem.step, window_steps=2, backend=backend))
     out = tmp_path / "out"
     code = cli.main(["fly", "sec5a_wind5_given", "--backend", "casadi", "--duration", "6", "--horizon", "4",
                      "--plant-links", "2", "--no-open-loop", "--turbulence", "light", "--estimator", "mhe",
@@ -214,6 +215,7 @@ def test_fly_with_the_mhe_end_to_end(monkeypatch, capsys, tmp_path):
     assert code in (0, 1), printed  # the flight's limits are not what is tested
     assert "closed_loop: RMS error" in printed and "real-time factor median" in printed
     assert "estimator: final C_D error" in printed and "wind error" in printed
+    assert "the MHE's state, wind and drag (casadi," in printed  # the estimator on the controller's back end
     steps = gt.FlightResult.load(out / "sec5a_wind5_given_fly_closed_loop").steps
     assert {"estimate_drogue_cd", "estimate_wind_n_m_s", "estimate_fallback"} <= set(steps.columns)
     assert len(steps) == 3 and np.isfinite(steps["estimate_drogue_cd"]).all()  # the third step's solve ran

@@ -699,12 +699,12 @@ def _sweep(args) -> int:
     return 1 if table["status"].isin(("error", "worker_died")).any() else 0
 
 
-def _mhe_settings(problem):
-    """fly --estimator mhe's settings: the controller's control step."""
+def _mhe_settings(problem, backend: str):
+    """fly --estimator mhe's settings: the controller's control step and back end."""
     from ..optimisation.estimation import EstimatorSettings
 
     try:
-        return EstimatorSettings(step=problem.step)
+        return EstimatorSettings(step=problem.step, backend=backend)
     except ScenarioValueError as err:
         raise err.renamed({"step": "step"}) from None
 
@@ -805,14 +805,15 @@ def _fly(args) -> int:
         sized_for(settings, problem, plant)  # the back-off against the bands, before any work
     except ScenarioValueError as err:
         raise err.renamed({"backoff": "--backoff"}) from None
-    mhe = _mhe_settings(problem) if args.estimator == "mhe" else None  # checked before any work
+    backend = _tuning(scenario, args).backend
+    mhe = _mhe_settings(problem, backend) if args.estimator == "mhe" else None  # checked before any work
     offsets = "".join([f", drogue C_D x{args.plant_drogue_cd_scale:g}"] * (args.plant_drogue_cd_scale != 1)
                       + [f", wind offset {list(args.plant_wind)} m/s"] * any(args.plant_wind))
     wind = f"{args.wind} wind" + (f" ({settings.wind_filter:g} s low-pass)" if args.wind in ("estimate", "air_data")
                                   else "")
     if mhe is not None:  # the controller adapts to the MHE's drogue C_D and cable drag factor
         settings = dataclasses.replace(settings, adapt=True)
-        wind = f"the MHE's state, wind and drag (window {mhe.window:g} s, noisy sensors)"
+        wind = f"the MHE's state, wind and drag ({mhe.backend}, window {mhe.window:g} s, noisy sensors)"
     start_words = f"free initial state (lead-in {problem.lead_in:g} s)" if initial == "free" else "given initial state"
     print(f"flying {scenario.name} ({scenario.title}) for {duration:g} s: {args.turbulence} turbulence "
           f"(seed {args.seed}), plant {args.plant_links} links{offsets}, controller {problem.system.cable.links} "

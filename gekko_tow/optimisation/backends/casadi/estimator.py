@@ -23,12 +23,14 @@ and 0.07 m/s in wind with a band of ±MEAS_GAP/2 here, and to 1.2 % and 0.15–0
 ±MEAS_GAP (``benchmarks/mhe_backends.py``).
 
 Warm start: the previous solution moved on by the steps since it, the new steps simulated from its
-end by Newton on the collocation equations (as the first window's COLDSTART pass is, from the
-readings and a quasi-static cable).
+end by Newton on the collocation equations; the first window, and a window whose warm start did
+not solve, try three starts from the readings and a quasi-static cable in turn
+(:meth:`Estimator._cold_starts`).
 """
 from __future__ import annotations
 
 import functools
+import itertools
 
 import casadi as ca
 import numpy as np
@@ -207,20 +209,30 @@ class Estimator(WindowEstimator):
             state = points[:, -1]
         return np.stack(out, axis=2), iterations
 
-    def _first_point(self, window: list) -> tuple:
-        """The COLDSTART pass: the readings and a quasi-static cable as the guess, then the window
-        simulated from its first reading with the parameters at their first guess."""
+    def _cold_starts(self, window: list, first: bool):
+        """Starting points from the readings, tried in turn until one solves: the readings with a
+        quasi-static cable, linear between them; each step simulated by Newton from them; the
+        window simulated from its first reading (GEKKO's COLDSTART pass).  In the ``first``
+        window the wind starts at the window's mean wind triangle; later (after a warm start
+        failed) the parameters stay the last estimate's.  Measured on the estimator benchmark's
+        flights (3 seeds, 6- and 10-step windows): no single start solved every first window (the
+        GEKKO-like pass lost 3-5 steps to the iteration limit on a 10-step window, the readings
+        alone one on a 6-step one).  Yields (x0, points (nx, p, K), Newton iterations)."""
         s = self.nlp.structure
         wind, positions, air_velocities, cables = self.first_guess(window)
-        self.theta[:3] = wind
+        if first:
+            self.theta[:3] = wind
         states = np.vstack([positions, air_velocities, np.array([c.positions.ravel() for c in cables]).T,
                             np.array([c.velocities.ravel() for c in cables]).T])
         fractions = lobatto(s.nodes)[1:]
         guesses = np.stack([states[:, j, None] + (states[:, j + 1] - states[:, j])[:, None] * fractions[None, :]
                             for j in range(s.steps)], axis=2)
         accelerations = np.array([r.mothership_acceleration for r in window], dtype=float).T
-        points, iterations = self._flown(states[:, 0], guesses, accelerations, self.theta)
-        return states[:, 0], points, iterations
+        yield states[:, 0], guesses, 0
+        flown = [self._flown(states[:, j], guesses[:, :, j:j + 1], accelerations[:, j:j + 2], self.theta)
+                 for j in range(s.steps)]
+        yield states[:, 0], np.concatenate([f[0] for f in flown], axis=2), sum(f[1] for f in flown)
+        yield (states[:, 0], *self._flown(states[:, 0], guesses, accelerations, self.theta))
 
     def _moved_on(self, window: list) -> tuple:
         """The last solution moved on by the steps since it, the new steps flown from its end."""
@@ -251,21 +263,24 @@ class Estimator(WindowEstimator):
     # -- one step ------------------------------------------------------------------------------
     def _solve(self) -> int:
         window, s = list(self.readings), self.settings
-        budget = s.time_budget
         if self.z is None:
-            budget = max(budget, s.first_time_budget)
-            x0, points, iterations = self._first_point(window)
+            starts, budget = self._cold_starts(window, True), max(s.time_budget, s.first_time_budget)
+        else:  # the last solution moved on; if that fails, the readings' starts
+            starts, budget = itertools.chain([self._moved_on(window)], self._cold_starts(window, False)), s.time_budget
+        p, structure, iterations = self._parameters(window), self.nlp.structure, 0
+        for x0, points, newton in starts:
+            iterations += newton
+            xs = points.reshape(structure.states, structure.points * structure.steps)
+            z = self.nlp.with_slacks(self.nlp.pack(x0, xs, self.theta), p)
+            try:
+                out, report = run(self.nlp.solvers[budget], z, p, self._bounds(), label="moving-horizon estimate")
+                break
+            except SolveError as err:
+                iterations += err.iterations or 0
+                failure = err
         else:
-            x0, points, iterations = self._moved_on(window)
-        structure = self.nlp.structure
-        xs = points.reshape(structure.states, structure.points * structure.steps)
-        p = self._parameters(window)
-        z = self.nlp.with_slacks(self.nlp.pack(x0, xs, self.theta), p)
-        try:
-            out, report = run(self.nlp.solvers[budget], z, p, self._bounds(), label="moving-horizon estimate")
-        except SolveError as err:
-            err.iterations = (err.iterations or 0) + iterations  # the Newton pass's count too
-            raise
+            failure.iterations = iterations  # every start's count, Newton's included
+            raise failure
         self.z = np.asarray(out["x"]).ravel()
         self.theta = self.nlp.unpack(self.z)[2].copy()
         self.solves, self.since = self.solves + 1, 0
