@@ -16,10 +16,15 @@ second solve.
   glitched window's L1 solve and both L2 solves (clean and glitched) ran to the 200-iteration
   limit, so there is no pair of estimates to compare.
 
-    nice -n 5 python benchmarks/mhe_properties.py     # prints the figures; exit 1 while one fails
+The compiled estimator (``--backend casadi``, measured 2026-12-21 on the same VM) shows the same:
+the inside move changes C_D + wind by 0.054 (the outside one by 0.93); the glitch moves the L1
+estimate by 0.675, and the glitched L2 solve runs to the iteration limit.
+
+    nice -n 5 python benchmarks/mhe_properties.py [--backend casadi]   # the figures; exit 1 while one fails
 """
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import sys
 
@@ -36,8 +41,8 @@ QUIET = SensorSettings(position_noise=0.0, velocity_noise=0.0, air_velocity_nois
 MOVED = 1e-4  # a change of C_D + Σ|wind| above this is a move
 
 
-def _estimate(system, readings, **changes):
-    settings = EstimatorSettings(window_steps=WINDOW, time_budget=300.0, **changes)
+def _estimate(system, readings, backend: str, **changes):
+    settings = EstimatorSettings(window_steps=WINDOW, time_budget=300.0, backend=backend, **changes)
     with estimator_for(system, settings=settings, prior=Prior()) as estimator:
         return [estimator.step(r) for r in readings][-1]
 
@@ -46,7 +51,10 @@ def _shifted(readings, **offsets):
     return dataclasses.replace(readings, **{k: getattr(readings, k) + np.asarray(v) for k, v in offsets.items()})
 
 
-def main() -> int:
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--backend", choices=("gekko", "casadi"), default="gekko", help="the estimator's back end")
+    backend = parser.parse_args(argv).backend
     system = gt.load_system("flight_test").with_links(2)
     truth = dataclasses.replace(system, drogue=dataclasses.replace(
         system.drogue, drag_coefficient=SCALE * system.drogue.drag_coefficient))
@@ -55,9 +63,10 @@ def main() -> int:
     failed = []
 
     gap = EstimatorSettings().gap_sigmas * EstimatorSettings().position_noise
-    base = _estimate(system, readings)
+    base = _estimate(system, readings, backend)
     for share, should_move in ((0.4, False), (5.0, True)):
-        other = _estimate(system, [*readings[:-1], _shifted(readings[-1], drogue_position=(share * gap, 0.0, 0.0))])
+        other = _estimate(system, [*readings[:-1], _shifted(readings[-1], drogue_position=(share * gap, 0.0, 0.0))],
+                          backend)
         change = abs(other.drogue_cd - base.drogue_cd) + np.abs(other.wind - base.wind).sum()
         moved = bool(change > MOVED and not other.fallback)
         print(f"dead-band: drogue reading moved {share:g} MEAS_GAP: C_D + wind change {change:.3g} "
@@ -69,7 +78,7 @@ def main() -> int:
                                          mothership_position=(20.0, 0.0, 0.0))]
     moves = {}
     for ev_type in (1, 2):
-        clean, dirty = (_estimate(system, r, ev_type=ev_type) for r in (readings, glitched))
+        clean, dirty = (_estimate(system, r, backend, ev_type=ev_type) for r in (readings, glitched))
         label = {1: "L1 dead-band", 2: "L2"}[ev_type]
         if clean.fallback or dirty.fallback:
             print(f"outlier: {label}: no estimate ({clean.status}; {dirty.status})", flush=True)
