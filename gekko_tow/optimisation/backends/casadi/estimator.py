@@ -55,8 +55,9 @@ TENSION_ROW = 3  # the point function's CVs: V_a, γ_a, ψ̇, then the links' te
 def structure_of(system: TowSystem, model: CableModel, settings: EstimatorSettings) -> Structure:
     """The point function's and the collocation's structure for the estimator's window: no CV
     limits, no moves; the tensions among the CVs (the load cell's)."""
-    return Structure(system, model, settings.window_steps, settings.step, settings.nodes, 1, (), False, True,
-                     (), 0.0, 0.0, np.inf, np.inf, ())
+    return Structure(system=system, cable_model=model, steps=settings.window_steps, step=settings.step,
+                     nodes=settings.nodes, mv_type=1, cv_names=(), ground=False, tension_limits=True, cv_weights=(),
+                     dcost=0.0, dcost_slope=0.0, max_acceleration=np.inf, max_acceleration_change=np.inf, options=())
 
 
 class EstimatorNLP:
@@ -64,7 +65,6 @@ class EstimatorNLP:
 
     def __init__(self, system: TowSystem, model: CableModel, settings: EstimatorSettings, measured: tuple):
         s = self.structure = structure_of(system, model, settings)
-        self.settings, self.measured = settings, measured
         nx, n, k, p = s.states, s.links, s.steps, s.points
         sym = ca.MX.sym
         x0, xs, theta = sym("x0", nx), sym("X", nx, k * p), sym("theta", len(THETA))
@@ -93,8 +93,8 @@ class EstimatorNLP:
         model_readings = ca.vertcat(*[expressions[name] for name in measured])
         residual = model_readings - readings
         weight = np.concatenate([np.full(sizes[name], settings.weights[name]) for name in measured])[:, None]
-        gap = np.concatenate([np.full(sizes[name], 0.5 * settings.gap_sigmas * settings.sigmas[name])
-                              for name in measured])  # MEAS_GAP is the band's width: ±half of it
+        self.gap = np.concatenate([np.full(sizes[name], 0.5 * settings.gap_sigmas * settings.sigmas[name])
+                                   for name in measured])  # MEAS_GAP is the band's width: ±half of it
         parts = [x0, xs, theta]
         constraints = [collocation]
         if settings.ev_type == 1:  # L1 outside the dead-band: e⁺ ≥ r − gap/2, e⁻ ≥ −r − gap/2, e ≥ 0
@@ -107,18 +107,17 @@ class EstimatorNLP:
         z = ca.vertcat(*[ca.vec(v) for v in parts])
         pv = ca.vertcat(ca.vec(accelerations), ca.vec(readings))
         g = ca.vertcat(*constraints)
-        self.sizes = {"x0": nx, "X": nx * k * p, "theta": len(THETA), "E": z.numel() - nx * (k * p + 1) - len(THETA)}
-        self.rows, self.size_x, self.size_g = rows, z.numel(), g.numel()
+        self.sizes = {"x0": nx, "X": nx * k * p, "E": z.numel() - nx * (k * p + 1) - len(THETA)}
+        self.size_x, self.size_g = z.numel(), g.numel()
         self.lbg = np.zeros(self.size_g)
         self.ubg = np.zeros(self.size_g)
-        if settings.ev_type == 1:
+        if settings.ev_type == 1:  # the band rows, column by column (a reading time each)
             self.lbg[collocation.numel():] = -np.inf
-            self.ubg[collocation.numel():] = np.tile(np.repeat(gap[None, :], k + 1, axis=0).ravel(), 2)
+            self.ubg[collocation.numel():] = np.tile(self.gap, 2 * (k + 1))
         problem = {"x": z, "p": pv, "f": objective, "g": g}
         self.solvers = {budget: ca.nlpsol("tow_mhe", "ipopt", problem, _options(settings, budget))
                         for budget in {settings.time_budget, max(settings.time_budget, settings.first_time_budget)}}
         self.residual = ca.Function("residual", [z, pv], [residual])
-        self.readings_of = ca.Function("model_readings", [z, pv], [model_readings])
 
     def pack(self, x0, xs, theta, slack=None) -> np.ndarray:
         """z from its blocks (``xs`` (nx, K·p) i-major; ``slack`` (2·rows, K+1), zeros if None)."""
@@ -142,8 +141,7 @@ class EstimatorNLP:
         if not self.sizes["E"]:
             return z
         r = np.asarray(self.residual(z, p))
-        gap = self.ubg[self.structure.states * self.structure.steps * self.structure.points:]
-        gap = gap[:gap.size // 2].reshape(r.shape, order="F")
+        gap = self.gap[:, None]
         slack = np.vstack([np.maximum(0.0, r - gap), np.maximum(0.0, -r - gap)])
         return np.concatenate([z[:z.size - self.sizes["E"]], slack.ravel(order="F")])
 
