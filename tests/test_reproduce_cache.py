@@ -18,6 +18,7 @@ import pytest
 import gekko_tow as gt
 from gekko_tow.interface import cli
 from gekko_tow.optimisation.report import SolveReport
+from gekko_tow.optimisation.robust import starts
 from gekko_tow.reporting import cache as cache_module
 from gekko_tow.reporting import study
 from gekko_tow.reporting.cache import ResultCache, case_key
@@ -158,6 +159,14 @@ def test_the_eta_scales_with_the_cases_measured_so_far():
     assert study.duration(3 * 2 * each / 2) in estimate.line(cases[1:])
     assert "x2.00 as measured so far" in estimate.line(cases[1:])
     assert [study.duration(s) for s in (0, 59.4, 61, 3725)] == ["0s", "59s", "1m01s", "1h02m"]
+
+
+def test_a_robust_case_is_expected_to_cost_a_solve_per_start():
+    windy = dataclasses.replace(PROBLEM, wind=(0.0, 5.0, 0.0))
+    cases = [gt.study.Case("one", windy), gt.study.Case("robust", windy, robust=True)]
+    estimate = study._Estimate(study.StudyRun("s"), cases, jobs=1)
+    n = len(starts(windy))  # the fly-in, perturbed, uncorrected and the continuation (whose first step is not counted)
+    assert n >= 3 and estimate.cost["robust"] == pytest.approx(n * estimate.cost["one"])
 
 
 def fake_study(name):

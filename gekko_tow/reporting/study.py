@@ -23,7 +23,7 @@ import pandas as pd
 from ..checks import typed_arguments
 from ..errors import ScenarioError, SolveError, Terminated, WorkerDied
 from ..optimisation.problem import MPCTuning, TrackingProblem
-from ..optimisation.robust import robust_solve
+from ..optimisation.robust import robust_solve, starts
 from ..optimisation.trajectory import TrajectoryResult, solve_trajectory
 from ..simulation.replay import BAND_TOLERANCE, DRIFT_LIMIT_M
 from .cache import ResultCache
@@ -235,8 +235,9 @@ class _Estimate:
             known = run.cache.cost(f"case:{run.study}/{case.name}") if run.cache else None
             measured += known is not None
             points = len(case.problem.solve_times)
+            solves = len(starts(case.problem, case.tuning)) if case.robust else 1  # one solve per start
             self.cost[case.name] = known if known is not None else \
-                EXPECTED_S_PER_POINT_LINK * points * case.problem.system.cable.links
+                EXPECTED_S_PER_POINT_LINK * points * case.problem.system.cable.links * solves
         self.basis = "measured before" if measured == len(cases) else \
             "expected" if not measured else f"{measured} of {len(cases)} measured before"
 
