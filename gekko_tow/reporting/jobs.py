@@ -45,6 +45,13 @@ WORKER_START_TIMEOUT = "120s"  # a (re)started worker's connection to the schedu
 POLL_S = 0.05                # s between looks for a finished job
 WORKER_CHECK_S = 2.0         # s between asking the scheduler whether the cluster still has a worker
 CONNECT_TIMEOUT_S = 5.0      # s: default wait for an existing scheduler (a closed port answers at once)
+# What a local cluster of one-job-at-a-time workers does not need: dask's profiler, its event
+# loops' 20 ms watchdog tick, its 0.5 s system monitor, work stealing (nothing queues at a worker).
+# Measured with two workers asleep for 20 s (this VM): the cluster took 2.3-3.1 s of CPU with
+# dask's defaults, 0.4 s without these: 11-15 % of a core that the solvers got back.
+QUIET_CLUSTER = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+                 "distributed.admin.system-monitor.interval": "5s", "distributed.worker.memory.monitor-interval": "5s",
+                 "distributed.scheduler.work-stealing": False}
 _busy = 0                    # in a worker process: jobs running now
 _ENGINE: contextvars.ContextVar[JobEngine | None] = contextvars.ContextVar("gekko_tow_engine", default=None)
 
@@ -242,7 +249,7 @@ class JobEngine:
             # worker that dies takes no queued job down with it.
             settings = {"distributed.scheduler.allowed-failures": WORKER_RETRIES,
                         "distributed.scheduler.worker-saturation": 1.0, "temporary-directory": str(scratch),
-                        "distributed.comm.timeouts.connect": WORKER_START_TIMEOUT}
+                        "distributed.comm.timeouts.connect": WORKER_START_TIMEOUT, **QUIET_CLUSTER}
             with config.set(settings), _signals_held():
                 # the dashboard on a free port (":0"): two clusters at once do not collide on 8787, which
                 # dask warns about on stderr, beside the one line a command prints
