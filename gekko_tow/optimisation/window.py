@@ -78,8 +78,7 @@ class WindowEstimator:
         wind = np.array(self.prior.wind, dtype=float)
         if "wind" in self.settings.estimate:
             wind = np.mean([r.wind_triangle for r in window], axis=0)
-        positions = np.array([r.mothership_position for r in window], dtype=float).T
-        velocities = np.array([r.mothership_velocity for r in window], dtype=float).T
+        positions, velocities = self.series(window, "position"), self.series(window, "velocity")
         cables = [quasi_static_cable(self.system, self.model, r.mothership_position, r.mothership_velocity, wind)
                   for r in window]
         return wind, positions, velocities - wind[:, None], cables
@@ -87,6 +86,11 @@ class WindowEstimator:
     def series(self, window: list, name: str) -> np.ndarray:
         """The window's readings of ``name``, (size, K)."""
         return np.array([read(r, name) for r in window]).T
+
+    @staticmethod
+    def accelerations(window: list) -> np.ndarray:
+        """The window's measured accelerations, the model's input (eq. 12), (3, K)."""
+        return np.array([r.mothership_acceleration for r in window], dtype=float).T
 
     def step(self, readings: Readings) -> MovingHorizonEstimate:
         """Take the newest readings (one control step after the previous) and estimate.

@@ -184,7 +184,7 @@ class Estimator(WindowEstimator):
 
     # -- the window's numbers ----------------------------------------------------------------
     def _parameters(self, window: list) -> np.ndarray:
-        accelerations = np.array([r.mothership_acceleration for r in window], dtype=float).T
+        accelerations = self.accelerations(window)
         readings = np.vstack([self.series(window, name) for name in self.measured])
         return np.concatenate([accelerations.ravel(order="F"), readings.ravel(order="F")])
 
@@ -225,7 +225,7 @@ class Estimator(WindowEstimator):
         fractions = lobatto(s.nodes)[1:]
         guesses = np.stack([states[:, j, None] + (states[:, j + 1] - states[:, j])[:, None] * fractions[None, :]
                             for j in range(s.steps)], axis=2)
-        accelerations = np.array([r.mothership_acceleration for r in window], dtype=float).T
+        accelerations = self.accelerations(window)
         yield states[:, 0], guesses, 0
         flown = [self._flown(states[:, j], guesses[:, :, j:j + 1], accelerations[:, j:j + 2], self.theta)
                  for j in range(s.steps)]
@@ -241,7 +241,7 @@ class Estimator(WindowEstimator):
         kept = points[:, :, moved:]
         start = (points[:, -1, moved - 1] if moved else x0)
         end = kept[:, -1, -1] if kept.shape[2] else start
-        accelerations = np.array([r.mothership_acceleration for r in window], dtype=float).T
+        accelerations = self.accelerations(window)
         fresh, iterations = self._flown(end, np.repeat(points[:, :, -1:] - points[:, -1:, -1:] + end[:, None, None],
                                                        moved, axis=2), accelerations[:, s.steps - moved:], self.theta)
         return start, np.concatenate([kept, fresh], axis=2), iterations
@@ -285,10 +285,9 @@ class Estimator(WindowEstimator):
         return iterations + report.iterations
 
     def _estimate(self, readings: Readings, elapsed: float, iterations) -> MovingHorizonEstimate:
-        s = self.nlp.structure
-        x0, xs, theta = self.nlp.unpack(self.z)
+        _, xs, theta = self.nlp.unpack(self.z)
         end = xs[:, -1]  # the last point of the last step: t_k
-        n = s.links
+        n = self.nlp.structure.links
         positions = end[6:6 + 3 * n].reshape(n, 3)
         velocities = end[6 + 3 * n:].reshape(n, 3)
         wind = theta[:3].copy()

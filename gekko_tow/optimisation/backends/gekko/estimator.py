@@ -148,7 +148,8 @@ class Estimator(WindowEstimator):
     def _drive(self, window: list) -> None:
         """The measured accelerations over the window drive the mothership (eq. 12), the newest
         held over the prediction step."""
-        accelerations = np.array([r.mothership_acceleration for r in [*window, window[-1]]]).T
+        measured = self.accelerations(window)
+        accelerations = np.column_stack([measured, measured[:, -1]])
         for a, values in zip(self.ms.acceleration, accelerations):
             a.value = values
 
