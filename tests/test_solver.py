@@ -178,7 +178,9 @@ def test_time_limit_raises():
         solve(m, max_time=0.3)
     err = info.value
     assert "time limit" in err.status and "0.3" in err.status
-    assert err.iterations is None and err.objective is None
+    if "stopped by APM" not in err.status:  # GEKKO killed APM at 0.3 s and discarded its output
+        assert err.iterations is None and err.objective is None
+    # else APM's own MAX_TIME check won the race (seen on a slow host) and its output is the log's
     assert np.all(np.asarray(xs[0].value.value) == 1)  # still the guess: no partial iterate loaded
     assert_failed_cleanly(err, name)
 

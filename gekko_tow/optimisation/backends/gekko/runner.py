@@ -152,7 +152,7 @@ def solve(m: GEKKO, *, keep_folder: bool = False, max_time: float | None = None,
         except Exception as exc:
             message = str(exc)
             if message.startswith(("@error", "Time Limit Exceeded")):
-                raise _failure(message, log.getvalue(), folder, keep_folder) from exc
+                raise _failure(message, log.getvalue(), folder, keep_folder, m.options.MAX_TIME) from exc
             _check_not_killed(log.getvalue(), folder, keep_folder)
             raise
         wall_time = time.perf_counter() - start
@@ -160,7 +160,7 @@ def solve(m: GEKKO, *, keep_folder: bool = False, max_time: float | None = None,
         _check_not_killed(text, folder, keep_folder)  # GEKKO may have read an earlier solve's files
         exits = _EXIT.findall(text)
         if m.options.APPSTATUS != 1 or (exits and exits[-1] not in _IPOPT_SUCCESS):
-            raise _failure(f"APPSTATUS={m.options.APPSTATUS}", text, folder, keep_folder)
+            raise _failure(f"APPSTATUS={m.options.APPSTATUS}", text, folder, keep_folder, m.options.MAX_TIME)
         iterations = _iterations(text)
         return SolveReport(
             # APOPT prints no IPOPT summary but does fill ITERATIONS (which IPOPT leaves at 0).
@@ -177,8 +177,9 @@ def solve(m: GEKKO, *, keep_folder: bool = False, max_time: float | None = None,
             shutil.rmtree(folder, ignore_errors=True)
 
 
-def _failure(message: str, log: str, folder: str, keep_folder: bool) -> SolveError:
-    """Build the SolveError for a failed solve from GEKKO's message and the captured log."""
+def _failure(message: str, log: str, folder: str, keep_folder: bool, max_time: float) -> SolveError:
+    """Build the SolveError for a failed solve from GEKKO's message and the captured log
+    (``max_time``: the MAX_TIME it ran under, named by a time limit whichever side stopped it)."""
     iterations = _iterations(log)
     objective = _objective(_APM_OBJECTIVE.findall(log))
     common = dict(iterations=iterations, run_folder=folder, folder_kept=keep_folder,
@@ -188,7 +189,7 @@ def _failure(message: str, log: str, folder: str, keep_folder: bool) -> SolveErr
         return SolverTimeLimit(f"time limit ({message.split(':')[-1].strip()} s)", **common)
     if message.startswith("@error: Max Time"):
         # APM's own MAX_TIME check, in case it fires before GEKKO's subprocess timeout.
-        return SolverTimeLimit("time limit (stopped by APM)", **common)
+        return SolverTimeLimit(f"time limit ({max_time:g} s, stopped by APM)", **common)
     exits = _EXIT.findall(log)
     # APM's reason: a heading and usually one explanatory line, e.g. "Equation Definition:
     # Equation without an equality (=) or inequality (>,<)"; later lines echo model text.
