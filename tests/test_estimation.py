@@ -4,9 +4,7 @@ CasADi, cross-checked against it), alone and in the closed loop.
 The estimator tests fly a 2-link plant (no turbulence) with the drogue's C_D 1.3 times the
 nominal one and a wind the estimator is not told, read it with noise-free sensors, and feed the
 readings to estimators with a short window: the readings are made once (the plant only), the
-solves are the tests'.  Two properties that do not hold yet (a reading moved inside MEAS_GAP
-leaves the L1 estimate alone; a GNSS outlier moves it less than the L2 one) are measured by
-``benchmarks/mhe_properties.py`` instead of failing here.
+solves are the tests'.
 """
 import dataclasses
 import os
@@ -92,10 +90,10 @@ def test_sensor_settings_refuse_bad_values_in_one_line():
 
 
 # -- the estimator ------------------------------------------------------------------------------
-def _run(system, readings, **changes):
+def _run(system, readings, prior=Prior(), **changes):
     changes.setdefault("time_budget", 300.0)  # what is tested is the fit, not this (shared) machine's speed
     settings = EstimatorSettings(window_steps=WINDOW, **changes)
-    with estimator_for(system, settings=settings, prior=Prior()) as estimator:
+    with estimator_for(system, settings=settings, prior=prior) as estimator:
         estimates = [estimator.step(r) for r in readings]
         folder = getattr(estimator, "m", None) and estimator.m._path  # GEKKO's run folder; CasADi has none
     assert not folder or not os.path.exists(folder)  # close() removed the run folder
@@ -152,6 +150,51 @@ def test_a_failed_solve_returns_the_last_estimate_counted(system, flight, backen
     assert [e.fallbacks for e in failed] == [1, 2]
     prior_cd = system.drogue.drag_coefficient
     assert all(e.drogue_cd == prior_cd and np.array_equal(e.wind, np.zeros(3)) for e in failed)
+
+
+def _moved(readings, **offsets):
+    """``readings`` with the newest one's ``offsets`` (field: NED m) added."""
+    last = readings[-1]
+    moved = {k: getattr(last, k) + np.asarray(v) for k, v in offsets.items()}
+    return [*readings[:-1], dataclasses.replace(last, **moved)]
+
+
+def _apart(a, b) -> float:
+    """How far apart two estimates are: |ΔC_D / C_D| + |Δwind| (m/s)."""
+    return abs(a.drogue_cd / b.drogue_cd - 1) + float(np.linalg.norm(a.wind - b.wind))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_the_dead_band_ignores_a_reading_moved_inside_it(system, plant, flight, backend):
+    """The parameters known (the prior is the truth) and an arrival cost: the drogue's newest
+    reading moved 0.4 MEAS_GAP leaves the L1 estimate where it was, 5 MEAS_GAP moves it (measured
+    on both back ends: 1e-8, and 0.49-0.51)."""
+    readings = flight[0][:WINDOW + 2]
+    truth = Prior(wind=WIND, drogue_cd=plant.system.drogue.drag_coefficient)
+    settings = dict(change_cost=1.0, backend=backend)
+    gap = EstimatorSettings().gap_sigmas * EstimatorSettings().position_noise
+    base, inside, outside = (_run(system, r, truth, **settings)[-1] for r in (
+        readings, *(_moved(readings, drogue_position=(share * gap, 0, 0)) for share in (0.4, 5.0))))
+    assert not any(e.fallback for e in (base, inside, outside))
+    assert _apart(inside, base) < 1e-4
+    assert _apart(outside, base) > 0.1
+
+
+def test_a_gnss_glitch_moves_the_l1_estimate_less_than_the_l2_one(system, plant, flight):
+    """A 20 m glitch in both GNSS positions of the newest reading: the L1 estimate moves less than
+    the squared-error one (measured: 0.65 against 1.38).  Compiled only, and without the load
+    cell: with its σ of 0.05 N the squared-error solves run past 200 iterations on both back ends
+    (GEKKO's also without it), so there is no L2 estimate to compare."""
+    readings = [dataclasses.replace(r, tension=None) for r in flight[0][:WINDOW + 2]]
+    glitched = _moved(readings, drogue_position=(0, 20.0, 0), mothership_position=(20.0, 0, 0))
+    truth = Prior(wind=WIND, drogue_cd=plant.system.drogue.drag_coefficient)
+    moves = {}
+    for ev_type in (1, 2):
+        clean, dirty = (_run(system, r, truth, change_cost=1.0, backend="casadi", ev_type=ev_type)[-1]
+                        for r in (readings, glitched))
+        assert not clean.fallback and not dirty.fallback
+        moves[ev_type] = _apart(dirty, clean)
+    assert moves[1] < moves[2]
 
 
 def test_readings_must_come_one_step_apart(system, flight):

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..checks import (
+    CHANGE_COST,
     COEFFICIENT_CHANGE,
     GAP_SIGMAS,
     ITERATIONS,
@@ -89,6 +90,14 @@ class EstimatorSettings:
         DMAX of each wind component: its largest change per step, m/s.
     coefficient_dmax : float
         DMAX of C_D, C_L and the drag factor per step.
+    change_cost : float
+        Weight of the parameters' arrival cost, ``change_cost`` · Σ (Δθ / DMAX)² over the estimated
+        parameters, Δθ each one's change from the last estimate.  Readings that a range of estimates
+        fit equally well (noise-free ones, or noise inside the dead-band: the L1 fit is flat there)
+        then give the estimate nearest the last one, not wherever the solver stops, so that noise
+        inside the dead-band does not move it.  Off (0) by default: it also holds the estimate
+        at the edge of that range nearest the prior (measured from a C_D 30 % off: 17 % short
+        after two solves, against 1 % without it).
     nodes : int
         Collocation nodes per step (GEKKO NODES).
     max_iter : int
@@ -114,6 +123,7 @@ class EstimatorSettings:
     estimate: tuple = ("wind", "drogue_cd", "cable_drag_factor")
     wind_dmax: float = checked(WIND_CHANGE, 1.0)
     coefficient_dmax: float = checked(COEFFICIENT_CHANGE, 0.1)
+    change_cost: float = checked(CHANGE_COST, 0.0)
     nodes: int = checked(NODES, 3)
     max_iter: int = checked(ITERATIONS, 200)
     time_budget: float = checked(SOLVER_TIME, 10.0)
@@ -136,6 +146,10 @@ class EstimatorSettings:
     def window(self) -> float:
         """The window's length, s."""
         return self.window_steps * self.step
+
+    def dmax(self, parameter: str) -> float:
+        """DMAX of ``parameter`` (one of :data:`PARAMETERS`; per wind component for ``wind``)."""
+        return self.wind_dmax if parameter == "wind" else self.coefficient_dmax
 
     @property
     def sigmas(self) -> dict:

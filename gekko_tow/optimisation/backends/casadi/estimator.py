@@ -7,8 +7,8 @@ Decision variables: the state at the window's first reading (free, as GEKKO's ``
 the states at every step's collocation points, the six parameters (wind, C_D, C_L, drag factor;
 those not estimated fixed by their bounds, the others within DMAX of the previous estimate) and,
 for the L1 fit, the slacks e⁺, e⁻ ≥ 0 of every residual outside its dead-band.  Parameters of the
-NLP: the measured accelerations at the readings' times (linear between them, MV_TYPE = 1) and the
-readings themselves.
+NLP: the measured accelerations at the readings' times (linear between them, MV_TYPE = 1), the
+readings themselves, and the last estimate (the centre of DMAX and of the arrival cost).
 
 Where it differs from the GEKKO estimator, and why it does not change the optimum:
 
@@ -104,8 +104,12 @@ class EstimatorNLP:
             objective = ca.sum1(ca.sum2(ca.repmat(weight, 2, 1) * slack))
         else:
             objective = ca.sum1(ca.sum2(weight * residual ** 2))
+        # The parameters' arrival cost about the last estimate (EstimatorSettings.change_cost).
+        last = sym("theta_last", len(THETA))
+        scale = np.array([float(name in settings.estimate) / settings.dmax(name) ** 2 for name in THETA])
+        objective += settings.change_cost * ca.dot(scale, (theta - last) ** 2)
         z = ca.vertcat(*[ca.vec(v) for v in parts])
-        pv = ca.vertcat(ca.vec(accelerations), ca.vec(readings))
+        pv = ca.vertcat(ca.vec(accelerations), ca.vec(readings), last)
         g = ca.vertcat(*constraints)
         self.sizes = {"x0": nx, "X": nx * k * p, "E": z.numel() - nx * (k * p + 1) - len(THETA)}
         self.size_x, self.size_g = z.numel(), g.numel()
@@ -186,7 +190,7 @@ class Estimator(WindowEstimator):
     def _parameters(self, window: list) -> np.ndarray:
         accelerations = self.accelerations(window)
         readings = np.vstack([self.series(window, name) for name in self.measured])
-        return np.concatenate([accelerations.ravel(order="F"), readings.ravel(order="F")])
+        return np.concatenate([accelerations.ravel(order="F"), readings.ravel(order="F"), self.theta])
 
     def _flown(self, x0: np.ndarray, guesses: np.ndarray, accelerations: np.ndarray, theta: np.ndarray) -> tuple:
         """The steps simulated from ``x0`` by Newton on their collocation equations, driven by
@@ -252,7 +256,7 @@ class Estimator(WindowEstimator):
         first = self.nlp.sizes["x0"] + self.nlp.sizes["X"]
         for i, (name, value) in enumerate(zip(THETA, self.theta)):
             low, high = PARAMETER_BOUNDS[name]
-            dmax = s.wind_dmax if name == "wind" else s.coefficient_dmax
+            dmax = s.dmax(name)
             lo, hi = (max(low, value - dmax), min(high, value + dmax)) if name in s.estimate else (value, value)
             lbx[first + i], ubx[first + i] = lo, hi
         lbx[first + len(THETA):] = 0.0  # the slacks
@@ -265,9 +269,10 @@ class Estimator(WindowEstimator):
             starts, budget = self._cold_starts(window, True), max(s.time_budget, s.first_time_budget)
         else:  # the last solution moved on; if that fails, the readings' starts
             starts, budget = itertools.chain([self._moved_on(window)], self._cold_starts(window, False)), s.time_budget
-        p, structure, iterations = self._parameters(window), self.nlp.structure, 0
+        structure, iterations = self.nlp.structure, 0
         for x0, points, newton in starts:
             iterations += newton
+            p = self._parameters(window)  # after the start: the first window's sets the wind's centre
             xs = points.reshape(structure.states, structure.points * structure.steps)
             z = self.nlp.with_slacks(self.nlp.pack(x0, xs, self.theta), p)
             try:

@@ -5,7 +5,8 @@ a window of ``window_steps`` control steps and re-solved each step with GEKKO's 
 * **Parameters** are FVs, one value over the window: the wind (three components), the drogue's
   C_D and C_L and the cable drag factor (the builders take them in place of the system's
   numbers).  ``STATUS=1`` frees those the settings estimate; ``DMAX`` bounds their change
-  from one step to the next.
+  from one step to the next, and an objective term, their arrival cost, weighs it (FVs have no
+  DCOST).
 * **Measured variables** are CVs with ``FSTATUS=1``: ``WMEAS`` weights a residual, ``WMODEL`` the
   pull towards the previous solve's prediction, ``MEAS_GAP`` is the L1 dead-band (``EV_TYPE=1``;
   ``EV_TYPE=2`` squares the residuals).
@@ -69,12 +70,23 @@ class Estimator(WindowEstimator):
         self.points = settings.window_steps + 2  # the readings' times and a prediction step
         self.m = new_model("tow_mhe")
         self.started = False
+        self.centres: list = []  # (FV, Param of its last estimate) of the arrival cost
 
     # -- the model -------------------------------------------------------------------------
-    def _fv(self, value: float, low: float, high: float, name: str, dmax: float):
-        fv = self.m.FV(value=value, lb=low, ub=high)
-        fv.STATUS = int(name in self.settings.estimate)
-        fv.FSTATUS, fv.DMAX = 0, dmax
+    def _fv(self, value: float, name: str):
+        """An FV of parameter ``name``; an estimated one gets its arrival cost about ``self.last``
+        (a Param that :meth:`_solve` sets to the FV's value before each solve)."""
+        s, m = self.settings, self.m
+        fv = m.FV(value=value, lb=PARAMETER_BOUNDS[name][0], ub=PARAMETER_BOUNDS[name][1])
+        fv.STATUS = int(name in s.estimate)
+        fv.FSTATUS, fv.DMAX = 0, s.dmax(name)
+        if fv.STATUS and s.change_cost > 0:
+            # GEKKO's FVs have no DCOST; APM sums an objective over every node after the first, so
+            # the term is divided by their count to weigh change_cost · (Δθ / DMAX)² once.
+            last = m.Param(value=value)
+            nodes = (self.points - 1) * (s.nodes - 1)
+            m.Minimize(s.change_cost / (nodes * s.dmax(name) ** 2) * (fv - last) ** 2)
+            self.centres.append((fv, last))
         return fv
 
     def _measured(self, expression, name: str):
@@ -97,12 +109,10 @@ class Estimator(WindowEstimator):
         opts.MAX_ITER, opts.SOLVER = s.max_iter, 3
         m.solver_options = ["mu_strategy adaptive"]
         prior, last = self.prior, self.last
-        low, high = PARAMETER_BOUNDS["wind"]
-        self.wind = tuple(self._fv(w, low, high, "wind", s.wind_dmax) for w in prior.wind)
-        self.cd = self._fv(last.drogue_cd, *PARAMETER_BOUNDS["drogue_cd"], "drogue_cd", s.coefficient_dmax)
-        self.cl = self._fv(last.drogue_cl, *PARAMETER_BOUNDS["drogue_cl"], "drogue_cl", s.coefficient_dmax)
-        self.factor = self._fv(last.cable_drag_factor, *PARAMETER_BOUNDS["cable_drag_factor"], "cable_drag_factor",
-                               s.coefficient_dmax)
+        self.wind = tuple(self._fv(w, "wind") for w in prior.wind)
+        self.cd = self._fv(last.drogue_cd, "drogue_cd")
+        self.cl = self._fv(last.drogue_cl, "drogue_cl")
+        self.factor = self._fv(last.cable_drag_factor, "cable_drag_factor")
         zeros = np.zeros((3, size))
         self.ms = add_mothership(m, self.wind, zeros, zeros, zeros)
         joints = np.zeros((links, 3, size))
@@ -175,6 +185,8 @@ class Estimator(WindowEstimator):
             m.options.TIME_SHIFT = self.since
         self._history(window)
         self._drive(window)
+        for fv, last in self.centres:  # the last solution's (or the first guess's) parameters
+            last.value = float(_values(fv)[-1])
         report = solve(m, keep_folder=True, max_time=budget)
         self.solves, self.since = self.solves + 1, 0
         return iterations + (report.iterations or 0)
