@@ -204,6 +204,19 @@ def claims(table: pd.DataFrame) -> list[str]:
     return lines
 
 
+def failures_and_findings(table: pd.DataFrame) -> tuple[list[str], list[str]]:
+    """Part (a)'s failures — a fallback of the estimator the closed loop flies (the L1 dead-band fit
+    on :data:`LOOP_BACKEND`) — and its findings, the other estimators' fallbacks, which the table
+    counts: GEKKO's solves overrun their wall-time budget on a loaded machine (at two jobs on the
+    2-core VM most of them did), and the squared-error fit's do not always converge."""
+    failures, findings = [], []
+    for row in table[table["fallbacks"] > 0].itertuples():
+        line = f"{row.case} on {row.backend}: {row.fallbacks} fallback(s)"
+        flown = row.backend == LOOP_BACKEND and row.case.split(", ")[1] == "L1 dead-band"
+        (failures if flown else findings).append(line)
+    return failures, findings
+
+
 def backends_apart(flights: dict) -> pd.DataFrame:
     """Per estimation, how far the CasADi estimates are from GEKKO's at the steps both solved."""
     rows = []
@@ -335,7 +348,7 @@ def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> 
     lines = claims(table)
     apart = backends_apart(flights)
     loop = closed_loop_part(quick, jobs)
-    failures = [f"{name}: {int(f['fallback'].sum())} fallback(s)" for name, f in flights.items() if f["fallback"].any()]
+    failures, findings = failures_and_findings(table)
     with gt.study.staged_output(out_dir) as scratch:
         table.to_csv(scratch / "estimation_table.csv", index=False)
         loop.to_csv(scratch / "estimation_closed_loop.csv", index=False)
@@ -369,7 +382,7 @@ def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> 
                           gt.study.markdown_table(loop), "", loop_note, "",
                           "## Figures", "", *[f"![{n}]({n})" for n in figures], ""])
         (scratch / "estimation_table.md").write_text(text, encoding="utf-8")
-    return gt.study.StudyResult("estimation", table, text, figures, not failures, failures)
+    return gt.study.StudyResult("estimation", table, text, figures, not failures, failures, findings)
 
 
 def main(argv=None) -> int:

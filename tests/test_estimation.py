@@ -10,6 +10,7 @@ import dataclasses
 import os
 
 import numpy as np
+import pandas as pd
 import pytest
 from gekko_tow.studies.estimation import circle_start, fly_readings
 
@@ -195,6 +196,18 @@ def test_a_gnss_glitch_moves_the_l1_estimate_less_than_the_l2_one(system, plant,
         assert not clean.fallback and not dirty.fallback
         moves[ev_type] = _apart(dirty, clean)
     assert moves[1] < moves[2]
+
+
+def test_the_study_fails_on_a_fallback_of_the_loops_estimator_only():
+    """GEKKO's overruns (a loaded machine's) and the L2 fit's failures are findings the table counts."""
+    from gekko_tow.studies.estimation import failures_and_findings
+
+    table = pd.DataFrame({"case": ["C_D x1.3, L1 dead-band", "C_D x1.3, L2", "C_D x0.7, L1 dead-band, GNSS glitches",
+                                   "C_D x0.7, L1 dead-band"],
+                          "backend": ["gekko", "casadi", "casadi", "casadi"], "fallbacks": [17, 8, 2, 0]})
+    failures, findings = failures_and_findings(table)
+    assert failures == ["C_D x0.7, L1 dead-band, GNSS glitches on casadi: 2 fallback(s)"]
+    assert findings == ["C_D x1.3, L1 dead-band on gekko: 17 fallback(s)", "C_D x1.3, L2 on casadi: 8 fallback(s)"]
 
 
 def test_readings_must_come_one_step_apart(system, flight):
