@@ -126,4 +126,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(gt.study.run_script(main))  # Ctrl-C, SIGTERM: no apm, no run folder left
