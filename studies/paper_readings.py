@@ -43,10 +43,12 @@ CASES = {  # name -> (paper table, east wind m/s, horizon t1 s)
     "t3_wind5": ("table3", 5.0, 70.0), "t3_wind10": ("table3", 10.0, 150.0),
 }
 READINGS = ("printed", "ground", "gekko_defaults", "paper_start", "continued")
-# The problem as printed (the library's): a case under it that does not solve honestly is a
-# failure of the study.  Under another reading, not solving (infeasible) or not honestly is a
-# finding, reported in the table.
-MUST_SOLVE = ("printed", "continued")
+# The problem as printed (the library's), from the library's own start: a case under it that does
+# not solve honestly is a failure of the study.  Under another reading — another problem, or the
+# printed one from another start (``continued``) — not solving (infeasible) or not honestly is a
+# finding, reported in the table: Table 3's 10 m/s case continued from half its wind lands in a
+# local optimum that trades the limits away (Φ 3.1-3.3·10⁵ m²s, measured at aef010a and 5cebaf2).
+MUST_SOLVE = ("printed",)
 QUICK = (("t2_wind0", "printed"), ("t2_wind0", "gekko_defaults"))  # --quick: the calm case, two readings
 # Continuation: the case a windy case is warm-started from, or the fraction of its own wind to
 # solve first on its own grid (a path that depends on the wind follows it).

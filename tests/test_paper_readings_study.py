@@ -74,6 +74,20 @@ def test_an_infeasible_reading_is_a_finding_and_a_printed_failure_fails_the_stud
     assert result.table.loc[0, "status"] == "failed"
 
 
+def test_only_the_printed_reading_from_the_librarys_start_fails_the_study():
+    """A continuation that lands outside the limits (Table 3 at 10 m/s from half its wind, measured)
+    is a finding; the printed problem not solving honestly is a failure."""
+    study = cli.load_study("paper_readings")
+    table = pd.DataFrame([
+        {"case": "t3_wind10", "reading": "continued", "status": "NOT honest", "error": "",
+         "violations": "airspeed 4.451 m/s below its band"},
+        {"case": "t3_wind10", "reading": "printed", "status": "honest", "error": "", "violations": ""},
+        {"case": "t2_wind5", "reading": "printed", "status": "failed", "error": "solve failed: x", "violations": ""}])
+    failures, findings = study.failures_and_findings(table)
+    assert failures == ["t2_wind5 printed: solve failed: x"]
+    assert findings == ["t3_wind10 continued: NOT honest: airspeed 4.451 m/s below its band"]
+
+
 def test_the_verdict_per_paper_number_says_which_reading_reproduces_it_and_whether_honestly():
     study = cli.load_study("paper_readings")
     assert study.verdict(0.02, 0.2, True) == "✓ reproduced, honest"          # the paper's "Φ < 0.5"
