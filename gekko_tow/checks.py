@@ -315,7 +315,7 @@ WINDOW_STEPS = Integer(2, 100)                # control steps in an estimator's 
 GAP_SIGMAS = Real("", 0.0, 100.0)             # an L1 dead-band (MEAS_GAP) in units of the expected σ
 WIND_CHANGE = Real("m/s", 0.0, 50.0, open="low")  # DMAX of a wind estimate per step
 COEFFICIENT_CHANGE = Real("", 0.0, 10.0, open="low")  # DMAX of an estimated coefficient per step
-CHANGE_COST = Real("", 0.0, 1e6)                 # weight of an estimator's arrival cost on its parameters
+CHANGE_COST = Real("", 0.0, 1e6)              # weight of an estimator's arrival cost on its parameters
 # ---- The command line ----
 PLANT_LINKS = Integer(1, 50)                  # links of a closed-loop flight's plant (fly --plant-links)
 # fly --plant-drogue-cd-scale: the plant's drogue C_D over the model's; a factor of 4 either way is far

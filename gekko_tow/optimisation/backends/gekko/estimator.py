@@ -74,8 +74,8 @@ class Estimator(WindowEstimator):
 
     # -- the model -------------------------------------------------------------------------
     def _fv(self, value: float, name: str):
-        """An FV of parameter ``name``; an estimated one gets its arrival cost about ``self.last``
-        (a Param that :meth:`_solve` sets to the FV's value before each solve)."""
+        """An FV of parameter ``name``; an estimated one gets its arrival cost about the last
+        solution's value (a Param that :meth:`_solve` sets to the FV's value before each solve)."""
         s, m = self.settings, self.m
         fv = m.FV(value=value, lb=PARAMETER_BOUNDS[name][0], ub=PARAMETER_BOUNDS[name][1])
         fv.STATUS = int(name in s.estimate)
