@@ -1,5 +1,4 @@
 """Desired drogue paths: the constant-airspeed circle (eqs. 21-23) and the Section V.C transitions."""
-import time
 
 import numpy as np
 import pytest
@@ -79,11 +78,16 @@ def test_counter_clockwise_is_the_mirror_image():
 
 @pytest.mark.parametrize("wind", [(0.0, 12.0, 0.0), (0.0, 20.0, 0.0), (0.0, 9.0, 8.0), (0.0, 11.99, 0.0),
                                   (0.0, 10.81, 0.0)])
-def test_wind_the_airspeed_cannot_overcome_by_the_margin_is_rejected_at_once(wind):
-    start = time.perf_counter()
+def test_wind_the_airspeed_cannot_overcome_by_the_margin_is_rejected_at_once(wind, monkeypatch):
+    """Before the period (eq. 23) is integrated and θ(t)'s series fitted: at 11.99 m/s that took 82 s."""
+    import gekko_tow.model.paths as paths
+
+    def not_reached(*args, **kwargs):
+        raise AssertionError("the period or the series was computed before the wind was refused")
+    monkeypatch.setattr(paths, "quad", not_reached)
+    monkeypatch.setattr(ConstantAirspeedCircle, "_fit_series", not_reached)
     with pytest.raises(ScenarioError) as caught:
         _airspeed_circle(wind)
-    assert time.perf_counter() - start < 0.5  # before θ(t)'s series is fitted (11.99 m/s took 82 s)
     message = str(caught.value)
     assert str(list(wind)) in message and "airspeed = 12.0 m/s" in message
     assert "at most 0.9 x airspeed = 10.8 m/s" in message
