@@ -153,6 +153,12 @@ def test_a_failed_solve_returns_the_last_estimate_counted(system, flight, backen
     assert all(e.drogue_cd == prior_cd and np.array_equal(e.wind, np.zeros(3)) for e in failed)
 
 
+@pytest.fixture(scope="module")
+def truth(plant):
+    """A prior at the plant's own wind and C_D: the parameters known."""
+    return Prior(wind=WIND, drogue_cd=plant.system.drogue.drag_coefficient)
+
+
 def _moved(readings, **offsets):
     """``readings`` with the newest one's ``offsets`` (field: NED m) added."""
     last = readings[-1]
@@ -166,12 +172,11 @@ def _apart(a, b) -> float:
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_the_dead_band_ignores_a_reading_moved_inside_it(system, plant, flight, backend):
+def test_the_dead_band_ignores_a_reading_moved_inside_it(system, truth, flight, backend):
     """The parameters known (the prior is the truth) and an arrival cost: the drogue's newest
     reading moved 0.4 MEAS_GAP leaves the L1 estimate where it was, 5 MEAS_GAP moves it (measured
     on both back ends: 1e-8, and 0.49-0.51)."""
     readings = flight[0][:WINDOW + 2]
-    truth = Prior(wind=WIND, drogue_cd=plant.system.drogue.drag_coefficient)
     settings = dict(change_cost=1.0, backend=backend)
     gap = EstimatorSettings().gap_sigmas * EstimatorSettings().position_noise
     base, inside, outside = (_run(system, r, truth, **settings)[-1] for r in (
@@ -181,14 +186,13 @@ def test_the_dead_band_ignores_a_reading_moved_inside_it(system, plant, flight, 
     assert _apart(outside, base) > 0.1
 
 
-def test_a_gnss_glitch_moves_the_l1_estimate_less_than_the_l2_one(system, plant, flight):
+def test_a_gnss_glitch_moves_the_l1_estimate_less_than_the_l2_one(system, truth, flight):
     """A 20 m glitch in both GNSS positions of the newest reading: the L1 estimate moves less than
     the squared-error one (measured: 0.65 against 1.38).  Compiled only, and without the load
     cell: with its σ of 0.05 N the squared-error solves run past 200 iterations on both back ends
     (GEKKO's also without it), so there is no L2 estimate to compare."""
     readings = [dataclasses.replace(r, tension=None) for r in flight[0][:WINDOW + 2]]
     glitched = _moved(readings, drogue_position=(0, 20.0, 0), mothership_position=(20.0, 0, 0))
-    truth = Prior(wind=WIND, drogue_cd=plant.system.drogue.drag_coefficient)
     moves = {}
     for ev_type in (1, 2):
         clean, dirty = (_run(system, r, truth, change_cost=1.0, backend="casadi", ev_type=ev_type)[-1]
