@@ -4,7 +4,6 @@ import pytest
 
 from gekko_tow.errors import SimulationError
 from gekko_tow.model.cable import (
-    STACKED_FROM_LINKS,
     joint_accelerations,
     joint_forces,
     joint_masses,
@@ -84,7 +83,7 @@ def test_gekko_and_numpy_accelerations_agree(lift, slack):
         assert gekko == pytest.approx(expected, rel=1e-7, abs=1e-7)
 
 
-@pytest.mark.parametrize("links", [1, 3, STACKED_FROM_LINKS + 2])
+@pytest.mark.parametrize("links", [1, 3, 14])
 @pytest.mark.parametrize("slack", ["linear", "tension_only"])
 def test_stacked_links_are_the_loop_over_links(links, slack):
     """Every link in one numpy pass gives the plain-float loop's forces, tensions, lengths and M_p,
@@ -125,3 +124,24 @@ def test_simulation_refuses_mach_numbers_beyond_the_friction_model():
                                        np.array([12.0, 0.0, 0.0]), np.zeros(3))
     frame = simulate(system, slow, 0.2, model=CableModel(slack="tension_only"), output_step=0.1).frame
     assert 0.02 < frame[MACH].max() < 0.04  # M_p ≈ 12 m/s / 340 m/s along a trailing cable
+
+
+@pytest.mark.parametrize("links", [1, 3, 20])
+@pytest.mark.parametrize("model", [CableModel(), CableModel(lift="printed", slack="tension_only")],
+                         ids=["linear", "printed-tension-only"])
+def test_the_straight_line_is_the_plain_float_loop_bit_for_bit(links, model):
+    """The traced accelerations of one state are the force functions' on plain floats, to the last
+    bit, in the constant wind and in a gust: the same operations in the same order."""
+    rng = np.random.default_rng(links)
+    system = load_system("flight_test").with_links(links)
+    wind = (0.4, -3.0, 0.2)
+    pm, vm = np.array([0.0, 0.0, -120.0]), np.array([13.0, -2.0, 0.5])
+    positions, velocities = _random_state(rng, links)
+    y = np.concatenate([positions.ravel(), velocities.ravel()])
+    masses = np.repeat(joint_masses(system), 3)
+    for joint_wind in (None, np.array(wind) + rng.normal(0, 2, size=(links + 1, 3))):
+        loop = joint_forces(SCALAR, system, model, tuple(pm), tuple(vm), [tuple(r) for r in positions.tolist()],
+                            [tuple(r) for r in velocities.tolist()], wind,
+                            None if joint_wind is None else [tuple(w) for w in joint_wind.tolist()])
+        expected = np.array([c for f in loop.joint for c in f]) / masses
+        assert np.array_equal(joint_accelerations(system, model, wind, pm, vm, y, joint_wind), expected)

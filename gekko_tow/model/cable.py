@@ -8,6 +8,7 @@ their sum on the joints) with numpy on all links at once.
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import List, NamedTuple, Sequence
 
@@ -22,7 +23,8 @@ from .forces import (
     parallel_mach,
     tension_magnitude,
 )
-from .mathns import NUMPY, SCALAR, Vec, add, named_vec, scale, smooth_norm, sub
+from .mathns import NUMPY, Vec, add, named_vec, scale, smooth_norm, sub
+from .straight_line import straight_line
 from .system import TowSystem
 
 
@@ -143,9 +145,8 @@ def stacked_joint_forces(system: TowSystem, model: CableModel, points: np.ndarra
     """:func:`joint_forces` with numpy, every link in one pass: the link forces on arrays stacked
     over links, then the same sum on the joints.
 
-    For one state it overtakes the plain-float loop at about 11 links (numpy's cost per call,
-    not per element, is what it saves); for a batch of states (a Jacobian's) it is the fast path
-    at any N.
+    The fast path for a batch of states (the complex-step Jacobian's): numpy's cost is per call,
+    not per element.
 
     Parameters
     ----------
@@ -177,9 +178,21 @@ def stacked_joint_forces(system: TowSystem, model: CableModel, points: np.ndarra
     return _on_joints(NUMPY, system, links, sub(tuple(velocities[n]), drogue_wind))
 
 
-# A single state goes through the plain-float loop below this many links (measured, one state in a
-# gust: 10 links 111 µs looped, 128 µs stacked; 12 links 149 µs looped, 136 µs stacked).
-STACKED_FROM_LINKS = 12
+@functools.lru_cache(maxsize=16)
+def straight_line_accelerations(system: TowSystem, model: CableModel, gusty: bool):
+    """ÿ = F/m of joints 1..N for one state, :func:`joint_forces` traced once into straight-line
+    floats (:mod:`gekko_tow.model.straight_line`): ``f(y, pm, vm, wind[, joint_wind])`` with y the
+    6N positions and velocities, and, when ``gusty``, the 3(N+1) winds at joints 0..N."""
+    n = system.cable.links
+    masses = joint_masses(system)
+
+    def accelerations(ns, y, pm, vm, wind, *joint_wind):
+        joint = [tuple(joint_wind[0][3 * j:3 * j + 3]) for j in range(n + 1)] if gusty else None
+        forces = joint_forces(ns, system, model, tuple(pm), tuple(vm), [tuple(y[3 * i:3 * i + 3]) for i in range(n)],
+                              [tuple(y[3 * (n + i):3 * (n + i) + 3]) for i in range(n)], tuple(wind), joint)
+        return [c / m for f, m in zip(forces.joint, masses) for c in f]
+    return straight_line(accelerations, (6 * n, 3, 3, 3) + ((3 * (n + 1),) if gusty else ()),
+                         f"joint_accelerations_{n}_links")
 
 
 def joint_accelerations(system, model, wind, pm, vm, y, joint_wind=None):
@@ -188,20 +201,24 @@ def joint_accelerations(system, model, wind, pm, vm, y, joint_wind=None):
     ``joint_wind`` (N+1, 3), or (N+1, 3, k) with a batch, if given, is the wind at joints 0..N
     (see :func:`joint_forces`).
 
-    A single state of fewer than :data:`STACKED_FROM_LINKS` links goes through plain floats
-    (:data:`SCALAR`), which is faster than numpy on 3-vectors; a batch, or a longer cable,
-    through :func:`stacked_joint_forces`.
+    A single state goes through :func:`straight_line_accelerations`, a batch through
+    :func:`stacked_joint_forces`.
     """
+    return bound_accelerations(system, model, joint_wind is not None)(wind, pm, vm, y, joint_wind)
+
+
+def bound_accelerations(system: TowSystem, model: CableModel, gusty: bool):
+    """:func:`joint_accelerations` of one system and model, ``f(wind, pm, vm, y, joint_wind)``
+    (``joint_wind`` given if and only if ``gusty``): the form for a right-hand side, which calls it
+    thousands of times, so that the straight line is looked up once, not per call."""
     n = system.cable.links
-    masses = joint_masses(system)
-    if y.ndim == 1 and n < STACKED_FROM_LINKS:
-        y, pm, vm = y.tolist(), np.asarray(pm).tolist(), np.asarray(vm).tolist()
-        if joint_wind is not None:
-            joint_wind = [tuple(w) for w in np.asarray(joint_wind).tolist()]
-        pos = [tuple(y[3 * i:3 * i + 3]) for i in range(n)]
-        vel = [tuple(y[3 * n + 3 * i:3 * n + 3 * i + 3]) for i in range(n)]
-        forces = joint_forces(SCALAR, system, model, tuple(pm), tuple(vm), pos, vel, wind, joint_wind)
-    else:
+    single, masses = straight_line_accelerations(system, model, gusty), joint_masses(system)
+
+    def accelerations(wind, pm, vm, y, joint_wind=None):
+        if y.ndim == 1:
+            winds = (np.asarray(joint_wind).ravel().tolist(),) if gusty else ()
+            return np.array(single(y.tolist(), np.asarray(pm).tolist(), np.asarray(vm).tolist(),
+                                   [float(w) for w in wind], *winds))
         batch = y.shape[1:]
 
         def joints(top, rows):  # joint 0 (the mothership, broadcast over the batch) above joints 1..N
@@ -209,6 +226,6 @@ def joint_accelerations(system, model, wind, pm, vm, y, joint_wind=None):
             top = np.broadcast_to(top.reshape(1, 3, *(top.shape[1:] or (1,) * len(batch))), (1, 3, *batch))
             return np.concatenate([top, rows.reshape(n, 3, *batch)])
 
-        forces = stacked_joint_forces(system, model, joints(pm, y[:3 * n]), joints(vm, y[3 * n:]), wind,
-                                      joint_wind)
-    return np.array([c / m for f, m in zip(forces.joint, masses) for c in f])  # one array, not N: 5x faster
+        forces = stacked_joint_forces(system, model, joints(pm, y[:3 * n]), joints(vm, y[3 * n:]), wind, joint_wind)
+        return np.array([c / m for f, m in zip(forces.joint, masses) for c in f])  # one array, not N
+    return accelerations

@@ -6,6 +6,7 @@ relative velocity of the paper's eqs. 11-12 is ``velocity - wind``.
 """
 from __future__ import annotations
 
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -222,8 +223,16 @@ class _NodeAcceleration:
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "accelerations", a)
         object.__setattr__(self, "_nodes", self._closed_form(t, a))
+        object.__setattr__(self, "_node_times", t.tolist())
 
     def _segment(self, t):
+        """Step k and the time tau into it; for one time (an integrator's call) in plain Python,
+        several times faster than numpy's calls on a scalar."""
+        if np.ndim(t) == 0:
+            times = self._node_times
+            k = (bisect_right if self._node_side == "right" else bisect_left)(times, t) - 1
+            k = min(max(k, 0), len(times) - 2)
+            return k, float(t) - times[k]
         t = np.asarray(t, dtype=float)
         k = np.clip(np.searchsorted(self.times, t, side=self._node_side) - 1, 0, self.times.size - 2)
         return k, (t - self.times[k])[..., None]
@@ -242,6 +251,8 @@ class _NodeAcceleration:
             Position (m) and *inertial* velocity (m/s), each (3,) + ``t``'s shape, NED.
         """
         pos, air = self._flown(*self._segment(t))
+        if pos.ndim == 1:
+            return pos, air + self.wind
         return np.moveaxis(pos, -1, 0), np.moveaxis(air + self.wind, -1, 0)
 
     def acceleration(self, t):

@@ -22,7 +22,7 @@ from scipy.integrate import solve_ivp
 
 from ..checks import typed_arguments
 from ..errors import ScenarioError, SimulationError
-from ..model.cable import joint_accelerations
+from ..model.cable import bound_accelerations
 from ..model.forces import FRICTION_MACH_LIMIT, CableModel
 from ..model.state import CableState
 from ..model.system import TowSystem
@@ -148,11 +148,13 @@ def simulate(system: TowSystem, mothership, duration: float, *, model: CableMode
     if initial.positions.shape != (n, 3) or initial.velocities.shape != (n, 3):
         raise ScenarioError(f"initial cable state: shapes must be ({n}, 3) for {n} links")
 
+    accelerations = bound_accelerations(system, model, gusty=False)
+
     def rhs(t, y):
         pm, vm = mothership.state(t)
         if y.ndim == 2:
             pm, vm = pm[:, None], vm[:, None]
-        return np.concatenate([y[3 * n:], joint_accelerations(system, model, wind, pm, vm, y)])
+        return np.concatenate([y[3 * n:], accelerations(wind, pm, vm, y)])
 
     steps = int(np.floor(duration / output_step + 1e-9))
     times = t0 + output_step * np.arange(steps + 1)

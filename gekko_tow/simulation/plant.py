@@ -38,7 +38,7 @@ from scipy.integrate import solve_ivp
 
 from ..checks import ALTITUDE, PLANT_LINKS, WIND, typed_arguments
 from ..errors import NonPhysicalPlant, ScenarioError, ScenarioValueError
-from ..model.cable import joint_accelerations
+from ..model.cable import bound_accelerations
 from ..model.forces import CableModel
 from ..model.mothership import flight_variables
 from ..model.state import CableState
@@ -278,6 +278,8 @@ class Plant:
         def command(t):
             return a0 + (a1 - a0) * ((t - t0) / duration)
 
+        accelerations = bound_accelerations(self.system, self.model, gusty=self.turbulence is not None)
+
         def rhs(t, y):
             """ẏ of a state (S,) or of the Jacobian's complex-step batch (S, k)."""
             batch = y.shape[1:]
@@ -287,7 +289,7 @@ class Plant:
             joints = y[offset:]
             winds = None if self.turbulence is None else \
                 self._joint_winds(np.concatenate([pm[None], joints[:3 * n].reshape(n, 3, *batch)]), t)
-            ddot = joint_accelerations(self.system, self.model, self.mean_wind, pm, vg, joints, winds)
+            ddot = accelerations(self.mean_wind, pm, vg, joints, winds)
             lagged = [(commanded - accel) / lag] if lag > 0 else []
             return np.concatenate([vg, accel, *lagged, joints[3 * n:], ddot])
 
