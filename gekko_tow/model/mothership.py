@@ -6,6 +6,7 @@ relative velocity of the paper's eqs. 11-12 is ``velocity - wind``.
 """
 from __future__ import annotations
 
+import math
 from bisect import bisect_left, bisect_right
 from dataclasses import dataclass, field
 from typing import ClassVar
@@ -93,6 +94,8 @@ class LoiterCircle:
         if self.speed_reference == "air":
             check_wind_margin(self, "speed")
         object.__setattr__(self, "wind", np.array(self.wind))
+        wind = self.wind
+        object.__setattr__(self, "_wind_terms", (float(wind[0]), float(wind[1]), float(wind @ wind)))  # for _rate
         sense = self._sense
         hit = lambda t, th: sense * (th[0] - self.theta0) - 2 * np.pi
         hit.terminal = True
@@ -109,31 +112,36 @@ class LoiterCircle:
             mid = (t[:-1] + t[1:]) / 2
             if np.max(np.abs(self._lap_theta(mid) - sol.sol(mid)[0])) < LOITER_THETA_TOLERANCE:
                 break
+        object.__setattr__(self, "_theta_lists", (self._theta[0], *(a.tolist() for a in self._theta[1:])))
 
     @property
     def _sense(self) -> float:
         return 1.0 if self.clockwise else -1.0
 
-    def _rate(self, theta):
-        """θ̇ and dθ̇/dθ."""
+    def _rate(self, theta, m=np):
+        """θ̇ and dθ̇/dθ; ``m`` is numpy for arrays, :mod:`math` for one float (the same lines, several
+        times faster on a scalar: the integrator's call)."""
         sense = self._sense
         if self.speed_reference == "ground":
             rate = sense * self.speed / self.radius
-            return np.full_like(theta, rate), np.zeros_like(theta)
-        s, c = np.sin(theta), np.cos(theta)
-        u = sense * (-self.wind[0] * s + self.wind[1] * c)
-        root = np.sqrt(u * u - self.wind @ self.wind + self.speed ** 2)
-        du = sense * (-self.wind[0] * c - self.wind[1] * s)
+            return (rate, 0.0) if m is math else (np.full_like(theta, rate), np.zeros_like(theta))
+        north, east, squared = self._wind_terms
+        s, c = m.sin(theta), m.cos(theta)
+        u = sense * (-north * s + east * c)
+        root = m.sqrt(u * u - squared + self.speed ** 2)
+        du = sense * (-north * c - east * s)
         rate = sense * (u + root) / self.radius
         return rate, sense * du * (1 + u / root) / self.radius
 
-    def _lap_theta(self, phase):
+    def _lap_theta(self, phase, m=np):
         """θ at ``phase`` ∈ [0, period] (float or array) from the Hermite spline."""
-        h, theta, rate = self._theta
-        k = np.minimum((np.asarray(phase) / h).astype(int), theta.size - 2)
+        h, theta, rate = self._theta if m is np else self._theta_lists
+        k = min(int(phase / h), len(theta) - 2) if m is math else \
+            np.minimum((np.asarray(phase) / h).astype(int), theta.size - 2)
         x = phase / h - k
-        return ((1 + 2 * x) * (1 - x) ** 2 * theta[k] + x * x * (3 - 2 * x) * theta[k + 1]
-                + h * x * (1 - x) * ((1 - x) * rate[k] - x * rate[k + 1]))
+        y = 1 - x  # y * y, not y ** 2: numpy squares an array as y * y, Python's pow may round otherwise
+        return ((1 + 2 * x) * (y * y) * theta[k] + x * x * (3 - 2 * x) * theta[k + 1]
+                + h * x * y * (y * rate[k] - x * rate[k + 1]))
 
     def theta(self, t):
         """The phase θ(t) on the circle, continued over whole laps.
@@ -148,8 +156,9 @@ class LoiterCircle:
         numpy.ndarray
             θ, rad, from North, of ``t``'s shape.
         """
-        laps, phase = np.divmod(t, self.period)
-        return self._lap_theta(phase) + self._sense * 2 * np.pi * laps
+        m = math if np.ndim(t) == 0 else np
+        laps, phase = divmod(float(t), self.period) if m is math else np.divmod(t, self.period)
+        return self._lap_theta(phase, m) + self._sense * 2 * np.pi * laps
 
     def state(self, t):
         """Position and inertial velocity on the circle.
@@ -164,13 +173,14 @@ class LoiterCircle:
         position, velocity : numpy.ndarray
             Position (m) and *inertial* velocity (m/s), each (3,) + ``t``'s shape, NED.
         """
+        m = math if np.ndim(t) == 0 else np
         th = self.theta(t)
-        rate, _ = self._rate(th)
-        s, c = np.sin(th), np.cos(th)
+        rate, _ = self._rate(th, m)
+        s, c = m.sin(th), m.cos(th)
         r = self.radius
-        position = np.array([self.center_ne[0] + r * c, self.center_ne[1] + r * s,
-                             np.full_like(th, -self.altitude)])
-        velocity = np.array([-r * rate * s, r * rate * c, np.zeros_like(th)])
+        down, zero = (-self.altitude, 0.0) if m is math else (np.full_like(th, -self.altitude), np.zeros_like(th))
+        position = np.array([self.center_ne[0] + r * c, self.center_ne[1] + r * s, down])
+        velocity = np.array([-r * rate * s, r * rate * c, zero])
         return position, velocity
 
     def acceleration(self, t):
@@ -232,7 +242,7 @@ class _NodeAcceleration:
             times = self._node_times
             k = (bisect_right if self._node_side == "right" else bisect_left)(times, t) - 1
             k = min(max(k, 0), len(times) - 2)
-            return k, float(t) - times[k]
+            return k, np.array([float(t) - times[k]])  # an array, as below: numpy's powers, not Python's
         t = np.asarray(t, dtype=float)
         k = np.clip(np.searchsorted(self.times, t, side=self._node_side) - 1, 0, self.times.size - 2)
         return k, (t - self.times[k])[..., None]
