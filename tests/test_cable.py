@@ -8,6 +8,7 @@ from gekko_tow.model.cable import (
     joint_forces,
     joint_masses,
     stacked_joint_forces,
+    straight_line_accelerations,
 )
 from gekko_tow.model.forces import CableModel
 from gekko_tow.model.mathns import SCALAR
@@ -145,3 +146,22 @@ def test_the_straight_line_is_the_plain_float_loop_bit_for_bit(links, model):
                             None if joint_wind is None else [tuple(w) for w in joint_wind.tolist()])
         expected = np.array([c for f in loop.joint for c in f]) / masses
         assert np.array_equal(joint_accelerations(system, model, wind, pm, vm, y, joint_wind), expected)
+
+
+@pytest.mark.parametrize("links", [1, 2, 5])
+def test_the_straight_line_jacobian_is_the_complex_step(links):
+    """The integrator's ∂ÿ/∂y, from the traced forces' forward derivatives, is the complex step's
+    through the numpy forces, to rounding."""
+    rng = np.random.default_rng(links)
+    system = load_system("flight_test").with_links(links)
+    model = CableModel(slack="tension_only")
+    wind = (0.4, -3.0, 0.2)
+    pm, vm = np.array([0.0, 0.0, -120.0]), np.array([13.0, -2.0, 0.5])
+    positions, velocities = _random_state(rng, links)
+    y = np.concatenate([positions.ravel(), velocities.ravel()])
+    slopes = straight_line_accelerations(system, model, False, jacobian=True)
+    analytic = np.array(slopes(y.tolist(), pm.tolist(), vm.tolist(), list(wind))).reshape(3 * links, 6 * links)
+    step = 1e-20
+    complex_step = joint_accelerations(system, model, wind, pm[:, None], vm[:, None],
+                                       y[:, None] + 1j * step * np.eye(y.size)).imag / step
+    assert analytic == pytest.approx(complex_step, rel=1e-12, abs=1e-12 * np.abs(complex_step).max())

@@ -179,10 +179,11 @@ def stacked_joint_forces(system: TowSystem, model: CableModel, points: np.ndarra
 
 
 @functools.lru_cache(maxsize=16)
-def straight_line_accelerations(system: TowSystem, model: CableModel, gusty: bool):
+def straight_line_accelerations(system: TowSystem, model: CableModel, gusty: bool, jacobian: bool = False):
     """ÿ = F/m of joints 1..N for one state, :func:`joint_forces` traced once into straight-line
     floats (:mod:`gekko_tow.model.straight_line`): ``f(y, pm, vm, wind[, joint_wind])`` with y the
-    6N positions and velocities, and, when ``gusty``, the 3(N+1) winds at joints 0..N."""
+    6N positions and velocities, and, when ``gusty``, the 3(N+1) winds at joints 0..N.  With
+    ``jacobian``, ∂ÿ/∂y instead, its 3N rows of 6N one after the other."""
     n = system.cable.links
     masses = joint_masses(system)
 
@@ -192,7 +193,7 @@ def straight_line_accelerations(system: TowSystem, model: CableModel, gusty: boo
                               [tuple(y[3 * (n + i):3 * (n + i) + 3]) for i in range(n)], tuple(wind), joint)
         return [c / m for f, m in zip(forces.joint, masses) for c in f]
     return straight_line(accelerations, (6 * n, 3, 3, 3) + ((3 * (n + 1),) if gusty else ()),
-                         f"joint_accelerations_{n}_links")
+                         f"joint_accelerations{'_jacobian' if jacobian else ''}_{n}_links", 0 if jacobian else None)
 
 
 def joint_accelerations(system, model, wind, pm, vm, y, joint_wind=None):
