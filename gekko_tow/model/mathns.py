@@ -30,9 +30,8 @@ class NumpyMath:
 
 
 class ScalarMath(NumpyMath):
-    """Namespace for plain Python floats, several times faster than numpy scalars: the force
-    functions' reference on one state, which the integrator's straight-line code
-    (:mod:`gekko_tow.model.straight_line`) reproduces bit for bit."""
+    """Namespace for plain Python floats: the integrator's hot path, several times
+    faster than numpy scalars."""
 
     sqrt = staticmethod(math.sqrt)
     tanh = staticmethod(math.tanh)

@@ -42,7 +42,6 @@ from ..errors import ScenarioValueError, WorkerDied
 WORKER_RETRIES = 1           # runs more of a job whose worker died (dask's allowed-failures)
 NO_WORKER_GRACE_S = 300.0    # s a local cluster may have no worker while jobs wait, before they fail
 WORKER_START_TIMEOUT = "120s"  # a (re)started worker's connection to the scheduler: a loaded machine is slow
-UNIX_SOCKET_PATH_MAX = 107     # bytes of a Unix socket's path (sun_path, 108 with its NUL)
 POLL_S = 0.05                # s between looks for a finished job
 WORKER_CHECK_S = 2.0         # s between asking the scheduler whether the cluster still has a worker
 CONNECT_TIMEOUT_S = 5.0      # s: default wait for an existing scheduler (a closed port answers at once)
@@ -250,8 +249,7 @@ class JobEngine:
             # worker that dies takes no queued job down with it.
             settings = {"distributed.scheduler.allowed-failures": WORKER_RETRIES,
                         "distributed.scheduler.worker-saturation": 1.0, "temporary-directory": str(scratch),
-                        "distributed.comm.timeouts.connect": WORKER_START_TIMEOUT, **QUIET_CLUSTER,
-                        **_forked_workers()}
+                        "distributed.comm.timeouts.connect": WORKER_START_TIMEOUT, **QUIET_CLUSTER}
             with config.set(settings), _signals_held():
                 # the dashboard on a free port (":0"): two clusters at once do not collide on 8787, which
                 # dask warns about on stderr, beside the one line a command prints
@@ -489,32 +487,6 @@ def _signals_held() -> Iterator[None]:
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_UNBLOCK, _HELD)
-
-
-def _forked_workers() -> dict:
-    """dask's setting that starts local workers from a fork server, where it runs (POSIX), with the
-    server's preloads: dask and this module, hence the package.
-
-    The server imports them once per driver process; each worker is then a fork of it.  A spawned
-    worker imports them itself: 2.6 s of CPU each, against 0.2 s a worker forked (measured, three
-    2-worker clusters in a row on the 2-core VM: 13.3 s of CPU spawned, 5.3 s forked).  A worker
-    dask restarts after a death, outside the cluster's start, is spawned.  The server, a child of
-    the driver, exits with it; the workers still watch the driver (dask's parent-alive pipe).
-
-    The server listens on a Unix socket in a folder of its own in the temporary folder
-    (``…/pymp-XXXXXXXX/listener-XXXXXXXX``); below a temporary folder too deep for a socket's
-    path, the workers are spawned."""
-    import multiprocessing
-
-    socket_path = len(tempfile.gettempdir()) + len("/pymp-XXXXXXXX/listener-XXXXXXXX")
-    if "forkserver" not in multiprocessing.get_all_start_methods() or socket_path > UNIX_SOCKET_PATH_MAX:
-        return {}
-    from dask import config
-    from distributed.utils import get_mp_context
-
-    with config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
-        get_mp_context().set_forkserver_preload(["distributed", __name__])  # after dask's own, which it sets once
-    return {"distributed.worker.multiprocessing-method": "forkserver"}
 
 
 def _run(function: Callable, *args) -> Any:
