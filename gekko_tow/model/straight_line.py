@@ -6,7 +6,8 @@ functions again, building tuples and named tuples; most of its time goes to Pyth
 to arithmetic.  :class:`TracingMath` is one more math namespace: the same force functions run once
 on symbols, which record every arithmetic operation.  :func:`straight_line` compiles the record
 into one function of plain float statements in the same order, so that it returns, bit for bit,
-what the scalar namespace returns.
+what the scalar namespace returns; or, with ``wrt``, the forward derivatives of those operations
+(the integrator's Jacobian, exact to rounding).
 """
 from __future__ import annotations
 
