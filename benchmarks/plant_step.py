@@ -26,13 +26,12 @@ import os
 import platform
 import statistics
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 from mpc_cases import checkout
-from workers import run_benchmark, worker_result  # benchmarks/workers.py, beside this script
+from workers import apart_m, revision_result, run_benchmark  # benchmarks/workers.py, beside this script
 
 BASELINE = "468227f"  # the revision before the plant's exact Jacobian
 MEASURES = ("wall_s", "cpu_s", "nfev", "njev")
@@ -125,21 +124,9 @@ def closed_loop(seconds: float, plant, calls: dict) -> dict:
 
 def run_isolated(pythonpath: str | None, links: int, flight_s: float, rtol: float | None,
                  closed_loop_s: float = 0.0) -> dict:
-    """:func:`measure` in a fresh ``nice -n 10`` process importing ``pythonpath`` first (None: this tree)."""
-    env = dict(os.environ)
-    env["PYTHONPATH"] = pythonpath or str(Path(__file__).resolve().parent.parent)
-    command = ["nice", "-n", "10", sys.executable, __file__, "--worker", "--links", str(links),
-               "--duration", str(flight_s), "--closed-loop", str(closed_loop_s)] + \
-        ([] if rtol is None else ["--rtol", str(rtol)])
-    result, why = worker_result(command, env)
-    if result is None:
-        raise RuntimeError(f"worker failed: {why}")
-    return result
-
-
-def apart_m(a: list, b: list) -> float:
-    """The largest distance between two drogue tracks sampled alike, m."""
-    return max(sum((x - y) ** 2 for x, y in zip(p, q)) ** 0.5 for p, q in zip(a, b))
+    """:func:`measure` in a fresh process importing ``pythonpath`` first (None: this tree)."""
+    return revision_result(__file__, ["--links", str(links), "--duration", str(flight_s), "--closed-loop",
+                                      str(closed_loop_s)] + ([] if rtol is None else ["--rtol", str(rtol)]), pythonpath)
 
 
 def main(argv=None) -> int:

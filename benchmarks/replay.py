@@ -20,13 +20,12 @@ import os
 import platform
 import statistics
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 from mpc_cases import checkout
-from workers import run_benchmark, worker_result  # benchmarks/workers.py, beside this script
+from workers import apart_m, revision_result, run_benchmark  # benchmarks/workers.py, beside this script
 
 BASELINE = "1fcc31d"  # the revision before the straight-line accelerations and Jacobian
 WORKLOADS = ("replay", "fly_in")
@@ -62,20 +61,6 @@ def measure() -> dict:
                                      for row in guess.fly_in(case.problem).frame[DROGUE].to_numpy().tolist()])}
 
 
-def run_isolated(pythonpath: str | None) -> dict:
-    """:func:`measure` in a fresh ``nice -n 10`` process importing ``pythonpath`` first (None: this tree)."""
-    env = dict(os.environ, PYTHONPATH=pythonpath or str(Path(__file__).resolve().parent.parent))
-    result, why = worker_result(["nice", "-n", "10", sys.executable, __file__, "--worker"], env)
-    if result is None:
-        raise RuntimeError(f"worker failed: {why}")
-    return result
-
-
-def apart_m(a: list, b: list) -> float:
-    """The largest distance between two drogue tracks sampled alike, m."""
-    return max(sum((x - y) ** 2 for x, y in zip(p, q)) ** 0.5 for p, q in zip(a, b))
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--against", metavar="REV", default=BASELINE,
@@ -98,8 +83,8 @@ def main(argv=None) -> int:
         base_path = checkout(args.against, os.path.join(tmp, "base"))
         runs: dict = {"base": [], "this": []}
         for _ in range(args.repeat):
-            runs["base"].append(run_isolated(base_path))
-            runs["this"].append(run_isolated(None))
+            runs["base"].append(revision_result(__file__, [], base_path))
+            runs["this"].append(revision_result(__file__, [], None))
     labels = {"base": args.against[:8], "this": "this"}
     print(f"load average {os.getloadavg()[0]:.1f} (end)")
     print(f"{'workload':<10}{'revision':<10}{'wall s':>8}{'cpu s':>8}")

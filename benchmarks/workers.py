@@ -3,9 +3,11 @@ that unwinds its own solve (apm, run folder) before it is killed."""
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
 
 def worker_result(command: list, env: dict | None = None) -> tuple[dict | None, str]:
@@ -26,6 +28,21 @@ def worker_result(command: list, env: dict | None = None) -> tuple[dict | None, 
         if line.startswith("RESULT "):
             return json.loads(line[len("RESULT "):]), ""
     return None, (stderr.strip().splitlines() or ["no output"])[-1]
+
+
+def revision_result(script: str, arguments: list, pythonpath: str | None) -> dict:
+    """``script --worker arguments…`` in a fresh ``nice -n 10`` process importing ``pythonpath``
+    first (None: this tree): its RESULT, or a RuntimeError saying why there is none."""
+    env = dict(os.environ, PYTHONPATH=pythonpath or str(Path(__file__).resolve().parent.parent))
+    result, why = worker_result(["nice", "-n", "10", sys.executable, script, "--worker", *arguments], env)
+    if result is None:
+        raise RuntimeError(f"worker failed: {why}")
+    return result
+
+
+def apart_m(a: list, b: list) -> float:
+    """The largest distance between two drogue tracks sampled alike, m."""
+    return max(sum((x - y) ** 2 for x, y in zip(p, q)) ** 0.5 for p, q in zip(a, b))
 
 
 def _terminated(signum, frame):
