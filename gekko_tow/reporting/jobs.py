@@ -30,6 +30,7 @@ import logging
 import os
 import shutil
 import signal
+import sys
 import tempfile
 import threading
 import time
@@ -52,6 +53,12 @@ CONNECT_TIMEOUT_S = 5.0      # s: default wait for an existing scheduler (a clos
 QUIET_CLUSTER = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
                  "distributed.admin.system-monitor.interval": "5s", "distributed.worker.memory.monitor-interval": "5s",
                  "distributed.scheduler.work-stealing": False}
+# How a local worker process starts.  On Linux a fork of the driver, which has gekko_tow, GEKKO and
+# dask imported already: measured on this VM, two workers took 0.2 s of CPU and 0.3 s to start,
+# against 4.7 s and 2 s when each spawned a fresh interpreter that imported them again.  The fork
+# copies the driver's signal handlers and mask, which :func:`dask_setup` resets.  Elsewhere (macOS
+# forks badly, Windows cannot) dask's default, spawn.
+START_METHOD = "fork" if sys.platform.startswith("linux") else "spawn"
 _busy = 0                    # in a worker process: jobs running now
 _ENGINE: contextvars.ContextVar[JobEngine | None] = contextvars.ContextVar("gekko_tow_engine", default=None)
 
@@ -209,7 +216,7 @@ class JobEngine:
         self.scheduler, self.connect_timeout = scheduler, connect_timeout
         self._scratch = None if scratch is None else Path(scratch)
         self._made: list[Path] = []  # folders this engine created, deepest first
-        self.client = self._cluster = None
+        self.client = self._cluster = self._start_method = None
 
     @property
     def where(self) -> str:
@@ -244,6 +251,8 @@ class JobEngine:
                                          f"({' '.join(str(err).split())[:120]})") from None
             return self
         try:
+            # for the engine's life: dask reads it again when it restarts a worker that died
+            self._start_method = config.set({"distributed.worker.multiprocessing-method": START_METHOD})
             scratch = self._make_scratch()
             # A worker is given one job at a time (saturation 1: the rest wait at the scheduler), so a
             # worker that dies takes no queued job down with it.
@@ -336,6 +345,9 @@ class JobEngine:
         finally:
             dask_log.setLevel(level)
             self.client = self._cluster = None
+            if self._start_method is not None:
+                self._start_method.__exit__(None, None, None)
+                self._start_method = None
             if self._made:
                 shutil.rmtree(self._made[0], ignore_errors=True)
                 for folder in self._made[1:]:  # made only to hold it: gone if nothing else was put there
@@ -475,10 +487,10 @@ _HELD = {signal.SIGINT, signal.SIGTERM}
 def _signals_held() -> Iterator[None]:
     """SIGINT and SIGTERM held back (blocked, not ignored) in the driver while the local cluster
     starts, and delivered when it has, so the interrupt stops a whole cluster, not half a one (an
-    ignored Ctrl-C would be lost, and the run go on).  The workers start with no signal blocked
-    (multiprocessing's spawn clears the mask): one still importing when a terminal's Ctrl-C
-    reaches the process group prints its KeyboardInterrupt before it goes; from
-    :func:`dask_setup` on it ignores Ctrl-C."""
+    ignored Ctrl-C would be lost, and the run go on).  A spawned worker starts with no signal
+    blocked: one still importing when a terminal's Ctrl-C reaches the process group prints its
+    KeyboardInterrupt before it goes.  A forked one may start with them blocked, as its driver's
+    thread was.  From :func:`dask_setup` on, every worker ignores Ctrl-C."""
     if not hasattr(signal, "pthread_sigmask"):
         yield
         return
@@ -508,7 +520,10 @@ def _run(function: Callable, *args) -> Any:
 
 
 def dask_setup(worker) -> None:
-    """dask's preload hook on a local worker as it starts: Ctrl-C is the driver's, not the worker's.
+    """dask's preload hook on a local worker as it starts: Ctrl-C is the driver's, not the worker's,
+    and SIGTERM (how a nanny stops its worker) ends it.  A forked worker (:data:`START_METHOD`) comes
+    with the driver's handlers, and with SIGINT and SIGTERM blocked if its cluster started inside
+    :func:`_signals_held`: a signal held back until here is delivered as these lines say.
 
     Parameters
     ----------
@@ -516,6 +531,9 @@ def dask_setup(worker) -> None:
     """
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        if hasattr(signal, "pthread_sigmask"):
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, _HELD)
 
 
 def dask_teardown(worker) -> None:
