@@ -54,10 +54,11 @@ QUIET_CLUSTER = {"distributed.worker.profile.enabled": False, "distributed.admin
                  "distributed.admin.system-monitor.interval": "5s", "distributed.worker.memory.monitor-interval": "5s",
                  "distributed.scheduler.work-stealing": False}
 # How a local worker process starts.  On Linux a fork of the driver, which has gekko_tow, GEKKO and
-# dask imported already: measured on this VM, two workers took 0.2 s of CPU and 0.3 s to start,
-# against 4.7 s and 2 s when each spawned a fresh interpreter that imported them again.  The fork
-# copies the driver's signal handlers and mask, which :func:`dask_setup` resets.  Elsewhere (macOS
-# forks badly, Windows cannot) dask's default, spawn.
+# dask imported already: two workers answered in 0.68 s for 0.73 s of CPU, against 2.54 s and
+# 5.12 s when each spawned a fresh interpreter that imported them again (benchmarks/engine_start.py,
+# the 2-core VM); a sweep's results are the same to the last bit.  The fork copies the driver's
+# signal handlers and mask, which :func:`dask_setup` resets.  Elsewhere (macOS forks badly,
+# Windows cannot) dask's default, spawn.
 START_METHOD = "fork" if sys.platform.startswith("linux") else "spawn"
 _busy = 0                    # in a worker process: jobs running now
 _ENGINE: contextvars.ContextVar[JobEngine | None] = contextvars.ContextVar("gekko_tow_engine", default=None)
