@@ -23,14 +23,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
-import subprocess
-import tempfile
 import time
 from pathlib import Path
 
-from mpc_cases import checkout
+from revisions import alternating_runs, check_revision  # benchmarks/revisions.py
 from workers import apart_m, revision_result, run_benchmark  # benchmarks/workers.py, beside this script
 
 BASELINE = "468227f"  # the revision before the plant's exact Jacobian
@@ -147,22 +144,13 @@ def main(argv=None) -> int:
     for name, value, least in (("--duration", args.duration, STEP), ("--closed-loop", args.closed_loop, 0.0)):
         if not (value >= least and abs(value / STEP - round(value / STEP)) < 1e-9):
             parser.error(f"{name} = {value:g} s: must be a whole number (>= {least / STEP:.0f}) of {STEP:g} s steps")
-    repo = str(Path(__file__).resolve().parent.parent)
-    if not args.worker and subprocess.run(["git", "-C", repo, "rev-parse", "--verify", "--quiet",
-                                           f"{args.against}^{{commit}}"], capture_output=True).returncode:
-        parser.error(f"--against = {args.against!r}: must be a git revision of {repo}")
     if args.worker:
         print("RESULT " + json.dumps(measure(args.links, args.duration, args.rtol, args.closed_loop)), flush=True)
         return 0
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.platform()}, "
-          f"Python {platform.python_version()}, load average {os.getloadavg()[0]:.1f} (start)", flush=True)
-    with tempfile.TemporaryDirectory() as tmp:
-        base_path = checkout(args.against, os.path.join(tmp, "base"))
-        runs: dict = {"base": [], "this": []}
-        for _ in range(args.repeat):
-            runs["base"].append(run_isolated(base_path, args.links, args.duration, None, args.closed_loop))
-            runs["this"].append(run_isolated(None, args.links, args.duration, None, args.closed_loop))
-        reference = run_isolated(None, args.links, args.duration, REFERENCE_RTOL)["flight"]["drogue"]
+    check_revision(parser, args.against)
+    runs = alternating_runs(args.against, args.repeat,
+                            lambda path: run_isolated(path, args.links, args.duration, None, args.closed_loop))
+    reference = run_isolated(None, args.links, args.duration, REFERENCE_RTOL)["flight"]["drogue"]
     labels = {"base": args.against[:8], "this": "this"}
     print(f"load average {os.getloadavg()[0]:.1f} (end); packages: "
           + ", ".join(f"{labels[k]} = {v[0]['package']}" for k, v in runs.items()))

@@ -17,14 +17,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
-import subprocess
-import tempfile
 import time
 from pathlib import Path
 
-from mpc_cases import checkout
+from revisions import alternating_runs, check_revision  # benchmarks/revisions.py
 from workers import apart_m, revision_result, run_benchmark  # benchmarks/workers.py, beside this script
 
 BASELINE = "1fcc31d"  # the revision before the straight-line accelerations and Jacobian
@@ -73,18 +70,8 @@ def main(argv=None) -> int:
     if args.worker:
         print("RESULT " + json.dumps(measure()), flush=True)
         return 0
-    repo = str(Path(__file__).resolve().parent.parent)
-    if subprocess.run(["git", "-C", repo, "rev-parse", "--verify", "--quiet", f"{args.against}^{{commit}}"],
-                      capture_output=True).returncode:
-        parser.error(f"--against = {args.against!r}: must be a git revision of {repo}")
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.platform()}, "
-          f"Python {platform.python_version()}, load average {os.getloadavg()[0]:.1f} (start)", flush=True)
-    with tempfile.TemporaryDirectory() as tmp:
-        base_path = checkout(args.against, os.path.join(tmp, "base"))
-        runs: dict = {"base": [], "this": []}
-        for _ in range(args.repeat):
-            runs["base"].append(revision_result(__file__, [], base_path))
-            runs["this"].append(revision_result(__file__, [], None))
+    check_revision(parser, args.against)
+    runs = alternating_runs(args.against, args.repeat, lambda path: revision_result(__file__, [], path))
     labels = {"base": args.against[:8], "this": "this"}
     print(f"load average {os.getloadavg()[0]:.1f} (end)")
     print(f"{'workload':<10}{'revision':<10}{'wall s':>8}{'cpu s':>8}")
