@@ -5,8 +5,9 @@ revisions alternating ``--repeat`` times so that a change of machine load hits b
 
 * ``replay``: a 60 s flight of the 5-link cable behind a mothership driven by a piecewise-linear
   acceleration (a weave about 14 m/s in a 3 m/s cross wind), at the replays' tolerance (1e-8);
-* ``fly_in``: the fly-in guesses of the three free sec5a cases (0, 5 and 10 m/s; 2 links, three
-  flights each at most), which every solve from the library's guess starts with.
+* ``fly_in``: the fly-in guesses of the three free sec5a cases (0, 5 and 10 m/s; 2 links; one
+  flight each, moved by its miss in wind, where revisions before 2026-12-21 flew up to three),
+  which every solve from the library's guess starts with.
 
 The table gives the median wall and CPU time, their ratios (this / baseline), and how far apart
 the two revisions put the drogue (the largest distance over the replay's 0.1 s samples, and over

@@ -1,16 +1,19 @@
-"""Initial state and whole-horizon guess for non-circular paths: steady tow and fly_along."""
+"""Initial state and whole-horizon guess: steady tow and fly_along for open paths, fly_in for circles."""
 import numpy as np
 import pytest
 
 from gekko_tow.model.cable import joint_forces
 from gekko_tow.model.forces import CableModel
 from gekko_tow.model.mathns import NUMPY
-from gekko_tow.model.paths import OrbitToStraight, StraightToOrbit, sample
+from gekko_tow.model.mothership import LoiterCircle
+from gekko_tow.model.paths import ConstantGroundSpeedCircle, OrbitToStraight, StraightToOrbit, sample
 from gekko_tow.model.system import load_system
-from gekko_tow.model.table import TIME, position_columns, stretch_column, velocity_columns
-from gekko_tow.optimisation.guess import fly_along
+from gekko_tow.model.state import CableState
+from gekko_tow.model.table import TIME, joint_name, position_columns, stretch_column, velocity_columns
+from gekko_tow.optimisation.guess import fly_along, fly_in
 from gekko_tow.optimisation.problem import TrackingProblem
-from gekko_tow.simulation.equilibrium import steady_tow
+from gekko_tow.simulation.equilibrium import quasi_static_cable, steady_tow
+from gekko_tow.simulation.integrator import simulate
 
 SYSTEM = load_system("flight_test")
 MODEL = CableModel(slack="tension_only")
@@ -83,3 +86,34 @@ def test_a_problem_flown_again_gets_the_kept_flight_as_its_own_copy():
     first.accelerations[:] = np.nan
     third = fly_along(problem)
     assert third.frame.equals(again.frame) and np.isfinite(third.accelerations).all()
+
+
+def test_a_loiter_moved_in_wind_flies_the_same_flight_moved():
+    """What fly_in's correction stands on: in a uniform wind and air, moving the loiter and the cable
+    by d moves the whole flight by d (measured: 7·10⁻⁸ m apart at rtol 10⁻⁸ over 30 s)."""
+    wind, shift = np.array([0.0, 5.0, 0.0]), np.array([30.0, -20.0, 10.0])
+
+    def flown(offset):
+        loiter = LoiterCircle((offset[0], offset[1]), 60.0, 160.0 - offset[2], 15.0, wind)
+        pm, vm = loiter.state(0.0)
+        cable = quasi_static_cable(SYSTEM, MODEL, pm, vm, tuple(wind))
+        frame = simulate(SYSTEM, loiter, 30.0, model=MODEL, initial=CableState(cable.positions, cable.velocities),
+                         output_step=1.0).frame
+        bodies = ["mothership", *(joint_name(j) for j in range(1, SYSTEM.cable.links + 1))]
+        return np.hstack([frame[position_columns(b)].to_numpy() for b in bodies])
+
+    here, moved = flown(np.zeros(3)), flown(shift)
+    assert np.abs(moved - (here + np.tile(shift, SYSTEM.cable.links + 1))).max() < 1e-5
+
+
+def test_the_fly_in_puts_the_drogue_on_the_path_in_wind():
+    circle = ConstantGroundSpeedCircle(100.0, 12.0, 100.0)
+    problem = TrackingProblem(SYSTEM, circle, (0.0, 5.0, 0.0), 12.0)
+    guess, uncorrected = fly_in(problem), fly_in(problem, correct=False)
+    zero = int(np.argmin(np.abs(problem.solve_times)))
+    at_zero = guess.frame[position_columns("drogue")].to_numpy()[zero]
+    assert at_zero == pytest.approx(sample(circle, [0.0])[:, 0], abs=1e-9)
+    miss = uncorrected.frame[position_columns("drogue")].to_numpy()[zero] - at_zero
+    assert np.linalg.norm(miss) > 1.0  # the wind carried the uncorrected drogue off its start
+    assert np.array_equal(guess.accelerations, uncorrected.accelerations)
+    assert guess.start.mothership_position == pytest.approx(uncorrected.start.mothership_position - miss)

@@ -30,7 +30,7 @@ from ..errors import ScenarioError
 from ..model.mothership import LoiterCircle, PiecewiseLinearAcceleration
 from ..model.paths import sample
 from ..model.state import CableState, InitialState
-from ..model.table import TIME, position_columns, velocity_columns
+from ..model.table import TIME, joint_name, position_columns, velocity_columns
 from ..simulation.equilibrium import quasi_static_cable, steady_tow
 from ..simulation.integrator import simulate
 from .problem import CIRCLES, TrackingProblem, still_air_orbit
@@ -67,7 +67,7 @@ KEPT_GUESSES = 32
 
 
 @typed_arguments
-def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
+def fly_in(problem: TrackingProblem, correct: bool | None = None) -> Guess:
     """Fly the mothership into the orbit in forward simulation.
 
     The mothership loiters at constant airspeed on the still-air steady orbit
@@ -75,8 +75,9 @@ def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
     arrives at the path's start at t = 0.  It starts one lap before the solve
     horizon from the turning relative equilibrium, so the wind's transient
     has decayed when the horizon begins.  Wind carries the drogue off the
-    path, so the loiter's centre and altitude are then shifted by the miss at
-    t = 0 and the flight repeated (``corrections`` times at most).  The state
+    path, so the flight is then moved by the miss at t = 0: the wind and the
+    air are uniform, so the loiter moved by it flies the same flight moved by
+    it, and the drogue starts on the path without a second flight.  The state
     at the horizon's start is the fixed initial state; the rest of the run is
     the guess.
 
@@ -85,8 +86,8 @@ def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
     problem : TrackingProblem
         A problem whose path is a :class:`ConstantGroundSpeedCircle` or
         :class:`ConstantAirspeedCircle`.
-    corrections : int or None
-        Re-flights to correct the miss; ``None``: 2 for ``initial="given"`` and ``"free"``, 0 for
+    correct : bool or None
+        Move the flight by the miss; ``None``: yes for ``initial="given"`` and ``"free"``, no for
         ``"periodic"``.  A free start moves anyway, but the corrected flight is a better start in
         wind: from the uncorrected one, the 10 m/s Table 3 case (``sec5b_wind10_free``) lands in a
         far worse local optimum with the model's faster equation form (Φ_tracking 2·10⁵ m²s
@@ -95,50 +96,44 @@ def fly_in(problem: TrackingProblem, corrections: int | None = None) -> Guess:
     Returns
     -------
     Guess
-        The best of the flights (smallest miss at t = 0).
+        The flight, its drogue on the path's start at t = 0 when corrected.
 
     Raises
     ------
     ScenarioError
         If the path is not a circle.
     """
-    if corrections is None:  # resolved before the cache, so the default and its value share a flight
-        corrections = 0 if problem.initial == "periodic" else 2
-    return copy.deepcopy(_flown_in(problem, corrections))
+    if correct is None:  # resolved before the cache, so the default and its value share a flight
+        correct = problem.initial != "periodic"
+    return copy.deepcopy(_flown_in(problem, correct))
 
 
 @functools.lru_cache(maxsize=KEPT_GUESSES)
-def _flown_in(problem: TrackingProblem, corrections: int) -> Guess:
+def _flown_in(problem: TrackingProblem, correct: bool) -> Guess:
     path, system, model = problem.path, problem.system, problem.cable_model
     if not isinstance(path, CIRCLES):
         raise ScenarioError(f"fly_in needs a circular desired path, not {type(path).__name__}")
     orbit = still_air_orbit(problem)
     sense = 1.0 if path.clockwise else -1.0
     times = problem.solve_times
-    zero = int(np.argmin(np.abs(times)))
-    target = sample(path, [0.0])[:, 0]
-    center, altitude = np.array(path.center_ne, dtype=float), orbit.mothership_altitude
-    best = None
-    for _ in range(corrections + 1):
-        loiter = LoiterCircle(tuple(center), orbit.mothership_radius, altitude,
-                              orbit.mothership_airspeed, np.array(problem.wind), "air", path.clockwise,
-                              float(path.theta(0.0)) + sense * orbit.drogue_lag)
-        settle = problem.solve_step * np.ceil(loiter.period / problem.solve_step)
-        t_start = times[0] - settle
-        phase = float(loiter.theta(t_start))
-        cable = CableState(np.array([*center, 0.0]) + _rotate(phase, orbit.cable.positions),
-                           _rotate(phase, orbit.cable.velocities))
-        # A guess, not a verdict: 1e-6 keeps it quick; the state it reaches is physical at any tolerance.
-        frame = simulate(system, loiter, times[-1] - t_start, model=model, initial=cable,
-                         output_step=problem.solve_step, t0=t_start, rtol=1e-6, atol=1e-6).frame
-        frame = frame[frame[TIME] >= times[0] - 1e-9].reset_index(drop=True)
-        miss = frame[position_columns("drogue")].iloc[zero].to_numpy() - target
-        if best is None or np.linalg.norm(miss) < best[0]:
-            best = (np.linalg.norm(miss), frame, loiter)
-        if best[0] < 1.0:
-            break
-        center, altitude = center - miss[:2], altitude + miss[2]
-    _, frame, loiter = best
+    center = np.array(path.center_ne, dtype=float)
+    loiter = LoiterCircle(tuple(center), orbit.mothership_radius, orbit.mothership_altitude,
+                          orbit.mothership_airspeed, np.array(problem.wind), "air", path.clockwise,
+                          float(path.theta(0.0)) + sense * orbit.drogue_lag)
+    settle = problem.solve_step * np.ceil(loiter.period / problem.solve_step)
+    t_start = times[0] - settle
+    phase = float(loiter.theta(t_start))
+    cable = CableState(np.array([*center, 0.0]) + _rotate(phase, orbit.cable.positions),
+                       _rotate(phase, orbit.cable.velocities))
+    # A guess, not a verdict: 1e-6 keeps it quick; the state it reaches is physical at any tolerance.
+    frame = simulate(system, loiter, times[-1] - t_start, model=model, initial=cable,
+                     output_step=problem.solve_step, t0=t_start, rtol=1e-6, atol=1e-6).frame
+    frame = frame[frame[TIME] >= times[0] - 1e-9].reset_index(drop=True)
+    if correct:  # tension, gravity and eqs. 2-10 (uniform ρ and w) see relative positions only
+        miss = frame[position_columns("drogue")].iloc[int(np.argmin(np.abs(times)))].to_numpy() \
+            - sample(path, [0.0])[:, 0]
+        for body in ("mothership", *(joint_name(j) for j in range(1, system.cable.links + 1)), "drogue"):
+            frame[position_columns(body)] -= miss
     frame[TIME] = times
     start = InitialState.from_frame(frame, 0, problem.wind, system.cable.links)
     return Guess(start, frame, loiter.acceleration(times))

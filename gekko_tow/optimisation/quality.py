@@ -155,7 +155,7 @@ def steady_orbit_reference(problem: TrackingProblem, start: InitialState) -> Ref
     """
     if not isinstance(problem.path, CIRCLES) or any(problem.wind):
         return None
-    orbit = fly_onto(problem, start, fly_in(problem, corrections=0).frame)
+    orbit = fly_onto(problem, start, fly_in(problem, correct=False).frame)
     return guess_reference(problem, orbit, "the still-air steady orbit, flown onto from its start", orbit)
 
 

@@ -132,7 +132,7 @@ def starts(problem: TrackingProblem, tuning: MPCTuning = MPCTuning(), *,
     if any(problem.wind):
         if isinstance(problem.path, CIRCLES):  # its track, flown from the problem's own start
             found.append(("fly-in without wind correction", lambda: solve(
-                fly_onto(problem, library().start, fly_in(problem, corrections=0).frame))))
+                fly_onto(problem, library().start, fly_in(problem, correct=False).frame))))
         found.append((f"wind continuation from {CONTINUE_FROM:g} x its wind",
                       lambda: wind_continuation(problem, tuning, fractions=(CONTINUE_FROM,),
                                                 check_replay=check_replay)[-1]))
