@@ -7,8 +7,8 @@ from gekko_tow.model.forces import CableModel
 from gekko_tow.model.mathns import NUMPY
 from gekko_tow.model.mothership import LoiterCircle
 from gekko_tow.model.paths import ConstantGroundSpeedCircle, OrbitToStraight, StraightToOrbit, sample
-from gekko_tow.model.system import load_system
 from gekko_tow.model.state import CableState
+from gekko_tow.model.system import load_system
 from gekko_tow.model.table import TIME, joint_name, position_columns, stretch_column, velocity_columns
 from gekko_tow.optimisation.guess import fly_along, fly_in
 from gekko_tow.optimisation.problem import TrackingProblem
