@@ -9,7 +9,7 @@ from gekko_tow.model.mothership import LoiterCircle
 from gekko_tow.model.paths import ConstantGroundSpeedCircle, OrbitToStraight, StraightToOrbit, sample
 from gekko_tow.model.state import CableState
 from gekko_tow.model.system import load_system
-from gekko_tow.model.table import TIME, joint_name, position_columns, stretch_column, velocity_columns
+from gekko_tow.model.table import TIME, cable_bodies, position_columns, stretch_column, velocity_columns
 from gekko_tow.optimisation.guess import fly_along, fly_in
 from gekko_tow.optimisation.problem import TrackingProblem
 from gekko_tow.simulation.equilibrium import quasi_static_cable, steady_tow
@@ -99,8 +99,7 @@ def test_a_loiter_moved_in_wind_flies_the_same_flight_moved():
         cable = quasi_static_cable(SYSTEM, MODEL, pm, vm, tuple(wind))
         frame = simulate(SYSTEM, loiter, 30.0, model=MODEL, initial=CableState(cable.positions, cable.velocities),
                          output_step=1.0).frame
-        bodies = ["mothership", *(joint_name(j) for j in range(1, SYSTEM.cable.links + 1))]
-        return np.hstack([frame[position_columns(b)].to_numpy() for b in bodies])
+        return np.hstack([frame[position_columns(b)].to_numpy() for b in cable_bodies(SYSTEM.cable.links)])
 
     here, moved = flown(np.zeros(3)), flown(shift)
     assert np.abs(moved - (here + np.tile(shift, SYSTEM.cable.links + 1))).max() < 1e-5

@@ -62,6 +62,11 @@ def joint_name(j: int) -> str:
     return f"joint{j}"
 
 
+def cable_bodies(links: int) -> list[str]:
+    """The bodies along the cable, mothership first: ``["mothership", "joint1", …, "joint{links}"]``."""
+    return ["mothership", *(joint_name(j) for j in range(1, links + 1))]
+
+
 def tension_column(j: int) -> str:
     """The column of link j's signed tension (negative: a pushing link).
 

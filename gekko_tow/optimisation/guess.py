@@ -30,7 +30,7 @@ from ..errors import ScenarioError
 from ..model.mothership import LoiterCircle, PiecewiseLinearAcceleration
 from ..model.paths import sample
 from ..model.state import CableState, InitialState
-from ..model.table import TIME, joint_name, position_columns, velocity_columns
+from ..model.table import TIME, cable_bodies, position_columns, velocity_columns
 from ..simulation.equilibrium import quasi_static_cable, steady_tow
 from ..simulation.integrator import simulate
 from .problem import CIRCLES, TrackingProblem, still_air_orbit
@@ -132,7 +132,7 @@ def _flown_in(problem: TrackingProblem, correct: bool) -> Guess:
     if correct:  # tension, gravity and eqs. 2-10 (uniform ρ and w) see relative positions only
         miss = frame[position_columns("drogue")].iloc[int(np.argmin(np.abs(times)))].to_numpy() \
             - sample(path, [0.0])[:, 0]
-        for body in ("mothership", *(joint_name(j) for j in range(1, system.cable.links + 1)), "drogue"):
+        for body in (*cable_bodies(system.cable.links), "drogue"):
             frame[position_columns(body)] -= miss
     frame[TIME] = times
     start = InitialState.from_frame(frame, 0, problem.wind, system.cable.links)

@@ -23,9 +23,9 @@ from ..model.fitted import waypoints_of
 from ..model.system import Band
 from ..model.table import (
     TIME,
+    cable_bodies,
     cv_column,
     cv_label,
-    joint_name,
     links_in,
     position_columns,
     tension_column,
@@ -257,8 +257,7 @@ def plot_orbits(frames: dict, bodies=("mothership", "drogue"), *, common_bodies=
 
 def _cable_points(frame, row: int):
     """Mothership → joint 1 … joint N at one row: (north, east, altitude) arrays, m."""
-    bodies = ["mothership"] + [joint_name(j) for j in range(1, links_in(frame) + 1)]
-    points = np.array([[frame[c].iloc[row] for c in position_columns(b)] for b in bodies])
+    points = np.array([[frame[c].iloc[row] for c in position_columns(b)] for b in cable_bodies(links_in(frame))])
     return {"north": points[:, 0], "east": points[:, 1], "altitude": -points[:, 2]}
 
 

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from ..model.system import Band, Limits
-from ..model.table import TIME, cv_column, cv_limit, joint_name, links_in, position_columns
+from ..model.table import TIME, cable_bodies, cv_column, cv_limit, links_in, position_columns
 from .replay import BAND_TOLERANCE
 
 HARD_LIMITS = ("tension", "ground")  # a band named tension<j> (link j's), and the ground
@@ -67,7 +67,7 @@ def limit_excursions(frame: pd.DataFrame, bands: dict[str, Band]) -> pd.DataFram
     t = frame[TIME].to_numpy(dtype=float)
     dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
     mothership = frame[position_columns("mothership")].to_numpy(dtype=float)
-    bodies = ["mothership", *(joint_name(j) for j in range(1, links_in(frame) + 1))]
+    bodies = cable_bodies(links_in(frame))
     heights = -np.stack([frame[f"{body}_d_m"].to_numpy(dtype=float) for body in bodies])  # NED: altitude = -d
     rows = []
     for name, band in bands.items():

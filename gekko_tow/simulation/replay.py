@@ -18,7 +18,7 @@ from ..model.forces import CableModel
 from ..model.mothership import flight_variables, ground_flight_variables, held_acceleration
 from ..model.state import CableState
 from ..model.system import Band, Limits, TowSystem
-from ..model.table import MACH, TIME, cv_column, cv_limit, joint_name, position_columns, vector_columns
+from ..model.table import MACH, TIME, cable_bodies, cv_column, cv_limit, position_columns, vector_columns
 from .integrator import simulate
 
 DRIFT_LIMIT_M = 0.5  # m: a replay whose drogue drifts further from the optimised one is not trusted
@@ -265,7 +265,7 @@ def limit_violations(frame: pd.DataFrame, bands: dict[str, Band], links: int,
                 found.append(LimitViolation(name, float(excess), unit, f"{side} its band [{band.low:g}, "
                                             f"{band.high:g}] {unit}", float(t[i]), where,
                                             float(100 * excess / width)))
-        for body in ("mothership", *(joint_name(j) for j in range(1, links + 1))):
+        for body in cable_bodies(links):
             depth = table[f"{body}_d_m"].to_numpy()  # NED: altitude = -d
             i = int(np.argmax(depth))
             if depth[i] > 0:
