@@ -9,6 +9,8 @@ installed; an editable install (``pip install -e .``) still points at the checko
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != ROOT]
 
@@ -26,6 +28,7 @@ def pytest_configure(config):
     atexit.register(shutil.rmtree, cache, True)
 
 
+@pytest.hookimpl(optionalhook=True)  # pytest -p no:xdist has no such hook, and must still run
 def pytest_xdist_auto_num_workers(config):
     """``-n auto`` (pyproject.toml): a worker per core, and one more.  Some tests wait on a
     subprocess, a signal or a worker's death with their core idle (measured on 2 cores: the suite
