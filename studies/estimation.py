@@ -55,6 +55,25 @@ LOOP_WINDOW = 5
 QUICK_LOOP_DURATION = 20.0
 
 
+@dataclasses.dataclass(frozen=True)
+class Estimation:
+    """One part (a) estimation: the plant's C_D over the nominal one, the fit (a key of
+    :data:`ESTIMATORS`), GNSS glitches or not, and the back end it runs on."""
+
+    cd_scale: float
+    fit: str
+    glitches: bool
+    backend: str
+
+    @property
+    def case(self) -> str:
+        """The estimation's label without its back end: the same on both."""
+        return f"C_D x{self.cd_scale:g}, {self.fit}{', GNSS glitches' if self.glitches else ''}"
+
+    def __str__(self) -> str:
+        return f"{self.case} on {self.backend}"
+
+
 def _plant_system(system, scale: float):
     return dataclasses.replace(system, drogue=dataclasses.replace(
         system.drogue, drag_coefficient=scale * system.drogue.drag_coefficient))
@@ -123,11 +142,11 @@ def settled_within(frame: pd.DataFrame, column: str, tolerance: float) -> float:
     return float(frame["time_s"].iloc[bad[-1] + 1]) if bad[-1] + 1 < len(frame) else np.nan
 
 
-def case_row(name: str, frame: pd.DataFrame, settle: float) -> dict:
+def case_row(estimation: Estimation, frame: pd.DataFrame, settle: float) -> dict:
     late = frame[(frame["time_s"] >= settle) & frame["ready"]]
     solved = frame[frame["ready"] & ~frame["fallback"]]
-    case, backend = name.rsplit(" on ", 1)
-    return {"case": case, "backend": backend,
+    return {"case": estimation.case, "backend": estimation.backend, "cd_scale": estimation.cd_scale,
+            "fit": estimation.fit, "glitches": estimation.glitches,
             "cd_settled_s": settled_within(frame, "cd_error_pct", 100 * CD_TOLERANCE),
             "wind_settled_s": settled_within(frame, "wind_error_m_s", WIND_TOLERANCE),
             "cd_rms_error_pct": float(np.sqrt((late["cd_error_pct"] ** 2).mean())) if len(late) else np.nan,
@@ -148,7 +167,7 @@ def plot_estimates(flights: dict, title: str = ""):
     Parameters
     ----------
     flights : dict
-        Name -> the table of :func:`estimate_flight`.
+        :class:`Estimation` -> the table of :func:`estimate_flight`.
     title : str
 
     Returns
@@ -158,11 +177,11 @@ def plot_estimates(flights: dict, title: str = ""):
     import matplotlib.pyplot as plt
 
     fig, (ax_cd, ax_w) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for name, frame in flights.items():
+    for estimation, frame in flights.items():
         ready = frame[frame["ready"]]
-        style = "--" if name.endswith("on casadi") else "-"  # the compiled estimator dashed beside GEKKO's
-        ax_cd.plot(ready["time_s"], ready["cd_error_pct"], style, label=name)
-        ax_w.plot(ready["time_s"], ready["wind_error_m_s"], style, label=name)
+        style = "--" if estimation.backend == "casadi" else "-"  # the compiled estimator dashed beside GEKKO's
+        ax_cd.plot(ready["time_s"], ready["cd_error_pct"], style, label=str(estimation))
+        ax_w.plot(ready["time_s"], ready["wind_error_m_s"], style, label=str(estimation))
     for ax, tol, label in ((ax_cd, 100 * CD_TOLERANCE, "C_D error (%)"), (ax_w, WIND_TOLERANCE, "wind error (m/s)")):
         ax.axhline(tol, color="k", lw=0.8, ls="--")
         if ax is ax_cd:
@@ -180,27 +199,26 @@ def plot_estimates(flights: dict, title: str = ""):
 def claims(table: pd.DataFrame) -> list[str]:
     """The issue's targets, each checked against the measured table."""
     lines = []
-    for row in table[~table["case"].str.contains("glitches")].itertuples():
+    for row in table[~table["glitches"]].itertuples():
         lines.append(gt.study.claim(f"{row.case} on {row.backend}: C_D within {100 * CD_TOLERANCE:g} % and wind "
                               f"within {WIND_TOLERANCE:g} m/s of truth within {SETTLE:g} s",
                               bool(row.cd_settled_s <= SETTLE and row.wind_settled_s <= SETTLE),
                               f"C_D from {row.cd_settled_s:g} s, wind from {row.wind_settled_s:g} s"))
-    for scale, backend in sorted({(c.split(",")[0], b) for c, b in zip(table["case"], table["backend"])}):
-        mine = table[table["backend"] == backend]
+    for scale, backend in sorted(set(zip(table["cd_scale"], table["backend"]))):
+        mine = table[(table["cd_scale"] == scale) & (table["backend"] == backend)]
 
-        def degradation(kind: str) -> float:
-            rows = {c: r for c, r in zip(mine["case"], mine.itertuples()) if c.startswith(scale) and kind in c}
-            clean = next(r for c, r in rows.items() if "glitches" not in c)
-            dirty = next(r for c, r in rows.items() if "glitches" in c)
+        def degradation(fit: str) -> tuple[float, float]:
+            clean, dirty = (mine[(mine["fit"] == fit) & (mine["glitches"] == g)].iloc[0] for g in (False, True))
             return (dirty.cd_rms_error_pct - clean.cd_rms_error_pct,
                     dirty.wind_rms_error_m_s - clean.wind_rms_error_m_s)
-        l1, l2 = degradation("L1"), degradation("L2")
+        l1, l2 = degradation("L1 dead-band"), degradation("L2")
         for i, what in enumerate(("C_D RMS error (%)", "wind RMS error (m/s)")):
             # not measured (an estimator with no solution after the settling time) does not hold
             ok = bool(np.isfinite(l1[i]) and np.isfinite(l2[i])
                       and (l1[i] < 0.5 * l2[i] if l2[i] > 0 else l1[i] <= 0))
-            lines.append(gt.study.claim(f"{scale} on {backend}, GNSS glitches: the L1 estimate's {what} degrades by "
-                                  f"less than half the L2 one's", ok, f"L1 +{l1[i]:.3g}, L2 +{l2[i]:.3g}"))
+            lines.append(gt.study.claim(f"C_D x{scale:g} on {backend}, GNSS glitches: the L1 estimate's {what} "
+                                        f"degrades by less than half the L2 one's", ok,
+                                        f"L1 +{l1[i]:.3g}, L2 +{l2[i]:.3g}"))
     return lines
 
 
@@ -212,7 +230,7 @@ def failures_and_findings(table: pd.DataFrame) -> tuple[list[str], list[str]]:
     failures, findings = [], []
     for row in table[table["fallbacks"] > 0].itertuples():
         line = f"{row.case} on {row.backend}: {row.fallbacks} fallback(s)"
-        flown = row.backend == LOOP_BACKEND and row.case.split(", ")[1] == "L1 dead-band"
+        flown = row.backend == LOOP_BACKEND and row.fit == "L1 dead-band"
         (failures if flown else findings).append(line)
     return failures, findings
 
@@ -220,17 +238,16 @@ def failures_and_findings(table: pd.DataFrame) -> tuple[list[str], list[str]]:
 def backends_apart(flights: dict) -> pd.DataFrame:
     """Per estimation, how far the CasADi estimates are from GEKKO's at the steps both solved."""
     rows = []
-    for name, gekko in flights.items():
-        case, backend = name.rsplit(" on ", 1)
-        other = flights.get(f"{case} on casadi")
-        if backend != "gekko" or other is None:
+    for estimation, gekko in flights.items():
+        other = flights.get(dataclasses.replace(estimation, backend="casadi"))
+        if estimation.backend != "gekko" or other is None:
             continue
         both = gekko["ready"] & ~gekko["fallback"] & other["ready"] & ~other["fallback"]
         cd = 100 * (other["drogue_cd"] / gekko["drogue_cd"] - 1).abs()[both]
         wind = np.linalg.norm(other[["wind_n_m_s", "wind_e_m_s", "wind_d_m_s"]].to_numpy()
                               - gekko[["wind_n_m_s", "wind_e_m_s", "wind_d_m_s"]].to_numpy(), axis=1)[both]
         solved = [f[f["ready"] & ~f["fallback"]]["solve_time_s"].median() for f in (gekko, other)]
-        rows.append({"case": case, "steps_both_solved": int(both.sum()),
+        rows.append({"case": estimation.case, "steps_both_solved": int(both.sum()),
                      "cd_apart_median_pct": float(cd.median()) if both.any() else np.nan,
                      "cd_apart_max_pct": float(cd.max()) if both.any() else np.nan,
                      "wind_apart_median_m_s": float(np.median(wind)) if both.any() else np.nan,
@@ -275,11 +292,11 @@ def fly_with_and_without(problem: gt.TrackingProblem, start, intensity, seed: in
 
 
 def _estimate(job) -> tuple:
-    """One part (a) estimation: (name, its per-step frame, wall time s)."""
-    name, readings, model_system, settings, truth, local = job
+    """One part (a) estimation: (its :class:`Estimation`, its per-step frame, wall time s)."""
+    estimation, readings, model_system, settings, truth, local = job
     began = time.perf_counter()
     frame = estimate_flight(readings, model_system, settings, Prior(), truth, local)
-    return name, frame, time.perf_counter() - began
+    return estimation, frame, time.perf_counter() - began
 
 
 def _fly_both(job) -> list[dict]:
@@ -328,22 +345,22 @@ def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> 
             local = [plant.wind_at(x.mothership_position, x.time) for x in states]
             print(f"[C_D x{scale:g}{' glitches' if glitches else ''}] flown in {time.perf_counter() - began:.0f} s, "
                   f"{sum(bool(r.glitched) for r in readings)} glitched readings", flush=True)
-            for kind, settings in ESTIMATORS.items():
+            for fit, settings in ESTIMATORS.items():
                 for backend in BACKENDS:
                     chosen = dataclasses.replace(settings, backend=backend,
                                                  **({"window_steps": QUICK_WINDOW} if quick else {}))
-                    name = f"C_D x{scale:g}, {kind}{', GNSS glitches' if glitches else ''} on {backend}"
-                    estimations.append((name, readings, model_system, chosen, truth, local))
+                    estimations.append((Estimation(scale, fit, glitches, backend), readings, model_system, chosen,
+                                        truth, local))
 
     def estimated(item) -> None:
-        name, frame, wall = item
-        print(f"[{name}] final C_D error {frame['cd_error_pct'].iloc[-1]:.1f} %, wind error "
+        estimation, frame, wall = item
+        print(f"[{estimation}] final C_D error {frame['cd_error_pct'].iloc[-1]:.1f} %, wind error "
               f"{frame['wind_error_m_s'].iloc[-1]:.2f} m/s, solve median "
-              f"{case_row(name, frame, settle)['solve_median_s']:.2f} s ({wall:.0f} s)", flush=True)
+              f"{case_row(estimation, frame, settle)['solve_median_s']:.2f} s ({wall:.0f} s)", flush=True)
 
-    for name, frame, _ in gt.study.each(_estimate, estimations, jobs, estimated):
-        flights[name] = frame
-        rows.append(case_row(name, frame, settle))
+    for estimation, frame, _ in gt.study.each(_estimate, estimations, jobs, estimated):
+        flights[estimation] = frame
+        rows.append(case_row(estimation, frame, settle))
     table = pd.DataFrame(rows)
     lines = claims(table)
     apart = backends_apart(flights)
@@ -353,10 +370,11 @@ def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> 
         table.to_csv(scratch / "estimation_table.csv", index=False)
         loop.to_csv(scratch / "estimation_closed_loop.csv", index=False)
         apart.to_csv(scratch / "estimation_backends.csv", index=False)
-        pd.concat([f.assign(case=n) for n, f in flights.items()]).to_csv(scratch / "estimation_steps.csv", index=False)
+        pd.concat([f.assign(case=e.case, backend=e.backend) for e, f in flights.items()]).to_csv(
+            scratch / "estimation_steps.csv", index=False)
         figures = []
         for scale in scales:
-            shown = {n: f for n, f in flights.items() if n.startswith(f"C_D x{scale:g},")}
+            shown = {e: f for e, f in flights.items() if e.cd_scale == scale}
             fig = plot_estimates(shown, f"Plant C_D × {scale:g}, wind {WIND} m/s unknown, light turbulence")
             name = f"estimation_cd_x{scale:g}.png".replace(".", "_", 1)
             fig.savefig(scratch / name, dpi=110)
@@ -375,7 +393,8 @@ def run(out_dir="results/estimation", *, quick: bool = False, jobs: int = 1) -> 
         apart_note = ("Each estimation's CasADi estimates against GEKKO's, at the steps both back ends solved "
                       "(C_D in % of GEKKO's, the wind as the norm of the difference), and the ratio of their median "
                       "solve times in this run.")
-        text = "\n".join([f"# {TITLE}", "", gt.study.markdown_table(table), "", *notes,
+        shown = table.drop(columns=["cd_scale", "fit", "glitches"])  # the case's label says them
+        text = "\n".join([f"# {TITLE}", "", gt.study.markdown_table(shown), "", *notes,
                           "## The two back ends", "", gt.study.markdown_table(apart), "", apart_note, "",
                           "## Targets", "", *lines, "",
                           "## (b) The closed loop with and without the estimator", "",

@@ -204,11 +204,14 @@ def test_a_gnss_glitch_moves_the_l1_estimate_less_than_the_l2_one(system, truth,
 
 def test_the_study_fails_on_a_fallback_of_the_loops_estimator_only():
     """GEKKO's overruns (a loaded machine's) and the L2 fit's failures are findings the table counts."""
-    from gekko_tow.studies.estimation import failures_and_findings
+    from gekko_tow.studies.estimation import Estimation, case_row, failures_and_findings
 
-    table = pd.DataFrame({"case": ["C_D x1.3, L1 dead-band", "C_D x1.3, L2", "C_D x0.7, L1 dead-band, GNSS glitches",
-                                   "C_D x0.7, L1 dead-band"],
-                          "backend": ["gekko", "casadi", "casadi", "casadi"], "fallbacks": [17, 8, 2, 0]})
+    estimations = [Estimation(1.3, "L1 dead-band", False, "gekko"), Estimation(1.3, "L2", False, "casadi"),
+                   Estimation(0.7, "L1 dead-band", True, "casadi"), Estimation(0.7, "L1 dead-band", False, "casadi")]
+    frame = pd.DataFrame({"time_s": [0.0, 2.0], "ready": [True, True], "fallback": [False, False],
+                          "cd_error_pct": [0.0, 0.0], "wind_error_m_s": [0.0, 0.0], "solve_time_s": [0.1, 0.1],
+                          "iterations": [5, 5]})
+    table = pd.DataFrame([case_row(e, frame, 0.0) for e in estimations]).assign(fallbacks=[17, 8, 2, 0])
     failures, findings = failures_and_findings(table)
     assert failures == ["C_D x0.7, L1 dead-band, GNSS glitches on casadi: 2 fallback(s)"]
     assert findings == ["C_D x1.3, L1 dead-band on gekko: 17 fallback(s)", "C_D x1.3, L2 on casadi: 8 fallback(s)"]
