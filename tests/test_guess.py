@@ -7,12 +7,11 @@ from gekko_tow.model.forces import CableModel
 from gekko_tow.model.mathns import NUMPY
 from gekko_tow.model.mothership import LoiterCircle
 from gekko_tow.model.paths import ConstantGroundSpeedCircle, OrbitToStraight, StraightToOrbit, sample
-from gekko_tow.model.state import CableState
 from gekko_tow.model.system import load_system
 from gekko_tow.model.table import TIME, cable_bodies, position_columns, stretch_column, velocity_columns
 from gekko_tow.optimisation.guess import fly_along, fly_in
 from gekko_tow.optimisation.problem import TrackingProblem
-from gekko_tow.simulation.equilibrium import quasi_static_cable, steady_tow
+from gekko_tow.simulation.equilibrium import steady_tow
 from gekko_tow.simulation.integrator import simulate
 
 SYSTEM = load_system("flight_test")
@@ -95,10 +94,7 @@ def test_a_loiter_moved_in_wind_flies_the_same_flight_moved():
 
     def flown(offset):
         loiter = LoiterCircle((offset[0], offset[1]), 60.0, 160.0 - offset[2], 15.0, wind)
-        pm, vm = loiter.state(0.0)
-        cable = quasi_static_cable(SYSTEM, MODEL, pm, vm, tuple(wind))
-        frame = simulate(SYSTEM, loiter, 30.0, model=MODEL, initial=CableState(cable.positions, cable.velocities),
-                         output_step=1.0).frame
+        frame = simulate(SYSTEM, loiter, 30.0, model=MODEL, output_step=1.0).frame  # from the quasi-static cable
         return np.hstack([frame[position_columns(b)].to_numpy() for b in cable_bodies(SYSTEM.cable.links)])
 
     here, moved = flown(np.zeros(3)), flown(shift)
